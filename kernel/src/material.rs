@@ -1,0 +1,261 @@
+//! Materials of METHOD.md §4: diffuse `k_d / π`, plus Cook–Torrance without
+//! Fresnel (eq. 9–11, Beckmann with α = 1/n), plus one-sided emission.
+//!
+//! Every function takes a `glossiness_scale`: the replica levels evaluate the
+//! same material at `n · scale` (METHOD.md §4), so sampling, evaluation and pdf
+//! must agree on the scaled value. Level 0 passes `1.0`.
+//!
+//! Conventions (pbrt's): `wo` points from the surface toward the previous
+//! vertex (the viewer on a camera path), `wi` toward the next (the light).
+//! Both are unit vectors. `normal` is the geometric normal on either side of
+//! the surface: the material is two-sided for reflection and transmits
+//! nothing, so `wo` and `wi` on opposite sides give 0.
+
+use crate::math::{Frame, cosine_hemisphere, luminance};
+use core::f32::consts::{FRAC_1_PI, PI};
+use glam::Vec3;
+
+/// `exp(-x)` for `x` above this is below the smallest normal f32; past it the
+/// Beckmann distribution is taken as exactly 0. This also keeps
+/// `n² / (π cos⁴θ_h)` finite: with `n ≥ 10⁻²`, `n² tan²θ_h ≤ 80` implies
+/// `cos θ_h ≥ 10⁻³`.
+const BECKMANN_EXPONENT_CUTOFF: f32 = 80.0;
+
+/// A surface material. `diffuse + specular ≤ 1` per channel keeps it energy
+/// conserving (the scene loader enforces it; the kernel only needs it to be
+/// finite and non-negative).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    /// k_d: diffuse albedo (RGB).
+    pub diffuse: Vec3,
+    /// k_s: weight of the Cook–Torrance lobe (RGB).
+    pub specular: Vec3,
+    /// n: Beckmann glossiness (α = 1/n); larger is sharper. Unused when
+    /// `specular` is zero.
+    pub glossiness: f32,
+    /// L_e: radiance emitted from the front face (the side the geometric
+    /// normal points to), uniform in direction.
+    pub emission: Vec3,
+}
+
+/// One direction drawn by [`Material::sample`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MaterialSample {
+    /// Unit direction toward the next vertex.
+    pub wi: Vec3,
+    /// f(wo, wi): the full material value (all lobes), RGB.
+    pub value: Vec3,
+    /// Mixture density of `wi` with respect to solid angle (all lobes), > 0.
+    pub pdf: f32,
+}
+
+impl Material {
+    pub const BLACK: Material = Material {
+        diffuse: Vec3::ZERO,
+        specular: Vec3::ZERO,
+        glossiness: 1.0,
+        emission: Vec3::ZERO,
+    };
+
+    pub const fn diffuse(albedo: Vec3) -> Material {
+        Material {
+            diffuse: albedo,
+            ..Material::BLACK
+        }
+    }
+
+    pub const fn glossy(diffuse: Vec3, specular: Vec3, glossiness: f32) -> Material {
+        Material {
+            diffuse,
+            specular,
+            glossiness,
+            emission: Vec3::ZERO,
+        }
+    }
+
+    pub const fn emitter(emission: Vec3) -> Material {
+        Material {
+            emission,
+            ..Material::BLACK
+        }
+    }
+
+    pub fn is_emissive(&self) -> bool {
+        self.emission.max_element() > 0.0
+    }
+
+    /// True when the material reflects anything (a pure emitter absorbs).
+    pub fn reflects(&self) -> bool {
+        self.diffuse.max_element() > 0.0 || self.has_glossy_lobe()
+    }
+
+    pub fn has_glossy_lobe(&self) -> bool {
+        self.specular.max_element() > 0.0
+    }
+
+    /// Radiance leaving the surface toward `w` (unit) given the geometric
+    /// normal: `emission` on the front side, zero behind.
+    pub fn emitted(&self, normal: Vec3, w: Vec3) -> Vec3 {
+        if normal.dot(w) > 0.0 {
+            self.emission
+        } else {
+            Vec3::ZERO
+        }
+    }
+
+    /// Probability of choosing the glossy lobe when sampling, proportional to
+    /// the lobes' luminance weights.
+    pub fn glossy_lobe_probability(&self) -> f32 {
+        let d = luminance(self.diffuse).max(0.0);
+        let s = if self.has_glossy_lobe() {
+            luminance(self.specular).max(0.0)
+        } else {
+            0.0
+        };
+        if d + s > 0.0 { s / (d + s) } else { 0.0 }
+    }
+
+    /// f(wo, wi), RGB. Zero when the directions are on opposite sides of the
+    /// surface or either is tangent.
+    pub fn eval(&self, normal: Vec3, wo: Vec3, wi: Vec3, glossiness_scale: f32) -> Vec3 {
+        let Some(g) = Geometry::new(normal, wo, wi) else {
+            return Vec3::ZERO;
+        };
+        let mut f = self.diffuse * FRAC_1_PI;
+        if self.has_glossy_lobe() {
+            f += self.specular * g.cook_torrance(self.glossiness * glossiness_scale);
+        }
+        f
+    }
+
+    /// Mixture density of sampling `wi` given `wo`, with respect to solid
+    /// angle: exactly the density of [`Material::sample`].
+    pub fn pdf(&self, normal: Vec3, wo: Vec3, wi: Vec3, glossiness_scale: f32) -> f32 {
+        let Some(g) = Geometry::new(normal, wo, wi) else {
+            return 0.0;
+        };
+        let p_glossy = self.glossy_lobe_probability();
+        let mut pdf = 0.0;
+        if p_glossy < 1.0 {
+            pdf += (1.0 - p_glossy) * g.nl * FRAC_1_PI;
+        }
+        if p_glossy > 0.0 {
+            pdf += p_glossy * g.beckmann_reflection_pdf(self.glossiness * glossiness_scale);
+        }
+        pdf
+    }
+
+    /// Draws `wi` from the mixture: a lobe with probability proportional to
+    /// its luminance weight, then cosine-weighted (diffuse) or a Beckmann half
+    /// vector with density D(h)(N·H) mirrored about `h` (glossy). `u` are
+    /// three independent uniforms in [0, 1). `None` when the draw leaves the
+    /// hemisphere or the material does not reflect.
+    pub fn sample(
+        &self,
+        normal: Vec3,
+        wo: Vec3,
+        u: [f32; 3],
+        glossiness_scale: f32,
+    ) -> Option<MaterialSample> {
+        if !self.reflects() {
+            return None;
+        }
+        let side = if normal.dot(wo) >= 0.0 { normal } else { -normal };
+        let frame = Frame::from_normal(side);
+        let p_glossy = self.glossy_lobe_probability();
+        let wi = if u[0] < p_glossy {
+            let h = sample_beckmann_half_vector(self.glossiness * glossiness_scale, u[1], u[2]);
+            let h = frame.to_world(h);
+            2.0 * wo.dot(h) * h - wo
+        } else {
+            frame.to_world(cosine_hemisphere(u[1], u[2]))
+        };
+        let wi = crate::math::try_normalize(wi)?;
+        let pdf = self.pdf(normal, wo, wi, glossiness_scale);
+        let value = self.eval(normal, wo, wi, glossiness_scale);
+        if pdf > 0.0 && pdf.is_finite() {
+            Some(MaterialSample { wi, value, pdf })
+        } else {
+            None
+        }
+    }
+}
+
+/// The cosines of one (wo, wi) pair, oriented to the side of `wo`.
+struct Geometry {
+    nl: f32,
+    nv: f32,
+    /// (N·H, V·H, tan²θ_h) of the reflection half vector; `None` when no
+    /// glossy reflection maps wo to wi (wo = −wi, or H below the surface).
+    half: Option<(f32, f32, f32)>,
+}
+
+impl Geometry {
+    fn new(normal: Vec3, wo: Vec3, wi: Vec3) -> Option<Geometry> {
+        let nv_raw = normal.dot(wo);
+        let n = if nv_raw >= 0.0 { normal } else { -normal };
+        let nv = nv_raw.abs();
+        let nl = n.dot(wi);
+        if !(nv > 0.0 && nl > 0.0) {
+            return None;
+        }
+        let half = crate::math::try_normalize(wo + wi).and_then(|h| {
+            let nh = n.dot(h);
+            let vh = wo.dot(h);
+            // tan² from |N×H|² / (N·H)² keeps its relative accuracy as
+            // θ_h → 0, where 1 − (N·H)² cancels to 0 in f32.
+            let tan2 = n.cross(h).length_squared() / (nh * nh);
+            (nh > 0.0 && vh > 0.0 && tan2.is_finite()).then_some((nh, vh, tan2))
+        });
+        Some(Geometry { nl, nv, half })
+    }
+
+    /// D · G_c / (4 (N·L)(N·V)) for glossiness `n` (eq. 9–11), written as
+    /// D · min(1/(4 N·L N·V), N·H / (2 V·H max(N·L, N·V))) so that no factor
+    /// overflows at grazing angles.
+    fn cook_torrance(&self, n: f32) -> f32 {
+        let Some((nh, vh, tan2)) = self.half else {
+            return 0.0;
+        };
+        let d = beckmann_d(n, nh, tan2);
+        if d == 0.0 {
+            return 0.0;
+        }
+        let shadowing = (0.25 / (self.nl * self.nv)).min(nh / (2.0 * vh * self.nl.max(self.nv)));
+        let f = d * shadowing;
+        // Only reachable at the measure-zero singularity wo ≈ −wi, both tangent.
+        if f.is_finite() { f } else { 0.0 }
+    }
+
+    /// Density of wi when h is drawn with density D(h)(N·H): the Jacobian of
+    /// the reflection h → wi is 1 / (4 V·H).
+    fn beckmann_reflection_pdf(&self, n: f32) -> f32 {
+        let Some((nh, vh, tan2)) = self.half else {
+            return 0.0;
+        };
+        let p = beckmann_d(n, nh, tan2) * nh / (4.0 * vh);
+        if p.is_finite() { p } else { 0.0 }
+    }
+}
+
+/// Beckmann normal distribution D(h) of eq. (11) for glossiness `n`, given
+/// cos θ_h and tan² θ_h. Zero past the exponent cut-off.
+pub fn beckmann_d(n: f32, cos_h: f32, tan2_h: f32) -> f32 {
+    let e = n * n * tan2_h;
+    if !(e <= BECKMANN_EXPONENT_CUTOFF) || cos_h <= 0.0 {
+        return 0.0;
+    }
+    let c2 = cos_h * cos_h;
+    n * n * libm::expf(-e) / (PI * c2 * c2)
+}
+
+/// Half vector around +z with density D(h) cos θ_h (solid angle) for
+/// glossiness `n`: tan²θ = −ln(1 − u₁) / n².
+pub fn sample_beckmann_half_vector(n: f32, u1: f32, u2: f32) -> Vec3 {
+    let tan2 = -libm::log1pf(-u1.min(0.999_999_9)) / (n * n);
+    let cos = 1.0 / libm::sqrtf(1.0 + tan2);
+    // sin = tan · cos keeps precision when θ is tiny (n up to 10⁶).
+    let sin = libm::sqrtf(tan2) * cos;
+    let phi = 2.0 * PI * u2;
+    Vec3::new(sin * libm::cosf(phi), sin * libm::sinf(phi), cos)
+}

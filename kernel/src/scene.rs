@@ -1,0 +1,99 @@
+//! `SceneQuery`: the one trait an embedder implements to render its own
+//! geometry with the kernel (the pluggable back end, like embedded-graphics'
+//! `DrawTarget` or smoltcp's `Device`).
+//!
+//! The kernel asks only five things of a scene: the closest hit along a ray,
+//! whether two points see each other, a random point on the emitters, the
+//! density of a given emitter point, and the camera. Units are the scene's own
+//! (any consistent length unit); densities are per unit area of that unit.
+//!
+//! A complete, allocation-free implementation over a few analytic spheres and
+//! quads is `kernel/examples/analytic.rs` (`cargo run -p tempera-kernel
+//! --example analytic --release`).
+
+use crate::camera::Camera;
+use crate::material::Material;
+use crate::math::Ray;
+use glam::Vec3;
+
+/// The closest surface hit along a ray.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Ray parameter of the hit, `> 0`, in scene length units (rays are unit).
+    pub distance: f32,
+    /// The hit point.
+    pub position: Vec3,
+    /// Geometric normal of the surface (flat for triangles, exact for
+    /// spheres), pointing to the surface's front side. Need not be unit: the
+    /// kernel normalizes it, and a zero or non-finite normal ends the path.
+    pub normal: Vec3,
+    /// The surface's material.
+    pub material: Material,
+    /// The scene's id of the primitive that was hit, handed back to
+    /// [`SceneQuery::emitter_pdf`] when the hit is on an emitter.
+    pub primitive: u32,
+}
+
+/// A point drawn on the emitters by [`SceneQuery::sample_emitter`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EmitterSample {
+    pub position: Vec3,
+    /// Front-facing geometric normal at `position` (need not be unit).
+    pub normal: Vec3,
+    /// Radiance emitted from the front face (L_e of the material there).
+    pub radiance: Vec3,
+    /// Density of `position` with respect to surface area, including the
+    /// probability of having chosen this emitter. `> 0`.
+    pub pdf_area: f32,
+    /// Id of the primitive, as [`Hit::primitive`] would report it.
+    pub primitive: u32,
+}
+
+/// The geometry an embedder renders. Implementations must not panic and must
+/// return finite values; the kernel tolerates degenerate answers (zero-length
+/// segments, back faces, non-unit normals, `t = 0`) by ending the path that met
+/// them, so a bad hit costs a sample, never a crash.
+pub trait SceneQuery {
+    /// Closest hit of `ray` with `0 < distance < t_max` (`t_max` may be
+    /// `f32::INFINITY`), or `None` for a miss (the scene has no environment
+    /// light: a miss carries no radiance). `ray.direction` is unit. The kernel
+    /// already offsets ray origins off the surface they leave by
+    /// [`SceneQuery::ray_epsilon`], so no further self-intersection test is
+    /// needed.
+    fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit>;
+
+    /// True when the open segment between `a` and `b` is unoccluded. The
+    /// kernel offsets both end points off their surfaces beforehand.
+    fn visible(&self, a: Vec3, b: Vec3) -> bool;
+
+    /// A point on the emitters from three uniforms in [0, 1), with its density
+    /// in area measure. `None` when the scene has no emitter.
+    fn sample_emitter(&self, u: [f32; 3]) -> Option<EmitterSample>;
+
+    /// The area density with which [`SceneQuery::sample_emitter`] would have
+    /// produced `position` on `primitive` (0 when that primitive is never
+    /// sampled). Needed to weight emitters found by tracing (multiple
+    /// importance sampling) and by the Metropolis methods' path pdfs.
+    fn emitter_pdf(&self, primitive: u32, position: Vec3) -> f32;
+
+    /// The camera the image is made with.
+    fn camera(&self) -> &Camera;
+
+    /// Distance by which the kernel moves a point off its surface along the
+    /// normal before tracing from it. Make it small against the scene's
+    /// features and large against the intersection routine's rounding error:
+    /// scene extent × 10⁻⁵ is a good value for f32 triangles.
+    fn ray_epsilon(&self) -> f32 {
+        1e-4
+    }
+}
+
+/// Moves `p` off its surface toward `toward` (a direction on the side to
+/// leave to), along the geometric normal `n` (unit).
+pub fn offset_point(p: Vec3, n: Vec3, toward: Vec3, epsilon: f32) -> Vec3 {
+    if n.dot(toward) >= 0.0 {
+        p + n * epsilon
+    } else {
+        p - n * epsilon
+    }
+}
