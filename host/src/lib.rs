@@ -1,4 +1,10 @@
 //! The Tempera host: scene files, the BVH behind `SceneQuery`, the
 //! multithreaded film, image files and the `tempera` command.
 
+pub mod accel;
+pub mod cli;
+pub mod compare;
+pub mod film;
+pub mod image_io;
+pub mod render;
 pub mod scene;

@@ -125,8 +125,7 @@ impl PathTracer {
                         let b = offset_point(light.position, light_n, -wi, eps);
                         if scene.visible(a, b) {
                             let light_pdf = light.pdf_area * dist2 / cos_light;
-                            let weight =
-                                power_heuristic(light_pdf, material.pdf(n, wo, wi, scale));
+                            let weight = power_heuristic(light_pdf, material.pdf(n, wo, wi, scale));
                             add(throughput * f * n.dot(wi).abs() * light.radiance * weight
                                 / light_pdf);
                         }

@@ -1,0 +1,195 @@
+//! Emitter sampling shared by [`super::BvhScene`] and
+//! [`super::BruteForceScene`]: one emitter chosen with probability
+//! proportional to its power (area × luminance of its emission) by a CDF and a
+//! binary search, then a uniform point on it.
+
+use core::f32::consts::PI;
+use glam::Vec3;
+use tempera_kernel::{EmitterSample, luminance};
+
+/// The largest f32 below 1.
+const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum EmitterShape {
+    /// Vertices in scene coordinates and the unit front normal.
+    Triangle {
+        v: [Vec3; 3],
+        normal: Vec3,
+    },
+    Sphere {
+        center: Vec3,
+        radius: f32,
+    },
+}
+
+impl EmitterShape {
+    pub(crate) fn area(&self) -> f64 {
+        match *self {
+            EmitterShape::Triangle { v, .. } => {
+                let e1 = (v[1] - v[0]).as_dvec3();
+                let e2 = (v[2] - v[0]).as_dvec3();
+                0.5 * e1.cross(e2).length()
+            }
+            EmitterShape::Sphere { radius, .. } => {
+                4.0 * core::f64::consts::PI * f64::from(radius) * f64::from(radius)
+            }
+        }
+    }
+
+    /// A uniform point and its unit front normal from two uniforms in [0, 1).
+    fn sample(&self, u0: f32, u1: f32) -> (Vec3, Vec3) {
+        match *self {
+            EmitterShape::Triangle { v, normal } => {
+                // Heitz 2019, "A low-distortion map between triangle and
+                // square" (as in pbrt-v4's SampleUniformTriangle).
+                let (b0, b1) = if u0 < u1 {
+                    let b0 = u0 * 0.5;
+                    (b0, u1 - b0)
+                } else {
+                    let b1 = u1 * 0.5;
+                    (u0 - b1, b1)
+                };
+                let b2 = (1.0 - b0 - b1).max(0.0);
+                (v[0] * b0 + v[1] * b1 + v[2] * b2, normal)
+            }
+            EmitterShape::Sphere { center, radius } => {
+                let z = 1.0 - 2.0 * u0;
+                let r = (1.0 - z * z).max(0.0).sqrt();
+                let (sin, cos) = (2.0 * PI * u1).sin_cos();
+                let n = Vec3::new(r * cos, r * sin, z);
+                (center + n * radius, n)
+            }
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Emitter {
+    shape: EmitterShape,
+    radiance: Vec3,
+    /// P(choose this emitter) / area: the density of every point on it.
+    pdf_area: f32,
+    primitive: u32,
+}
+
+/// The emitters of a scene.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct Emitters {
+    emitters: Vec<Emitter>,
+    /// `cdf[i]` is the upper end of emitter `i`'s interval of `u[0]`; the last
+    /// entry is exactly 1.
+    cdf: Vec<f32>,
+    /// Area density by primitive id, 0 for primitives that are never sampled.
+    pdf_by_primitive: Vec<f32>,
+}
+
+impl Emitters {
+    /// `candidates`: (primitive id, shape, emitted radiance) of every valid
+    /// primitive with an emissive material; `primitive_count` is T + S.
+    pub(crate) fn new(
+        candidates: impl IntoIterator<Item = (u32, EmitterShape, Vec3)>,
+        primitive_count: usize,
+    ) -> Emitters {
+        let mut chosen = Vec::new();
+        let mut weights = Vec::new();
+        for (primitive, shape, radiance) in candidates {
+            let area = shape.area();
+            let power = area * f64::from(luminance(radiance.max(Vec3::ZERO)));
+            if power > 0.0 && power.is_finite() && (area as f32) > 0.0 {
+                chosen.push((primitive, shape, radiance, area));
+                weights.push(power);
+            }
+        }
+        let total: f64 = weights.iter().sum();
+        if !(total > 0.0 && total.is_finite()) {
+            return Emitters::default();
+        }
+        let mut pdf_by_primitive = vec![0.0; primitive_count];
+        let mut emitters = Vec::with_capacity(chosen.len());
+        let mut cdf = Vec::with_capacity(chosen.len());
+        let mut running = 0.0f64;
+        let mut lower = 0.0f32;
+        let last = chosen.len() - 1;
+        for (i, ((primitive, shape, radiance, area), w)) in
+            chosen.into_iter().zip(weights).enumerate()
+        {
+            running += w;
+            let upper = if i == last {
+                1.0
+            } else {
+                ((running / total) as f32).clamp(lower, 1.0)
+            };
+            // The selection probability is the width of the f32 interval the
+            // binary search really uses, so that sampling and pdf agree.
+            let pdf_area = ((upper - lower) as f64 / area) as f32;
+            let pdf_area = if pdf_area.is_finite() { pdf_area } else { 0.0 };
+            if let Some(p) = pdf_by_primitive.get_mut(primitive as usize) {
+                *p = pdf_area;
+            }
+            emitters.push(Emitter {
+                shape,
+                radiance,
+                pdf_area,
+                primitive,
+            });
+            cdf.push(upper);
+            lower = upper;
+        }
+        Emitters {
+            emitters,
+            cdf,
+            pdf_by_primitive,
+        }
+    }
+
+    pub(crate) fn sample(&self, u: [f32; 3]) -> Option<EmitterSample> {
+        if self.emitters.is_empty() {
+            return None;
+        }
+        let u0 = clamp_unit(u[0]);
+        // First interval whose upper end lies above u0; zero-width intervals
+        // (emitters too weak for f32) are never found.
+        let i = self
+            .cdf
+            .partition_point(|&c| c <= u0)
+            .min(self.emitters.len() - 1);
+        let lower = if i == 0 { 0.0 } else { self.cdf[i - 1] };
+        let width = self.cdf[i] - lower;
+        // Remap u0 to [0, 1) within the chosen interval so it can be reused.
+        let u_reused = if width > 0.0 {
+            ((u0 - lower) / width).clamp(0.0, ONE_MINUS_EPSILON)
+        } else {
+            0.0
+        };
+        let e = &self.emitters[i];
+        if e.pdf_area <= 0.0 {
+            return None;
+        }
+        let (position, normal) = e.shape.sample(u_reused, clamp_unit(u[1]));
+        Some(EmitterSample {
+            position,
+            normal,
+            radiance: e.radiance,
+            pdf_area: e.pdf_area,
+            primitive: e.primitive,
+        })
+    }
+
+    #[inline]
+    pub(crate) fn pdf(&self, primitive: u32) -> f32 {
+        self.pdf_by_primitive
+            .get(primitive as usize)
+            .copied()
+            .unwrap_or(0.0)
+    }
+}
+
+/// Clamps into [0, 1), sending NaN to 0.
+fn clamp_unit(u: f32) -> f32 {
+    if u >= 0.0 {
+        u.min(ONE_MINUS_EPSILON)
+    } else {
+        0.0
+    }
+}

@@ -1,0 +1,134 @@
+//! Command-line argument types and their validation. Every bad value gets a
+//! message naming the option and what is wrong, before any rendering starts.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "tempera",
+    version,
+    about = "Replica-exchange Metropolis light transport renderer"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render a scene file (default: the built-in paper's scene) to OpenEXR.
+    Render(RenderArgs),
+    /// Compare a test image with a reference: mean ratio, RMSE and relMSE per channel.
+    Compare {
+        /// Reference image (.exr or .pfm).
+        reference: PathBuf,
+        /// Image to judge (.exr or .pfm).
+        test: PathBuf,
+    },
+    /// Measure path-tracing throughput (paths per second per thread) and print a table.
+    Bench(BenchArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Method {
+    /// Path tracing with next-event estimation and MIS (the unbiased reference).
+    Pt,
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// Scene file (TOML). Without it, the built-in paper's scene.
+    pub scene: Option<PathBuf>,
+    #[arg(long, value_enum, default_value_t = Method::Pt)]
+    pub method: Method,
+    /// Samples per pixel (default 64 when --time is not given).
+    #[arg(long, conflicts_with = "time", allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
+    pub spp: Option<u32>,
+    /// Render for this many seconds of wall time instead of a sample count.
+    #[arg(long, value_parser = parse_seconds, allow_negative_numbers = true)]
+    pub time: Option<f64>,
+    /// Image size WxH, overriding the scene's.
+    #[arg(long, value_parser = parse_resolution)]
+    pub resolution: Option<(u32, u32)>,
+    /// Render threads (default: the available parallelism).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Option<u32>,
+    /// Seed of all random streams: the same seed and thread count give the same image.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Longest path, in segments from the camera to the light.
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub max_length: u32,
+    /// Output OpenEXR file (linear RGB).
+    #[arg(short, long, default_value = "tempera.exr")]
+    pub output: PathBuf,
+    /// Also write an sRGB PNG preview.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// Exposure of the PNG preview in stops.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub exposure: f32,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Scene file (default: the built-in cornell-sphere scene).
+    pub scene: Option<PathBuf>,
+    #[arg(long, default_value = "256x256", value_parser = parse_resolution)]
+    pub resolution: (u32, u32),
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub max_length: u32,
+    /// Seconds per measurement.
+    #[arg(long, default_value_t = 10.0, value_parser = parse_seconds)]
+    pub seconds: f64,
+    /// Thread counts to measure, comma separated (default: 1 and the available parallelism).
+    #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Vec<u32>,
+}
+
+pub fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("{s:?} is not WIDTHxHEIGHT (e.g. 512x512)"))?;
+    let parse = |v: &str, what: &str| -> Result<u32, String> {
+        let n: u32 = v
+            .trim()
+            .parse()
+            .map_err(|_| format!("{what} {v:?} in {s:?} is not a whole number"))?;
+        if n == 0 || n > 16384 {
+            return Err(format!("{what} {n} in {s:?} must be between 1 and 16384"));
+        }
+        Ok(n)
+    };
+    Ok((parse(w, "width")?, parse(h, "height")?))
+}
+
+pub fn parse_seconds(s: &str) -> Result<f64, String> {
+    let t: f64 = s
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number of seconds"))?;
+    if !(t.is_finite() && t > 0.0 && t < 1e7) {
+        return Err(format!(
+            "{s:?} must be a positive, finite number of seconds"
+        ));
+    }
+    Ok(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resolution_and_seconds_are_validated() {
+        assert_eq!(parse_resolution("256x128"), Ok((256, 128)));
+        for bad in ["256", "0x10", "10x", "axb", "20000x10", "-1x5"] {
+            assert!(parse_resolution(bad).is_err(), "{bad}");
+        }
+        assert_eq!(parse_seconds("2.5"), Ok(2.5));
+        for bad in ["0", "-1", "nan", "inf", "x"] {
+            assert!(parse_seconds(bad).is_err(), "{bad}");
+        }
+    }
+}

@@ -1,0 +1,135 @@
+//! Error metrics between a test image and a reference, used by every
+//! comparison in the project (`tempera compare`, the benchmarks, the tests).
+
+use crate::film::Image;
+
+/// ε of relMSE's denominator: keeps near-black reference pixels from
+/// dominating (the convention of the rendering literature's relMSE).
+pub const REL_MSE_EPSILON: f64 = 1e-2;
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ChannelError {
+    /// mean(test) / mean(ref).
+    pub mean_ratio: f64,
+    pub rmse: f64,
+    /// mean over pixels of (test − ref)² / (ref² + ε).
+    pub rel_mse: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Comparison {
+    /// Red, green, blue.
+    pub channels: [ChannelError; 3],
+    /// The three channels pooled (means over all pixel-channel values).
+    pub overall: ChannelError,
+    /// Test pixel values that were NaN or infinite (counted as error).
+    pub non_finite: usize,
+}
+
+/// Compares `test` with `reference`; the images must have equal size.
+pub fn compare(reference: &Image, test: &Image) -> Result<Comparison, String> {
+    if (reference.width, reference.height) != (test.width, test.height) {
+        return Err(format!(
+            "image sizes differ: reference {}x{}, test {}x{}",
+            reference.width, reference.height, test.width, test.height
+        ));
+    }
+    #[derive(Default, Clone, Copy)]
+    struct Sums {
+        reference: f64,
+        test: f64,
+        sq: f64,
+        rel: f64,
+    }
+    let mut sums = [Sums::default(); 3];
+    let mut non_finite = 0;
+    for (r, t) in reference.pixels.iter().zip(&test.pixels) {
+        for c in 0..3 {
+            let (r, mut t) = (r[c] as f64, t[c] as f64);
+            if !t.is_finite() {
+                non_finite += 1;
+                t = 0.0;
+            }
+            let d2 = (t - r) * (t - r);
+            sums[c].reference += r;
+            sums[c].test += t;
+            sums[c].sq += d2;
+            sums[c].rel += d2 / (r * r + REL_MSE_EPSILON);
+        }
+    }
+    let n = reference.pixels.len().max(1) as f64;
+    let finish = |s: Sums, n: f64| ChannelError {
+        mean_ratio: if s.reference != 0.0 {
+            s.test / s.reference
+        } else {
+            f64::NAN
+        },
+        rmse: (s.sq / n).sqrt(),
+        rel_mse: s.rel / n,
+    };
+    let total = sums.iter().fold(Sums::default(), |a, s| Sums {
+        reference: a.reference + s.reference,
+        test: a.test + s.test,
+        sq: a.sq + s.sq,
+        rel: a.rel + s.rel,
+    });
+    Ok(Comparison {
+        channels: sums.map(|s| finish(s, n)),
+        overall: finish(total, 3.0 * n),
+        non_finite,
+    })
+}
+
+impl std::fmt::Display for Comparison {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "{:<8} {:>12} {:>12} {:>12}",
+            "channel", "mean ratio", "RMSE", "relMSE"
+        )?;
+        let rows = [
+            ("red", &self.channels[0]),
+            ("green", &self.channels[1]),
+            ("blue", &self.channels[2]),
+            ("overall", &self.overall),
+        ];
+        for (name, e) in rows {
+            writeln!(
+                f,
+                "{name:<8} {:>12.6} {:>12.6e} {:>12.6e}",
+                e.mean_ratio, e.rmse, e.rel_mse
+            )?;
+        }
+        if self.non_finite > 0 {
+            writeln!(
+                f,
+                "warning: {} test values were NaN or infinite (counted as 0)",
+                self.non_finite
+            )?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metrics_on_known_images() {
+        let mut reference = Image::new(2, 1);
+        reference.pixels = vec![[1.0, 0.0, 2.0], [1.0, 0.0, 2.0]];
+        let mut test = reference.clone();
+        let same = compare(&reference, &test).unwrap();
+        assert_eq!(same.overall.rmse, 0.0);
+        assert_eq!(same.overall.rel_mse, 0.0);
+        assert_eq!(same.channels[0].mean_ratio, 1.0);
+        test.pixels[0][0] = 2.0; // red: errors (1, 0)
+        let c = compare(&reference, &test).unwrap();
+        assert!((c.channels[0].mean_ratio - 1.5).abs() < 1e-12);
+        assert!((c.channels[0].rmse - (0.5f64).sqrt()).abs() < 1e-12);
+        assert!((c.channels[0].rel_mse - 0.5 / 1.01).abs() < 1e-12);
+        assert!((c.overall.rel_mse - (1.0 / 1.01) / 6.0).abs() < 1e-12);
+        assert!(compare(&reference, &Image::new(1, 1)).is_err());
+    }
+}

@@ -1,0 +1,139 @@
+//! The film: per-pixel accumulation of RGB estimates in f64, one film per
+//! render thread, merged in a fixed order so that a render is bit-for-bit
+//! reproducible for a given seed and thread count.
+//!
+//! Pixels use a box filter: a sample counts toward the pixel its film
+//! position falls in, so the pixel value is the mean of its samples.
+
+use glam::Vec3;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Film {
+    width: u32,
+    height: u32,
+    /// Sum of the RGB samples of each pixel.
+    sum: Vec<[f64; 3]>,
+    /// Sum of squared sample values, per pixel and channel,
+    /// for the per-pixel variance of the mean (references, tests).
+    sum_sq: Vec<[f64; 3]>,
+    count: Vec<u64>,
+}
+
+/// A finished image: linear RGB, row-major, top row first.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Vec<[f32; 3]>,
+}
+
+impl Image {
+    pub fn new(width: u32, height: u32) -> Image {
+        Image {
+            width,
+            height,
+            pixels: vec![[0.0; 3]; width as usize * height as usize],
+        }
+    }
+
+    pub fn get(&self, x: u32, y: u32) -> [f32; 3] {
+        self.pixels[(y * self.width + x) as usize]
+    }
+
+    /// Mean of each channel over the image.
+    pub fn channel_means(&self) -> [f64; 3] {
+        let mut m = [0.0f64; 3];
+        for p in &self.pixels {
+            for c in 0..3 {
+                m[c] += p[c] as f64;
+            }
+        }
+        let n = self.pixels.len().max(1) as f64;
+        m.map(|v| v / n)
+    }
+}
+
+impl Film {
+    pub fn new(width: u32, height: u32) -> Film {
+        let n = width as usize * height as usize;
+        Film {
+            width,
+            height,
+            sum: vec![[0.0; 3]; n],
+            sum_sq: vec![[0.0; 3]; n],
+            count: vec![0; n],
+        }
+    }
+
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Adds one sample of pixel `index` (row-major).
+    pub fn add_sample(&mut self, index: u32, value: Vec3) {
+        let i = index as usize;
+        let v = [value.x as f64, value.y as f64, value.z as f64];
+        for (c, v) in v.iter().enumerate() {
+            self.sum[i][c] += v;
+            self.sum_sq[i][c] += v * v;
+        }
+        self.count[i] += 1;
+    }
+
+    /// Adds `other` into `self`. Merging in a fixed order keeps the f64 sums,
+    /// and so the image, reproducible.
+    pub fn merge(&mut self, other: &Film) {
+        assert_eq!((self.width, self.height), (other.width, other.height));
+        for i in 0..self.sum.len() {
+            for c in 0..3 {
+                self.sum[i][c] += other.sum[i][c];
+                self.sum_sq[i][c] += other.sum_sq[i][c];
+            }
+            self.count[i] += other.count[i];
+        }
+    }
+
+    /// Total number of samples over all pixels.
+    pub fn total_samples(&self) -> u64 {
+        self.count.iter().sum()
+    }
+
+    /// The fewest samples any pixel has.
+    pub fn min_samples(&self) -> u64 {
+        self.count.iter().copied().min().unwrap_or(0)
+    }
+
+    /// Per-pixel means. A pixel without samples is black: after an
+    /// interrupted render the caller reports how many there are.
+    pub fn resolve(&self) -> Image {
+        let mut image = Image::new(self.width, self.height);
+        for (i, px) in image.pixels.iter_mut().enumerate() {
+            let n = self.count[i];
+            if n > 0 {
+                *px = self.sum[i].map(|s| (s / n as f64) as f32);
+            }
+        }
+        image
+    }
+
+    /// Per-pixel variance of the mean (sample variance / n), per channel.
+    /// Zero where a pixel has fewer than two samples.
+    pub fn variance_of_mean(&self) -> Image {
+        let mut image = Image::new(self.width, self.height);
+        for (i, px) in image.pixels.iter_mut().enumerate() {
+            let n = self.count[i] as f64;
+            if n >= 2.0 {
+                for (c, v) in px.iter_mut().enumerate() {
+                    let mean = self.sum[i][c] / n;
+                    let var = (self.sum_sq[i][c] / n - mean * mean).max(0.0) * n / (n - 1.0);
+                    *v = (var / n) as f32;
+                }
+            }
+        }
+        image
+    }
+}

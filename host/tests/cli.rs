@@ -1,0 +1,127 @@
+//! The `tempera` program as a user meets it: bad arguments get a message
+//! naming the option, renders write their files, Ctrl-C writes what was
+//! rendered so far.
+
+use std::path::PathBuf;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn tempera(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tempera"))
+        .args(args)
+        .output()
+        .expect("run tempera")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tempera-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn bad_arguments_are_refused_with_the_option_named() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["render", "--resolution", "12"], "--resolution"),
+        (&["render", "--resolution", "0x5"], "--resolution"),
+        (&["render", "--spp", "0"], "--spp"),
+        (&["render", "--time", "-3"], "--time"),
+        (&["render", "--threads", "0"], "--threads"),
+        (&["render", "--spp", "4", "--time", "2"], "--time"),
+        (&["render", "-o", "out.png"], "-o"),
+        (&["render", "-o", "/no/such/dir/out.exr"], "/no/such/dir"),
+        (&["render", "--png", "x.exr"], "--png"),
+        (&["render", "no-such-scene.toml"], "no-such-scene.toml"),
+        (&["compare", "a.exr"], "TEST"),
+        (
+            &["compare", "missing-ref.exr", "missing-test.exr"],
+            "missing-ref.exr",
+        ),
+    ];
+    for (args, needle) in cases {
+        let o = tempera(args);
+        assert!(!o.status.success(), "{args:?} should fail");
+        let e = stderr(&o);
+        assert!(
+            e.contains(needle),
+            "{args:?}: message should name {needle:?}, got:\n{e}"
+        );
+        assert!(!e.contains("panicked"), "{args:?} panicked:\n{e}");
+    }
+}
+
+#[test]
+fn render_writes_exr_and_png_and_compare_reads_them() {
+    let dir = scratch("render");
+    let exr = dir.join("a.exr");
+    let png = dir.join("a.png");
+    let o = tempera(&[
+        "render",
+        "--spp",
+        "2",
+        "--resolution",
+        "24x16",
+        "--threads",
+        "2",
+        "-o",
+        exr.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("paths/s"));
+    assert!(std::fs::metadata(&png).unwrap().len() > 0);
+    let o = tempera(&["compare", exr.to_str().unwrap(), exr.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("relMSE") && out.contains("overall"), "{out}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn interrupt_writes_the_image_so_far() {
+    let dir = scratch("interrupt");
+    let exr = dir.join("partial.exr");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tempera"))
+        .args([
+            "render",
+            "--time",
+            "60",
+            "--resolution",
+            "32x32",
+            "-o",
+            exr.to_str().unwrap(),
+        ])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "did not stop after Ctrl-C"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert_eq!(status.code(), Some(130));
+    let image = tempera::image_io::read_image(&exr).unwrap();
+    assert_eq!((image.width, image.height), (32, 32));
+    assert!(
+        image.channel_means()[0] > 0.0,
+        "the partial image should not be black"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
