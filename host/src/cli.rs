@@ -34,6 +34,20 @@ pub enum Command {
 pub enum Method {
     /// Path tracing with next-event estimation and MIS (the unbiased reference).
     Pt,
+    /// Path-space Metropolis light transport (the paper's baseline).
+    Mlt,
+    /// Primary-sample-space MLT (Kelemen et al. 2002).
+    Pssmlt,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Pt => "pt",
+            Method::Mlt => "mlt",
+            Method::Pssmlt => "pssmlt",
+        }
+    }
 }
 
 #[derive(Args, Debug)]
@@ -42,9 +56,25 @@ pub struct RenderArgs {
     pub scene: Option<PathBuf>,
     #[arg(long, value_enum, default_value_t = Method::Pt)]
     pub method: Method,
-    /// Samples per pixel (default 64 when --time is not given).
-    #[arg(long, conflicts_with = "time", allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
+    /// Samples per pixel, for --method pt (default 64 when --time is not given).
+    #[arg(long, conflicts_with_all = ["time", "mutations_per_pixel"], allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
     pub spp: Option<u32>,
+    /// Mutations per pixel, for the Metropolis methods (default 64 when --time is not given).
+    #[arg(long, conflicts_with = "time", allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
+    pub mutations_per_pixel: Option<u32>,
+    /// Independent Metropolis chains in all (default: 64, at least 4 per thread).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub chains: Option<u32>,
+    /// Bootstrap paths in all, for the Metropolis methods' normalization and
+    /// start states (default: grow until b's relative standard error is under 1%).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1 << 32))]
+    pub bootstrap: Option<u64>,
+    /// Largest perturbation angle in radians at level 0 (default: 2√(ln 2)/n_M, METHOD.md §4).
+    #[arg(long, value_parser = parse_angle)]
+    pub max_angle: Option<f32>,
+    /// Rewrite the output files every this many seconds during the render.
+    #[arg(long, value_parser = parse_seconds)]
+    pub checkpoint: Option<f64>,
     /// Render for this many seconds of wall time instead of a sample count.
     #[arg(long, value_parser = parse_seconds, allow_negative_numbers = true)]
     pub time: Option<f64>,
@@ -102,6 +132,14 @@ pub fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
         Ok(n)
     };
     Ok((parse(w, "width")?, parse(h, "height")?))
+}
+
+pub fn parse_angle(s: &str) -> Result<f32, String> {
+    let a: f32 = s.parse().map_err(|_| format!("{s:?} is not an angle in radians"))?;
+    if !(a.is_finite() && a > 0.0 && a <= std::f32::consts::PI) {
+        return Err(format!("{s:?} must be an angle in (0, π] radians"));
+    }
+    Ok(a)
 }
 
 pub fn parse_seconds(s: &str) -> Result<f64, String> {

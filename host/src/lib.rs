@@ -8,3 +8,5 @@ pub mod film;
 pub mod image_io;
 pub mod render;
 pub mod scene;
+pub mod metropolis;
+pub mod mlt_render;

@@ -7,7 +7,11 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::time::Duration;
 use tempera::accel::BvhScene;
-use tempera::cli::{BenchArgs, Cli, Command, RenderArgs};
+use tempera::cli::{BenchArgs, Cli, Command, Method, RenderArgs};
+use tempera::metropolis::{Checkpoint, MetropolisBudget};
+use tempera::mlt_render::{BootstrapReport, MetropolisSettings, render_mlt};
+use tempera_kernel::mh::{NormalizationEstimate, ProposalStats};
+use tempera_kernel::mlt::{DEFAULT_MAX_SEGMENTS, MltConfig};
 use tempera::film::Image;
 use tempera::render::{Budget, RenderSettings, render_path_traced};
 use tempera::scene::SceneDescription;
@@ -85,14 +89,12 @@ fn check_output(path: &Path, extension: &str, option: &str) -> Result<(), String
     Ok(())
 }
 
-fn progress_bar(budget: Budget) -> indicatif::ProgressBar {
+/// A progress bar on a terminal, nothing otherwise; positions are per mille.
+fn progress_bar() -> indicatif::ProgressBar {
     if !std::io::stderr().is_terminal() {
         return indicatif::ProgressBar::hidden();
     }
-    let bar = match budget {
-        Budget::SamplesPerPixel(_) => indicatif::ProgressBar::new(0),
-        Budget::Time(t) => indicatif::ProgressBar::new(t.as_millis() as u64),
-    };
+    let bar = indicatif::ProgressBar::new(1000);
     let style = indicatif::ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {percent:>3}% eta {eta}")
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
     bar.set_style(style);
@@ -104,50 +106,103 @@ fn render(args: RenderArgs) -> Result<ExitCode, String> {
     if let Some(png) = &args.png {
         check_output(png, "png", "--png")?;
     }
+    let metropolis = args.method != Method::Pt;
+    if metropolis && args.spp.is_some() {
+        return Err("--spp is for --method pt; the Metropolis methods take --mutations-per-pixel".into());
+    }
+    if !metropolis {
+        for (given, option) in [
+            (args.mutations_per_pixel.is_some(), "--mutations-per-pixel"),
+            (args.chains.is_some(), "--chains"),
+            (args.bootstrap.is_some(), "--bootstrap"),
+            (args.max_angle.is_some(), "--max-angle"),
+        ] {
+            if given {
+                return Err(format!("{option} is for the Metropolis methods (--method mlt or pssmlt), not --method pt"));
+            }
+        }
+    }
     let desc = with_resolution(load(args.scene.as_deref())?, args.resolution)?;
     let scene = BvhScene::build(&desc);
-    let budget = match (args.spp, args.time) {
-        (_, Some(t)) => Budget::Time(Duration::from_secs_f64(t)),
-        (Some(n), None) => Budget::SamplesPerPixel(n),
-        (None, None) => Budget::SamplesPerPixel(64),
-    };
-    let settings = RenderSettings {
-        budget,
-        threads: args.threads.map_or_else(default_threads, |t| t as usize),
-        seed: args.seed,
-        tracer: PathTracer::with_max_segments(args.max_length),
-    };
+    let threads = args.threads.map_or_else(default_threads, |t| t as usize);
     let (w, h) = (desc.camera.width(), desc.camera.height());
+    let budget_text = match (args.time, args.spp.or(args.mutations_per_pixel)) {
+        (Some(t), _) => format!("{t:.1} s"),
+        (None, Some(n)) if metropolis => format!("{n} mutations per pixel"),
+        (None, Some(n)) => format!("{n} samples per pixel"),
+        (None, None) if metropolis => "64 mutations per pixel".into(),
+        (None, None) => "64 samples per pixel".into(),
+    };
     eprintln!(
-        "rendering {} at {w}x{h}: method {:?}, {}, {} threads, seed {}, max length {}",
+        "rendering {} at {w}x{h}: method {}, {budget_text}, {threads} threads, seed {}, max length {}",
         args.scene.as_deref().map_or("the built-in paper's scene".into(), |p| p.display().to_string()),
-        args.method,
-        match budget {
-            Budget::SamplesPerPixel(n) => format!("{n} samples per pixel"),
-            Budget::Time(t) => format!("{:.1} s", t.as_secs_f64()),
-        },
-        settings.threads,
-        settings.seed,
+        args.method.name(),
+        args.seed,
         args.max_length,
     );
     install_interrupt_handler();
-    let bar = progress_bar(budget);
-    let (film, stats) = render_path_traced(&scene, &settings, &STOP, &|p| {
-        match (budget, p.rows_total) {
-            (Budget::SamplesPerPixel(_), Some(total)) => {
-                bar.set_length(total);
-                bar.set_position(p.rows_done);
-            }
-            _ => bar.set_position(p.elapsed.as_millis() as u64),
+    let bar = progress_bar();
+    let progress = |f: f64| bar.set_position((f * 1000.0) as u64);
+    let write_checkpoint = |image: &Image| {
+        if let Err(e) = write_outputs(image, &args) {
+            eprintln!("warning: checkpoint not written: {e}");
         }
+    };
+    let checkpoint = args.checkpoint.map(|t| Checkpoint {
+        interval: Duration::from_secs_f64(t),
+        write: &write_checkpoint,
     });
+    let outcome = match args.method {
+        Method::Pt => render_pt(&scene, &args, threads, &progress, checkpoint)?,
+        Method::Mlt => render_mlt_method(&scene, &desc, &args, threads, &progress, checkpoint)?,
+        Method::Pssmlt => render_pssmlt_method(&scene, &desc, &args, threads, &progress, checkpoint)?,
+    };
     bar.finish_and_clear();
-    let image = film.resolve();
-    write_outputs(&image, &args)?;
-
-    let pixels = film.width() as u64 * film.height() as u64;
+    write_outputs(&outcome.image, &args)?;
+    eprint!("{}", outcome.summary);
     eprintln!(
-        "done in {:.2} s: {} paths ({:.1} per pixel, min {}), {:.0} paths/s ({:.0} per thread)",
+        "wrote {}{}",
+        args.output.display(),
+        args.png.as_ref().map_or(String::new(), |p| format!(" and {}", p.display()))
+    );
+    if outcome.interrupted {
+        return Ok(ExitCode::from(130));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A finished render: the image and the summary to print.
+struct Outcome {
+    image: Image,
+    summary: String,
+    interrupted: bool,
+}
+
+fn time_budget(args: &RenderArgs) -> Option<Duration> {
+    args.time.map(Duration::from_secs_f64)
+}
+
+fn render_pt(
+    scene: &BvhScene,
+    args: &RenderArgs,
+    threads: usize,
+    progress: &(dyn Fn(f64) + Sync),
+    checkpoint: Option<Checkpoint<'_>>,
+) -> Result<Outcome, String> {
+    let budget = match time_budget(args) {
+        Some(t) => Budget::Time(t),
+        None => Budget::SamplesPerPixel(args.spp.unwrap_or(64)),
+    };
+    let settings = RenderSettings {
+        budget,
+        threads,
+        seed: args.seed,
+        tracer: PathTracer::with_max_segments(args.max_length),
+    };
+    let (film, stats) = render_path_traced(scene, &settings, &STOP, progress, checkpoint);
+    let pixels = film.width() as u64 * film.height() as u64;
+    let mut summary = format!(
+        "done in {:.2} s: {} paths ({:.1} per pixel, min {}), {:.0} paths/s ({:.0} per thread)\n",
         stats.elapsed.as_secs_f64(),
         stats.paths,
         stats.paths as f64 / pixels as f64,
@@ -156,16 +211,113 @@ fn render(args: RenderArgs) -> Result<ExitCode, String> {
         stats.paths_per_second() / stats.threads as f64,
     );
     if stats.dropped_non_finite > 0 {
-        eprintln!("warning: {} NaN or infinite contributions were dropped", stats.dropped_non_finite);
+        summary += &format!("warning: {} NaN or infinite contributions were dropped\n", stats.dropped_non_finite);
     }
-    eprintln!("wrote {}{}", args.output.display(), args.png.as_ref().map_or(String::new(), |p| format!(" and {}", p.display())));
-    if stats.interrupted {
-        if film.min_samples() == 0 {
-            eprintln!("note: the render was interrupted before every pixel had a sample; those pixels are black");
-        }
-        return Ok(ExitCode::from(130));
+    if stats.interrupted && film.min_samples() == 0 {
+        summary += "note: the render was interrupted before every pixel had a sample; those pixels are black\n";
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Outcome {
+        image: film.resolve(),
+        summary,
+        interrupted: stats.interrupted,
+    })
+}
+
+fn metropolis_settings(args: &RenderArgs, threads: usize) -> MetropolisSettings {
+    MetropolisSettings {
+        budget: match time_budget(args) {
+            Some(t) => MetropolisBudget::Time(t),
+            None => MetropolisBudget::MutationsPerPixel(args.mutations_per_pixel.unwrap_or(64)),
+        },
+        threads,
+        seed: args.seed,
+        chains: args.chains.map_or((4 * threads).max(64), |c| c as usize),
+        bootstrap: args.bootstrap,
+    }
+}
+
+fn metropolis_summary(
+    elapsed: Duration,
+    mutations: u64,
+    threads: usize,
+    bootstrap: &BootstrapReport,
+    b: &NormalizationEstimate,
+    rows: &[(&str, ProposalStats)],
+) -> String {
+    let mut s = format!(
+        "done in {:.2} s: {mutations} mutations, {:.0} mutations/s ({:.0} per thread)\n",
+        elapsed.as_secs_f64(),
+        mutations as f64 / elapsed.as_secs_f64().max(1e-9),
+        mutations as f64 / elapsed.as_secs_f64().max(1e-9) / threads as f64,
+    );
+    s += &format!(
+        "b = {:.6e} ± {:.2e} (relative {:.3}%; bootstrap {} paths gave {:.6e} ± {:.3}%)\n",
+        b.mean(),
+        b.standard_error(),
+        100.0 * b.relative_standard_error(),
+        bootstrap.candidates,
+        bootstrap.normalization.mean(),
+        100.0 * bootstrap.normalization.relative_standard_error(),
+    );
+    s += &format!("{:<14} {:>12} {:>12} {:>8} {:>14}\n", "proposal", "proposed", "accepted", "rate", "rejected f=0");
+    for (name, p) in rows {
+        s += &format!(
+            "{name:<14} {:>12} {:>12} {:>7.2}% {:>14}\n",
+            p.proposed,
+            p.accepted,
+            100.0 * p.acceptance_rate(),
+            p.rejected_zero
+        );
+    }
+    s
+}
+
+fn render_mlt_method(
+    scene: &BvhScene,
+    desc: &SceneDescription,
+    args: &RenderArgs,
+    threads: usize,
+    progress: &(dyn Fn(f64) + Sync),
+    checkpoint: Option<Checkpoint<'_>>,
+) -> Result<Outcome, String> {
+    let mut config = MltConfig::for_scene(desc.max_glossiness());
+    config.max_segments = args.max_length as usize;
+    if config.max_segments > DEFAULT_MAX_SEGMENTS {
+        return Err(format!(
+            "--max-length {} is longer than the path capacity of the Metropolis methods ({DEFAULT_MAX_SEGMENTS} segments)",
+            args.max_length
+        ));
+    }
+    if let Some(a) = args.max_angle {
+        config.max_angle = a;
+    }
+    eprintln!("largest perturbation angle {:.4e} rad", config.max_angle);
+    let settings = metropolis_settings(args, threads);
+    let (r, report) = render_mlt(scene, &config, &settings, &STOP, progress, checkpoint)?;
+    let summary = metropolis_summary(
+        r.elapsed,
+        r.mutations,
+        threads,
+        &report,
+        &r.normalization,
+        &[("large step", r.stats.large_step), ("perturbation", r.stats.perturbation)],
+    );
+    Ok(Outcome {
+        image: r.image,
+        summary,
+        interrupted: r.interrupted,
+    })
+}
+
+fn render_pssmlt_method(
+    _scene: &BvhScene,
+    _desc: &SceneDescription,
+    _args: &RenderArgs,
+    _threads: usize,
+    _progress: &(dyn Fn(f64) + Sync),
+    _checkpoint: Option<Checkpoint<'_>>,
+) -> Result<Outcome, String> {
+    Err("pssmlt: in progress".into())
 }
 
 fn write_outputs(image: &Image, args: &RenderArgs) -> Result<(), String> {
@@ -217,7 +369,7 @@ fn bench(args: BenchArgs) -> Result<ExitCode, String> {
             seed: 1,
             tracer: PathTracer::with_max_segments(args.max_length),
         };
-        let (_, stats) = render_path_traced(&scene, &settings, &STOP, &|_| {});
+        let (_, stats) = render_path_traced(&scene, &settings, &STOP, &|_| {}, None);
         println!(
             "{:>8} {:>12} {:>14.0} {:>18.0}",
             t,

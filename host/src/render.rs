@@ -9,6 +9,8 @@
 //! per-pixel means handle exactly.
 
 use crate::film::Film;
+use crate::metropolis::Checkpoint;
+use std::sync::Mutex;
 use glam::Vec2;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -45,42 +47,40 @@ impl RenderStats {
     }
 }
 
-/// What the progress callback is told, several times a second.
-#[derive(Clone, Copy, Debug)]
-pub struct Progress {
-    /// Rows rendered so far over all passes.
-    pub rows_done: u64,
-    /// Rows in the whole budget, when it is a sample budget.
-    pub rows_total: Option<u64>,
-    pub elapsed: Duration,
-}
-
 /// Path traces `scene` under `settings`. `stop` ends the render early (it is
 /// what Ctrl-C sets); the film then holds what was rendered so far.
+/// `progress` gets the fraction done several times a second; `checkpoint`
+/// gets the image so far at its interval.
 pub fn render_path_traced<S: SceneQuery + Sync>(
     scene: &S,
     settings: &RenderSettings,
     stop: &AtomicBool,
-    progress: &(dyn Fn(Progress) + Sync),
+    progress: &(dyn Fn(f64) + Sync),
+    checkpoint: Option<Checkpoint<'_>>,
 ) -> (Film, RenderStats) {
     let camera = *scene.camera();
     let (width, height) = (camera.width(), camera.height());
     let threads = settings.threads.max(1);
     let start = Instant::now();
-    let deadline = match settings.budget {
-        Budget::Time(t) => Some(start + t),
-        Budget::SamplesPerPixel(_) => None,
-    };
-    let passes = match settings.budget {
-        Budget::SamplesPerPixel(n) => n as u64,
-        Budget::Time(_) => u64::MAX,
+    let (passes, deadline) = match settings.budget {
+        Budget::SamplesPerPixel(n) => (n as u64, None),
+        Budget::Time(t) => (u64::MAX, Some(start + t)),
     };
     let rows_done = AtomicU64::new(0);
+    let dropped = AtomicU64::new(0);
     let out_of_time = || deadline.is_some_and(|d| Instant::now() >= d);
+    // One film per thread; its lock is held for a row at a time, so only a
+    // checkpoint ever waits on it.
+    let films: Vec<Mutex<Film>> = (0..threads).map(|_| Mutex::new(Film::new(width, height))).collect();
+    let merged = || {
+        let mut film = Film::new(width, height);
+        for f in &films {
+            film.merge(&f.lock().expect("film lock"));
+        }
+        film
+    };
 
     let worker = |t: usize| {
-        let mut film = Film::new(width, height);
-        let mut dropped = 0u64;
         let mut pass = t as u64;
         'passes: while pass < passes {
             let mut sampler = PcgSampler::new(settings.seed, pass);
@@ -88,47 +88,52 @@ pub fn render_path_traced<S: SceneQuery + Sync>(
                 if stop.load(Ordering::Relaxed) || out_of_time() {
                     break 'passes;
                 }
+                let mut film = films[t].lock().expect("film lock");
                 for x in 0..width {
-                    let film_pos =
-                        Vec2::new(x as f32 + sampler.next_f32(), y as f32 + sampler.next_f32());
+                    let film_pos = Vec2::new(x as f32 + sampler.next_f32(), y as f32 + sampler.next_f32());
                     let r = settings.tracer.sample_film(scene, film_pos, &mut sampler);
-                    dropped += r.dropped_non_finite as u64;
+                    if r.dropped_non_finite > 0 {
+                        dropped.fetch_add(r.dropped_non_finite as u64, Ordering::Relaxed);
+                    }
                     film.add_sample(y * width + x, r.value);
                 }
+                drop(film);
                 rows_done.fetch_add(1, Ordering::Relaxed);
             }
             pass += threads as u64;
         }
-        (film, dropped)
     };
 
-    let results = std::thread::scope(|s| {
+    std::thread::scope(|s| {
+        let worker = &worker;
         let handles: Vec<_> = (0..threads).map(|t| s.spawn(move || worker(t))).collect();
-        let rows_total = (passes != u64::MAX).then(|| passes * height as u64);
+        let mut last_checkpoint = Instant::now();
         while !handles.iter().all(|h| h.is_finished()) {
-            progress(Progress {
-                rows_done: rows_done.load(Ordering::Relaxed),
-                rows_total,
-                elapsed: start.elapsed(),
-            });
-            std::thread::sleep(Duration::from_millis(100));
+            let fraction = match (settings.budget, deadline) {
+                (Budget::SamplesPerPixel(n), _) => {
+                    rows_done.load(Ordering::Relaxed) as f64 / (n as f64 * height as f64).max(1.0)
+                }
+                (Budget::Time(t), _) => start.elapsed().as_secs_f64() / t.as_secs_f64().max(1e-9),
+            };
+            progress(fraction.min(1.0));
+            if let Some(c) = &checkpoint {
+                if last_checkpoint.elapsed() >= c.interval {
+                    (c.write)(&merged().resolve());
+                    last_checkpoint = Instant::now();
+                }
+            }
+            std::thread::sleep(Duration::from_millis(50));
         }
-        handles
-            .into_iter()
-            .map(|h| h.join().expect("render thread panicked"))
-            .collect::<Vec<_>>()
+        for h in handles {
+            h.join().expect("render thread panicked");
+        }
     });
 
-    let mut film = Film::new(width, height);
-    let mut dropped = 0;
-    for (f, d) in &results {
-        film.merge(f);
-        dropped += d;
-    }
+    let film = merged();
     let stats = RenderStats {
         elapsed: start.elapsed(),
         paths: film.total_samples(),
-        dropped_non_finite: dropped,
+        dropped_non_finite: dropped.load(Ordering::Relaxed),
         threads,
         interrupted: stop.load(Ordering::Relaxed),
     };

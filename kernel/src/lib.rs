@@ -8,10 +8,19 @@
 //! [`PathTracer`] every other method is tested against.
 #![no_std]
 #![forbid(unsafe_code)]
+// `!(x > 0.0)` is the kernel's idiom for "reject NaN too": it is deliberate
+// wherever it appears, and `partial_cmp` would only obscure it.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod camera;
+pub mod generator;
 pub mod material;
 pub mod math;
+pub mod mh;
+pub mod mlt;
+pub mod path;
+pub mod perturb;
+pub mod pssmlt;
 pub mod pt;
 pub mod sampler;
 pub mod scene;

@@ -205,21 +205,23 @@ impl Geometry {
         }
         let sum = wo + wi;
         let len2 = sum.length_squared();
-        let half = (len2.is_finite() && len2 > 1e-30).then_some(()).and_then(|()| {
-            let len = libm::sqrtf(len2);
-            let h = sum * (1.0 / len);
-            let nh = n.dot(h);
-            // V·H = |wo + wi| / 2 for unit wo, wi. Unlike wo·h it is exactly
-            // symmetric in (wo, wi), so eval is exactly reciprocal, and it
-            // keeps its relative accuracy as V·H → 0, where wo·h cancels and
-            // the inputs' ~u deviation from unit length alone puts a relative
-            // error of u / (2 (V·H)²) on it.
-            let vh = 0.5 * len;
-            // tan² from |N×H|² / (N·H)² keeps its relative accuracy as
-            // θ_h → 0, where 1 − (N·H)² cancels to 0 in f32.
-            let tan2 = n.cross(h).length_squared() / (nh * nh);
-            (nh > 0.0 && vh > 0.0 && tan2.is_finite()).then_some((nh, vh, tan2))
-        });
+        let half = (len2.is_finite() && len2 > 1e-30)
+            .then_some(())
+            .and_then(|()| {
+                let len = libm::sqrtf(len2);
+                let h = sum * (1.0 / len);
+                let nh = n.dot(h);
+                // V·H = |wo + wi| / 2 for unit wo, wi. Unlike wo·h it is exactly
+                // symmetric in (wo, wi), so eval is exactly reciprocal, and it
+                // keeps its relative accuracy as V·H → 0, where wo·h cancels and
+                // the inputs' ~u deviation from unit length alone puts a relative
+                // error of u / (2 (V·H)²) on it.
+                let vh = 0.5 * len;
+                // tan² from |N×H|² / (N·H)² keeps its relative accuracy as
+                // θ_h → 0, where 1 − (N·H)² cancels to 0 in f32.
+                let tan2 = n.cross(h).length_squared() / (nh * nh);
+                (nh > 0.0 && vh > 0.0 && tan2.is_finite()).then_some((nh, vh, tan2))
+            });
         Some(Geometry { nl, nv, half })
     }
 
@@ -420,14 +422,6 @@ mod tests {
         v.as_vec3()
     }
 
-    fn gray(m: &Material, v: Vec3) -> f64 {
-        // All test materials below are gray: read one channel and check the
-        // others are identical.
-        assert_eq!(v.x, v.y, "{m:?}");
-        assert_eq!(v.x, v.z, "{m:?}");
-        v.x as f64
-    }
-
     fn glossy(kd: f32, ks: f32, n: f32) -> Material {
         Material::glossy(Vec3::splat(kd), Vec3::splat(ks), n)
     }
@@ -513,16 +507,6 @@ mod tests {
         bins
     }
 
-    /// ∫ g over the whole sphere at two resolutions: (fine value, estimated
-    /// error = |fine − coarse|, which bounds the coarse rule's error and so,
-    /// for a converging rule, the fine one's).
-    fn sphere_integral(axis: DVec3, w: f64, mut g: impl FnMut(DVec3) -> f64) -> (f64, f64) {
-        let edges = theta_edges(w);
-        let coarse: f64 = sphere_bins(axis, &edges, 1, 12, 192, &mut g).iter().sum();
-        let fine: f64 = sphere_bins(axis, &edges, 1, 24, 384, &mut g).iter().sum();
-        (fine, (fine - coarse).abs())
-    }
-
     /// Edges in t = n² tan²θ_h for half-vector quadrature: [0, t₀], then
     /// doubling up to 80 (the Beckmann mass beyond is e⁻⁸⁰ < 10⁻³⁴); t₀ =
     /// 10⁻¹⁰ n² puts the first edges well below the horizon boundary
@@ -597,7 +581,9 @@ mod tests {
     fn leak(normal: DVec3, wo: DVec3, n: f64) -> (f64, f64) {
         let rule = |m: usize| {
             (0..m)
-                .map(|j| (-horizon_t(normal, wo, n, 2.0 * PI64 * (j as f64 + 0.5) / m as f64)).exp())
+                .map(|j| {
+                    (-horizon_t(normal, wo, n, 2.0 * PI64 * (j as f64 + 0.5) / m as f64)).exp()
+                })
                 .sum::<f64>()
                 / m as f64
         };
@@ -609,7 +595,14 @@ mod tests {
     /// distribution restricted to above the horizon:
     /// (1/2π) ∫_sector (e^{−t_a} − e^{−min(t_b, t*(φ))})₊ dφ, exact in t,
     /// midpoint rule with `m` points per sector in φ.
-    fn half_vector_bin_probabilities(normal: DVec3, wo: DVec3, n: f64, edges: &[f64], sectors: usize, m: usize) -> Vec<f64> {
+    fn half_vector_bin_probabilities(
+        normal: DVec3,
+        wo: DVec3,
+        n: f64,
+        edges: &[f64],
+        sectors: usize,
+        m: usize,
+    ) -> Vec<f64> {
         let mut bins = std::vec![0.0; (edges.len() - 1) * sectors];
         let dphi = 2.0 * PI64 / (sectors * m) as f64;
         for k in 0..sectors {
@@ -625,6 +618,74 @@ mod tests {
             }
         }
         bins
+    }
+
+    /// ∫ g(ω) dω over the hemisphere around `normal`, in polar coordinates
+    /// around the normal, so the horizon (where the integrands jump to 0) is
+    /// a grid line and every cell's integrand is smooth (kinks at most):
+    /// θ ∈ [0, π/2] and φ are split into intervals refined geometrically
+    /// toward the lobe axis `axis` (widths w/512, w/256, …, w the lobe width,
+    /// w / sin θ_axis in φ), tensor Gauss–Legendre on each cell. Returns
+    /// (value with q + 4 nodes, |difference to q nodes|) as value and error.
+    fn hemisphere_integral(
+        normal: DVec3,
+        axis: DVec3,
+        w: f64,
+        q: usize,
+        mut g: impl FnMut(DVec3) -> f64,
+    ) -> (f64, f64) {
+        let (s, t) = basis(normal);
+        let theta_a = axis
+            .cross(normal)
+            .length()
+            .atan2(axis.dot(normal))
+            .min(PI64 / 2.0);
+        let phi_a = axis.dot(t).atan2(axis.dot(s));
+        let refine = |center: f64, lo: f64, hi: f64, step: f64| {
+            let mut e = std::vec![lo, hi, center.clamp(lo, hi)];
+            let mut d = step / 512.0;
+            while d < hi - lo {
+                for x in [center - d, center + d] {
+                    if x > lo && x < hi {
+                        e.push(x);
+                    }
+                }
+                d *= 2.0;
+            }
+            e.sort_by(f64::total_cmp);
+            e.dedup();
+            e
+        };
+        let th = refine(theta_a, 0.0, PI64 / 2.0, w);
+        let ph = if theta_a.sin() < w {
+            (0..=64)
+                .map(|k| phi_a - PI64 + 2.0 * PI64 * k as f64 / 64.0)
+                .collect()
+        } else {
+            refine(phi_a, phi_a - PI64, phi_a + PI64, w / theta_a.sin())
+        };
+        let mut rule = |q: usize| {
+            let gl = gauss_legendre(q);
+            let mut sum = 0.0;
+            for a in th.windows(2) {
+                for &(x, wx) in &gl {
+                    let theta = 0.5 * (a[0] + a[1]) + 0.5 * (a[1] - a[0]) * x;
+                    let (st, ct) = theta.sin_cos();
+                    let wt = 0.5 * (a[1] - a[0]) * wx * st;
+                    for b in ph.windows(2) {
+                        for &(y, wy) in &gl {
+                            let phi = 0.5 * (b[0] + b[1]) + 0.5 * (b[1] - b[0]) * y;
+                            let d = normal * ct + (s * phi.cos() + t * phi.sin()) * st;
+                            sum += wt * 0.5 * (b[1] - b[0]) * wy * g(d);
+                        }
+                    }
+                }
+            }
+            sum
+        };
+        let coarse = rule(q);
+        let fine = rule(q + 4);
+        (fine, (fine - coarse).abs())
     }
 
     fn mirror(normal: DVec3, wo: DVec3) -> DVec3 {
@@ -707,6 +768,8 @@ mod tests {
     ///   shadowing min(...) is bounded by the sum of both branches' errors.
     struct Bound {
         relative: f64,
+        /// The same for the glossy pdf D N·h / (4 V·H): no N·L, N·V terms.
+        pdf_relative: f64,
         exponent_low: f64,
         exponent_high: f64,
     }
@@ -736,6 +799,7 @@ mod tests {
         let shadow = rel_nl + rel_nv + dcos / c + rel_vh + 4.0 * U;
         Bound {
             relative: exp_err + prefactor + shadow + 3.0 * U,
+            pdf_relative: exp_err + prefactor + dcos / c + rel_vh + 4.0 * U,
             exponent_low,
             exponent_high,
         }
@@ -1121,7 +1185,10 @@ mod tests {
                         let w = dv(smp.wi);
                         let theta = w.cross(axis).length().atan2(w.dot(axis));
                         let phi = w.dot(t).atan2(w.dot(s)).rem_euclid(2.0 * PI64);
-                        let i = edges.partition_point(|e| *e <= theta).clamp(1, edges.len() - 1) - 1;
+                        let i = edges
+                            .partition_point(|e| *e <= theta)
+                            .clamp(1, edges.len() - 1)
+                            - 1;
                         let k = ((phi / (2.0 * PI64) * sectors as f64) as usize).min(sectors - 1);
                         counts[i * sectors + k] += 1;
                     }
@@ -1151,7 +1218,12 @@ mod tests {
             check("pooled small bins", pool_o, pool_p, pool_dp);
             let total: f64 = fine.iter().sum();
             let total_c: f64 = coarse.iter().sum();
-            check("left the hemisphere", missing, (1.0 - total).max(0.0), (total - total_c).abs());
+            check(
+                "left the hemisphere",
+                missing,
+                (1.0 - total).max(0.0),
+                (total - total_c).abs(),
+            );
         }
         std::println!("sample_is_distributed_as_pdf: {bins_tested} bins tested");
     }
@@ -1159,12 +1231,14 @@ mod tests {
     /// The sampling density integrates to ≤ 1 over the sphere, to exactly 1
     /// for a diffuse material, and in general to p_d + p_g (1 − leak), where
     /// leak is the probability that a Beckmann half vector reflects wo below
-    /// the horizon. ∫ pdf dω is computed by quadrature in wi-space around the
-    /// mirror direction ([`sphere_integral`]); the leak independently in
+    /// the horizon. ∫ pdf dω is computed by quadrature over wi
+    /// ([`hemisphere_integral`]); the leak independently in
     /// half-vector space, where D(h) cos θ_h dω_h = e^{−t} dt dφ / 2π with
     /// t = n² tan²θ_h and the horizon is at t*(φ) ([`leak`]). Tolerance: the
-    /// two quadratures' estimated errors (resolution differences) + 10⁻⁶ for
-    /// the f32 evaluation of the pdf.
+    /// two quadratures' estimated errors (resolution differences) + the f32
+    /// evaluation error of the glossy pdf, ∫ pdf · b dω with b the pointwise
+    /// bound of [`error_bound`] + 10⁻⁶ for the diffuse pdf's (absolute
+    /// error ≤ 3u/π per steradian).
     #[test]
     fn pdf_integrates_to_at_most_one() {
         let normal = test_normal();
@@ -1172,8 +1246,22 @@ mod tests {
         for (m, deg) in lobe_configs() {
             let wo = wo_at(normal, deg);
             let wo32 = f32v(wo);
-            let (integral, err) = sphere_integral(mirror(normal, wo), lobe_width(m.glossiness as f64), |d| {
-                m.pdf(n32, wo32, f32v(d), 1.0) as f64
+            let axis = mirror(normal, wo);
+            let w = lobe_width(m.glossiness as f64);
+            let pdf = |d: DVec3| m.pdf(n32, wo32, f32v(d), 1.0) as f64;
+            let (integral, err) = hemisphere_integral(normal, axis, w, 6, pdf);
+            // f32 evaluation error: ∫ pdf · (pointwise relative bound).
+            let (f32_err, _) = hemisphere_integral(normal, axis, w, 6, |d| {
+                let wi = f32v(d);
+                match reference(m.glossiness as f64, n32, wo32, wi) {
+                    Some(r) if m.has_glossy_lobe() => {
+                        pdf(d)
+                            * error_bound(m.glossiness as f64, &r, (n32, wo32, wi))
+                                .pdf_relative
+                                .min(1.0)
+                    }
+                    _ => 0.0,
+                }
             });
             let p_glossy = m.glossy_lobe_probability() as f64;
             let (leak, leak_err) = if p_glossy > 0.0 {
@@ -1182,8 +1270,11 @@ mod tests {
                 (0.0, 0.0)
             };
             let expected = (1.0 - p_glossy) + p_glossy * (1.0 - leak);
-            let tol = err + p_glossy * leak_err + 1e-6;
-            assert!(integral <= 1.0 + tol, "{m:?} at {deg}°: ∫pdf = {integral} > 1 + {tol}");
+            let tol = err + p_glossy * leak_err + f32_err + 1e-6;
+            assert!(
+                integral <= 1.0 + tol,
+                "{m:?} at {deg}°: ∫pdf = {integral} > 1 + {tol}"
+            );
             assert!(
                 (integral - expected).abs() <= tol,
                 "{m:?} at {deg}°: ∫pdf = {integral}, expected {expected} (leak {leak}) ± {tol}"
@@ -1194,21 +1285,20 @@ mod tests {
     /// Directional albedo a(wo) = ∫ f(wo, wi) cos θ_i dωi ≤ 1 when
     /// k_d + k_s ≤ 1, for n ∈ {1, 5, 50, 500, 1000} and wo from normal to
     /// grazing incidence. Two independent estimates:
-    /// * quadrature of the kernel's `eval` in wi-space around the mirror
-    ///   direction (error estimated by two resolutions), and
+    /// * quadrature of the kernel's `eval` over wi ([`hemisphere_integral`],
+    ///   error estimated by two resolutions), and
     /// * importance sampling with the kernel's `sample` (mean of value·cos/pdf
     ///   over 40 000 draws, standard error σ̂ from the sample variance).
+    ///
     /// Checks: quadrature ≤ 1 + its error + s; MC mean − 4σ̂ ≤ 1 + s; the
-    /// two agree within 4σ̂ + the quadrature error + 2s, where s = 10⁻⁴ is
-    /// the f32 evaluation error of eval, pdf and cos: ≤ 3u/N·L + 30u by
-    /// [`error_bound`] (N·L ≥ cos 89.9° ≈ 1.7·10⁻³ for the mirror direction)
-    /// and systematic (at normal incidence value·cos/pdf ≈ G is nearly
-    /// constant, σ̂ ~ 10⁻⁹, so rounding, not noise, is the error). At normal
+    /// two agree within 4σ̂ + the quadrature error + s, where s is the f32
+    /// evaluation error, the integral of the pointwise bounds of
+    /// [`error_bound`]. It matters: at normal incidence value·cos/pdf ≈ G is
+    /// nearly constant (σ̂ ~ 10⁻⁹), so rounding, not noise, is the error. At
+    /// normal
     /// incidence the glossy albedo also has a 1-D closed form (see
     /// [`glossy_albedo_at_normal_incidence`]) which the quadrature must
     /// match.
-    const F32_SLACK: f64 = 1e-4;
-
     #[test]
     fn directional_albedo_at_most_one() {
         let normal = test_normal();
@@ -1220,11 +1310,27 @@ mod tests {
                 for deg in [0.0, 30.0, 60.0, 80.0, 89.0, 89.9] {
                     let wo = wo_at(normal, deg);
                     let wo32 = f32v(wo);
-                    let (quad, err) = sphere_integral(mirror(normal, wo), lobe_width(n), |d| {
+                    let value = |d: DVec3| {
                         let wi = f32v(d);
                         let cos = wi.dot(n32).max(0.0) as f64;
                         m.eval(n32, wo32, wi, 1.0).x as f64 * cos
+                    };
+                    let (axis, w) = (mirror(normal, wo), lobe_width(n));
+                    let (quad, err) = hemisphere_integral(normal, axis, w, 6, value);
+                    // f32 evaluation error s = ∫ f cos (b_f + b_pdf) dω + 10⁻⁶: the
+                    // pointwise bounds of [`error_bound`] for eval and for the
+                    // pdf (the MC ratio value·cos/pdf carries both), plus 10⁻⁶
+                    // for the cosine's and the diffuse term's absolute rounding.
+                    let (slack, _) = hemisphere_integral(normal, axis, w, 6, |d| {
+                        match reference(n, n32, wo32, f32v(d)) {
+                            Some(r) => {
+                                let b = error_bound(n, &r, (n32, wo32, f32v(d)));
+                                value(d) * (b.relative + b.pdf_relative).min(1.0)
+                            }
+                            None => 0.0,
+                        }
                     });
+                    let slack = slack + 1e-6;
                     let draws = 40_000;
                     let (mut sum, mut sum2) = (0.0, 0.0);
                     for _ in 0..draws {
@@ -1235,14 +1341,20 @@ mod tests {
                         }
                     }
                     let mean = sum / draws as f64;
-                    let sigma = ((sum2 / draws as f64 - mean * mean).max(0.0) / (draws - 1) as f64).sqrt();
-                    let ctx = std::format!("n={n} kd={kd} ks={ks} at {deg}°: quadrature {quad} ± {err}, MC {mean} ± {sigma}");
-                    assert!(quad <= 1.0 + err + F32_SLACK, "{ctx}");
-                    assert!(mean - 4.0 * sigma <= 1.0 + F32_SLACK, "{ctx}");
-                    assert!((mean - quad).abs() <= 4.0 * sigma + err + 2.0 * F32_SLACK, "{ctx}");
+                    let sigma =
+                        ((sum2 / draws as f64 - mean * mean).max(0.0) / (draws - 1) as f64).sqrt();
+                    let ctx = std::format!(
+                        "n={n} kd={kd} ks={ks} at {deg}°: quadrature {quad} ± {err}, MC {mean} ± {sigma}"
+                    );
+                    assert!(quad <= 1.0 + err + slack, "{ctx}");
+                    assert!(mean - 4.0 * sigma <= 1.0 + slack, "{ctx}");
+                    assert!((mean - quad).abs() <= 4.0 * sigma + err + slack, "{ctx}");
                     if deg == 0.0 {
                         let exact = kd as f64 + ks as f64 * glossy_albedo_at_normal_incidence(n);
-                        assert!((quad - exact).abs() <= err + 1e-5, "{ctx}: closed form {exact}");
+                        assert!(
+                            (quad - exact).abs() <= err + 1e-5,
+                            "{ctx}: closed form {exact}"
+                        );
                     }
                 }
             }
@@ -1329,8 +1441,12 @@ mod tests {
                             let h = (wo + dv(smp.wi).normalize()).normalize();
                             let tt = n * n * (h.cross(normal).length() / h.dot(normal)).powi(2);
                             let phi = h.dot(t).atan2(h.dot(s)).rem_euclid(2.0 * PI64);
-                            let i = edges.partition_point(|e| *e <= tt).clamp(1, edges.len() - 1) - 1;
-                            let k = ((phi / (2.0 * PI64) * sectors as f64) as usize).min(sectors - 1);
+                            let i = edges
+                                .partition_point(|e| *e <= tt)
+                                .clamp(1, edges.len() - 1)
+                                - 1;
+                            let k =
+                                ((phi / (2.0 * PI64) * sectors as f64) as usize).min(sectors - 1);
                             counts[i * sectors + k] += 1;
                         }
                     }
@@ -1358,7 +1474,12 @@ mod tests {
                 check("pooled small bins", pool_o, pool_p, pool_dp);
                 let total: f64 = fine.iter().sum();
                 let total_c: f64 = coarse.iter().sum();
-                check("left the hemisphere", missing, (1.0 - total).max(0.0), (total - total_c).abs());
+                check(
+                    "left the hemisphere",
+                    missing,
+                    (1.0 - total).max(0.0),
+                    (total - total_c).abs(),
+                );
                 assert!(worst <= 1.0);
             }
         }

@@ -27,12 +27,12 @@ fn settings(spp: u32, threads: usize, seed: u64) -> RenderSettings {
 fn same_seed_and_threads_give_the_same_image() {
     let scene = small_paper_scene();
     let stop = AtomicBool::new(false);
-    let (a, sa) = render_path_traced(&scene, &settings(8, 3, 42), &stop, &|_| {});
-    let (b, _) = render_path_traced(&scene, &settings(8, 3, 42), &stop, &|_| {});
+    let (a, sa) = render_path_traced(&scene, &settings(8, 3, 42), &stop, &|_| {}, None);
+    let (b, _) = render_path_traced(&scene, &settings(8, 3, 42), &stop, &|_| {}, None);
     assert_eq!(a, b, "same seed, same threads: bit-for-bit identical films");
     assert_eq!(sa.paths, 8 * 24 * 24);
     assert_eq!(a.min_samples(), 8);
-    let (c, _) = render_path_traced(&scene, &settings(8, 3, 43), &stop, &|_| {});
+    let (c, _) = render_path_traced(&scene, &settings(8, 3, 43), &stop, &|_| {}, None);
     assert_ne!(a.resolve(), c.resolve(), "another seed must give other samples");
 }
 
@@ -42,8 +42,8 @@ fn passes_do_not_depend_on_the_thread_count() {
     // same samples; only the f64 summation order may differ.
     let scene = small_paper_scene();
     let stop = AtomicBool::new(false);
-    let (a, _) = render_path_traced(&scene, &settings(8, 1, 5), &stop, &|_| {});
-    let (b, _) = render_path_traced(&scene, &settings(8, 4, 5), &stop, &|_| {});
+    let (a, _) = render_path_traced(&scene, &settings(8, 1, 5), &stop, &|_| {}, None);
+    let (b, _) = render_path_traced(&scene, &settings(8, 4, 5), &stop, &|_| {}, None);
     let (a, b) = (a.resolve(), b.resolve());
     for (p, q) in a.pixels.iter().zip(&b.pixels) {
         for c in 0..3 {
@@ -56,7 +56,7 @@ fn passes_do_not_depend_on_the_thread_count() {
 fn stop_flag_and_time_budget_end_the_render() {
     let scene = small_paper_scene();
     let stop = AtomicBool::new(true);
-    let (film, stats) = render_path_traced(&scene, &settings(1000, 2, 1), &stop, &|_| {});
+    let (film, stats) = render_path_traced(&scene, &settings(1000, 2, 1), &stop, &|_| {}, None);
     assert!(stats.interrupted);
     assert_eq!(film.total_samples(), 0);
     let stop = AtomicBool::new(false);
@@ -64,7 +64,7 @@ fn stop_flag_and_time_budget_end_the_render() {
         budget: Budget::Time(Duration::from_millis(300)),
         ..settings(1, 2, 1)
     };
-    let (film, stats) = render_path_traced(&scene, &timed, &stop, &|_| {});
+    let (film, stats) = render_path_traced(&scene, &timed, &stop, &|_| {}, None);
     assert!(!stats.interrupted);
     assert!(film.total_samples() > 0);
     assert!(stats.elapsed < Duration::from_secs(5));

@@ -1,0 +1,253 @@
+//! The multithreaded driver of the Metropolis methods (path-space MLT,
+//! PSSMLT; the replica ensembles reuse it).
+//!
+//! A render runs `chains` independent chains. Chain i draws from PCG stream
+//! i of the seed and lives on thread i mod T; each thread splats into its own
+//! film, and films are merged in thread order, so a mutation budget gives the
+//! same image for the same seed and thread count. Every chain starts from its
+//! own share of the bootstrap (resampled, so without start-up bias); b =
+//! ∫ f* dμ pools every chain's bootstrap and large-step estimates. The image
+//! is N_pixels · b / M · Σ splats (METHOD.md §6).
+
+use crate::film::Image;
+use glam::{Vec2, Vec3};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+use tempera_kernel::mh::{NormalizationEstimate, Splat};
+
+/// A per-thread accumulation buffer of splats (f64, box filter).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SplatFilm {
+    width: u32,
+    height: u32,
+    sum: Vec<[f64; 3]>,
+}
+
+impl SplatFilm {
+    pub fn new(width: u32, height: u32) -> SplatFilm {
+        SplatFilm {
+            width,
+            height,
+            sum: vec![[0.0; 3]; width as usize * height as usize],
+        }
+    }
+
+    pub fn merge(&mut self, other: &SplatFilm) {
+        for (a, b) in self.sum.iter_mut().zip(&other.sum) {
+            for c in 0..3 {
+                a[c] += b[c];
+            }
+        }
+    }
+
+    /// The image: each pixel's splats times `scale` (= N_pixels · b / M).
+    pub fn resolve(&self, scale: f64) -> Image {
+        let mut image = Image::new(self.width, self.height);
+        for (p, s) in image.pixels.iter_mut().zip(&self.sum) {
+            *p = s.map(|v| (v * scale) as f32);
+        }
+        image
+    }
+}
+
+impl Splat for SplatFilm {
+    fn splat(&mut self, film: Vec2, value: Vec3) {
+        // Film positions come from Camera::film_position, inside the image;
+        // clamp anyway so a rounding at the border cannot index outside.
+        let x = (film.x.max(0.0) as u32).min(self.width - 1);
+        let y = (film.y.max(0.0) as u32).min(self.height - 1);
+        let s = &mut self.sum[(y * self.width + x) as usize];
+        s[0] += value.x as f64;
+        s[1] += value.y as f64;
+        s[2] += value.z as f64;
+    }
+}
+
+/// One chain as the driver sees it.
+pub trait Chain: Send {
+    /// Acceptance statistics, merged over chains for the summary.
+    type Stats: Default + Copy + Send;
+    fn step(&mut self, splat: &mut SplatFilm, b: &mut NormalizationEstimate);
+    fn stats(&self) -> Self::Stats;
+    fn merge_stats(into: &mut Self::Stats, from: &Self::Stats);
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MetropolisBudget {
+    /// Total mutations = this × the number of pixels, split over chains.
+    MutationsPerPixel(u32),
+    Time(Duration),
+}
+
+#[derive(Clone, Debug)]
+pub struct MetropolisResult<St> {
+    pub image: Image,
+    /// Every chain's splats before normalization (for checkpoints of tests).
+    pub film: SplatFilm,
+    /// b with bootstrap and large steps pooled.
+    pub normalization: NormalizationEstimate,
+    pub mutations: u64,
+    pub elapsed: Duration,
+    pub stats: St,
+    pub interrupted: bool,
+}
+
+/// Mutations a chain runs between checks of the clock and the stop flag.
+const BATCH: u64 = 1024;
+
+/// What a thread has accumulated so far; the main thread reads it for
+/// checkpoints (the lock is held per batch, so it is uncontended).
+struct ThreadTally {
+    film: SplatFilm,
+    b: NormalizationEstimate,
+    mutations: u64,
+}
+
+/// Periodic output during a render: every `interval`, `write` gets the
+/// image as it would be if the render stopped now.
+pub struct Checkpoint<'a> {
+    pub interval: Duration,
+    pub write: &'a (dyn Fn(&Image) + Sync),
+}
+
+fn normalized_image(tallies: &[Mutex<ThreadTally>], bootstrap_b: &NormalizationEstimate, pixels: u64) -> (Image, SplatFilm, NormalizationEstimate, u64) {
+    let mut film: Option<SplatFilm> = None;
+    let mut b = *bootstrap_b;
+    let mut mutations = 0;
+    for t in tallies {
+        let t = t.lock().expect("tally lock");
+        match &mut film {
+            Some(f) => f.merge(&t.film),
+            None => film = Some(t.film.clone()),
+        }
+        b.merge(&t.b);
+        mutations += t.mutations;
+    }
+    let film = film.expect("at least one thread");
+    let scale = if mutations > 0 { pixels as f64 * b.mean() / mutations as f64 } else { 0.0 };
+    (film.resolve(scale), film, b, mutations)
+}
+
+/// Runs `chains` (already bootstrapped, with `bootstrap_b` their pooled
+/// normalization estimate) on `threads` threads under `budget`.
+pub fn run_chains<C: Chain>(
+    mut chains: Vec<C>,
+    bootstrap_b: NormalizationEstimate,
+    (width, height): (u32, u32),
+    threads: usize,
+    budget: MetropolisBudget,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(f64) + Sync),
+    checkpoint: Option<Checkpoint<'_>>,
+) -> MetropolisResult<C::Stats> {
+    let threads = threads.max(1).min(chains.len().max(1));
+    let start = Instant::now();
+    let pixels = width as u64 * height as u64;
+    let n_chains = chains.len() as u64;
+    let (quota, deadline) = match budget {
+        MetropolisBudget::MutationsPerPixel(m) => (Some(m as u64 * pixels), None),
+        MetropolisBudget::Time(t) => (None, Some(start + t)),
+    };
+    let done = AtomicU64::new(0);
+    // Chain i's share of a mutation budget: an even split, the remainder to
+    // the first chains.
+    let share = |i: u64| quota.map(|q| q / n_chains + u64::from(i < q % n_chains));
+    let tallies: Vec<Mutex<ThreadTally>> = (0..threads)
+        .map(|_| {
+            Mutex::new(ThreadTally {
+                film: SplatFilm::new(width, height),
+                b: NormalizationEstimate::default(),
+                mutations: 0,
+            })
+        })
+        .collect();
+
+    let mut per_thread: Vec<Vec<(u64, C)>> = (0..threads).map(|_| Vec::new()).collect();
+    for (i, c) in chains.drain(..).enumerate() {
+        per_thread[i % threads].push((i as u64, c));
+    }
+
+    let finished_chains = std::thread::scope(|s| {
+        let handles: Vec<_> = per_thread
+            .into_iter()
+            .zip(&tallies)
+            .map(|(mut mine, tally)| {
+                let done = &done;
+                s.spawn(move || {
+                    let mut counts = vec![0u64; mine.len()];
+                    'run: loop {
+                        let mut any = false;
+                        for (k, (i, chain)) in mine.iter_mut().enumerate() {
+                            let limit = share(*i).unwrap_or(u64::MAX);
+                            let n = BATCH.min(limit - counts[k]);
+                            if n == 0 {
+                                continue;
+                            }
+                            any = true;
+                            {
+                                let mut t = tally.lock().expect("tally lock");
+                                let t = &mut *t;
+                                for _ in 0..n {
+                                    chain.step(&mut t.film, &mut t.b);
+                                }
+                                t.mutations += n;
+                            }
+                            counts[k] += n;
+                            done.fetch_add(n, Ordering::Relaxed);
+                            if stop.load(Ordering::Relaxed) || deadline.is_some_and(|d| Instant::now() >= d) {
+                                break 'run;
+                            }
+                        }
+                        if !any {
+                            break;
+                        }
+                    }
+                    mine
+                })
+            })
+            .collect();
+        let mut last_checkpoint = Instant::now();
+        while !handles.iter().all(|h| h.is_finished()) {
+            let fraction = match (quota, deadline) {
+                (Some(q), _) => done.load(Ordering::Relaxed) as f64 / q.max(1) as f64,
+                (None, Some(_)) => start.elapsed().as_secs_f64() / budget_seconds(budget),
+                _ => 0.0,
+            };
+            progress(fraction.min(1.0));
+            if let Some(c) = &checkpoint {
+                if last_checkpoint.elapsed() >= c.interval {
+                    (c.write)(&normalized_image(&tallies, &bootstrap_b, pixels).0);
+                    last_checkpoint = Instant::now();
+                }
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("render thread panicked"))
+            .collect::<Vec<_>>()
+    });
+
+    let (image, film, normalization, mutations) = normalized_image(&tallies, &bootstrap_b, pixels);
+    let mut stats = C::Stats::default();
+    for (_, c) in finished_chains.iter().flatten() {
+        C::merge_stats(&mut stats, &c.stats());
+    }
+    MetropolisResult {
+        image,
+        film,
+        normalization,
+        mutations,
+        elapsed: start.elapsed(),
+        stats,
+        interrupted: stop.load(Ordering::Relaxed),
+    }
+}
+
+fn budget_seconds(budget: MetropolisBudget) -> f64 {
+    match budget {
+        MetropolisBudget::Time(t) => t.as_secs_f64().max(1e-9),
+        MetropolisBudget::MutationsPerPixel(_) => 1.0,
+    }
+}

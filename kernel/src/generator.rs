@@ -1,0 +1,199 @@
+//! The independent proposal (large step) of path-space MLT: a path-tracing
+//! generator that draws a whole new path, its length included, and the
+//! density `path_pdf` of having drawn any given path (METHOD.md §6,
+//! proposal 1).
+//!
+//! The generator walks from the camera. At each vertex it makes choices
+//! whose probabilities depend only on that vertex and its depth, so that the
+//! density of a finished path can be recomputed from the path alone:
+//!
+//! * **stop** here, making this vertex the light vertex — possible when it
+//!   emits toward the previous vertex; probability 1 when it cannot
+//!   continue, else [`STOP_PROBABILITY`];
+//! * otherwise **connect**: end the path at a point drawn on the emitters
+//!   (light sampling), with probability 1 − ρ (ρ the vertex's reflectance
+//!   weight, clamped to [0.05, 0.95]), or **extend**: sample the material and
+//!   trace to the next vertex, with probability ρ.
+//!
+//! A path whose last vertex could come from both connect and extend-then-stop
+//! has the sum of both densities (a one-sample mixture), which is what makes
+//! f/p bounded where either technique alone is poor (small lights, glossy
+//! surfaces).
+
+use crate::math::{Ray, luminance};
+use crate::path::{Path, Vertex, segment};
+use crate::sampler::Sampler;
+use crate::scene::{SceneQuery, offset_point};
+use glam::{Vec2, Vec3};
+
+/// Probability of ending at an emitter that could also be continued from.
+pub const STOP_PROBABILITY: f32 = 0.5;
+
+/// Probability of extending (vs. connecting to a light sample) at a vertex
+/// that continues: its reflectance weight, so that the path-length
+/// distribution follows the energy that survives.
+pub fn extend_probability(v: &Vertex) -> f32 {
+    let m = &v.material;
+    let rho = luminance(m.diffuse) + if m.has_glossy_lobe() { luminance(m.specular) } else { 0.0 };
+    rho.clamp(0.05, 0.95)
+}
+
+/// Probability of stopping at `v` reached with `segments` segments.
+fn stop_probability(v: &Vertex, wo: Vec3, segments: usize, max_segments: usize) -> f32 {
+    let emits = luminance(v.material.emitted(v.normal, wo)) > 0.0;
+    if !emits {
+        0.0
+    } else if can_continue(v, segments, max_segments) {
+        STOP_PROBABILITY
+    } else {
+        1.0
+    }
+}
+
+fn can_continue(v: &Vertex, segments: usize, max_segments: usize) -> bool {
+    v.material.reflects() && segments < max_segments
+}
+
+/// Draws a new path into `out` at `glossiness_scale`, with at most
+/// `max_segments` (≤ N) segments. Returns false when the draw produced no
+/// path (a ray left the scene, a light sample was occluded or faced away, a
+/// non-emitting vertex could not continue): such a proposal has f = 0.
+/// On success the path's contribution is evaluated and cached.
+pub fn generate<S, R, const N: usize>(
+    scene: &S,
+    sampler: &mut R,
+    max_segments: usize,
+    glossiness_scale: f32,
+    out: &mut Path<N>,
+) -> bool
+where
+    S: SceneQuery + ?Sized,
+    R: Sampler,
+{
+    out.vertices.clear();
+    out.target = 0.0;
+    out.contribution = Vec3::ZERO;
+    let max_segments = max_segments.min(N);
+    let camera = scene.camera();
+    let eps = scene.ray_epsilon();
+    let film = Vec2::new(
+        sampler.next_f32() * camera.width() as f32,
+        sampler.next_f32() * camera.height() as f32,
+    );
+    let mut ray = camera.ray(film);
+    loop {
+        let Some(v) = scene.intersect(&ray, f32::INFINITY).as_ref().and_then(Vertex::from_hit) else {
+            return false;
+        };
+        if out.vertices.push(v).is_err() {
+            return false;
+        }
+        let segments = out.vertices.len();
+        let wo = -ray.direction;
+        if sampler.next_f32() < stop_probability(&v, wo, segments, max_segments) {
+            break;
+        }
+        if !can_continue(&v, segments, max_segments) {
+            return false;
+        }
+        if sampler.next_f32() >= extend_probability(&v) {
+            // Connect to a point on the emitters. The connection is traced,
+            // not only tested for visibility: the light vertex must carry the
+            // emitter's real material, or the same geometric path would get
+            // another density when reached by extension.
+            let Some(light) = scene.sample_emitter(sampler.next_3()) else {
+                return false;
+            };
+            let Some(light_v) = connect(scene, &v, light.position, light.primitive) else {
+                return false;
+            };
+            if out.vertices.push(light_v).is_err() {
+                return false;
+            }
+            break;
+        }
+        let Some(s) = v.material.sample(v.normal, wo, sampler.next_3(), glossiness_scale) else {
+            return false;
+        };
+        ray = Ray::new(offset_point(v.position, v.normal, s.wi, eps), s.wi);
+    }
+    out.evaluate_at(scene, glossiness_scale) > 0.0
+}
+
+/// The vertex at `target` on `primitive` as seen from `v`, when the ray from
+/// `v` toward it first hits that primitive there (so the segment is
+/// unoccluded); its position is the exact `target`.
+fn connect<S: SceneQuery + ?Sized>(scene: &S, v: &Vertex, target: Vec3, primitive: u32) -> Option<Vertex> {
+    let (wi, d2) = segment(v.position, target)?;
+    let eps = scene.ray_epsilon();
+    let origin = offset_point(v.position, v.normal, wi, eps);
+    let dist = libm::sqrtf(d2);
+    let hit = scene.intersect(&Ray::new(origin, wi), dist + 4.0 * eps)?;
+    if hit.primitive != primitive || (hit.position - target).length() > 8.0 * eps {
+        return None;
+    }
+    Some(Vertex { position: target, ..Vertex::from_hit(&hit)? })
+}
+
+/// Area-measure density with which [`generate`] produces exactly these
+/// vertices at `glossiness_scale` (product over all vertices), summing the
+/// connect and extend-then-stop techniques for the last vertex. 0 when the
+/// generator cannot produce the path.
+pub fn path_pdf<S: SceneQuery + ?Sized>(
+    scene: &S,
+    vertices: &[Vertex],
+    max_segments: usize,
+    glossiness_scale: f32,
+) -> f32 {
+    let camera = scene.camera();
+    let n = vertices.len();
+    if n == 0 || n > max_segments {
+        return 0.0;
+    }
+    let Some((dir0, d2)) = segment(camera.position, vertices[0].position) else {
+        return 0.0;
+    };
+    // Uniform film position → direction density 1/(A cos³θ) → area.
+    let mut pdf = camera.direction_pdf(dir0) as f64 * (vertices[0].normal.dot(dir0).abs() / d2) as f64;
+    let mut previous = camera.position;
+    for i in 0..n {
+        let v = &vertices[i];
+        let segments = i + 1;
+        let Some((wo, _)) = segment(v.position, previous) else {
+            return 0.0;
+        };
+        let p_stop = stop_probability(v, wo, segments, max_segments);
+        if i + 1 == n {
+            // Reached by tracing (or this is the first vertex): it stopped.
+            if i == 0 {
+                pdf *= p_stop as f64;
+            }
+            break;
+        }
+        if !can_continue(v, segments, max_segments) {
+            return 0.0;
+        }
+        let next = &vertices[i + 1];
+        let Some((wi, d2)) = segment(v.position, next.position) else {
+            return 0.0;
+        };
+        let p_extend = extend_probability(v) as f64;
+        let traced = v.material.pdf(v.normal, wo, wi, glossiness_scale) as f64
+            * (next.normal.dot(wi).abs() / d2) as f64
+            * p_extend;
+        let step = if i + 2 == n {
+            let Some((wo_next, _)) = segment(next.position, v.position) else {
+                return 0.0;
+            };
+            let hit_and_stop = traced * stop_probability(next, wo_next, segments + 1, max_segments) as f64;
+            let connect = (1.0 - p_extend) * scene.emitter_pdf(next.primitive, next.position) as f64;
+            hit_and_stop + connect
+        } else {
+            traced
+        };
+        pdf *= (1.0 - p_stop as f64) * step;
+        previous = v.position;
+    }
+    let pdf = pdf as f32;
+    if pdf.is_finite() { pdf } else { 0.0 }
+}

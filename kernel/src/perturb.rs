@@ -1,0 +1,242 @@
+//! The chain perturbation (small step) of path-space MLT, METHOD.md §6
+//! proposal 2.
+//!
+//! A start vertex s and an end vertex e on the eye side are chosen by a rule
+//! that depends only on the path length (so the reverse move picks the same
+//! pair with the same probability). The outgoing direction at s is rotated
+//! by a random angle of at most `max_angle`, with a radially symmetric
+//! density, and traced to a new vertex; at every following vertex up to e the
+//! old outgoing direction is carried over by the rotation that maps the old
+//! mirror direction onto the new one, perturbed the same way, and traced.
+//! Finally the new vertex e reconnects to the unchanged rest of the path, or,
+//! when e is the light vertex, the traced ray must have hit an emitter (f
+//! is 0 otherwise).
+//!
+//! Vertex index −1 is the camera: perturbing there moves the film position,
+//! and a film position outside the image gets W_e = 0, so f = 0.
+//!
+//! Because the direction densities are radially symmetric and rotations keep
+//! angles, the forward and reverse direction densities are equal and
+//! T(x'→x)/T(x→x') is the product over traced vertices of the solid-angle
+//! to area factors, old over new ([`PerturbationProposal::reverse_over_forward`]).
+//! [`transition_density`] computes either density in full from the two paths
+//! alone — the reverse move's own code path — for the detailed-balance tests.
+
+use crate::math::{Frame, Ray};
+use crate::path::{Path, Vertex, segment};
+use crate::sampler::Sampler;
+use crate::scene::{SceneQuery, offset_point};
+use core::f32::consts::PI;
+use glam::Vec3;
+
+/// The (s, e) pair chosen for a path of `n` segments: s uniform in
+/// {−1, …, n−2}, then e uniform in {s+1, …, n−1}. Indices are into
+/// `vertices`, −1 the camera.
+pub fn choose_chain(n: usize, u1: f32, u2: f32) -> Option<(isize, isize)> {
+    if n == 0 {
+        return None;
+    }
+    let s = ((u1 * n as f32) as usize).min(n - 1) as isize - 1;
+    let choices = (n as isize - 1 - s) as usize;
+    let e = s + 1 + ((u2 * choices as f32) as usize).min(choices - 1) as isize;
+    Some((s, e))
+}
+
+/// Probability of `choose_chain` picking (s, e) for a path of n segments.
+pub fn chain_probability(n: usize, s: isize, e: isize) -> f32 {
+    if n == 0 || s < -1 || s >= n as isize - 1 || e <= s || e >= n as isize {
+        return 0.0;
+    }
+    1.0 / (n as f32 * (n as isize - 1 - s) as f32)
+}
+
+/// Rotates unit `dir` by angle θ = max_angle·√u₁ about a uniform azimuth:
+/// the density is radially symmetric around `dir` (≈ uniform on the cap).
+pub fn perturb_direction(dir: Vec3, max_angle: f32, u1: f32, u2: f32) -> Vec3 {
+    let theta = max_angle * libm::sqrtf(u1);
+    let phi = 2.0 * PI * u2;
+    let frame = Frame::from_normal(dir);
+    let (st, ct) = (libm::sinf(theta), libm::cosf(theta));
+    frame.to_world(Vec3::new(st * libm::cosf(phi), st * libm::sinf(phi), ct)).normalize_or(dir)
+}
+
+/// Density of [`perturb_direction`] with respect to solid angle at an angle
+/// α from the unperturbed direction: θ = θ_max √u has density 2θ/θ_max² on
+/// [0, θ_max], spread over the circle of circumference 2π sin θ.
+pub fn direction_density(alpha: f32, max_angle: f32) -> f32 {
+    if !(alpha <= max_angle) || max_angle <= 0.0 {
+        return 0.0;
+    }
+    let ratio = if alpha < 1e-4 { 1.0 } else { alpha / libm::sinf(alpha) };
+    ratio / (PI * max_angle * max_angle)
+}
+
+/// Angle between unit vectors, accurate for tiny angles.
+pub fn angle_between(a: Vec3, b: Vec3) -> f32 {
+    libm::atan2f(a.cross(b).length(), a.dot(b))
+}
+
+/// Mirror of `wo` (unit, pointing away from the surface) about `n`.
+fn mirror(wo: Vec3, n: Vec3) -> Vec3 {
+    2.0 * wo.dot(n) * n - wo
+}
+
+/// The rotation taking unit `from` onto unit `to`, applied to `v`:
+/// v + k×v + k×(k×v)/(1 + c) with k = from × to, c = from · to, which stays
+/// accurate for tiny rotations. `None` for nearly opposite vectors, where the
+/// minimal rotation is undefined.
+pub fn rotate_like(from: Vec3, to: Vec3, v: Vec3) -> Option<Vec3> {
+    let k = from.cross(to);
+    let c = from.dot(to);
+    if !(c > -1.0 + 1e-6) {
+        return None;
+    }
+    Some((v + k.cross(v) + k.cross(k.cross(v)) / (1.0 + c)).normalize_or(v))
+}
+
+/// Position of vertex `i` of `path`, −1 being the camera.
+fn position<S: SceneQuery + ?Sized, const N: usize>(scene: &S, path: &Path<N>, i: isize) -> Vec3 {
+    if i < 0 {
+        scene.camera().position
+    } else {
+        path.vertices[i as usize].position
+    }
+}
+
+/// Where a ray leaving vertex `i` toward `toward` starts: the camera, or the
+/// vertex moved off its surface as the tracer moves it. Directions and
+/// distances of traced segments are measured from here, in the proposal and
+/// in the density alike, so that the offset cannot make the two disagree.
+fn trace_origin<S: SceneQuery + ?Sized, const N: usize>(scene: &S, path: &Path<N>, i: isize, toward: Vec3) -> Vec3 {
+    if i < 0 {
+        scene.camera().position
+    } else {
+        let v = &path.vertices[i as usize];
+        offset_point(v.position, v.normal, toward - v.position, scene.ray_epsilon())
+    }
+}
+
+/// Direction, squared length and solid-angle-to-area factor |cos θ|/d² of
+/// the traced segment from vertex `i` of `path` to vertex i + 1.
+fn traced_segment<S: SceneQuery + ?Sized, const N: usize>(scene: &S, path: &Path<N>, i: isize) -> Option<(Vec3, f64)> {
+    let next = path.vertices.get((i + 1) as usize)?;
+    let (dir, d2) = segment(trace_origin(scene, path, i, next.position), next.position)?;
+    Some((dir, next.normal.dot(dir).abs() as f64 / d2 as f64))
+}
+
+/// Where the base direction at vertex j comes from: the unperturbed outgoing
+/// direction of `from`, carried over to `to` by the rotation of mirror
+/// directions (j > s), or taken as is (j = s, where both paths share the
+/// vertex).
+fn base_direction<S: SceneQuery + ?Sized, const N: usize>(
+    scene: &S,
+    from: &Path<N>,
+    to: &Path<N>,
+    s: isize,
+    j: isize,
+) -> Option<Vec3> {
+    let (old_out, _) = traced_segment(scene, from, j)?;
+    if j == s {
+        return Some(old_out);
+    }
+    let (old_in, _) = segment(position(scene, from, j), position(scene, from, j - 1))?;
+    let (new_in, _) = segment(position(scene, to, j), position(scene, to, j - 1))?;
+    let old_mirror = mirror(old_in, from.vertices[j as usize].normal);
+    let new_mirror = mirror(new_in, to.vertices[j as usize].normal);
+    rotate_like(old_mirror, new_mirror, old_out)
+}
+
+/// A built perturbation: the proposed path (evaluated) and the transition
+/// ratio the acceptance needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PerturbationProposal {
+    pub s: isize,
+    pub e: isize,
+    /// T(x'→x) / T(x→x'), in f64 because products of 1/d² over many
+    /// vertices leave f32's range.
+    pub reverse_over_forward: f64,
+}
+
+/// Builds a chain perturbation of `current` into `out` at
+/// `glossiness_scale` with largest angle `max_angle`. `None` when the
+/// proposal failed to build (a traced ray missed, the rotation was
+/// undefined): it has f = 0 and is rejected. On success `out` is evaluated
+/// (its target may still be 0, e.g. a reconnection that is occluded).
+pub fn propose<S, R, const N: usize>(
+    scene: &S,
+    sampler: &mut R,
+    current: &Path<N>,
+    glossiness_scale: f32,
+    max_angle: f32,
+    out: &mut Path<N>,
+) -> Option<PerturbationProposal>
+where
+    S: SceneQuery + ?Sized,
+    R: Sampler,
+{
+    let n = current.vertices.len();
+    let (s, e) = choose_chain(n, sampler.next_f32(), sampler.next_f32())?;
+    let eps = scene.ray_epsilon();
+    out.clone_from(current);
+    let mut ratio = 1.0f64;
+    for j in s..e {
+        let base = base_direction(scene, current, out, s, j)?;
+        let dir = perturb_direction(base, max_angle, sampler.next_f32(), sampler.next_f32());
+        let origin = if j < 0 {
+            scene.camera().position
+        } else {
+            let v = &out.vertices[j as usize];
+            offset_point(v.position, v.normal, dir, eps)
+        };
+        let hit = scene.intersect(&Ray::new(origin, dir), f32::INFINITY)?;
+        let new_v = Vertex::from_hit(&hit)?;
+        out.vertices[(j + 1) as usize] = new_v;
+        let old_factor = traced_segment(scene, current, j)?.1;
+        let new_factor = traced_segment(scene, out, j)?.1;
+        ratio *= old_factor / new_factor;
+    }
+    if (e as usize) + 1 < n {
+        // Reconnect the new vertex e to the unchanged rest.
+        let a = out.vertices[e as usize];
+        let b = out.vertices[e as usize + 1];
+        let (wi, _) = segment(a.position, b.position)?;
+        if !scene.visible(offset_point(a.position, a.normal, wi, eps), offset_point(b.position, b.normal, -wi, eps)) {
+            return None;
+        }
+    }
+    if !(ratio.is_finite() && ratio > 0.0) {
+        return None;
+    }
+    out.evaluate_at(scene, glossiness_scale);
+    Some(PerturbationProposal { s, e, reverse_over_forward: ratio })
+}
+
+/// The full density (area measure over the re-traced vertices, times the
+/// probability of the (s, e) choice) of proposing `to` from `from` by a
+/// chain perturbation over (s, e). Assumes the two paths agree outside
+/// s+1..=e, as perturbations leave them. Computed from the two paths alone,
+/// it is the reverse move's own code path when called with them swapped.
+pub fn transition_density<S: SceneQuery + ?Sized, const N: usize>(
+    scene: &S,
+    from: &Path<N>,
+    to: &Path<N>,
+    s: isize,
+    e: isize,
+    max_angle: f32,
+) -> f64 {
+    let n = from.vertices.len();
+    if to.vertices.len() != n {
+        return 0.0;
+    }
+    let mut density = chain_probability(n, s, e) as f64;
+    for j in s..e {
+        let Some(base) = base_direction(scene, from, to, s, j) else {
+            return 0.0;
+        };
+        let Some((dir, area_factor)) = traced_segment(scene, to, j) else {
+            return 0.0;
+        };
+        density *= direction_density(angle_between(base, dir), max_angle) as f64 * area_factor;
+    }
+    density
+}

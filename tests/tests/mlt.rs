@@ -1,0 +1,188 @@
+//! Path-space MLT against independent references: the generator's density
+//! against the path tracer (through b), detailed balance of each proposal
+//! computed both ways, cached values against fresh evaluations, and the
+//! rendered image against path tracing.
+
+use std::sync::atomic::AtomicBool;
+use tempera::accel::BvhScene;
+use tempera::metropolis::MetropolisBudget;
+use tempera::mlt_render::{MetropolisSettings, render_mlt};
+use tempera::render::{Budget, RenderSettings, render_path_traced};
+use tempera::scene::load::builtin_scene;
+use tempera_kernel::generator::{generate, path_pdf};
+use tempera_kernel::mh::NormalizationEstimate;
+use tempera_kernel::mlt::{MltConfig, acceptance_with_ratio};
+use tempera_kernel::path::{Path, measurement_contribution};
+use tempera_kernel::perturb::{propose, transition_density};
+use tempera_kernel::{PathTracer, PcgSampler, luminance};
+
+fn scene(name: &str, w: u32, h: u32) -> (BvhScene, MltConfig) {
+    let mut desc = builtin_scene(name).unwrap().unwrap();
+    desc.camera = desc.camera.with_resolution(w, h).unwrap();
+    (BvhScene::build(&desc), MltConfig::for_scene(desc.max_glossiness()))
+}
+
+const SCENES: [&str; 3] = ["cornell", "cornell-sphere", "paper"];
+
+/// b = E[f*/p] over the generator must equal the film's mean luminance,
+/// which the path tracer estimates independently: a wrong density anywhere
+/// in `path_pdf` (a missing technique, a wrong Jacobian) shows up here.
+#[test]
+fn generator_density_matches_the_path_tracer() {
+    for name in SCENES {
+        let (scene, config) = scene(name, 16, 16);
+        let mut b = NormalizationEstimate::default();
+        let mut rng = PcgSampler::new(11, 0);
+        let mut path = Path::<16>::new();
+        for _ in 0..400_000 {
+            let w = if generate(&scene, &mut rng, config.max_segments, 1.0, &mut path) {
+                path.target / path_pdf(&scene, &path.vertices, config.max_segments, 1.0)
+            } else {
+                0.0
+            };
+            b.add(w);
+        }
+        let stop = AtomicBool::new(false);
+        let settings = RenderSettings {
+            budget: Budget::SamplesPerPixel(1500),
+            threads: 2,
+            seed: 3,
+            tracer: PathTracer::default(),
+        };
+        let (film, _) = render_path_traced(&scene, &settings, &stop, &|_| {}, None);
+        let image = film.resolve();
+        let var = film.variance_of_mean();
+        let n = image.pixels.len() as f64;
+        let pt: f64 = image.pixels.iter().map(|p| luminance(glam::Vec3::from(*p)) as f64).sum::<f64>() / n;
+        // Variance of the luminance mean: luminance weights squared times
+        // per-channel variances (channel covariances are positive here, so
+        // this is not an upper bound; 5σ leaves room for that).
+        let w = [0.2126f64, 0.7152, 0.0722];
+        let pt_var: f64 = var.pixels.iter().map(|v| (0..3).map(|c| w[c] * w[c] * v[c] as f64).sum::<f64>()).sum::<f64>() / (n * n);
+        let sigma = (b.standard_error().powi(2) + pt_var * 3.0).sqrt();
+        let diff = b.mean() - pt;
+        assert!(diff.abs() < 5.0 * sigma, "{name}: b = {} ± {}, path tracer {pt} (σ {sigma})", b.mean(), b.standard_error());
+    }
+}
+
+/// For each scene and many random valid paths x: propose x' by a chain
+/// perturbation, compute T(x→x') and T(x'→x) independently from the two
+/// paths, and check f(x) T(x→x') a(x→x') = f(x') T(x'→x) a(x'→x) to 1e-4;
+/// also check the cached f against a fresh evaluation with visibility.
+#[test]
+fn perturbation_satisfies_detailed_balance() {
+    for name in SCENES {
+        let (scene, config) = scene(name, 32, 32);
+        for angle in [config.max_angle, 0.1, 0.5] {
+            let mut rng = PcgSampler::new(5, 1);
+            let (mut x, mut y) = (Path::<16>::new(), Path::<16>::new());
+            let mut checked = 0;
+            let mut tries = 0;
+            while checked < 300 && tries < 200_000 {
+                tries += 1;
+                if !generate(&scene, &mut rng, config.max_segments, 1.0, &mut x) {
+                    continue;
+                }
+                let Some(p) = propose(&scene, &mut rng, &x, 1.0, angle, &mut y) else { continue };
+                if y.target <= 0.0 {
+                    continue;
+                }
+                let fresh = measurement_contribution(&scene, &y.vertices, 1.0, true);
+                if let Some(fresh) = fresh {
+                    let rel = (luminance(fresh.contribution) - y.target).abs() / y.target;
+                    assert!(rel < 1e-5, "{name}: cached f* {} vs fresh {}", y.target, luminance(fresh.contribution));
+                } else {
+                    // Occluded only within the epsilon of a grazing
+                    // reconnection; the chain's own test said visible.
+                    continue;
+                }
+                let t_fwd = transition_density(&scene, &x, &y, p.s, p.e, angle);
+                let t_rev = transition_density(&scene, &y, &x, p.s, p.e, angle);
+                assert!(t_fwd > 0.0 && t_rev > 0.0, "{name}: densities {t_fwd} {t_rev} s={} e={}", p.s, p.e);
+                let ratio_rel = (t_rev / t_fwd / p.reverse_over_forward - 1.0).abs();
+                assert!(ratio_rel < 1e-4, "{name}: closed-form ratio {} vs {}", p.reverse_over_forward, t_rev / t_fwd);
+                let a_fwd = acceptance_with_ratio(x.target, y.target, p.reverse_over_forward) as f64;
+                let a_rev = acceptance_with_ratio(y.target, x.target, 1.0 / p.reverse_over_forward) as f64;
+                let lhs = x.target as f64 * t_fwd * a_fwd;
+                let rhs = y.target as f64 * t_rev * a_rev;
+                assert!((lhs - rhs).abs() <= 1e-4 * lhs.max(rhs), "{name}: {lhs} vs {rhs}");
+                checked += 1;
+            }
+            assert!(checked >= 300, "{name}: only {checked} perturbations checked in {tries} tries");
+        }
+    }
+}
+
+fn block_means(image: &tempera::film::Image, block: u32) -> Vec<[f64; 3]> {
+    let (bw, bh) = (image.width / block, image.height / block);
+    let mut out = vec![[0.0; 3]; (bw * bh) as usize];
+    for y in 0..bh * block {
+        for x in 0..bw * block {
+            let p = image.get(x, y);
+            let o = &mut out[((y / block) * bw + x / block) as usize];
+            for c in 0..3 {
+                o[c] += p[c] as f64 / (block * block) as f64;
+            }
+        }
+    }
+    out
+}
+
+/// Luminance of each `block`×`block` block's mean.
+fn block_luminance(image: &tempera::film::Image, block: u32) -> Vec<f64> {
+    block_means(image, block).iter().map(|m| 0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2]).collect()
+}
+
+/// MLT images converge to the path tracer's: the luminance of each 8×8
+/// block, averaged over 16 independent seeds, agrees with the path tracer
+/// within 4 standard errors (the MLT spread estimated from the seeds, the
+/// path tracer's from its per-pixel variance), and the overall mean
+/// luminance within 1%. With 16 seeds the error estimate has 15 degrees of
+/// freedom: a 4σ excursion has probability ≈ 10⁻³ per block, 0.05 over the
+/// 48 blocks of the three scenes.
+#[test]
+fn mlt_converges_to_the_path_tracer() {
+    for name in SCENES {
+        let (scene, config) = scene(name, 32, 32);
+        let stop = AtomicBool::new(false);
+        let seeds = 16;
+        let mut runs = Vec::new();
+        for seed in 0..seeds {
+            let settings = MetropolisSettings {
+                budget: MetropolisBudget::MutationsPerPixel(128),
+                threads: 2,
+                seed,
+                chains: 8,
+                bootstrap: None,
+            };
+            let (r, _) = render_mlt(&scene, &config, &settings, &stop, &|_| {}, None).unwrap();
+            runs.push(block_luminance(&r.image, 8));
+        }
+        let pt_settings = RenderSettings {
+            budget: Budget::SamplesPerPixel(2048),
+            threads: 2,
+            seed: 99,
+            tracer: PathTracer::default(),
+        };
+        let (film, _) = render_path_traced(&scene, &pt_settings, &stop, &|_| {}, None);
+        let pt = block_luminance(&film.resolve(), 8);
+        // Per-block variance of the path tracer's luminance, ignoring the
+        // (positive) channel covariances: small against MLT's anyway.
+        let w = [0.2126f64, 0.7152, 0.0722];
+        let pt_var: Vec<f64> = block_means(&film.variance_of_mean(), 8)
+            .iter()
+            .map(|v| (0..3).map(|c| w[c] * w[c] * v[c]).sum::<f64>() / 64.0)
+            .collect();
+        let (mut lum_mlt, mut lum_pt) = (0.0, 0.0);
+        for k in 0..pt.len() {
+            let xs: Vec<f64> = runs.iter().map(|r| r[k]).collect();
+            let mean = xs.iter().sum::<f64>() / seeds as f64;
+            let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (seeds as f64 - 1.0) / seeds as f64;
+            let sigma = (var + pt_var[k]).sqrt();
+            assert!((mean - pt[k]).abs() < 4.0 * sigma, "{name}: block {k}: MLT {mean} vs PT {} (σ {sigma})", pt[k]);
+            lum_mlt += mean;
+            lum_pt += pt[k];
+        }
+        assert!((lum_mlt / lum_pt - 1.0).abs() < 0.01, "{name}: mean luminance MLT {lum_mlt} vs PT {lum_pt}");
+    }
+}
