@@ -135,7 +135,9 @@ pub fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
 }
 
 pub fn parse_angle(s: &str) -> Result<f32, String> {
-    let a: f32 = s.parse().map_err(|_| format!("{s:?} is not an angle in radians"))?;
+    let a: f32 = s
+        .parse()
+        .map_err(|_| format!("{s:?} is not an angle in radians"))?;
     if !(a.is_finite() && a > 0.0 && a <= std::f32::consts::PI) {
         return Err(format!("{s:?} must be an angle in (0, π] radians"));
     }

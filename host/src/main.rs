@@ -8,15 +8,16 @@ use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::time::Duration;
 use tempera::accel::BvhScene;
 use tempera::cli::{BenchArgs, Cli, Command, Method, RenderArgs};
-use tempera::metropolis::{Checkpoint, MetropolisBudget};
-use tempera::mlt_render::{BootstrapReport, MetropolisSettings, render_mlt};
-use tempera_kernel::mh::{NormalizationEstimate, ProposalStats};
-use tempera_kernel::mlt::{DEFAULT_MAX_SEGMENTS, MltConfig};
 use tempera::film::Image;
+use tempera::metropolis::{Checkpoint, MetropolisBudget};
+use tempera::mlt_render::{BootstrapReport, MetropolisSettings, render_mlt, render_pssmlt};
 use tempera::render::{Budget, RenderSettings, render_path_traced};
 use tempera::scene::SceneDescription;
 use tempera::{compare, image_io, scene};
 use tempera_kernel::PathTracer;
+use tempera_kernel::mh::{NormalizationEstimate, ProposalStats};
+use tempera_kernel::mlt::{DEFAULT_MAX_SEGMENTS, MltConfig};
+use tempera_kernel::pssmlt::PssmltConfig;
 
 static STOP: AtomicBool = AtomicBool::new(false);
 static INTERRUPTS: AtomicU32 = AtomicU32::new(0);
@@ -62,7 +63,10 @@ fn load(path: Option<&Path>) -> Result<SceneDescription, String> {
     Ok(desc)
 }
 
-fn with_resolution(mut desc: SceneDescription, resolution: Option<(u32, u32)>) -> Result<SceneDescription, String> {
+fn with_resolution(
+    mut desc: SceneDescription,
+    resolution: Option<(u32, u32)>,
+) -> Result<SceneDescription, String> {
     if let Some((w, h)) = resolution {
         desc.camera = desc
             .camera
@@ -78,13 +82,26 @@ fn default_threads() -> usize {
 
 /// Refuses outputs that could not be written before spending time rendering.
 fn check_output(path: &Path, extension: &str, option: &str) -> Result<(), String> {
-    let ok = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case(extension));
+    let ok = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case(extension));
     if !ok {
-        return Err(format!("{option} {}: the file name must end in .{extension}", path.display()));
+        return Err(format!(
+            "{option} {}: the file name must end in .{extension}",
+            path.display()
+        ));
     }
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     if !dir.is_dir() {
-        return Err(format!("{option} {}: directory {} does not exist", path.display(), dir.display()));
+        return Err(format!(
+            "{option} {}: directory {} does not exist",
+            path.display(),
+            dir.display()
+        ));
     }
     Ok(())
 }
@@ -95,8 +112,10 @@ fn progress_bar() -> indicatif::ProgressBar {
         return indicatif::ProgressBar::hidden();
     }
     let bar = indicatif::ProgressBar::new(1000);
-    let style = indicatif::ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {percent:>3}% eta {eta}")
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    let style = indicatif::ProgressStyle::with_template(
+        "{elapsed_precise} [{wide_bar}] {percent:>3}% eta {eta}",
+    )
+    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
     bar.set_style(style);
     bar
 }
@@ -108,7 +127,9 @@ fn render(args: RenderArgs) -> Result<ExitCode, String> {
     }
     let metropolis = args.method != Method::Pt;
     if metropolis && args.spp.is_some() {
-        return Err("--spp is for --method pt; the Metropolis methods take --mutations-per-pixel".into());
+        return Err(
+            "--spp is for --method pt; the Metropolis methods take --mutations-per-pixel".into(),
+        );
     }
     if !metropolis {
         for (given, option) in [
@@ -118,7 +139,9 @@ fn render(args: RenderArgs) -> Result<ExitCode, String> {
             (args.max_angle.is_some(), "--max-angle"),
         ] {
             if given {
-                return Err(format!("{option} is for the Metropolis methods (--method mlt or pssmlt), not --method pt"));
+                return Err(format!(
+                    "{option} is for the Metropolis methods (--method mlt or pssmlt), not --method pt"
+                ));
             }
         }
     }
@@ -135,7 +158,11 @@ fn render(args: RenderArgs) -> Result<ExitCode, String> {
     };
     eprintln!(
         "rendering {} at {w}x{h}: method {}, {budget_text}, {threads} threads, seed {}, max length {}",
-        args.scene.as_deref().map_or("the built-in paper's scene".into(), |p| p.display().to_string()),
+        args.scene
+            .as_deref()
+            .map_or("the built-in paper's scene".into(), |p| p
+                .display()
+                .to_string()),
         args.method.name(),
         args.seed,
         args.max_length,
@@ -155,7 +182,7 @@ fn render(args: RenderArgs) -> Result<ExitCode, String> {
     let outcome = match args.method {
         Method::Pt => render_pt(&scene, &args, threads, &progress, checkpoint)?,
         Method::Mlt => render_mlt_method(&scene, &desc, &args, threads, &progress, checkpoint)?,
-        Method::Pssmlt => render_pssmlt_method(&scene, &desc, &args, threads, &progress, checkpoint)?,
+        Method::Pssmlt => render_pssmlt_method(&scene, &args, threads, &progress, checkpoint)?,
     };
     bar.finish_and_clear();
     write_outputs(&outcome.image, &args)?;
@@ -163,7 +190,9 @@ fn render(args: RenderArgs) -> Result<ExitCode, String> {
     eprintln!(
         "wrote {}{}",
         args.output.display(),
-        args.png.as_ref().map_or(String::new(), |p| format!(" and {}", p.display()))
+        args.png
+            .as_ref()
+            .map_or(String::new(), |p| format!(" and {}", p.display()))
     );
     if outcome.interrupted {
         return Ok(ExitCode::from(130));
@@ -211,7 +240,10 @@ fn render_pt(
         stats.paths_per_second() / stats.threads as f64,
     );
     if stats.dropped_non_finite > 0 {
-        summary += &format!("warning: {} NaN or infinite contributions were dropped\n", stats.dropped_non_finite);
+        summary += &format!(
+            "warning: {} NaN or infinite contributions were dropped\n",
+            stats.dropped_non_finite
+        );
     }
     if stats.interrupted && film.min_samples() == 0 {
         summary += "note: the render was interrupted before every pixel had a sample; those pixels are black\n";
@@ -259,7 +291,10 @@ fn metropolis_summary(
         bootstrap.normalization.mean(),
         100.0 * bootstrap.normalization.relative_standard_error(),
     );
-    s += &format!("{:<14} {:>12} {:>12} {:>8} {:>14}\n", "proposal", "proposed", "accepted", "rate", "rejected f=0");
+    s += &format!(
+        "{:<14} {:>12} {:>12} {:>8} {:>14}\n",
+        "proposal", "proposed", "accepted", "rate", "rejected f=0"
+    );
     for (name, p) in rows {
         s += &format!(
             "{name:<14} {:>12} {:>12} {:>7.2}% {:>14}\n",
@@ -300,7 +335,10 @@ fn render_mlt_method(
         threads,
         &report,
         &r.normalization,
-        &[("large step", r.stats.large_step), ("perturbation", r.stats.perturbation)],
+        &[
+            ("large step", r.stats.large_step),
+            ("perturbation", r.stats.perturbation),
+        ],
     );
     Ok(Outcome {
         image: r.image,
@@ -310,14 +348,37 @@ fn render_mlt_method(
 }
 
 fn render_pssmlt_method(
-    _scene: &BvhScene,
-    _desc: &SceneDescription,
-    _args: &RenderArgs,
-    _threads: usize,
-    _progress: &(dyn Fn(f64) + Sync),
-    _checkpoint: Option<Checkpoint<'_>>,
+    scene: &BvhScene,
+    args: &RenderArgs,
+    threads: usize,
+    progress: &(dyn Fn(f64) + Sync),
+    checkpoint: Option<Checkpoint<'_>>,
 ) -> Result<Outcome, String> {
-    Err("pssmlt: in progress".into())
+    let tracer = PathTracer::with_max_segments(args.max_length);
+    let config = PssmltConfig::default();
+    let settings = metropolis_settings(args, threads);
+    let (r, report) = render_pssmlt(
+        scene, &tracer, &config, &settings, &STOP, progress, checkpoint,
+    )?;
+    let mut summary = metropolis_summary(
+        r.elapsed,
+        r.mutations,
+        threads,
+        &report,
+        &r.normalization,
+        &[("large step", r.stats.large), ("small step", r.stats.small)],
+    );
+    if r.stats.dropped_non_finite > 0 {
+        summary += &format!(
+            "warning: {} NaN or infinite contributions were dropped\n",
+            r.stats.dropped_non_finite
+        );
+    }
+    Ok(Outcome {
+        image: r.image,
+        summary,
+        interrupted: r.interrupted,
+    })
 }
 
 fn write_outputs(image: &Image, args: &RenderArgs) -> Result<(), String> {
@@ -331,7 +392,8 @@ fn write_outputs(image: &Image, args: &RenderArgs) -> Result<(), String> {
 fn compare_images(reference: &Path, test: &Path) -> Result<ExitCode, String> {
     let r = image_io::read_image(reference).map_err(|e| e.to_string())?;
     let t = image_io::read_image(test).map_err(|e| e.to_string())?;
-    let c = compare::compare(&r, &t).map_err(|e| format!("{} vs {}: {e}", reference.display(), test.display()))?;
+    let c = compare::compare(&r, &t)
+        .map_err(|e| format!("{} vs {}: {e}", reference.display(), test.display()))?;
     print!("{c}");
     Ok(ExitCode::SUCCESS)
 }
@@ -354,13 +416,20 @@ fn bench(args: BenchArgs) -> Result<ExitCode, String> {
     }
     println!(
         "path tracing {} at {}x{}, max length {}, {:.0} s per row",
-        args.scene.as_deref().map_or("built-in cornell-sphere".into(), |p| p.display().to_string()),
+        args.scene
+            .as_deref()
+            .map_or("built-in cornell-sphere".into(), |p| p
+                .display()
+                .to_string()),
         args.resolution.0,
         args.resolution.1,
         args.max_length,
         args.seconds
     );
-    println!("{:>8} {:>12} {:>14} {:>18}", "threads", "paths", "paths/s", "paths/s/thread");
+    println!(
+        "{:>8} {:>12} {:>14} {:>18}",
+        "threads", "paths", "paths/s", "paths/s/thread"
+    );
     install_interrupt_handler();
     for t in threads {
         let settings = RenderSettings {

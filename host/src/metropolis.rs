@@ -68,7 +68,11 @@ impl Splat for SplatFilm {
 pub trait Chain: Send {
     /// Acceptance statistics, merged over chains for the summary.
     type Stats: Default + Copy + Send;
-    fn step(&mut self, splat: &mut SplatFilm, b: &mut NormalizationEstimate);
+    /// One mutation (a sweep, for an ensemble); returns how many level-0
+    /// steps it splatted, which is what normalizes the image.
+    fn step(&mut self, splat: &mut SplatFilm, b: &mut NormalizationEstimate) -> u32;
+    /// Adds `n` independent samples of f*/p to `b`, leaving the state alone.
+    fn refine_normalization(&mut self, n: u32, b: &mut NormalizationEstimate);
     fn stats(&self) -> Self::Stats;
     fn merge_stats(into: &mut Self::Stats, from: &Self::Stats);
 }
@@ -102,6 +106,8 @@ struct ThreadTally {
     film: SplatFilm,
     b: NormalizationEstimate,
     mutations: u64,
+    /// Level-0 steps splatted (M of the normalization).
+    steps: u64,
 }
 
 /// Periodic output during a render: every `interval`, `write` gets the
@@ -111,10 +117,14 @@ pub struct Checkpoint<'a> {
     pub write: &'a (dyn Fn(&Image) + Sync),
 }
 
-fn normalized_image(tallies: &[Mutex<ThreadTally>], bootstrap_b: &NormalizationEstimate, pixels: u64) -> (Image, SplatFilm, NormalizationEstimate, u64) {
+fn normalized_image(
+    tallies: &[Mutex<ThreadTally>],
+    bootstrap_b: &NormalizationEstimate,
+    pixels: u64,
+) -> (Image, SplatFilm, NormalizationEstimate, u64) {
     let mut film: Option<SplatFilm> = None;
     let mut b = *bootstrap_b;
-    let mut mutations = 0;
+    let (mut mutations, mut steps) = (0, 0);
     for t in tallies {
         let t = t.lock().expect("tally lock");
         match &mut film {
@@ -123,24 +133,43 @@ fn normalized_image(tallies: &[Mutex<ThreadTally>], bootstrap_b: &NormalizationE
         }
         b.merge(&t.b);
         mutations += t.mutations;
+        steps += t.steps;
     }
     let film = film.expect("at least one thread");
-    let scale = if mutations > 0 { pixels as f64 * b.mean() / mutations as f64 } else { 0.0 };
+    let scale = if steps > 0 {
+        pixels as f64 * b.mean() / steps as f64
+    } else {
+        0.0
+    };
     (film.resolve(scale), film, b, mutations)
 }
 
+/// How a run is driven: threads, budget, and the caller's controls.
+pub struct RunControl<'a> {
+    pub threads: usize,
+    pub budget: MetropolisBudget,
+    /// Ends the run early (Ctrl-C).
+    pub stop: &'a AtomicBool,
+    /// Gets the fraction done several times a second.
+    pub progress: &'a (dyn Fn(f64) + Sync),
+    pub checkpoint: Option<Checkpoint<'a>>,
+}
+
 /// Runs `chains` (already bootstrapped, with `bootstrap_b` their pooled
-/// normalization estimate) on `threads` threads under `budget`.
+/// normalization estimate) on a `width × height` film.
 pub fn run_chains<C: Chain>(
     mut chains: Vec<C>,
     bootstrap_b: NormalizationEstimate,
     (width, height): (u32, u32),
-    threads: usize,
-    budget: MetropolisBudget,
-    stop: &AtomicBool,
-    progress: &(dyn Fn(f64) + Sync),
-    checkpoint: Option<Checkpoint<'_>>,
+    control: RunControl<'_>,
 ) -> MetropolisResult<C::Stats> {
+    let RunControl {
+        threads,
+        budget,
+        stop,
+        progress,
+        checkpoint,
+    } = control;
     let threads = threads.max(1).min(chains.len().max(1));
     let start = Instant::now();
     let pixels = width as u64 * height as u64;
@@ -159,6 +188,7 @@ pub fn run_chains<C: Chain>(
                 film: SplatFilm::new(width, height),
                 b: NormalizationEstimate::default(),
                 mutations: 0,
+                steps: 0,
             })
         })
         .collect();
@@ -189,13 +219,15 @@ pub fn run_chains<C: Chain>(
                                 let mut t = tally.lock().expect("tally lock");
                                 let t = &mut *t;
                                 for _ in 0..n {
-                                    chain.step(&mut t.film, &mut t.b);
+                                    t.steps += chain.step(&mut t.film, &mut t.b) as u64;
                                 }
                                 t.mutations += n;
                             }
                             counts[k] += n;
                             done.fetch_add(n, Ordering::Relaxed);
-                            if stop.load(Ordering::Relaxed) || deadline.is_some_and(|d| Instant::now() >= d) {
+                            if stop.load(Ordering::Relaxed)
+                                || deadline.is_some_and(|d| Instant::now() >= d)
+                            {
                                 break 'run;
                             }
                         }
@@ -215,11 +247,11 @@ pub fn run_chains<C: Chain>(
                 _ => 0.0,
             };
             progress(fraction.min(1.0));
-            if let Some(c) = &checkpoint {
-                if last_checkpoint.elapsed() >= c.interval {
-                    (c.write)(&normalized_image(&tallies, &bootstrap_b, pixels).0);
-                    last_checkpoint = Instant::now();
-                }
+            if let Some(c) = &checkpoint
+                && last_checkpoint.elapsed() >= c.interval
+            {
+                (c.write)(&normalized_image(&tallies, &bootstrap_b, pixels).0);
+                last_checkpoint = Instant::now();
             }
             std::thread::sleep(Duration::from_millis(50));
         }

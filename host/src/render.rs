@@ -10,8 +10,8 @@
 
 use crate::film::Film;
 use crate::metropolis::Checkpoint;
-use std::sync::Mutex;
 use glam::Vec2;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 use tempera_kernel::{PathTracer, PcgSampler, Sampler, SceneQuery};
@@ -71,7 +71,9 @@ pub fn render_path_traced<S: SceneQuery + Sync>(
     let out_of_time = || deadline.is_some_and(|d| Instant::now() >= d);
     // One film per thread; its lock is held for a row at a time, so only a
     // checkpoint ever waits on it.
-    let films: Vec<Mutex<Film>> = (0..threads).map(|_| Mutex::new(Film::new(width, height))).collect();
+    let films: Vec<Mutex<Film>> = (0..threads)
+        .map(|_| Mutex::new(Film::new(width, height)))
+        .collect();
     let merged = || {
         let mut film = Film::new(width, height);
         for f in &films {
@@ -90,7 +92,8 @@ pub fn render_path_traced<S: SceneQuery + Sync>(
                 }
                 let mut film = films[t].lock().expect("film lock");
                 for x in 0..width {
-                    let film_pos = Vec2::new(x as f32 + sampler.next_f32(), y as f32 + sampler.next_f32());
+                    let film_pos =
+                        Vec2::new(x as f32 + sampler.next_f32(), y as f32 + sampler.next_f32());
                     let r = settings.tracer.sample_film(scene, film_pos, &mut sampler);
                     if r.dropped_non_finite > 0 {
                         dropped.fetch_add(r.dropped_non_finite as u64, Ordering::Relaxed);
@@ -116,11 +119,11 @@ pub fn render_path_traced<S: SceneQuery + Sync>(
                 (Budget::Time(t), _) => start.elapsed().as_secs_f64() / t.as_secs_f64().max(1e-9),
             };
             progress(fraction.min(1.0));
-            if let Some(c) = &checkpoint {
-                if last_checkpoint.elapsed() >= c.interval {
-                    (c.write)(&merged().resolve());
-                    last_checkpoint = Instant::now();
-                }
+            if let Some(c) = &checkpoint
+                && last_checkpoint.elapsed() >= c.interval
+            {
+                (c.write)(&merged().resolve());
+                last_checkpoint = Instant::now();
             }
             std::thread::sleep(Duration::from_millis(50));
         }

@@ -34,7 +34,12 @@ pub const STOP_PROBABILITY: f32 = 0.5;
 /// distribution follows the energy that survives.
 pub fn extend_probability(v: &Vertex) -> f32 {
     let m = &v.material;
-    let rho = luminance(m.diffuse) + if m.has_glossy_lobe() { luminance(m.specular) } else { 0.0 };
+    let rho = luminance(m.diffuse)
+        + if m.has_glossy_lobe() {
+            luminance(m.specular)
+        } else {
+            0.0
+        };
     rho.clamp(0.05, 0.95)
 }
 
@@ -82,7 +87,11 @@ where
     );
     let mut ray = camera.ray(film);
     loop {
-        let Some(v) = scene.intersect(&ray, f32::INFINITY).as_ref().and_then(Vertex::from_hit) else {
+        let Some(v) = scene
+            .intersect(&ray, f32::INFINITY)
+            .as_ref()
+            .and_then(Vertex::from_hit)
+        else {
             return false;
         };
         if out.vertices.push(v).is_err() {
@@ -112,7 +121,10 @@ where
             }
             break;
         }
-        let Some(s) = v.material.sample(v.normal, wo, sampler.next_3(), glossiness_scale) else {
+        let Some(s) = v
+            .material
+            .sample(v.normal, wo, sampler.next_3(), glossiness_scale)
+        else {
             return false;
         };
         ray = Ray::new(offset_point(v.position, v.normal, s.wi, eps), s.wi);
@@ -123,7 +135,12 @@ where
 /// The vertex at `target` on `primitive` as seen from `v`, when the ray from
 /// `v` toward it first hits that primitive there (so the segment is
 /// unoccluded); its position is the exact `target`.
-fn connect<S: SceneQuery + ?Sized>(scene: &S, v: &Vertex, target: Vec3, primitive: u32) -> Option<Vertex> {
+fn connect<S: SceneQuery + ?Sized>(
+    scene: &S,
+    v: &Vertex,
+    target: Vec3,
+    primitive: u32,
+) -> Option<Vertex> {
     let (wi, d2) = segment(v.position, target)?;
     let eps = scene.ray_epsilon();
     let origin = offset_point(v.position, v.normal, wi, eps);
@@ -132,7 +149,10 @@ fn connect<S: SceneQuery + ?Sized>(scene: &S, v: &Vertex, target: Vec3, primitiv
     if hit.primitive != primitive || (hit.position - target).length() > 8.0 * eps {
         return None;
     }
-    Some(Vertex { position: target, ..Vertex::from_hit(&hit)? })
+    Some(Vertex {
+        position: target,
+        ..Vertex::from_hit(&hit)?
+    })
 }
 
 /// Area-measure density with which [`generate`] produces exactly these
@@ -154,7 +174,8 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
         return 0.0;
     };
     // Uniform film position → direction density 1/(A cos³θ) → area.
-    let mut pdf = camera.direction_pdf(dir0) as f64 * (vertices[0].normal.dot(dir0).abs() / d2) as f64;
+    let mut pdf =
+        camera.direction_pdf(dir0) as f64 * (vertices[0].normal.dot(dir0).abs() / d2) as f64;
     let mut previous = camera.position;
     for i in 0..n {
         let v = &vertices[i];
@@ -185,8 +206,10 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
             let Some((wo_next, _)) = segment(next.position, v.position) else {
                 return 0.0;
             };
-            let hit_and_stop = traced * stop_probability(next, wo_next, segments + 1, max_segments) as f64;
-            let connect = (1.0 - p_extend) * scene.emitter_pdf(next.primitive, next.position) as f64;
+            let hit_and_stop =
+                traced * stop_probability(next, wo_next, segments + 1, max_segments) as f64;
+            let connect =
+                (1.0 - p_extend) * scene.emitter_pdf(next.primitive, next.position) as f64;
             hit_and_stop + connect
         } else {
             traced

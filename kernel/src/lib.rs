@@ -22,6 +22,7 @@ pub mod path;
 pub mod perturb;
 pub mod pssmlt;
 pub mod pt;
+pub mod replica;
 pub mod sampler;
 pub mod scene;
 

@@ -205,23 +205,23 @@ impl Geometry {
         }
         let sum = wo + wi;
         let len2 = sum.length_squared();
-        let half = (len2.is_finite() && len2 > 1e-30)
-            .then_some(())
-            .and_then(|()| {
-                let len = libm::sqrtf(len2);
-                let h = sum * (1.0 / len);
-                let nh = n.dot(h);
-                // V·H = |wo + wi| / 2 for unit wo, wi. Unlike wo·h it is exactly
-                // symmetric in (wo, wi), so eval is exactly reciprocal, and it
-                // keeps its relative accuracy as V·H → 0, where wo·h cancels and
-                // the inputs' ~u deviation from unit length alone puts a relative
-                // error of u / (2 (V·H)²) on it.
-                let vh = 0.5 * len;
-                // tan² from |N×H|² / (N·H)² keeps its relative accuracy as
-                // θ_h → 0, where 1 − (N·H)² cancels to 0 in f32.
-                let tan2 = n.cross(h).length_squared() / (nh * nh);
-                (nh > 0.0 && vh > 0.0 && tan2.is_finite()).then_some((nh, vh, tan2))
-            });
+        let half = if len2.is_finite() && len2 > 1e-30 {
+            let len = libm::sqrtf(len2);
+            let h = sum * (1.0 / len);
+            let nh = n.dot(h);
+            // V·H = |wo + wi| / 2 for unit wo, wi. Unlike wo·h it is exactly
+            // symmetric in (wo, wi), so eval is exactly reciprocal, and it
+            // keeps its relative accuracy as V·H → 0, where wo·h cancels and
+            // the inputs' ~u deviation from unit length alone puts a relative
+            // error of u / (2 (V·H)²) on it.
+            let vh = 0.5 * len;
+            // tan² from |N×H|² / (N·H)² keeps its relative accuracy as
+            // θ_h → 0, where 1 − (N·H)² cancels to 0 in f32.
+            let tan2 = n.cross(h).length_squared() / (nh * nh);
+            (nh > 0.0 && vh > 0.0 && tan2.is_finite()).then_some((nh, vh, tan2))
+        } else {
+            None // wo = −wi: no half vector
+        };
         Some(Geometry { nl, nv, half })
     }
 

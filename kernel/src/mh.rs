@@ -49,7 +49,11 @@ pub struct ProposalStats {
 
 impl ProposalStats {
     pub fn acceptance_rate(&self) -> f64 {
-        if self.proposed == 0 { 0.0 } else { self.accepted as f64 / self.proposed as f64 }
+        if self.proposed == 0 {
+            0.0
+        } else {
+            self.accepted as f64 / self.proposed as f64
+        }
     }
 
     pub fn merge(&mut self, other: &ProposalStats) {
@@ -71,7 +75,11 @@ pub struct NormalizationEstimate {
 
 impl NormalizationEstimate {
     pub fn add(&mut self, weight: f32) {
-        let w = if weight.is_finite() && weight > 0.0 { weight as f64 } else { 0.0 };
+        let w = if weight.is_finite() && weight > 0.0 {
+            weight as f64
+        } else {
+            0.0
+        };
         self.count += 1;
         self.sum += w;
         self.sum_sq += w * w;
@@ -84,7 +92,11 @@ impl NormalizationEstimate {
     }
 
     pub fn mean(&self) -> f64 {
-        if self.count == 0 { 0.0 } else { self.sum / self.count as f64 }
+        if self.count == 0 {
+            0.0
+        } else {
+            self.sum / self.count as f64
+        }
     }
 
     /// Standard error of the mean.
@@ -100,7 +112,11 @@ impl NormalizationEstimate {
 
     pub fn relative_standard_error(&self) -> f64 {
         let m = self.mean();
-        if m > 0.0 { self.standard_error() / m } else { f64::INFINITY }
+        if m > 0.0 {
+            self.standard_error() / m
+        } else {
+            f64::INFINITY
+        }
     }
 }
 
@@ -130,7 +146,17 @@ mod tests {
 
     #[test]
     fn acceptance_is_a_probability_for_extreme_inputs() {
-        let values = [0.0, 1e-38, 1e-30, 1.0, 1e30, 3e38, f32::INFINITY, f32::NAN, -1.0];
+        let values = [
+            0.0,
+            1e-38,
+            1e-30,
+            1.0,
+            1e30,
+            3e38,
+            f32::INFINITY,
+            f32::NAN,
+            -1.0,
+        ];
         for &a in &values {
             for &b in &values {
                 for &c in &values {

@@ -30,7 +30,9 @@ pub const DIFFUSE_MAX_ANGLE: f32 = 0.1;
 /// or [`DIFFUSE_MAX_ANGLE`] for a scene without glossy material.
 pub fn max_angle_for_glossiness(n: Option<f32>) -> f32 {
     match n {
-        Some(n) if n > 0.0 && n.is_finite() => (2.0 * libm::sqrtf(core::f32::consts::LN_2) / n).min(core::f32::consts::PI),
+        Some(n) if n > 0.0 && n.is_finite() => {
+            (2.0 * libm::sqrtf(core::f32::consts::LN_2) / n).min(core::f32::consts::PI)
+        }
         _ => DIFFUSE_MAX_ANGLE,
     }
 }
@@ -94,7 +96,12 @@ pub struct State<const N: usize> {
 impl<const N: usize> State<N> {
     /// Re-evaluates f, f* and p at another level (after a swap).
     pub fn evaluate_at<S: SceneQuery + ?Sized>(&mut self, scene: &S, config: &MltConfig) -> f32 {
-        self.pdf = path_pdf(scene, &self.path.vertices, config.max_segments, config.glossiness_scale);
+        self.pdf = path_pdf(
+            scene,
+            &self.path.vertices,
+            config.max_segments,
+            config.glossiness_scale,
+        );
         self.path.evaluate_at(scene, config.glossiness_scale)
     }
 }
@@ -110,10 +117,8 @@ pub struct MltChain<const N: usize = DEFAULT_MAX_SEGMENTS> {
 }
 
 impl<const N: usize> MltChain<N> {
-    /// Starts a chain without start-up bias: draws `candidates` independent
-    /// paths, adds each f*/p to the returned estimate of b, and keeps one
-    /// with probability proportional to f*/p (weighted reservoir: the
-    /// resampled bootstrap pool of METHOD.md §6 without storing the pool).
+    /// Starts a chain without start-up bias (see [`bootstrap_state`]) on
+    /// stream `stream` of `seed`.
     pub fn bootstrap<S: SceneQuery + ?Sized>(
         scene: &S,
         config: &MltConfig,
@@ -127,20 +132,15 @@ impl<const N: usize> MltChain<N> {
             sampler: PcgSampler::new(seed, stream),
             stats: MltStats::default(),
         };
-        let mut b = NormalizationEstimate::default();
-        let mut reservoir = Reservoir::default();
-        for _ in 0..candidates {
-            let w = chain.draw_independent(scene, config);
-            b.add(w);
-            if reservoir.offer(w, chain.sampler.next_f32()) {
-                core::mem::swap(&mut chain.current, &mut chain.proposal);
-            }
-        }
-        if chain.current.path.target > 0.0 {
-            Ok((chain, b))
-        } else {
-            Err(BootstrapError::NoLightCarryingPath { candidates })
-        }
+        let b = bootstrap_state(
+            scene,
+            config,
+            &mut chain.sampler,
+            candidates,
+            &mut chain.current,
+            &mut chain.proposal,
+        )?;
+        Ok((chain, b))
     }
 
     /// Adds `n` more independent samples of f*/p to `b` without touching the
@@ -154,25 +154,16 @@ impl<const N: usize> MltChain<N> {
         b: &mut NormalizationEstimate,
     ) {
         for _ in 0..n {
-            b.add(self.draw_independent(scene, config));
+            b.add(draw_independent(
+                scene,
+                config,
+                &mut self.sampler,
+                &mut self.proposal,
+            ));
         }
     }
 
-    /// Draws an independent path into the proposal slot; returns f*/p (0 on
-    /// failure).
-    fn draw_independent<S: SceneQuery + ?Sized>(&mut self, scene: &S, config: &MltConfig) -> f32 {
-        let p = &mut self.proposal;
-        if !generate(scene, &mut self.sampler, config.max_segments, config.glossiness_scale, &mut p.path) {
-            p.pdf = 0.0;
-            return 0.0;
-        }
-        p.pdf = path_pdf(scene, &p.path.vertices, config.max_segments, config.glossiness_scale);
-        let w = p.path.target / p.pdf;
-        if p.pdf > 0.0 && w.is_finite() { w } else { 0.0 }
-    }
-
-    /// One Metropolis–Hastings step at `config`'s level. Large steps add
-    /// their f*/p to `b`. Returns the acceptance probability used.
+    /// One Metropolis–Hastings step (see [`level_step`]), splatted.
     pub fn step<S: SceneQuery + ?Sized, F: Splat>(
         &mut self,
         scene: &S,
@@ -180,54 +171,170 @@ impl<const N: usize> MltChain<N> {
         splat: &mut F,
         b: &mut NormalizationEstimate,
     ) -> f32 {
-        let large = self.sampler.next_f32() < config.large_step_probability;
-        let a = if large {
-            let w = self.draw_independent(scene, config);
-            b.add(w);
-            if w > 0.0 {
-                acceptance(self.current.path.target, self.proposal.pdf, self.proposal.path.target, self.current.pdf)
-            } else {
-                0.0
-            }
-        } else {
-            self.propose_perturbation(scene, config)
-        };
-        splat_expected(splat, &self.current.path, 1.0 - a);
-        splat_expected(splat, &self.proposal.path, a);
-        let accepted = a > 0.0 && self.sampler.next_f32() < a;
-        if accepted {
-            core::mem::swap(&mut self.current, &mut self.proposal);
-        }
-        let stats = if large { &mut self.stats.large_step } else { &mut self.stats.perturbation };
-        stats.proposed += 1;
-        stats.accepted += accepted as u64;
-        // Zero-contribution proposals are the only ones with a = 0 exactly
-        // (a positive ratio never rounds to 0 in the f64 acceptance).
-        stats.rejected_zero += (a == 0.0) as u64;
-        a
-    }
-
-    /// Builds a chain perturbation into the proposal slot and returns its
-    /// acceptance probability (0 when it failed or has f = 0).
-    pub fn propose_perturbation<S: SceneQuery + ?Sized>(&mut self, scene: &S, config: &MltConfig) -> f32 {
-        let built = perturb::propose(
+        level_step(
             scene,
+            config,
             &mut self.sampler,
-            &self.current.path,
-            config.glossiness_scale,
-            config.max_angle,
-            &mut self.proposal.path,
-        );
-        match built {
-            Some(p) if self.proposal.path.target > 0.0 => {
-                self.proposal.pdf =
-                    path_pdf(scene, &self.proposal.path.vertices, config.max_segments, config.glossiness_scale);
-                acceptance_with_ratio(self.current.path.target, self.proposal.path.target, p.reverse_over_forward)
-            }
-            _ => {
-                self.proposal.path.target = 0.0;
-                0.0
-            }
+            &mut self.current,
+            &mut self.proposal,
+            &mut self.stats,
+            Some((splat, b)),
+        )
+    }
+}
+
+/// Draws `candidates` independent paths at `config`'s level, adds each
+/// f*/p to the returned estimate of b, and leaves in `state` one of them
+/// picked with probability proportional to f*/p (weighted reservoir: the
+/// resampled bootstrap pool of METHOD.md §6 without storing the pool), so the
+/// chain starts without start-up bias. `scratch` is working space.
+pub fn bootstrap_state<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
+    scene: &S,
+    config: &MltConfig,
+    sampler: &mut R,
+    candidates: u32,
+    state: &mut State<N>,
+    scratch: &mut State<N>,
+) -> Result<NormalizationEstimate, BootstrapError> {
+    let mut b = NormalizationEstimate::default();
+    let mut reservoir = Reservoir::default();
+    state.path.target = 0.0;
+    for _ in 0..candidates {
+        let w = draw_independent(scene, config, sampler, scratch);
+        b.add(w);
+        if reservoir.offer(w, sampler.next_f32()) {
+            core::mem::swap(state, scratch);
+        }
+    }
+    if state.path.target > 0.0 {
+        Ok(b)
+    } else {
+        Err(BootstrapError::NoLightCarryingPath { candidates })
+    }
+}
+
+/// Draws an independent path into `out`; returns f*/p (0 on failure).
+pub fn draw_independent<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
+    scene: &S,
+    config: &MltConfig,
+    sampler: &mut R,
+    out: &mut State<N>,
+) -> f32 {
+    if !generate(
+        scene,
+        sampler,
+        config.max_segments,
+        config.glossiness_scale,
+        &mut out.path,
+    ) {
+        out.pdf = 0.0;
+        return 0.0;
+    }
+    out.pdf = path_pdf(
+        scene,
+        &out.path.vertices,
+        config.max_segments,
+        config.glossiness_scale,
+    );
+    let w = out.path.target / out.pdf;
+    if out.pdf > 0.0 && w.is_finite() {
+        w
+    } else {
+        0.0
+    }
+}
+
+/// One Metropolis–Hastings move of `current` at `config`'s level: a large
+/// step with probability `large_step_probability`, else a chain
+/// perturbation, proposed into `scratch`. With `output`, expected values are
+/// splatted and large steps add their f*/p to b (level 0); without, the move
+/// is silent (the relaxed levels of the replica method). Returns the
+/// acceptance probability used.
+pub fn level_step<S, R, F, const N: usize>(
+    scene: &S,
+    config: &MltConfig,
+    sampler: &mut R,
+    current: &mut State<N>,
+    scratch: &mut State<N>,
+    stats: &mut MltStats,
+    output: Option<(&mut F, &mut NormalizationEstimate)>,
+) -> f32
+where
+    S: SceneQuery + ?Sized,
+    R: Sampler,
+    F: Splat,
+{
+    let large = sampler.next_f32() < config.large_step_probability;
+    let mut output = output;
+    let a = if large {
+        let w = draw_independent(scene, config, sampler, scratch);
+        if let Some((_, b)) = output.as_mut() {
+            b.add(w);
+        }
+        if w > 0.0 {
+            acceptance(
+                current.path.target,
+                scratch.pdf,
+                scratch.path.target,
+                current.pdf,
+            )
+        } else {
+            0.0
+        }
+    } else {
+        propose_perturbation(scene, config, sampler, current, scratch)
+    };
+    if let Some((splat, _)) = output {
+        splat_expected(splat, &current.path, 1.0 - a);
+        splat_expected(splat, &scratch.path, a);
+    }
+    let accepted = a > 0.0 && sampler.next_f32() < a;
+    if accepted {
+        core::mem::swap(current, scratch);
+    }
+    let stats = if large {
+        &mut stats.large_step
+    } else {
+        &mut stats.perturbation
+    };
+    stats.proposed += 1;
+    stats.accepted += accepted as u64;
+    // Zero-contribution proposals are the only ones with a = 0 exactly (a
+    // positive ratio never rounds to 0 in the f64 acceptance).
+    stats.rejected_zero += (a == 0.0) as u64;
+    a
+}
+
+/// Builds a chain perturbation of `current` into `out` and returns its
+/// acceptance probability (0 when it failed or has f = 0).
+pub fn propose_perturbation<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
+    scene: &S,
+    config: &MltConfig,
+    sampler: &mut R,
+    current: &State<N>,
+    out: &mut State<N>,
+) -> f32 {
+    let built = perturb::propose(
+        scene,
+        sampler,
+        &current.path,
+        config.glossiness_scale,
+        config.max_angle,
+        &mut out.path,
+    );
+    match built {
+        Some(p) if out.path.target > 0.0 => {
+            out.pdf = path_pdf(
+                scene,
+                &out.path.vertices,
+                config.max_segments,
+                config.glossiness_scale,
+            );
+            acceptance_with_ratio(current.path.target, out.path.target, p.reverse_over_forward)
+        }
+        _ => {
+            out.path.target = 0.0;
+            0.0
         }
     }
 }
@@ -247,7 +354,7 @@ pub fn acceptance_with_ratio(f_current: f32, f_proposed: f32, reverse_over_forwa
     r.min(1.0) as f32
 }
 
-fn splat_expected<F: Splat, const N: usize>(splat: &mut F, path: &Path<N>, weight: f32) {
+pub fn splat_expected<F: Splat, const N: usize>(splat: &mut F, path: &Path<N>, weight: f32) {
     if weight > 0.0 && path.target > 0.0 {
         splat.splat(path.film, path.normalized_color() * weight);
     }

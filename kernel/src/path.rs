@@ -146,8 +146,14 @@ pub fn measurement_contribution<S: SceneQuery + ?Sized>(
     let film = camera.film_position(dir0)?;
     let importance = camera.importance(dir0);
     // W_e · G(camera ↔ x₀); cos at the pinhole is dir0 · forward.
-    let mut f = Vec3::splat(importance * dir0.dot(camera.forward()) * first.normal.dot(dir0).abs() / d2);
-    if check_visibility && !scene.visible(camera.position, offset_point(first.position, first.normal, -dir0, eps)) {
+    let mut f =
+        Vec3::splat(importance * dir0.dot(camera.forward()) * first.normal.dot(dir0).abs() / d2);
+    if check_visibility
+        && !scene.visible(
+            camera.position,
+            offset_point(first.position, first.normal, -dir0, eps),
+        )
+    {
         return None;
     }
     let mut previous = camera.position;
@@ -169,5 +175,8 @@ pub fn measurement_contribution<S: SceneQuery + ?Sized>(
         }
         previous = v.position;
     }
-    (f.max_element() > 0.0 && is_finite3(f)).then_some(Evaluation { contribution: f, film })
+    (f.max_element() > 0.0 && is_finite3(f)).then_some(Evaluation {
+        contribution: f,
+        film,
+    })
 }

@@ -57,7 +57,9 @@ pub fn perturb_direction(dir: Vec3, max_angle: f32, u1: f32, u2: f32) -> Vec3 {
     let phi = 2.0 * PI * u2;
     let frame = Frame::from_normal(dir);
     let (st, ct) = (libm::sinf(theta), libm::cosf(theta));
-    frame.to_world(Vec3::new(st * libm::cosf(phi), st * libm::sinf(phi), ct)).normalize_or(dir)
+    frame
+        .to_world(Vec3::new(st * libm::cosf(phi), st * libm::sinf(phi), ct))
+        .normalize_or(dir)
 }
 
 /// Density of [`perturb_direction`] with respect to solid angle at an angle
@@ -67,7 +69,11 @@ pub fn direction_density(alpha: f32, max_angle: f32) -> f32 {
     if !(alpha <= max_angle) || max_angle <= 0.0 {
         return 0.0;
     }
-    let ratio = if alpha < 1e-4 { 1.0 } else { alpha / libm::sinf(alpha) };
+    let ratio = if alpha < 1e-4 {
+        1.0
+    } else {
+        alpha / libm::sinf(alpha)
+    };
     ratio / (PI * max_angle * max_angle)
 }
 
@@ -107,18 +113,32 @@ fn position<S: SceneQuery + ?Sized, const N: usize>(scene: &S, path: &Path<N>, i
 /// vertex moved off its surface as the tracer moves it. Directions and
 /// distances of traced segments are measured from here, in the proposal and
 /// in the density alike, so that the offset cannot make the two disagree.
-fn trace_origin<S: SceneQuery + ?Sized, const N: usize>(scene: &S, path: &Path<N>, i: isize, toward: Vec3) -> Vec3 {
+fn trace_origin<S: SceneQuery + ?Sized, const N: usize>(
+    scene: &S,
+    path: &Path<N>,
+    i: isize,
+    toward: Vec3,
+) -> Vec3 {
     if i < 0 {
         scene.camera().position
     } else {
         let v = &path.vertices[i as usize];
-        offset_point(v.position, v.normal, toward - v.position, scene.ray_epsilon())
+        offset_point(
+            v.position,
+            v.normal,
+            toward - v.position,
+            scene.ray_epsilon(),
+        )
     }
 }
 
 /// Direction, squared length and solid-angle-to-area factor |cos θ|/d² of
 /// the traced segment from vertex `i` of `path` to vertex i + 1.
-fn traced_segment<S: SceneQuery + ?Sized, const N: usize>(scene: &S, path: &Path<N>, i: isize) -> Option<(Vec3, f64)> {
+fn traced_segment<S: SceneQuery + ?Sized, const N: usize>(
+    scene: &S,
+    path: &Path<N>,
+    i: isize,
+) -> Option<(Vec3, f64)> {
     let next = path.vertices.get((i + 1) as usize)?;
     let (dir, d2) = segment(trace_origin(scene, path, i, next.position), next.position)?;
     Some((dir, next.normal.dot(dir).abs() as f64 / d2 as f64))
@@ -200,7 +220,10 @@ where
         let a = out.vertices[e as usize];
         let b = out.vertices[e as usize + 1];
         let (wi, _) = segment(a.position, b.position)?;
-        if !scene.visible(offset_point(a.position, a.normal, wi, eps), offset_point(b.position, b.normal, -wi, eps)) {
+        if !scene.visible(
+            offset_point(a.position, a.normal, wi, eps),
+            offset_point(b.position, b.normal, -wi, eps),
+        ) {
             return None;
         }
     }
@@ -208,7 +231,11 @@ where
         return None;
     }
     out.evaluate_at(scene, glossiness_scale);
-    Some(PerturbationProposal { s, e, reverse_over_forward: ratio })
+    Some(PerturbationProposal {
+        s,
+        e,
+        reverse_over_forward: ratio,
+    })
 }
 
 /// The full density (area measure over the re-traced vertices, times the

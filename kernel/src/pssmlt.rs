@@ -150,8 +150,11 @@ impl StepKernel {
 /// when the coordinate is finally read is exactly the eager chain (the same
 /// Markov kernel applied k times; the draws are just taken later). Rejected
 /// proposals do not count as iterations, because they moved nothing. The
-/// catch-up is written back (state-preserving), so the total work is never
-/// more than eager mutation of the coordinates that are read.
+/// catch-up is written back (state-preserving), so the total work never
+/// exceeds eager mutation's. Its length is the number of accepted small
+/// steps since the coordinate was last read or the last accepted large step
+/// (typically tens); with `large_step_probability` 0 it is unbounded but
+/// still amortized, one kernel application per missed accepted step.
 ///
 /// Proposed values go to a separate buffer `proposed`; reads are sequential
 /// from coordinate 0, so a proposal touched exactly `[0, cursor)`. Accepting
@@ -164,12 +167,20 @@ impl StepKernel {
 /// Reads past the stored `D` coordinates return a fresh uniform every time,
 /// in small and large steps alike. This is still an exact MH chain on the
 /// infinite vector: on those coordinates every proposal is an independent
-/// draw from the uniform distribution, which is the target's conditional
-/// reference measure, so that part of the proposal is symmetric
-/// (T = 1 both ways) and the acceptance stays min(1, f*(x')/f*(x)). The
-/// current state's tail values are never needed again because the chain
-/// caches the current state's contribution and film position and never
-/// re-evaluates it. The tail just mixes as if every step were large there.
+/// uniform draw, whose density (1) does not depend on the current value, so
+/// that part of the proposal is symmetric, T(x→x') = T(x'→x) = 1, and the
+/// acceptance stays min(1, f*(x')/f*(x)). The current state's tail values
+/// are never needed again because the chain caches the current state's
+/// contribution and film position and never re-evaluates it. The tail just
+/// mixes as if every step were large there.
+///
+/// # Randomness
+///
+/// One PCG stream, `PcgSampler::new(seed, stream)`, supplies the lazy
+/// mutations (it has to live here: [`Sampler::next_f32`] is the only call
+/// the tracer makes) and, through the chain, the step-type and acceptance
+/// decisions. It is separate from the coordinates themselves, which are
+/// state, not a stream.
 #[derive(Clone, Debug)]
 pub struct PrimarySamples<const D: usize = DEFAULT_DIMENSION> {
     values: [u32; D],
@@ -228,7 +239,8 @@ impl<const D: usize> PrimarySamples<D> {
     /// Discards the proposal: the current state is unchanged.
     pub fn reject(&mut self) {}
 
-    /// Number of accepted proposals so far.
+    /// Index of the current state: 1 + the number of accepted proposals
+    /// (bootstrap candidates taken by the reservoir included).
     pub fn iteration(&self) -> u64 {
         self.iteration
     }
@@ -372,7 +384,7 @@ pub struct StepOutcome {
 /// # Size
 ///
 /// Three arrays of `D` coordinates (two `u32`, one `u64`): 16·D bytes plus
-/// about 150 bytes; `size_of::<PssmltChain>()` is 1816 bytes for
+/// 136 bytes; `size_of::<PssmltChain>()` is 1816 bytes for
 /// [`DEFAULT_DIMENSION`] = 105 (checked by a test). No heap.
 ///
 /// [`step`]: PssmltChain::step
@@ -432,7 +444,14 @@ impl<const D: usize> PssmltChain<D> {
     /// estimate of b (zeros included), and keeps one with probability
     /// proportional to f* (weighted reservoir sampling, so no pool is
     /// stored). Deterministic for a given seed and stream; chains of one
-    /// render must use different streams.
+    /// render must use different streams, and no other user of
+    /// `PcgSampler::new(seed, stream)` (e.g. a path-tracing thread) should
+    /// share the pair.
+    ///
+    /// The candidates are large-step proposals of the chain's own
+    /// [`PrimarySamples`]: the proposal buffer is the candidate buffer, and
+    /// "accepting" one copies it into the held state, so no second vector
+    /// is needed.
     pub fn bootstrap<S>(
         scene: &S,
         tracer: &PathTracer,
@@ -483,6 +502,26 @@ impl<const D: usize> PssmltChain<D> {
             dropped_non_finite: dropped,
         };
         Ok((chain, b))
+    }
+
+    /// Adds `n` independent samples of f* (large-step proposals that are
+    /// then rejected, so the state is untouched) to `b`: refines the
+    /// normalization when the bootstrap was too small.
+    pub fn refine_normalization<S: SceneQuery + ?Sized>(
+        &mut self,
+        scene: &S,
+        tracer: &PathTracer,
+        config: &PssmltConfig,
+        n: u32,
+        b: &mut NormalizationEstimate,
+    ) {
+        for _ in 0..n {
+            self.samples.start_iteration(true, config.small_step);
+            let (_, radiance) = evaluate(scene, tracer, &mut self.samples);
+            self.dropped_non_finite += radiance.dropped_non_finite as u64;
+            b.add(luminance(radiance.value));
+            self.samples.reject();
+        }
     }
 
     /// One Metropolis step: a large step with probability
@@ -537,7 +576,8 @@ impl<const D: usize> PssmltChain<D> {
                 stats.accepted += 1;
                 self.contribution = radiance.value;
                 self.target = f;
-                }
+                self.film = film;
+            }
             _ => self.samples.reject(),
         }
         StepOutcome {
@@ -681,10 +721,12 @@ mod tests {
     const WIDTH: u32 = 12;
     const HEIGHT: u32 = 9;
 
-    /// A coloured floor and back wall lit by a small rectangular light facing
-    /// down, seen from below its height: the image has the light's bright
-    /// face in its upper part, a lit floor with fall-off and the light's
-    /// shadow-free pool below, black sky at the sides (paths that escape).
+    /// A coloured diffuse floor and a glossy back wall (diffuse + Beckmann
+    /// n = 30, so lobe selection and glossy sampling are exercised) lit by a
+    /// small rectangular light facing down, seen from below its height: the
+    /// light's bright face in the upper part of the image, the lit floor with
+    /// fall-off below, the wall with a highlight, black sky at the sides
+    /// (paths that escape).
     fn room() -> Quads {
         let floor = Quad::new(
             Vec3::new(-2.0, -1.0, -4.0),
@@ -696,7 +738,7 @@ mod tests {
             Vec3::new(-2.0, -1.0, -4.0),
             Vec3::new(4.0, 0.0, 0.0),
             Vec3::new(0.0, 3.0, 0.0),
-            Material::diffuse(Vec3::new(0.3, 0.6, 0.5)),
+            Material::glossy(Vec3::new(0.2, 0.4, 0.3), Vec3::splat(0.4), 30.0),
         );
         let light = Quad::new(
             Vec3::new(-0.6, 0.6, -2.5),
@@ -1025,7 +1067,7 @@ mod tests {
         splats: u64,
     }
 
-    const BW: u32 = 4;
+    const BW: u32 = 2;
     const BH: u32 = 3;
     const BLOCKS_X: u32 = WIDTH / BW;
     const BLOCKS: usize = (BLOCKS_X * (HEIGHT / BH)) as usize;
@@ -1051,21 +1093,28 @@ mod tests {
     /// The chain's normalized image agrees with path tracing block by block,
     /// and its b with the path tracer's mean luminance.
     ///
-    /// Chain: 12 independent seeds (streams), each bootstrapped from 2000
-    /// candidates and run for 60 000 steps, resolved with its own b:
+    /// Chain: 24 independent seeds (streams), each bootstrapped from 2000
+    /// candidates and run for 80 000 steps, resolved with its own b:
     /// block mean = N_pixels · b / M · (Σ splats in the block) / n_block. The
     /// estimate is the mean over seeds, its standard error the seeds' sample
-    /// standard deviation / √12 (this captures the chain's autocorrelation,
-    /// which a per-step variance would not).
-    /// Path tracer: 400 000 samples uniform over the film; block mean =
+    /// standard deviation / √24 (this captures the chain's autocorrelation,
+    /// which a per-step variance would not, and the error of each seed's b,
+    /// which moves all blocks of a seed together and dominates here).
+    /// Path tracer: 10⁶ samples uniform over the film; block mean =
     /// N_pixels / n_block · (1/N) Σ c_i 1_block(i), standard error from the
     /// per-sample variance.
-    /// Bound: |difference| < 4 √(se_pt² + se_chain²) per block and channel
-    /// (27 comparisons). With se_chain estimated from 11 degrees of freedom
-    /// the statistic is roughly Student-t₁₁, P(|t| > 4) ≈ 0.002 each.
+    /// Bound: |difference| < 4 √(se_pt² + se_chain²) per 2×3-pixel block and
+    /// channel (54 comparisons, strongly correlated through b). With
+    /// se_chain estimated from 23 degrees of freedom the statistic is about
+    /// Student-t₂₃, P(|t| > 4) ≈ 6·10⁻⁴ each. Blocks that see only the sky
+    /// must be exactly 0 in both.
     /// b: merged over seeds (bootstrap and large steps, all independent
     /// uniform vectors), compared to the tracer's mean luminance within
-    /// 4 √(se_b² + se_pt²).
+    /// 4 √(se_b² + se_pt²) (both from ≥ 10⁶ independent terms: normal).
+    ///
+    /// Checked to fail when the (1 − a) splat is dropped, the splat is not
+    /// divided by f*, small steps also feed b, the acceptance uses √f*, the
+    /// small step always moves up, or a rejected proposal is kept.
     #[test]
     fn chain_matches_path_tracing() {
         let scene = room();
@@ -1075,7 +1124,7 @@ mod tests {
         let n_block = (BW * BH) as f64;
 
         // Path-traced reference.
-        let samples = 400_000u32;
+        let samples = 1_000_000u32;
         let mut rng = PcgSampler::new(100, 0);
         let mut sum = std::vec![[0.0f64; 3]; BLOCKS];
         let mut sum2 = std::vec![[0.0f64; 3]; BLOCKS];
@@ -1104,8 +1153,8 @@ mod tests {
         let lum_se = ((lum2 / n - lum_mean * lum_mean) / (n - 1.0)).sqrt();
 
         // Chains.
-        let seeds = 12u64;
-        let steps = 60_000u32;
+        let seeds = 24u64;
+        let steps = 80_000u32;
         let mut estimates: Vec<Vec<Vec3>> = Vec::new();
         let mut b_all = NormalizationEstimate::default();
         let (mut small, mut large) = (ProposalStats::default(), ProposalStats::default());
@@ -1138,7 +1187,7 @@ mod tests {
         );
 
         let m = seeds as f64;
-        let mut worst = 0.0f64;
+        let (mut worst, mut dark_blocks) = (0.0f64, 0u32);
         for k in 0..BLOCKS {
             for ch in 0..3 {
                 let mean = estimates.iter().map(|e| e[k][ch] as f64).sum::<f64>() / m;
@@ -1148,7 +1197,16 @@ mod tests {
                     .sum::<f64>()
                     / (m - 1.0);
                 let se = (var / m + pt_se(k, ch).powi(2)).sqrt();
-                let z = (mean - pt_mean(k, ch)) / se;
+                // Blocks that only see the sky are exactly 0 in both.
+                let diff = mean - pt_mean(k, ch);
+                let z = if se > 0.0 {
+                    diff / se
+                } else if diff == 0.0 {
+                    0.0
+                } else {
+                    f64::INFINITY
+                };
+                dark_blocks += (se == 0.0 && mean == 0.0) as u32;
                 worst = worst.max(z.abs());
                 assert!(
                     z.abs() < 4.0,
@@ -1164,7 +1222,10 @@ mod tests {
             "b = {} vs mean luminance {lum_mean} (se {b_se}, z {zb})",
             b_all.mean()
         );
-        std::println!("worst block z {worst:.2}, b z {zb:.2}, small {small:?}, large {large:?}");
+        assert!(dark_blocks < 3 * BLOCKS as u32 / 4, "{dark_blocks} dark");
+        std::println!(
+            "worst block z {worst:.2} ({dark_blocks} dark), b z {zb:.2}, small {small:?}, large {large:?}"
+        );
     }
 
     /// Same seed and stream, same chain; another stream, another chain; no

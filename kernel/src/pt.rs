@@ -75,9 +75,13 @@ impl PathTracer {
         };
         let mut throughput = Vec3::ONE;
         let mut segments = 1u32;
-        // Solid-angle density of the material sample that made `ray`; 0 for
-        // the camera ray, which light sampling cannot produce.
-        let mut material_pdf = 0.0f32;
+        // The vertex the ray left (position before the offset, normal, wo,
+        // material); `None` for the camera ray, which light sampling cannot
+        // produce. MIS weights of traced emitter hits are computed from it
+        // with exactly the geometry next-event estimation uses for the same
+        // point, so the two weights of a path sum to 1 (not to 1 − O(ε/d),
+        // which the furnace test detects).
+        let mut previous: Option<(Vec3, Vec3, Vec3, crate::Material)> = None;
 
         while segments <= self.max_segments {
             let Some(hit) = scene.intersect(&ray, f32::INFINITY) else {
@@ -95,15 +99,22 @@ impl PathTracer {
             // Emission found by tracing.
             let le = material.emitted(n, wo);
             if le.max_element() > 0.0 {
-                let weight = if material_pdf == 0.0 {
-                    1.0
-                } else {
-                    let cos_light = n.dot(wo);
-                    let light_pdf = scene.emitter_pdf(hit.primitive, hit.position)
-                        * hit.distance
-                        * hit.distance
-                        / cos_light;
-                    power_heuristic(material_pdf, light_pdf)
+                let weight = match previous {
+                    None => 1.0,
+                    Some((p, pn, pwo, pm)) => {
+                        let to_hit = hit.position - p;
+                        let dist2 = to_hit.length_squared();
+                        let wi = to_hit / libm::sqrtf(dist2);
+                        let cos_light = -n.dot(wi);
+                        let light_pdf =
+                            scene.emitter_pdf(hit.primitive, hit.position) * dist2 / cos_light;
+                        if light_pdf.is_finite() {
+                            power_heuristic(pm.pdf(pn, pwo, wi, scale), light_pdf)
+                        } else {
+                            // A tangent hit: light sampling cannot make it.
+                            1.0
+                        }
+                    }
                 };
                 add(throughput * le * weight);
             }
@@ -138,7 +149,6 @@ impl PathTracer {
                 break;
             };
             throughput *= s.value * (n.dot(s.wi).abs() / s.pdf);
-            material_pdf = s.pdf;
             segments += 1;
             if segments > self.roulette_after {
                 let survive = throughput.max_element().min(0.95);
@@ -147,6 +157,7 @@ impl PathTracer {
                 }
                 throughput /= survive;
             }
+            previous = Some((hit.position, n, wo, material));
             ray = Ray::new(offset_point(hit.position, n, s.wi, eps), s.wi);
         }
         out
@@ -328,13 +339,16 @@ mod tests {
         }
     }
 
+    // `x % n == 0` rather than `is_multiple_of` (Rust 1.87) for the
+    // workspace's rust-version 1.85.
+    #[allow(clippy::manual_is_multiple_of)]
     impl SceneQuery for Chaos {
         fn intersect(&self, ray: &Ray, _t_max: f32) -> Option<Hit> {
-            if self.next().is_multiple_of(8) {
+            if self.next() % 8 == 0 {
                 return None;
             }
             let distance = self.pick(&[1.0, 0.0, -1.0, f32::NAN, f32::INFINITY, 1e-30, 1e30, 0.5]);
-            let position = if self.next().is_multiple_of(4) {
+            let position = if self.next() % 4 == 0 {
                 self.v()
             } else {
                 ray.at(1.0)
@@ -348,10 +362,10 @@ mod tests {
             })
         }
         fn visible(&self, _: Vec3, _: Vec3) -> bool {
-            self.next().is_multiple_of(2)
+            self.next() % 2 == 0
         }
         fn sample_emitter(&self, _: [f32; 3]) -> Option<EmitterSample> {
-            if self.next().is_multiple_of(5) {
+            if self.next() % 5 == 0 {
                 return None;
             }
             Some(EmitterSample {

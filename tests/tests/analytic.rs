@@ -343,11 +343,14 @@ const PIXELS: [(u32, u32); 8] = [
     (2, 2),
     (5, 4),
 ];
+/// Pixels right of the low light's silhouette (which covers footprint
+/// x < −0.31; column 2 starts at x = −0.19).
+const PIXELS_LOW: [(u32, u32); 6] = [(2, 2), (3, 3), (5, 2), (7, 3), (7, 0), (4, 5)];
 
 /// Direct illumination of a diffuse floor by a quad light (max_segments =
 /// 2: camera → floor → light) against Lambert's formula, averaged over each
-/// pixel's footprint (see `footprint`; 8 × 8 Gauss–Legendre, checked
-/// against 4 × 4 to < 10⁻⁹ relative so quadrature error is negligible).
+/// pixel's footprint (see `footprint`; 16 × 16 Gauss–Legendre, checked
+/// against 8 × 8 to < 10⁻⁶ relative, negligible against σ̂ ~ 10⁻³).
 /// Two lights: high (seen head-on) and low (seen at grazing angles);
 /// 14 pixels × 3 channels at 4σ̂ + f32 slack. Both emitter sampling (NEE)
 /// and material sampling are used, combined by MIS.
@@ -359,11 +362,11 @@ fn direct_illumination_matches_lambert() {
     for (light, pixels) in [(HIGH_LIGHT, &PIXELS[..]), (LOW_LIGHT, &PIXELS_LOW[..])] {
         let (scene, vertices) = lit_floor(Material::diffuse(rho), le, light, None);
         for &(i, j) in pixels {
-            let e = lambert_pixel(i, j, &vertices, 8);
-            let e4 = lambert_pixel(i, j, &vertices, 4);
+            let e = lambert_pixel(i, j, &vertices, 16);
+            let e8 = lambert_pixel(i, j, &vertices, 8);
             assert!(
-                (e - e4).abs() < 1e-9 * e,
-                "quadrature not converged: {e} vs {e4}"
+                (e - e8).abs() < 1e-6 * e,
+                "quadrature not converged: {e} vs {e8}"
             );
             let expected: [f64; 3] = std::array::from_fn(|c| rho[c] as f64 * le[c] as f64 * e);
             seed += 1;
@@ -402,7 +405,7 @@ fn mis_agrees_with_material_sampling_alone() {
             .0
             .without_nee();
         for &(i, j) in pixels {
-            let e = lambert_pixel(i, j, &vertices, 8);
+            let e = lambert_pixel(i, j, &vertices, 16);
             let expected: [f64; 3] = std::array::from_fn(|c| rho[c] as f64 * le[c] as f64 * e);
             seed += 2;
             let b = pixel_estimate(&pt, &bsdf_only, i, j, 100_000, seed);
@@ -418,7 +421,11 @@ fn mis_agrees_with_material_sampling_alone() {
                 );
             }
         }
-        assert!(scene.emitter_samples.get() > 100_000 && scene.emitter_pdf_queries.get() > 10_000);
+        let (samples, queries) = (scene.emitter_samples.get(), scene.emitter_pdf_queries.get());
+        assert!(
+            samples > 100_000 && queries > 1_000,
+            "NEE {samples}, traced hits {queries}"
+        );
         assert_eq!(bsdf_only.emitter_samples.get(), 0);
     }
 

@@ -19,7 +19,10 @@ use tempera_kernel::{PathTracer, PcgSampler, luminance};
 fn scene(name: &str, w: u32, h: u32) -> (BvhScene, MltConfig) {
     let mut desc = builtin_scene(name).unwrap().unwrap();
     desc.camera = desc.camera.with_resolution(w, h).unwrap();
-    (BvhScene::build(&desc), MltConfig::for_scene(desc.max_glossiness()))
+    (
+        BvhScene::build(&desc),
+        MltConfig::for_scene(desc.max_glossiness()),
+    )
 }
 
 const SCENES: [&str; 3] = ["cornell", "cornell-sphere", "paper"];
@@ -53,15 +56,30 @@ fn generator_density_matches_the_path_tracer() {
         let image = film.resolve();
         let var = film.variance_of_mean();
         let n = image.pixels.len() as f64;
-        let pt: f64 = image.pixels.iter().map(|p| luminance(glam::Vec3::from(*p)) as f64).sum::<f64>() / n;
+        let pt: f64 = image
+            .pixels
+            .iter()
+            .map(|p| luminance(glam::Vec3::from(*p)) as f64)
+            .sum::<f64>()
+            / n;
         // Variance of the luminance mean: luminance weights squared times
         // per-channel variances (channel covariances are positive here, so
         // this is not an upper bound; 5σ leaves room for that).
         let w = [0.2126f64, 0.7152, 0.0722];
-        let pt_var: f64 = var.pixels.iter().map(|v| (0..3).map(|c| w[c] * w[c] * v[c] as f64).sum::<f64>()).sum::<f64>() / (n * n);
+        let pt_var: f64 = var
+            .pixels
+            .iter()
+            .map(|v| (0..3).map(|c| w[c] * w[c] * v[c] as f64).sum::<f64>())
+            .sum::<f64>()
+            / (n * n);
         let sigma = (b.standard_error().powi(2) + pt_var * 3.0).sqrt();
         let diff = b.mean() - pt;
-        assert!(diff.abs() < 5.0 * sigma, "{name}: b = {} ± {}, path tracer {pt} (σ {sigma})", b.mean(), b.standard_error());
+        assert!(
+            diff.abs() < 5.0 * sigma,
+            "{name}: b = {} ± {}, path tracer {pt} (σ {sigma})",
+            b.mean(),
+            b.standard_error()
+        );
     }
 }
 
@@ -83,14 +101,21 @@ fn perturbation_satisfies_detailed_balance() {
                 if !generate(&scene, &mut rng, config.max_segments, 1.0, &mut x) {
                     continue;
                 }
-                let Some(p) = propose(&scene, &mut rng, &x, 1.0, angle, &mut y) else { continue };
+                let Some(p) = propose(&scene, &mut rng, &x, 1.0, angle, &mut y) else {
+                    continue;
+                };
                 if y.target <= 0.0 {
                     continue;
                 }
                 let fresh = measurement_contribution(&scene, &y.vertices, 1.0, true);
                 if let Some(fresh) = fresh {
                     let rel = (luminance(fresh.contribution) - y.target).abs() / y.target;
-                    assert!(rel < 1e-5, "{name}: cached f* {} vs fresh {}", y.target, luminance(fresh.contribution));
+                    assert!(
+                        rel < 1e-5,
+                        "{name}: cached f* {} vs fresh {}",
+                        y.target,
+                        luminance(fresh.contribution)
+                    );
                 } else {
                     // Occluded only within the epsilon of a grazing
                     // reconnection; the chain's own test said visible.
@@ -98,17 +123,35 @@ fn perturbation_satisfies_detailed_balance() {
                 }
                 let t_fwd = transition_density(&scene, &x, &y, p.s, p.e, angle);
                 let t_rev = transition_density(&scene, &y, &x, p.s, p.e, angle);
-                assert!(t_fwd > 0.0 && t_rev > 0.0, "{name}: densities {t_fwd} {t_rev} s={} e={}", p.s, p.e);
+                assert!(
+                    t_fwd > 0.0 && t_rev > 0.0,
+                    "{name}: densities {t_fwd} {t_rev} s={} e={}",
+                    p.s,
+                    p.e
+                );
                 let ratio_rel = (t_rev / t_fwd / p.reverse_over_forward - 1.0).abs();
-                assert!(ratio_rel < 1e-4, "{name}: closed-form ratio {} vs {}", p.reverse_over_forward, t_rev / t_fwd);
-                let a_fwd = acceptance_with_ratio(x.target, y.target, p.reverse_over_forward) as f64;
-                let a_rev = acceptance_with_ratio(y.target, x.target, 1.0 / p.reverse_over_forward) as f64;
+                assert!(
+                    ratio_rel < 1e-4,
+                    "{name}: closed-form ratio {} vs {}",
+                    p.reverse_over_forward,
+                    t_rev / t_fwd
+                );
+                let a_fwd =
+                    acceptance_with_ratio(x.target, y.target, p.reverse_over_forward) as f64;
+                let a_rev =
+                    acceptance_with_ratio(y.target, x.target, 1.0 / p.reverse_over_forward) as f64;
                 let lhs = x.target as f64 * t_fwd * a_fwd;
                 let rhs = y.target as f64 * t_rev * a_rev;
-                assert!((lhs - rhs).abs() <= 1e-4 * lhs.max(rhs), "{name}: {lhs} vs {rhs}");
+                assert!(
+                    (lhs - rhs).abs() <= 1e-4 * lhs.max(rhs),
+                    "{name}: {lhs} vs {rhs}"
+                );
                 checked += 1;
             }
-            assert!(checked >= 300, "{name}: only {checked} perturbations checked in {tries} tries");
+            assert!(
+                checked >= 300,
+                "{name}: only {checked} perturbations checked in {tries} tries"
+            );
         }
     }
 }
@@ -130,7 +173,10 @@ fn block_means(image: &tempera::film::Image, block: u32) -> Vec<[f64; 3]> {
 
 /// Luminance of each `block`×`block` block's mean.
 fn block_luminance(image: &tempera::film::Image, block: u32) -> Vec<f64> {
-    block_means(image, block).iter().map(|m| 0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2]).collect()
+    block_means(image, block)
+        .iter()
+        .map(|m| 0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2])
+        .collect()
 }
 
 /// MLT images converge to the path tracer's: the luminance of each 8×8
@@ -177,12 +223,75 @@ fn mlt_converges_to_the_path_tracer() {
         for k in 0..pt.len() {
             let xs: Vec<f64> = runs.iter().map(|r| r[k]).collect();
             let mean = xs.iter().sum::<f64>() / seeds as f64;
-            let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (seeds as f64 - 1.0) / seeds as f64;
+            let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>()
+                / (seeds as f64 - 1.0)
+                / seeds as f64;
             let sigma = (var + pt_var[k]).sqrt();
-            assert!((mean - pt[k]).abs() < 4.0 * sigma, "{name}: block {k}: MLT {mean} vs PT {} (σ {sigma})", pt[k]);
+            assert!(
+                (mean - pt[k]).abs() < 4.0 * sigma,
+                "{name}: block {k}: MLT {mean} vs PT {} (σ {sigma})",
+                pt[k]
+            );
             lum_mlt += mean;
             lum_pt += pt[k];
         }
-        assert!((lum_mlt / lum_pt - 1.0).abs() < 0.01, "{name}: mean luminance MLT {lum_mlt} vs PT {lum_pt}");
+        assert!(
+            (lum_mlt / lum_pt - 1.0).abs() < 0.01,
+            "{name}: mean luminance MLT {lum_mlt} vs PT {lum_pt}"
+        );
     }
+}
+
+/// The same seed and thread count give the identical image twice; another
+/// seed gives another image.
+#[test]
+fn mlt_is_reproducible() {
+    let (scene, config) = scene("paper", 16, 16);
+    let stop = AtomicBool::new(false);
+    let run = |seed| {
+        let settings = MetropolisSettings {
+            budget: MetropolisBudget::MutationsPerPixel(64),
+            threads: 2,
+            seed,
+            chains: 6,
+            bootstrap: Some(6000),
+        };
+        render_mlt(&scene, &config, &settings, &stop, &|_| {}, None)
+            .unwrap()
+            .0
+    };
+    let (a, b, c) = (run(4), run(4), run(5));
+    assert_eq!(a.image, b.image);
+    assert_eq!(a.mutations, 64 * 256);
+    assert_eq!(a.stats, b.stats);
+    assert_ne!(a.image, c.image);
+}
+
+/// A scene whose only light faces away from everything the camera can see
+/// is refused by the bootstrap with a message, not rendered black.
+#[test]
+fn no_light_carrying_path_is_a_clear_error() {
+    let mut desc = builtin_scene("cornell").unwrap().unwrap();
+    desc.camera = desc.camera.with_resolution(16, 16).unwrap();
+    for t in &mut desc.triangles {
+        if desc.materials[t.material as usize].material.is_emissive() {
+            // Lift the light above the ceiling and turn it to face up.
+            for v in &mut t.vertices {
+                v.y += 1.0;
+            }
+            t.vertices.swap(1, 2);
+        }
+    }
+    let scene = BvhScene::build(&desc);
+    let config = MltConfig::for_scene(desc.max_glossiness());
+    let settings = MetropolisSettings {
+        budget: MetropolisBudget::MutationsPerPixel(1),
+        threads: 2,
+        seed: 1,
+        chains: 2,
+        bootstrap: Some(20_000),
+    };
+    let stop = AtomicBool::new(false);
+    let err = render_mlt(&scene, &config, &settings, &stop, &|_| {}, None).unwrap_err();
+    assert!(err.contains("no light-carrying path"), "{err}");
 }

@@ -33,7 +33,11 @@ fn same_seed_and_threads_give_the_same_image() {
     assert_eq!(sa.paths, 8 * 24 * 24);
     assert_eq!(a.min_samples(), 8);
     let (c, _) = render_path_traced(&scene, &settings(8, 3, 43), &stop, &|_| {}, None);
-    assert_ne!(a.resolve(), c.resolve(), "another seed must give other samples");
+    assert_ne!(
+        a.resolve(),
+        c.resolve(),
+        "another seed must give other samples"
+    );
 }
 
 #[test]
@@ -47,7 +51,10 @@ fn passes_do_not_depend_on_the_thread_count() {
     let (a, b) = (a.resolve(), b.resolve());
     for (p, q) in a.pixels.iter().zip(&b.pixels) {
         for c in 0..3 {
-            assert!((p[c] - q[c]).abs() <= 1e-5 * p[c].abs().max(1e-3), "{p:?} vs {q:?}");
+            assert!(
+                (p[c] - q[c]).abs() <= 1e-5 * p[c].abs().max(1e-3),
+                "{p:?} vs {q:?}"
+            );
         }
     }
 }

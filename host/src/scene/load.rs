@@ -131,14 +131,20 @@ pub fn load_scene_str(text: &str, path: &Path) -> Result<SceneDescription, Scene
 pub const BUILTIN_SCENES: [(&str, &str); 3] = [
     ("paper", include_str!("../../../scenes/paper.toml")),
     ("cornell", include_str!("../../../scenes/cornell.toml")),
-    ("cornell-sphere", include_str!("../../../scenes/cornell-sphere.toml")),
+    (
+        "cornell-sphere",
+        include_str!("../../../scenes/cornell-sphere.toml"),
+    ),
 ];
 
 /// A built-in scene by name (`paper`, `cornell`, `cornell-sphere`), or
 /// `None` for an unknown name.
 pub fn builtin_scene(name: &str) -> Option<Result<SceneDescription, SceneError>> {
     let (name, text) = BUILTIN_SCENES.iter().find(|(n, _)| *n == name)?;
-    Some(load_scene_str(text, Path::new(&format!("<built-in {name}.toml>"))))
+    Some(load_scene_str(
+        text,
+        Path::new(&format!("<built-in {name}.toml>")),
+    ))
 }
 
 /// The paper's scene (`scenes/paper.toml`, built into the binary).

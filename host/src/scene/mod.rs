@@ -54,6 +54,8 @@ impl SceneDescription {
             .enumerate()
             .filter(|(i, m)| m.material.has_glossy_lobe() && used(*i))
             .map(|(_, m)| m.material.glossiness)
-            .fold(None, |acc: Option<f32>, n| Some(acc.map_or(n, |a| a.max(n))))
+            .fold(None, |acc: Option<f32>, n| {
+                Some(acc.map_or(n, |a| a.max(n)))
+            })
     }
 }
