@@ -32,6 +32,8 @@ pub enum Command {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Method {
+    /// Replica-exchange MLT over relaxed glossiness levels (the paper's method).
+    Remlt,
     /// Path tracing with next-event estimation and MIS (the unbiased reference).
     Pt,
     /// Path-space Metropolis light transport (the paper's baseline).
@@ -43,6 +45,7 @@ pub enum Method {
 impl Method {
     pub fn name(self) -> &'static str {
         match self {
+            Method::Remlt => "remlt",
             Method::Pt => "pt",
             Method::Mlt => "mlt",
             Method::Pssmlt => "pssmlt",
@@ -54,7 +57,7 @@ impl Method {
 pub struct RenderArgs {
     /// Scene file (TOML). Without it, the built-in paper's scene.
     pub scene: Option<PathBuf>,
-    #[arg(long, value_enum, default_value_t = Method::Pt)]
+    #[arg(long, value_enum, default_value_t = Method::Remlt)]
     pub method: Method,
     /// Samples per pixel, for --method pt (default 64 when --time is not given).
     #[arg(long, conflicts_with_all = ["time", "mutations_per_pixel"], allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
@@ -72,6 +75,13 @@ pub struct RenderArgs {
     /// Largest perturbation angle in radians at level 0 (default: 2√(ln 2)/n_M, METHOD.md §4).
     #[arg(long, value_parser = parse_angle)]
     pub max_angle: Option<f32>,
+    /// Replica levels for --method remlt: `auto` (the paper's m = round(log₂ n_M))
+    /// or a count, spaced geometrically from n_M down to 2.
+    #[arg(long, default_value = "auto", value_parser = parse_levels)]
+    pub levels: Levels,
+    /// Write the ladder and the acceptance statistics as JSON (Metropolis methods).
+    #[arg(long)]
+    pub stats_json: Option<PathBuf>,
     /// Rewrite the output files every this many seconds during the render.
     #[arg(long, value_parser = parse_seconds)]
     pub checkpoint: Option<f64>,
@@ -132,6 +142,26 @@ pub fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
         Ok(n)
     };
     Ok((parse(w, "width")?, parse(h, "height")?))
+}
+
+/// `--levels`: the paper's rule, or an explicit count.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Levels {
+    Auto,
+    Count(usize),
+}
+
+pub fn parse_levels(s: &str) -> Result<Levels, String> {
+    if s == "auto" {
+        return Ok(Levels::Auto);
+    }
+    let max = tempera_kernel::replica::DEFAULT_MAX_LEVELS;
+    match s.parse::<usize>() {
+        Ok(n) if (1..=max).contains(&n) => Ok(Levels::Count(n)),
+        _ => Err(format!(
+            "{s:?} must be `auto` or a number of levels from 1 to {max}"
+        )),
+    }
 }
 
 pub fn parse_angle(s: &str) -> Result<f32, String> {

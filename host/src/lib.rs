@@ -9,4 +9,5 @@ pub mod image_io;
 pub mod metropolis;
 pub mod mlt_render;
 pub mod render;
+pub mod report;
 pub mod scene;

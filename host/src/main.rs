@@ -7,17 +7,21 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::time::Duration;
 use tempera::accel::BvhScene;
+use tempera::cli::Levels;
 use tempera::cli::{BenchArgs, Cli, Command, Method, RenderArgs};
 use tempera::film::Image;
 use tempera::metropolis::{Checkpoint, MetropolisBudget};
+use tempera::mlt_render::render_remlt;
 use tempera::mlt_render::{BootstrapReport, MetropolisSettings, render_mlt, render_pssmlt};
 use tempera::render::{Budget, RenderSettings, render_path_traced};
+use tempera::report::{LevelReport, RenderReport};
 use tempera::scene::SceneDescription;
 use tempera::{compare, image_io, scene};
 use tempera_kernel::PathTracer;
-use tempera_kernel::mh::{NormalizationEstimate, ProposalStats};
+use tempera_kernel::mh::NormalizationEstimate;
 use tempera_kernel::mlt::{DEFAULT_MAX_SEGMENTS, MltConfig};
 use tempera_kernel::pssmlt::PssmltConfig;
+use tempera_kernel::replica::Ladder;
 
 static STOP: AtomicBool = AtomicBool::new(false);
 static INTERRUPTS: AtomicU32 = AtomicU32::new(0);
@@ -137,10 +141,12 @@ fn render(args: RenderArgs) -> Result<ExitCode, String> {
             (args.chains.is_some(), "--chains"),
             (args.bootstrap.is_some(), "--bootstrap"),
             (args.max_angle.is_some(), "--max-angle"),
+            (args.stats_json.is_some(), "--stats-json"),
+            (args.levels != Levels::Auto, "--levels"),
         ] {
             if given {
                 return Err(format!(
-                    "{option} is for the Metropolis methods (--method mlt or pssmlt), not --method pt"
+                    "{option} is for the Metropolis methods (--method remlt, mlt or pssmlt), not --method pt"
                 ));
             }
         }
@@ -181,12 +187,16 @@ fn render(args: RenderArgs) -> Result<ExitCode, String> {
     });
     let outcome = match args.method {
         Method::Pt => render_pt(&scene, &args, threads, &progress, checkpoint)?,
+        Method::Remlt => render_remlt_method(&scene, &desc, &args, threads, &progress, checkpoint)?,
         Method::Mlt => render_mlt_method(&scene, &desc, &args, threads, &progress, checkpoint)?,
         Method::Pssmlt => render_pssmlt_method(&scene, &args, threads, &progress, checkpoint)?,
     };
     bar.finish_and_clear();
     write_outputs(&outcome.image, &args)?;
     eprint!("{}", outcome.summary);
+    if let (Some(path), Some(json)) = (&args.stats_json, &outcome.json) {
+        std::fs::write(path, json).map_err(|e| format!("--stats-json {}: {e}", path.display()))?;
+    }
     eprintln!(
         "wrote {}{}",
         args.output.display(),
@@ -200,10 +210,12 @@ fn render(args: RenderArgs) -> Result<ExitCode, String> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// A finished render: the image and the summary to print.
+/// A finished render: the image, the summary to print and, for the
+/// Metropolis methods, the statistics as JSON.
 struct Outcome {
     image: Image,
     summary: String,
+    json: Option<String>,
     interrupted: bool,
 }
 
@@ -251,6 +263,7 @@ fn render_pt(
     Ok(Outcome {
         image: film.resolve(),
         summary,
+        json: None,
         interrupted: stats.interrupted,
     })
 }
@@ -268,53 +281,8 @@ fn metropolis_settings(args: &RenderArgs, threads: usize) -> MetropolisSettings 
     }
 }
 
-fn metropolis_summary(
-    elapsed: Duration,
-    mutations: u64,
-    threads: usize,
-    bootstrap: &BootstrapReport,
-    b: &NormalizationEstimate,
-    rows: &[(&str, ProposalStats)],
-) -> String {
-    let mut s = format!(
-        "done in {:.2} s: {mutations} mutations, {:.0} mutations/s ({:.0} per thread)\n",
-        elapsed.as_secs_f64(),
-        mutations as f64 / elapsed.as_secs_f64().max(1e-9),
-        mutations as f64 / elapsed.as_secs_f64().max(1e-9) / threads as f64,
-    );
-    s += &format!(
-        "b = {:.6e} ± {:.2e} (relative {:.3}%; bootstrap {} paths gave {:.6e} ± {:.3}%)\n",
-        b.mean(),
-        b.standard_error(),
-        100.0 * b.relative_standard_error(),
-        bootstrap.candidates,
-        bootstrap.normalization.mean(),
-        100.0 * bootstrap.normalization.relative_standard_error(),
-    );
-    s += &format!(
-        "{:<14} {:>12} {:>12} {:>8} {:>14}\n",
-        "proposal", "proposed", "accepted", "rate", "rejected f=0"
-    );
-    for (name, p) in rows {
-        s += &format!(
-            "{name:<14} {:>12} {:>12} {:>7.2}% {:>14}\n",
-            p.proposed,
-            p.accepted,
-            100.0 * p.acceptance_rate(),
-            p.rejected_zero
-        );
-    }
-    s
-}
-
-fn render_mlt_method(
-    scene: &BvhScene,
-    desc: &SceneDescription,
-    args: &RenderArgs,
-    threads: usize,
-    progress: &(dyn Fn(f64) + Sync),
-    checkpoint: Option<Checkpoint<'_>>,
-) -> Result<Outcome, String> {
+/// Chain capacity and the user's --max-length, or why they do not fit.
+fn metropolis_config(desc: &SceneDescription, args: &RenderArgs) -> Result<MltConfig, String> {
     let mut config = MltConfig::for_scene(desc.max_glossiness());
     config.max_segments = args.max_length as usize;
     if config.max_segments > DEFAULT_MAX_SEGMENTS {
@@ -326,25 +294,118 @@ fn render_mlt_method(
     if let Some(a) = args.max_angle {
         config.max_angle = a;
     }
-    eprintln!("largest perturbation angle {:.4e} rad", config.max_angle);
+    Ok(config)
+}
+
+fn report_base(
+    method: &'static str,
+    settings: &MetropolisSettings,
+    elapsed: Duration,
+    mutations: u64,
+    normalization: NormalizationEstimate,
+    bootstrap: &BootstrapReport,
+) -> RenderReport {
+    RenderReport {
+        method,
+        elapsed,
+        mutations,
+        threads: settings.threads,
+        chains: settings.chains,
+        normalization,
+        bootstrap: bootstrap.normalization,
+        levels: Vec::new(),
+        swaps: Vec::new(),
+        round_trips: None,
+    }
+}
+
+fn metropolis_outcome(report: RenderReport, image: Image, interrupted: bool) -> Outcome {
+    Outcome {
+        image,
+        summary: report.summary(),
+        json: Some(report.json()),
+        interrupted,
+    }
+}
+
+fn render_mlt_method(
+    scene: &BvhScene,
+    desc: &SceneDescription,
+    args: &RenderArgs,
+    threads: usize,
+    progress: &(dyn Fn(f64) + Sync),
+    checkpoint: Option<Checkpoint<'_>>,
+) -> Result<Outcome, String> {
+    let config = metropolis_config(desc, args)?;
     let settings = metropolis_settings(args, threads);
-    let (r, report) = render_mlt(scene, &config, &settings, &STOP, progress, checkpoint)?;
-    let summary = metropolis_summary(
+    let (r, boot) = render_mlt(scene, &config, &settings, &STOP, progress, checkpoint)?;
+    let mut report = report_base(
+        "mlt",
+        &settings,
         r.elapsed,
         r.mutations,
-        threads,
-        &report,
-        &r.normalization,
-        &[
+        r.normalization,
+        &boot,
+    );
+    report.levels.push(LevelReport {
+        glossiness: desc.max_glossiness(),
+        glossiness_scale: 1.0,
+        max_angle: Some(config.max_angle),
+        proposals: vec![
             ("large step", r.stats.large_step),
             ("perturbation", r.stats.perturbation),
         ],
+    });
+    Ok(metropolis_outcome(report, r.image, r.interrupted))
+}
+
+fn render_remlt_method(
+    scene: &BvhScene,
+    desc: &SceneDescription,
+    args: &RenderArgs,
+    threads: usize,
+    progress: &(dyn Fn(f64) + Sync),
+    checkpoint: Option<Checkpoint<'_>>,
+) -> Result<Outcome, String> {
+    let base = metropolis_config(desc, args)?;
+    let ladder: Ladder = match args.levels {
+        Levels::Auto => Ladder::paper(desc.max_glossiness()),
+        Levels::Count(n) => Ladder::with_levels(desc.max_glossiness(), n),
+    };
+    let mut configs: Vec<MltConfig> = (0..ladder.levels())
+        .map(|k| ladder.level_config(k, &base))
+        .collect();
+    if let Some(a) = args.max_angle {
+        // --max-angle sets level 0's; the others keep their ratio to it.
+        let ratio = a / configs[0].max_angle;
+        for c in &mut configs {
+            c.max_angle = (c.max_angle * ratio).min(std::f32::consts::PI);
+        }
+    }
+    let settings = metropolis_settings(args, threads);
+    let (r, boot) = render_remlt(scene, &configs, &settings, &STOP, progress, checkpoint)?;
+    let mut report = report_base(
+        "remlt",
+        &settings,
+        r.elapsed,
+        r.mutations,
+        r.normalization,
+        &boot,
     );
-    Ok(Outcome {
-        image: r.image,
-        summary,
-        interrupted: r.interrupted,
-    })
+    for (k, c) in configs.iter().enumerate() {
+        report.levels.push(LevelReport {
+            glossiness: ladder.max_glossiness.map(|_| ladder.glossiness[k]),
+            glossiness_scale: c.glossiness_scale,
+            max_angle: Some(c.max_angle),
+            proposals: vec![
+                ("large step", r.stats.levels[k].large_step),
+                ("perturbation", r.stats.levels[k].perturbation),
+            ],
+        });
+    }
+    report.swaps = r.stats.swaps[..configs.len().saturating_sub(1)].to_vec();
+    report.round_trips = Some(r.stats.round_trips);
+    Ok(metropolis_outcome(report, r.image, r.interrupted))
 }
 
 fn render_pssmlt_method(
@@ -357,28 +418,31 @@ fn render_pssmlt_method(
     let tracer = PathTracer::with_max_segments(args.max_length);
     let config = PssmltConfig::default();
     let settings = metropolis_settings(args, threads);
-    let (r, report) = render_pssmlt(
+    let (r, boot) = render_pssmlt(
         scene, &tracer, &config, &settings, &STOP, progress, checkpoint,
     )?;
-    let mut summary = metropolis_summary(
+    let mut report = report_base(
+        "pssmlt",
+        &settings,
         r.elapsed,
         r.mutations,
-        threads,
-        &report,
-        &r.normalization,
-        &[("large step", r.stats.large), ("small step", r.stats.small)],
+        r.normalization,
+        &boot,
     );
+    report.levels.push(LevelReport {
+        glossiness: None,
+        glossiness_scale: 1.0,
+        max_angle: None,
+        proposals: vec![("large step", r.stats.large), ("small step", r.stats.small)],
+    });
+    let mut outcome = metropolis_outcome(report, r.image, r.interrupted);
     if r.stats.dropped_non_finite > 0 {
-        summary += &format!(
+        outcome.summary += &format!(
             "warning: {} NaN or infinite contributions were dropped\n",
             r.stats.dropped_non_finite
         );
     }
-    Ok(Outcome {
-        image: r.image,
-        summary,
-        interrupted: r.interrupted,
-    })
+    Ok(outcome)
 }
 
 fn write_outputs(image: &Image, args: &RenderArgs) -> Result<(), String> {

@@ -222,75 +222,207 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         b: &mut NormalizationEstimate,
     ) -> u32 {
         let m = self.states.len().min(configs.len());
-        for (k, config) in configs.iter().enumerate().take(m) {
-            let output = if k == 0 {
-                Some((&mut *splat, &mut *b))
-            } else {
-                None
-            };
-            level_step(
-                scene,
-                config,
-                &mut self.sampler,
-                &mut self.states[k],
-                &mut self.scratch,
-                &mut self.stats.levels[k],
-                output,
-            );
-        }
-        if m < 2 {
-            return 1;
-        }
-        let pair = ((self.sampler.next_f32() * (m - 1) as f32) as usize).min(m - 2);
-        let a = self.try_swap(scene, configs, pair);
-        if pair == 0 {
-            // Level 0 after the swap attempt: its old path with 1 − a, level
-            // 1's path (evaluated at level 0, in the scratch) with a.
-            splat_expected(splat, &self.states[0].path, 1.0 - a);
-            splat_expected(splat, &self.scratch.path, a);
-        }
-        let accepted = a > 0.0 && self.sampler.next_f32() < a;
-        if accepted {
-            self.commit_swap(scene, configs, pair);
-        }
-        self.stats.swaps[pair].proposed += 1;
-        self.stats.swaps[pair].accepted += accepted as u64;
-        self.stats.swaps[pair].rejected_zero += (a == 0.0) as u64;
-        if pair == 0 { 2 } else { 1 }
+        sweep(&mut PathReplicas {
+            ensemble: self,
+            levels: m,
+            scene,
+            configs,
+            splat,
+            b,
+        })
     }
 
-    /// Acceptance (4) of swapping levels `k` and `k + 1`. Leaves level k+1's
-    /// path evaluated at level k in the scratch state.
-    fn try_swap<S: SceneQuery + ?Sized>(
+    /// One within-level move at level `k` alone (the sweep's first part;
+    /// for tests and fuzzing). Level 0 splats into `splat` and adds to `b`.
+    pub fn move_level<S: SceneQuery + ?Sized, F: Splat>(
         &mut self,
         scene: &S,
         configs: &[MltConfig],
         k: usize,
-    ) -> f32 {
-        self.scratch.clone_from(&self.states[k + 1]);
-        let f_k_of_upper = self.scratch.evaluate_at(scene, &configs[k]);
-        let mut lower_at_upper = self.states[k].path.clone();
-        let f_upper_of_lower = lower_at_upper.evaluate_at(scene, configs[k + 1].glossiness_scale);
-        let f_k = self.states[k].path.target;
-        let f_upper = self.states[k + 1].path.target;
-        swap_acceptance(f_k, f_upper, f_k_of_upper, f_upper_of_lower)
+        splat: &mut F,
+        b: &mut NormalizationEstimate,
+    ) {
+        let m = self.states.len().min(configs.len());
+        if k < m {
+            let mut r = PathReplicas {
+                ensemble: self,
+                levels: m,
+                scene,
+                configs,
+                splat,
+                b,
+            };
+            r.move_within(k);
+        }
     }
 
-    /// Exchanges the states of levels k and k + 1, each re-evaluated at its
-    /// new level, and carries the round-trip labels along.
-    fn commit_swap<S: SceneQuery + ?Sized>(&mut self, scene: &S, configs: &[MltConfig], k: usize) {
-        self.states.swap(k, k + 1);
-        self.states[k].evaluate_at(scene, &configs[k]);
-        self.states[k + 1].evaluate_at(scene, &configs[k + 1]);
-        self.from_top.swap(k, k + 1);
-        let top = self.states.len() - 1;
+    /// One attempt to swap levels `k` and `k + 1` alone (the sweep's second
+    /// part; for tests and fuzzing). Returns (a, accepted), or `None` when
+    /// there is no such pair.
+    pub fn swap_levels<S: SceneQuery + ?Sized, F: Splat>(
+        &mut self,
+        scene: &S,
+        configs: &[MltConfig],
+        k: usize,
+        splat: &mut F,
+    ) -> Option<(f32, bool)> {
+        let m = self.states.len().min(configs.len());
+        if k + 1 >= m {
+            return None;
+        }
+        let mut b = NormalizationEstimate::default();
+        let mut r = PathReplicas {
+            ensemble: self,
+            levels: m,
+            scene,
+            configs,
+            splat,
+            b: &mut b,
+        };
+        Some(attempt_swap(&mut r, k))
+    }
+}
+
+/// What the sweep schedule needs of an ensemble. [`Ensemble`] implements it
+/// (through a private adapter) for paths; the tests implement it for
+/// discrete toy targets, so that the schedule they check is this one.
+pub trait Replicas {
+    /// Levels in use, m ≥ 1.
+    fn levels(&self) -> usize;
+    /// A uniform number in [0, 1) from the ensemble's stream.
+    fn uniform(&mut self) -> f32;
+    /// One within-level Metropolis–Hastings move at level k, splatted (and
+    /// counted in b) when k = 0.
+    fn move_within(&mut self, k: usize);
+    /// [f_k(x_k), f_{k+1}(x_{k+1}), f_k(x_{k+1}), f_{k+1}(x_k)].
+    fn swap_targets(&mut self, k: usize) -> [f32; 4];
+    /// Level 0's expected values for an attempt to swap levels 0 and 1
+    /// accepted with probability a: (1 − a)·c(x₀) + a·c(x₁).
+    fn splat_swap(&mut self, a: f32);
+    /// Exchanges the states of levels k and k + 1.
+    fn commit_swap(&mut self, k: usize);
+    fn record_swap(&mut self, k: usize, accepted: bool, a: f32);
+}
+
+/// One sweep of the schedule: a within-level move per level from 0 up, then
+/// one swap attempt between a uniformly chosen neighbouring pair, accepted by
+/// (4). Returns the level-0 steps splatted: 2 when the pair was (0, 1).
+pub fn sweep<R: Replicas + ?Sized>(r: &mut R) -> u32 {
+    let m = r.levels();
+    for k in 0..m {
+        r.move_within(k);
+    }
+    if m < 2 {
+        return 1;
+    }
+    let pair = ((r.uniform() * (m - 1) as f32) as usize).min(m - 2);
+    attempt_swap(r, pair);
+    if pair == 0 { 2 } else { 1 }
+}
+
+/// One attempt to swap levels `k` and `k + 1`, accepted by (4); level 0's
+/// expected values are splatted when k = 0. Returns (a, accepted).
+pub fn attempt_swap<R: Replicas + ?Sized>(r: &mut R, k: usize) -> (f32, bool) {
+    let [f_aa, f_bb, f_ab, f_ba] = r.swap_targets(k);
+    let a = swap_acceptance(f_aa, f_bb, f_ab, f_ba);
+    if k == 0 {
+        r.splat_swap(a);
+    }
+    let accepted = a > 0.0 && r.uniform() < a;
+    if accepted {
+        r.commit_swap(k);
+    }
+    r.record_swap(k, accepted, a);
+    (a, accepted)
+}
+
+/// An ensemble of paths in the middle of a sweep.
+struct PathReplicas<'a, S: ?Sized, F, const N: usize, const L: usize> {
+    ensemble: &'a mut Ensemble<N, L>,
+    levels: usize,
+    scene: &'a S,
+    configs: &'a [MltConfig],
+    splat: &'a mut F,
+    b: &'a mut NormalizationEstimate,
+}
+
+impl<S: SceneQuery + ?Sized, F: Splat, const N: usize, const L: usize> Replicas
+    for PathReplicas<'_, S, F, N, L>
+{
+    fn levels(&self) -> usize {
+        self.levels
+    }
+
+    fn uniform(&mut self) -> f32 {
+        self.ensemble.sampler.next_f32()
+    }
+
+    fn move_within(&mut self, k: usize) {
+        let e = &mut *self.ensemble;
+        let output = if k == 0 {
+            Some((&mut *self.splat, &mut *self.b))
+        } else {
+            None
+        };
+        level_step(
+            self.scene,
+            &self.configs[k],
+            &mut e.sampler,
+            &mut e.states[k],
+            &mut e.scratch,
+            &mut e.stats.levels[k],
+            output,
+        );
+    }
+
+    /// Leaves level k+1's path evaluated at level k in the scratch state,
+    /// for `splat_swap`.
+    fn swap_targets(&mut self, k: usize) -> [f32; 4] {
+        let e = &mut *self.ensemble;
+        e.scratch.path.clone_from(&e.states[k + 1].path);
+        let f_k_of_upper = e
+            .scratch
+            .path
+            .evaluate_at(self.scene, self.configs[k].glossiness_scale);
+        let mut lower = e.states[k].path.clone();
+        let f_upper_of_lower = lower.evaluate_at(self.scene, self.configs[k + 1].glossiness_scale);
+        [
+            e.states[k].path.target,
+            e.states[k + 1].path.target,
+            f_k_of_upper,
+            f_upper_of_lower,
+        ]
+    }
+
+    fn splat_swap(&mut self, a: f32) {
+        let e = &*self.ensemble;
+        splat_expected(self.splat, &e.states[0].path, 1.0 - a);
+        splat_expected(self.splat, &e.scratch.path, a);
+    }
+
+    /// Each state is re-evaluated at its new level (f, f* and p), and the
+    /// round-trip labels travel with the paths.
+    fn commit_swap(&mut self, k: usize) {
+        let e = &mut *self.ensemble;
+        e.states.swap(k, k + 1);
+        e.states[k].evaluate_at(self.scene, &self.configs[k]);
+        e.states[k + 1].evaluate_at(self.scene, &self.configs[k + 1]);
+        e.from_top.swap(k, k + 1);
+        let top = self.levels - 1;
         if k + 1 == top {
-            self.from_top[top] = true;
+            e.from_top[top] = true;
         }
-        if k == 0 && self.from_top[0] {
-            self.stats.round_trips += 1;
-            self.from_top[0] = false;
+        if k == 0 && e.from_top[0] {
+            e.stats.round_trips += 1;
+            e.from_top[0] = false;
         }
+    }
+
+    fn record_swap(&mut self, k: usize, accepted: bool, a: f32) {
+        let s = &mut self.ensemble.stats.swaps[k];
+        s.proposed += 1;
+        s.accepted += accepted as u64;
+        s.rejected_zero += (a == 0.0) as u64;
     }
 }
 
@@ -307,4 +439,215 @@ pub fn swap_acceptance(f_a_of_a: f32, f_b_of_b: f32, f_a_of_b: f32, f_b_of_a: f3
     }
     let r = (f_a_of_b as f64 / f_a_of_a as f64) * (f_b_of_a as f64 / f_b_of_b as f64);
     r.min(1.0) as f32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f32, b: f32) -> bool {
+        (a - b).abs() <= 1e-5 * b.abs()
+    }
+
+    #[test]
+    fn ladder_numbers_are_the_papers() {
+        let n = |m: f32| Ladder::<24>::paper(Some(m)).glossiness.to_vec_f32();
+        assert_eq!(n(2.0), [2.0]);
+        assert_eq!(n(5.0), [5.0, 2.0]);
+        let l500 = n(500.0);
+        assert_eq!(l500.len(), 9); // round(log₂ 500 = 8.97)
+        for (k, v) in l500.iter().enumerate() {
+            assert!(
+                close(*v, 2.0 * 250f32.powf((8 - k) as f32 / 8.0)),
+                "{k}: {v}"
+            );
+        }
+        assert!(close(l500[0], 500.0) && close(l500[4], 31.622_776) && close(l500[8], 2.0));
+        let l1000 = n(1000.0);
+        assert_eq!(l1000.len(), 10); // round(9.97)
+        assert!(close(l1000[0], 1000.0) && close(l1000[9], 2.0));
+        assert!(close(l1000[1], 2.0 * 500f32.powf(8.0 / 9.0)));
+        let l1e6 = n(1e6);
+        assert_eq!(l1e6.len(), 20); // round(19.93)
+        assert!(close(l1e6[0], 1e6) && close(l1e6[19], 2.0));
+        // Below 2 and without glossy material: one level.
+        assert_eq!(n(1.0).len(), 1);
+        assert_eq!(Ladder::<24>::paper(None).levels(), 1);
+        // Level configs: scale n_k / n_M and angle 2√(ln 2)/n_k.
+        let base = MltConfig::for_scene(Some(1000.0));
+        let ladder = Ladder::<24>::paper(Some(1000.0));
+        let top = ladder.level_config(9, &base);
+        assert!(close(top.glossiness_scale, 2.0 / 1000.0));
+        assert!(close(
+            top.max_angle,
+            2.0 * core::f32::consts::LN_2.sqrt() / 2.0
+        ));
+        assert!(close(ladder.level_config(0, &base).max_angle, 1.665_109e-3));
+        // An explicit count spaces geometrically between n_M and 2.
+        let four = Ladder::<24>::with_levels(Some(16.0), 4)
+            .glossiness
+            .to_vec_f32();
+        assert!(
+            four.iter()
+                .zip([16.0, 8.0, 4.0, 2.0])
+                .all(|(a, b)| close(*a, b)),
+            "{four:?}"
+        );
+    }
+
+    trait ToVec {
+        fn to_vec_f32(&self) -> std::vec::Vec<f32>;
+    }
+    impl<const L: usize> ToVec for heapless::Vec<f32, L> {
+        fn to_vec_f32(&self) -> std::vec::Vec<f32> {
+            self.iter().copied().collect()
+        }
+    }
+    extern crate std;
+
+    #[test]
+    fn swap_acceptance_is_a_probability_across_30_orders() {
+        assert_eq!(swap_acceptance(1e30, 1e-30, 1e-30, 1e30), 1.0);
+        assert_eq!(swap_acceptance(1e-30, 1e30, 1e30, 1e-30), 1.0);
+        let tiny = swap_acceptance(1e30, 1e30, 1e-30, 1e-30);
+        assert!((0.0..=1.0).contains(&tiny));
+        assert_eq!(swap_acceptance(1.0, 1.0, 0.0, 1.0), 0.0);
+        assert_eq!(swap_acceptance(1.0, 1.0, f32::NAN, 1.0), 0.0);
+        assert_eq!(swap_acceptance(1.0, 1.0, f32::INFINITY, 1.0), 0.0);
+        assert!(close(swap_acceptance(2.0, 3.0, 1.0, 1.5), 0.25));
+    }
+
+    /// A discrete toy ensemble: states 0..K, f_k = f_0^β_k, within-level
+    /// moves are Metropolis with a symmetric proposal (a neighbour ±1 on a
+    /// ring, or a uniform state); "splats" are expected-value counts.
+    struct Toy {
+        states: std::vec::Vec<usize>,
+        betas: std::vec::Vec<f64>,
+        f0: std::vec::Vec<f64>,
+        rng: PcgSampler,
+        splats: std::vec::Vec<f64>,
+        swaps: bool,
+    }
+
+    impl Toy {
+        fn f(&self, level: usize, state: usize) -> f32 {
+            self.f0[state].powf(self.betas[level]) as f32
+        }
+    }
+
+    impl Replicas for Toy {
+        fn levels(&self) -> usize {
+            if self.swaps { self.states.len() } else { 1 }
+        }
+        fn uniform(&mut self) -> f32 {
+            self.rng.next_f32()
+        }
+        fn move_within(&mut self, k: usize) {
+            let n = self.f0.len();
+            let x = self.states[k];
+            let y = if self.uniform() < 0.3 {
+                ((self.uniform() * n as f32) as usize).min(n - 1)
+            } else if self.uniform() < 0.5 {
+                (x + 1) % n
+            } else {
+                (x + n - 1) % n
+            };
+            let a = crate::mh::acceptance(self.f(k, x), 1.0, self.f(k, y), 1.0);
+            if k == 0 {
+                self.splats[x] += (1.0 - a) as f64;
+                self.splats[y] += a as f64;
+            }
+            if self.uniform() < a {
+                self.states[k] = y;
+            }
+        }
+        fn swap_targets(&mut self, k: usize) -> [f32; 4] {
+            let (x, y) = (self.states[k], self.states[k + 1]);
+            [
+                self.f(k, x),
+                self.f(k + 1, y),
+                self.f(k, y),
+                self.f(k + 1, x),
+            ]
+        }
+        fn splat_swap(&mut self, a: f32) {
+            let (x, y) = (self.states[0], self.states[1]);
+            self.splats[x] += (1.0 - a) as f64;
+            self.splats[y] += a as f64;
+        }
+        fn commit_swap(&mut self, k: usize) {
+            self.states.swap(k, k + 1);
+        }
+        fn record_swap(&mut self, _k: usize, _accepted: bool, a: f32) {
+            assert!((0.0..=1.0).contains(&a));
+        }
+    }
+
+    /// The schedule keeps level 0's marginal at f_0: the histogram of level
+    /// 0's state, thinned to every 10th sweep (the toy decorrelates in a
+    /// few sweeps), passes a χ² test (7 degrees of freedom, critical value
+    /// 24.3 at p = 10⁻³), with and without swaps; the expected-value splats
+    /// agree with f_0 within 4 standard errors from batch means.
+    #[test]
+    fn toy_ensemble_samples_level_zero_exactly() {
+        let f0 = std::vec![1.0, 2.0, 8.0, 3.0, 1.0, 0.5, 6.0, 2.0];
+        let total: f64 = f0.iter().sum();
+        for swaps in [true, false] {
+            let mut toy = Toy {
+                states: std::vec![0, 3, 5, 7],
+                betas: std::vec![1.0, 0.6, 0.3, 0.1],
+                f0: f0.clone(),
+                rng: PcgSampler::new(9, swaps as u64),
+                splats: std::vec![0.0; 8],
+                swaps,
+            };
+            let mut hist = [0u64; 8];
+            let batches = 20;
+            let mut batch_means = std::vec::Vec::new();
+            let (mut steps, mut samples) = (0u64, 0u64);
+            for batch in 0..batches {
+                toy.splats.iter_mut().for_each(|s| *s = 0.0);
+                let mut batch_steps = 0u64;
+                for i in 0..20_000u64 {
+                    let n = sweep(&mut toy) as u64;
+                    batch_steps += n;
+                    if i % 10 == 0 && batch > 0 {
+                        hist[toy.states[0]] += 1;
+                        samples += 1;
+                    }
+                }
+                steps += batch_steps;
+                batch_means.push(
+                    toy.splats
+                        .iter()
+                        .map(|s| s / batch_steps as f64)
+                        .collect::<std::vec::Vec<_>>(),
+                );
+            }
+            let chi2: f64 = (0..8)
+                .map(|i| {
+                    let e = samples as f64 * f0[i] / total;
+                    (hist[i] as f64 - e).powi(2) / e
+                })
+                .sum();
+            assert!(
+                chi2 < 24.3,
+                "swaps {swaps}: χ² = {chi2}, histogram {hist:?}"
+            );
+            for i in 0..8 {
+                let xs: std::vec::Vec<f64> = batch_means.iter().map(|m| m[i]).collect();
+                let mean = xs.iter().sum::<f64>() / batches as f64;
+                let se = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>()
+                    / (batches as f64 - 1.0)
+                    / batches as f64)
+                    .sqrt();
+                let expected = f0[i] / total;
+                assert!(
+                    (mean - expected).abs() < 4.0 * se,
+                    "swaps {swaps}: state {i}: {mean} vs {expected} ± {se}"
+                );
+            }
+            assert!(steps > 0);
+        }
+    }
 }

@@ -3,10 +3,13 @@
 //! computed both ways, cached values against fresh evaluations, and the
 //! rendered image against path tracing.
 
+mod convergence;
+
+use convergence::assert_converges;
 use std::sync::atomic::AtomicBool;
 use tempera::accel::BvhScene;
 use tempera::metropolis::MetropolisBudget;
-use tempera::mlt_render::{MetropolisSettings, render_mlt};
+use tempera::mlt_render::{MetropolisSettings, render_mlt, render_pssmlt};
 use tempera::render::{Budget, RenderSettings, render_path_traced};
 use tempera::scene::load::builtin_scene;
 use tempera_kernel::generator::{generate, path_pdf};
@@ -14,6 +17,7 @@ use tempera_kernel::mh::NormalizationEstimate;
 use tempera_kernel::mlt::{MltConfig, acceptance_with_ratio};
 use tempera_kernel::path::{Path, measurement_contribution};
 use tempera_kernel::perturb::{propose, transition_density};
+use tempera_kernel::pssmlt::PssmltConfig;
 use tempera_kernel::{PathTracer, PcgSampler, luminance};
 
 fn scene(name: &str, w: u32, h: u32) -> (BvhScene, MltConfig) {
@@ -156,44 +160,11 @@ fn perturbation_satisfies_detailed_balance() {
     }
 }
 
-fn block_means(image: &tempera::film::Image, block: u32) -> Vec<[f64; 3]> {
-    let (bw, bh) = (image.width / block, image.height / block);
-    let mut out = vec![[0.0; 3]; (bw * bh) as usize];
-    for y in 0..bh * block {
-        for x in 0..bw * block {
-            let p = image.get(x, y);
-            let o = &mut out[((y / block) * bw + x / block) as usize];
-            for c in 0..3 {
-                o[c] += p[c] as f64 / (block * block) as f64;
-            }
-        }
-    }
-    out
-}
-
-/// Luminance of each `block`×`block` block's mean.
-fn block_luminance(image: &tempera::film::Image, block: u32) -> Vec<f64> {
-    block_means(image, block)
-        .iter()
-        .map(|m| 0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2])
-        .collect()
-}
-
-/// MLT images converge to the path tracer's: the luminance of each 8×8
-/// block, averaged over 16 independent seeds, agrees with the path tracer
-/// within 4 standard errors (the MLT spread estimated from the seeds, the
-/// path tracer's from its per-pixel variance), and the overall mean
-/// luminance within 1%. With 16 seeds the error estimate has 15 degrees of
-/// freedom: a 4σ excursion has probability ≈ 10⁻³ per block, 0.05 over the
-/// 48 blocks of the three scenes.
 #[test]
 fn mlt_converges_to_the_path_tracer() {
     for name in SCENES {
         let (scene, config) = scene(name, 32, 32);
-        let stop = AtomicBool::new(false);
-        let seeds = 16;
-        let mut runs = Vec::new();
-        for seed in 0..seeds {
+        assert_converges(name, &scene, |seed| {
             let settings = MetropolisSettings {
                 budget: MetropolisBudget::MutationsPerPixel(128),
                 threads: 2,
@@ -201,44 +172,49 @@ fn mlt_converges_to_the_path_tracer() {
                 chains: 8,
                 bootstrap: None,
             };
-            let (r, _) = render_mlt(&scene, &config, &settings, &stop, &|_| {}, None).unwrap();
-            runs.push(block_luminance(&r.image, 8));
-        }
-        let pt_settings = RenderSettings {
-            budget: Budget::SamplesPerPixel(2048),
-            threads: 2,
-            seed: 99,
-            tracer: PathTracer::default(),
-        };
-        let (film, _) = render_path_traced(&scene, &pt_settings, &stop, &|_| {}, None);
-        let pt = block_luminance(&film.resolve(), 8);
-        // Per-block variance of the path tracer's luminance, ignoring the
-        // (positive) channel covariances: small against MLT's anyway.
-        let w = [0.2126f64, 0.7152, 0.0722];
-        let pt_var: Vec<f64> = block_means(&film.variance_of_mean(), 8)
-            .iter()
-            .map(|v| (0..3).map(|c| w[c] * w[c] * v[c]).sum::<f64>() / 64.0)
-            .collect();
-        let (mut lum_mlt, mut lum_pt) = (0.0, 0.0);
-        for k in 0..pt.len() {
-            let xs: Vec<f64> = runs.iter().map(|r| r[k]).collect();
-            let mean = xs.iter().sum::<f64>() / seeds as f64;
-            let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>()
-                / (seeds as f64 - 1.0)
-                / seeds as f64;
-            let sigma = (var + pt_var[k]).sqrt();
-            assert!(
-                (mean - pt[k]).abs() < 4.0 * sigma,
-                "{name}: block {k}: MLT {mean} vs PT {} (σ {sigma})",
-                pt[k]
-            );
-            lum_mlt += mean;
-            lum_pt += pt[k];
-        }
-        assert!(
-            (lum_mlt / lum_pt - 1.0).abs() < 0.01,
-            "{name}: mean luminance MLT {lum_mlt} vs PT {lum_pt}"
-        );
+            render_mlt(
+                &scene,
+                &config,
+                &settings,
+                &AtomicBool::new(false),
+                &|_| {},
+                None,
+            )
+            .unwrap()
+            .0
+            .image
+        });
+    }
+}
+
+/// PSSMLT with the path tracer as its generator converges to the path
+/// tracer.
+#[test]
+fn pssmlt_converges_to_the_path_tracer() {
+    for name in SCENES {
+        let (scene, _) = scene(name, 32, 32);
+        assert_converges(name, &scene, |seed| {
+            let settings = MetropolisSettings {
+                budget: MetropolisBudget::MutationsPerPixel(128),
+                threads: 2,
+                seed,
+                chains: 8,
+                bootstrap: None,
+            };
+            let tracer = PathTracer::default();
+            render_pssmlt(
+                &scene,
+                &tracer,
+                &PssmltConfig::default(),
+                &settings,
+                &AtomicBool::new(false),
+                &|_| {},
+                None,
+            )
+            .unwrap()
+            .0
+            .image
+        });
     }
 }
 

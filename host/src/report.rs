@@ -1,0 +1,221 @@
+//! What a Metropolis render tells its user: the summary table on the
+//! terminal and the same numbers as JSON (`--stats-json`) for scripts.
+
+use std::fmt::Write;
+use std::time::Duration;
+use tempera_kernel::mh::{NormalizationEstimate, ProposalStats};
+
+/// One level of a render (MLT and PSSMLT have one).
+#[derive(Clone, Debug)]
+pub struct LevelReport {
+    /// n_k, `None` for a scene without glossy material (or PSSMLT).
+    pub glossiness: Option<f32>,
+    pub glossiness_scale: f32,
+    /// Largest perturbation angle, `None` where it does not apply (PSSMLT).
+    pub max_angle: Option<f32>,
+    pub proposals: Vec<(&'static str, ProposalStats)>,
+}
+
+#[derive(Clone, Debug)]
+pub struct RenderReport {
+    pub method: &'static str,
+    pub elapsed: Duration,
+    pub mutations: u64,
+    pub threads: usize,
+    pub chains: usize,
+    pub normalization: NormalizationEstimate,
+    pub bootstrap: NormalizationEstimate,
+    pub levels: Vec<LevelReport>,
+    /// Between levels k and k + 1 (replica exchange only).
+    pub swaps: Vec<ProposalStats>,
+    pub round_trips: Option<u64>,
+}
+
+fn rate(p: &ProposalStats) -> String {
+    format!("{:.2}%", 100.0 * p.acceptance_rate())
+}
+
+impl RenderReport {
+    /// The terminal summary.
+    pub fn summary(&self) -> String {
+        let secs = self.elapsed.as_secs_f64().max(1e-9);
+        let mut s = String::new();
+        let per_s = self.mutations as f64 / secs;
+        let _ = writeln!(
+            s,
+            "done in {:.2} s: {} mutations, {per_s:.0} mutations/s ({:.0} per thread), {} chains",
+            self.elapsed.as_secs_f64(),
+            self.mutations,
+            per_s / self.threads as f64,
+            self.chains,
+        );
+        let (b, boot) = (&self.normalization, &self.bootstrap);
+        let _ = writeln!(
+            s,
+            "b = {:.6e} ± {:.2e} (relative {:.3}%); bootstrap: {} paths gave {:.6e} ± {:.3}%",
+            b.mean(),
+            b.standard_error(),
+            100.0 * b.relative_standard_error(),
+            boot.count,
+            boot.mean(),
+            100.0 * boot.relative_standard_error(),
+        );
+        let multi = self.levels.len() > 1;
+        let _ = writeln!(
+            s,
+            "{:>5} {:>12} {:>10} {:>11}  {:<13} {:>12} {:>12} {:>8} {:>13}",
+            "level",
+            "glossiness",
+            "scale",
+            "max angle",
+            "proposal",
+            "proposed",
+            "accepted",
+            "rate",
+            "rejected f=0"
+        );
+        for (k, level) in self.levels.iter().enumerate() {
+            for (i, (name, p)) in level.proposals.iter().enumerate() {
+                let head = if i == 0 {
+                    format!(
+                        "{k:>5} {:>12} {:>10} {:>11}",
+                        level.glossiness.map_or("-".into(), |n| format!("{n:.4}")),
+                        format!("{:.3e}", level.glossiness_scale),
+                        level.max_angle.map_or("-".into(), |a| format!("{a:.3e}")),
+                    )
+                } else {
+                    format!("{:>5} {:>12} {:>10} {:>11}", "", "", "", "")
+                };
+                let _ = writeln!(
+                    s,
+                    "{head}  {name:<13} {:>12} {:>12} {:>8} {:>13}",
+                    p.proposed,
+                    p.accepted,
+                    rate(p),
+                    p.rejected_zero
+                );
+            }
+        }
+        if multi {
+            let _ = writeln!(
+                s,
+                "{:>9} {:>12} {:>12} {:>8}",
+                "swap", "proposed", "accepted", "rate"
+            );
+            for (k, p) in self.swaps.iter().enumerate() {
+                let _ = writeln!(
+                    s,
+                    "{:>9} {:>12} {:>12} {:>8}",
+                    format!("{k}<->{}", k + 1),
+                    p.proposed,
+                    p.accepted,
+                    rate(p)
+                );
+            }
+        }
+        if let Some(r) = self.round_trips {
+            let _ = writeln!(s, "round trips (top level down to level 0): {r}");
+        }
+        s
+    }
+
+    /// The same numbers as a JSON object.
+    pub fn json(&self) -> String {
+        let proposal = |p: &ProposalStats| {
+            format!(
+                "{{\"proposed\": {}, \"accepted\": {}, \"rejected_zero\": {}, \"acceptance_rate\": {}}}",
+                p.proposed,
+                p.accepted,
+                p.rejected_zero,
+                json_number(p.acceptance_rate())
+            )
+        };
+        let estimate = |b: &NormalizationEstimate| {
+            format!(
+                "{{\"mean\": {}, \"standard_error\": {}, \"samples\": {}}}",
+                json_number(b.mean()),
+                json_number(b.standard_error()),
+                b.count
+            )
+        };
+        let levels: Vec<String> = self
+            .levels
+            .iter()
+            .enumerate()
+            .map(|(k, l)| {
+                let props: Vec<String> = l.proposals.iter().map(|(n, p)| format!("\"{n}\": {}", proposal(p))).collect();
+                format!(
+                    "{{\"level\": {k}, \"glossiness\": {}, \"glossiness_scale\": {}, \"max_angle\": {}, {}}}",
+                    l.glossiness.map_or("null".into(), |n| json_number(n as f64)),
+                    json_number(l.glossiness_scale as f64),
+                    l.max_angle.map_or("null".into(), |a| json_number(a as f64)),
+                    props.join(", ")
+                )
+            })
+            .collect();
+        let swaps: Vec<String> = self
+            .swaps
+            .iter()
+            .enumerate()
+            .map(|(k, p)| format!("{{\"pair\": [{k}, {}], \"stats\": {}}}", k + 1, proposal(p)))
+            .collect();
+        format!(
+            "{{\n  \"method\": \"{}\",\n  \"seconds\": {},\n  \"mutations\": {},\n  \"threads\": {},\n  \"chains\": {},\n  \"b\": {},\n  \"bootstrap\": {},\n  \"levels\": [\n    {}\n  ],\n  \"swaps\": [{}],\n  \"round_trips\": {}\n}}\n",
+            self.method,
+            json_number(self.elapsed.as_secs_f64()),
+            self.mutations,
+            self.threads,
+            self.chains,
+            estimate(&self.normalization),
+            estimate(&self.bootstrap),
+            levels.join(",\n    "),
+            swaps.join(", "),
+            self.round_trips.map_or("null".into(), |r| r.to_string())
+        )
+    }
+}
+
+/// JSON has no NaN or infinity: those become null.
+fn json_number(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x}")
+    } else {
+        "null".into()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn json_is_well_formed_for_odd_values() {
+        let p = ProposalStats {
+            proposed: 10,
+            accepted: 3,
+            rejected_zero: 1,
+        };
+        let r = RenderReport {
+            method: "remlt",
+            elapsed: Duration::from_millis(1500),
+            mutations: 10,
+            threads: 2,
+            chains: 4,
+            normalization: NormalizationEstimate::default(),
+            bootstrap: NormalizationEstimate::default(),
+            levels: vec![LevelReport {
+                glossiness: Some(1000.0),
+                glossiness_scale: 1.0,
+                max_angle: None,
+                proposals: vec![("large_step", p)],
+            }],
+            swaps: vec![p],
+            round_trips: Some(2),
+        };
+        let j = r.json();
+        assert!(j.contains("\"standard_error\": null"), "{j}");
+        assert!(j.contains("\"pair\": [0, 1]"));
+        assert_eq!(j.matches('{').count(), j.matches('}').count());
+        assert!(r.summary().contains("0<->1"));
+    }
+}

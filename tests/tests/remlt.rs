@@ -1,0 +1,137 @@
+//! Replica exchange against independent references: it converges to the
+//! path tracer, one level is exactly MLT, swaps only permute paths and keep
+//! every level's cached evaluation right.
+
+mod convergence;
+
+use convergence::{assert_converges, scene};
+use std::sync::atomic::AtomicBool;
+use tempera::metropolis::MetropolisBudget;
+use tempera::mlt_render::{MetropolisSettings, render_mlt, render_remlt};
+use tempera_kernel::mh::{NoSplat, NormalizationEstimate};
+use tempera_kernel::mlt::MltConfig;
+use tempera_kernel::path::measurement_contribution;
+use tempera_kernel::replica::{Ensemble, Ladder};
+use tempera_kernel::{SceneQuery, generator::path_pdf, luminance};
+
+fn ladder_configs(max_glossiness: Option<f32>, base: &MltConfig) -> Vec<MltConfig> {
+    let ladder: Ladder = Ladder::paper(max_glossiness);
+    (0..ladder.levels())
+        .map(|k| ladder.level_config(k, base))
+        .collect()
+}
+
+#[test]
+fn remlt_converges_to_the_path_tracer() {
+    for name in ["cornell-sphere", "paper"] {
+        let (scene, config, n_max) = scene(name, 32, 32);
+        let configs = ladder_configs(n_max, &config);
+        assert!(configs.len() >= 2, "{name} should have a ladder");
+        assert_converges(name, &scene, |seed| {
+            let settings = MetropolisSettings {
+                budget: MetropolisBudget::MutationsPerPixel(48),
+                threads: 2,
+                seed,
+                chains: 8,
+                bootstrap: None,
+            };
+            render_remlt(
+                &scene,
+                &configs,
+                &settings,
+                &AtomicBool::new(false),
+                &|_| {},
+                None,
+            )
+            .unwrap()
+            .0
+            .image
+        });
+    }
+}
+
+/// With one level, the ensemble is the MLT chain: same random numbers,
+/// same moves, bit-identical image.
+#[test]
+fn one_level_is_exactly_mlt() {
+    let (scene, config, _) = scene("paper", 16, 16);
+    let settings = MetropolisSettings {
+        budget: MetropolisBudget::MutationsPerPixel(32),
+        threads: 2,
+        seed: 12,
+        chains: 4,
+        bootstrap: None,
+    };
+    let stop = AtomicBool::new(false);
+    let (mlt, _) = render_mlt(&scene, &config, &settings, &stop, &|_| {}, None).unwrap();
+    let (remlt, _) = render_remlt(&scene, &[config], &settings, &stop, &|_| {}, None).unwrap();
+    assert_eq!(mlt.image, remlt.image);
+    assert_eq!(mlt.normalization, remlt.normalization);
+    assert_eq!(mlt.stats, remlt.stats.levels[0]);
+}
+
+fn check_levels<S: SceneQuery>(scene: &S, e: &Ensemble, configs: &[MltConfig]) {
+    for (k, state) in e.states.iter().enumerate() {
+        let f = state.path.target;
+        assert!(f > 0.0 && f.is_finite(), "level {k}: f* = {f}");
+        let fresh = measurement_contribution(
+            scene,
+            &state.path.vertices,
+            configs[k].glossiness_scale,
+            false,
+        )
+        .map_or(0.0, |e| luminance(e.contribution));
+        assert!(
+            (fresh - f).abs() <= 1e-5 * f,
+            "level {k}: cached {f}, fresh {fresh}"
+        );
+        let p = path_pdf(
+            scene,
+            &state.path.vertices,
+            configs[k].max_segments,
+            configs[k].glossiness_scale,
+        );
+        assert!(
+            (p - state.pdf).abs() <= 1e-5 * p,
+            "level {k}: cached pdf {}, fresh {p}",
+            state.pdf
+        );
+    }
+}
+
+/// A swap exchanges two levels' paths and nothing else: the multiset of
+/// paths is unchanged, and each path's cached f and p are its new level's.
+#[test]
+fn swaps_only_permute_and_keep_evaluations_right() {
+    let (scene, config, n_max) = scene("paper", 16, 16);
+    let configs = ladder_configs(n_max, &config);
+    let (mut e, _) = Ensemble::bootstrap(&scene, &configs, 3, 0, 2000).unwrap();
+    let mut b = NormalizationEstimate::default();
+    let mut accepted = 0;
+    for i in 0..3000 {
+        let k = i % configs.len();
+        e.move_level(&scene, &configs, k, &mut NoSplat, &mut b);
+        check_levels(&scene, &e, &configs);
+        let pair = (i * 7) % (configs.len() - 1);
+        let before: Vec<_> = e.states.iter().map(|s| s.path.vertices.clone()).collect();
+        let (a, ok) = e.swap_levels(&scene, &configs, pair, &mut NoSplat).unwrap();
+        assert!((0.0..=1.0).contains(&a));
+        let after: Vec<_> = e.states.iter().map(|s| s.path.vertices.clone()).collect();
+        let mut expected = before.clone();
+        if ok {
+            expected.swap(pair, pair + 1);
+            accepted += 1;
+        }
+        assert_eq!(
+            after,
+            expected,
+            "sweep {i}: a swap may only exchange levels {pair} and {}",
+            pair + 1
+        );
+        check_levels(&scene, &e, &configs);
+    }
+    assert!(
+        accepted > 300,
+        "only {accepted} swaps accepted: the test exercised too few"
+    );
+}
