@@ -20,12 +20,7 @@ pub enum Command {
     /// Render a scene file (default: the built-in paper's scene) to OpenEXR.
     Render(RenderArgs),
     /// Compare a test image with a reference: mean ratio, RMSE and relMSE per channel.
-    Compare {
-        /// Reference image (.exr or .pfm).
-        reference: PathBuf,
-        /// Image to judge (.exr or .pfm).
-        test: PathBuf,
-    },
+    Compare(CompareArgs),
     /// Measure path-tracing throughput (paths per second per thread) and print a table.
     Bench(BenchArgs),
 }
@@ -109,6 +104,51 @@ pub struct RenderArgs {
     /// Exposure of the PNG preview in stops.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub exposure: f32,
+}
+
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// Reference image (.exr or .pfm).
+    pub reference: PathBuf,
+    /// Image to judge (.exr or .pfm).
+    pub test: PathBuf,
+    /// Compare only this rectangle X,Y,W,H (pixels, top-left origin).
+    #[arg(long, value_parser = parse_crop)]
+    pub crop: Option<Crop>,
+    /// Also write the (cropped) test image as an sRGB PNG.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// Exposure of that PNG in stops.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub exposure: f32,
+}
+
+/// A pixel rectangle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Crop {
+    pub x: u32,
+    pub y: u32,
+    pub width: u32,
+    pub height: u32,
+}
+
+pub fn parse_crop(s: &str) -> Result<Crop, String> {
+    let v: Vec<u32> = s
+        .split(',')
+        .map(|p| p.trim().parse::<u32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("{s:?} is not X,Y,WIDTH,HEIGHT in whole pixels"))?;
+    match v[..] {
+        [x, y, width, height] if width > 0 && height > 0 => Ok(Crop {
+            x,
+            y,
+            width,
+            height,
+        }),
+        _ => Err(format!(
+            "{s:?} is not X,Y,WIDTH,HEIGHT with a positive width and height"
+        )),
+    }
 }
 
 #[derive(Args, Debug)]

@@ -40,6 +40,21 @@ impl Image {
         self.pixels[(y * self.width + x) as usize]
     }
 
+    /// The rectangle `width × height` at (x, y), or `None` when it does not
+    /// lie inside the image.
+    pub fn crop(&self, x: u32, y: u32, width: u32, height: u32) -> Option<Image> {
+        if x.checked_add(width)? > self.width || y.checked_add(height)? > self.height {
+            return None;
+        }
+        let mut out = Image::new(width, height);
+        for j in 0..height {
+            for i in 0..width {
+                out.pixels[(j * width + i) as usize] = self.get(x + i, y + j);
+            }
+        }
+        Some(out)
+    }
+
     /// Mean of each channel over the image.
     pub fn channel_means(&self) -> [f64; 3] {
         let mut m = [0.0f64; 3];

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::time::Duration;
 use tempera::accel::BvhScene;
 use tempera::cli::Levels;
-use tempera::cli::{BenchArgs, Cli, Command, Method, RenderArgs};
+use tempera::cli::{BenchArgs, Cli, Command, CompareArgs, Method, RenderArgs};
 use tempera::film::Image;
 use tempera::metropolis::{Checkpoint, MetropolisBudget};
 use tempera::mlt_render::render_remlt;
@@ -30,7 +30,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render(args),
-        Command::Compare { reference, test } => compare_images(&reference, &test),
+        Command::Compare(args) => compare_images(args),
         Command::Bench(args) => bench(args),
     };
     match result {
@@ -453,12 +453,39 @@ fn write_outputs(image: &Image, args: &RenderArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn compare_images(reference: &Path, test: &Path) -> Result<ExitCode, String> {
-    let r = image_io::read_image(reference).map_err(|e| e.to_string())?;
-    let t = image_io::read_image(test).map_err(|e| e.to_string())?;
-    let c = compare::compare(&r, &t)
-        .map_err(|e| format!("{} vs {}: {e}", reference.display(), test.display()))?;
+fn compare_images(args: CompareArgs) -> Result<ExitCode, String> {
+    let mut r = image_io::read_image(&args.reference).map_err(|e| e.to_string())?;
+    let mut t = image_io::read_image(&args.test).map_err(|e| e.to_string())?;
+    if let Some(c) = args.crop {
+        let cut = |image: &Image, path: &Path| {
+            image.crop(c.x, c.y, c.width, c.height).ok_or_else(|| {
+                format!(
+                    "--crop {},{},{},{} does not fit in {} ({}x{})",
+                    c.x,
+                    c.y,
+                    c.width,
+                    c.height,
+                    path.display(),
+                    image.width,
+                    image.height
+                )
+            })
+        };
+        r = cut(&r, &args.reference)?;
+        t = cut(&t, &args.test)?;
+    }
+    let c = compare::compare(&r, &t).map_err(|e| {
+        format!(
+            "{} vs {}: {e}",
+            args.reference.display(),
+            args.test.display()
+        )
+    })?;
     print!("{c}");
+    if let Some(png) = &args.png {
+        check_output(png, "png", "--png")?;
+        image_io::write_png(png, &t, args.exposure).map_err(|e| e.to_string())?;
+    }
     Ok(ExitCode::SUCCESS)
 }
 

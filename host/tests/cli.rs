@@ -28,7 +28,13 @@ fn bad_arguments_are_refused_with_the_option_named() {
     let cases: &[(&[&str], &str)] = &[
         (&["render", "--resolution", "12"], "--resolution"),
         (&["render", "--resolution", "0x5"], "--resolution"),
-        (&["render", "--spp", "0"], "--spp"),
+        (&["render", "--method", "pt", "--spp", "0"], "--spp"),
+        (&["render", "--spp", "4"], "--mutations-per-pixel"),
+        (&["render", "--method", "pt", "--chains", "4"], "--chains"),
+        (&["render", "--levels", "0"], "--levels"),
+        (&["render", "--levels", "many"], "--levels"),
+        (&["render", "--max-angle", "4"], "--max-angle"),
+        (&["render", "--max-length", "40"], "--max-length"),
         (&["render", "--time", "-3"], "--time"),
         (&["render", "--threads", "0"], "--threads"),
         (&["render", "--spp", "4", "--time", "2"], "--time"),
@@ -61,6 +67,8 @@ fn render_writes_exr_and_png_and_compare_reads_them() {
     let png = dir.join("a.png");
     let o = tempera(&[
         "render",
+        "--method",
+        "pt",
         "--spp",
         "2",
         "--resolution",
@@ -79,6 +87,41 @@ fn render_writes_exr_and_png_and_compare_reads_them() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("relMSE") && out.contains("overall"), "{out}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn metropolis_methods_render_and_report() {
+    let dir = scratch("metropolis");
+    for method in ["remlt", "mlt", "pssmlt"] {
+        let exr = dir.join(format!("{method}.exr"));
+        let json = dir.join(format!("{method}.json"));
+        let o = tempera(&[
+            "render",
+            "--method",
+            method,
+            "--mutations-per-pixel",
+            "4",
+            "--resolution",
+            "24x16",
+            "--chains",
+            "4",
+            "-o",
+            exr.to_str().unwrap(),
+            "--stats-json",
+            json.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{method}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains("b = ") && e.contains("rate"), "{method}: {e}");
+        let j = std::fs::read_to_string(&json).unwrap();
+        assert!(j.contains(&format!("\"method\": \"{method}\"")), "{j}");
+        if method == "remlt" {
+            assert!(e.contains("0<->1") && e.contains("round trips"), "{e}");
+        }
+        let image = tempera::image_io::read_image(&exr).unwrap();
+        assert!(image.channel_means()[1] > 0.0);
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

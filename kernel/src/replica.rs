@@ -651,3 +651,22 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod size {
+    extern crate std;
+
+    /// The README states these sizes for embedders; keep them in step.
+    #[test]
+    fn ensemble_and_chain_sizes() {
+        let ensemble = core::mem::size_of::<super::Ensemble>();
+        let chain = core::mem::size_of::<crate::mlt::MltChain>();
+        let state = core::mem::size_of::<crate::mlt::State<16>>();
+        std::println!(
+            "Ensemble<16, 24>: {ensemble} B, MltChain<16>: {chain} B, State<16>: {state} B"
+        );
+        let stats = core::mem::size_of::<super::EnsembleStats>();
+        assert!(ensemble <= 25 * state + stats + 256, "{ensemble}");
+        assert!(chain <= 2 * state + 256, "{chain}");
+    }
+}
