@@ -203,12 +203,15 @@ mod tests {
             chains: 4,
             normalization: NormalizationEstimate::default(),
             bootstrap: NormalizationEstimate::default(),
-            levels: vec![LevelReport {
-                glossiness: Some(1000.0),
-                glossiness_scale: 1.0,
-                max_angle: None,
-                proposals: vec![("large_step", p)],
-            }],
+            levels: [1000.0, 2.0]
+                .iter()
+                .map(|&n| LevelReport {
+                    glossiness: Some(n),
+                    glossiness_scale: n / 1000.0,
+                    max_angle: None,
+                    proposals: vec![("large_step", p)],
+                })
+                .collect(),
             swaps: vec![p],
             round_trips: Some(2),
         };
@@ -216,6 +219,7 @@ mod tests {
         assert!(j.contains("\"standard_error\": null"), "{j}");
         assert!(j.contains("\"pair\": [0, 1]"));
         assert_eq!(j.matches('{').count(), j.matches('}').count());
+        assert_eq!(j.matches("\"level\":").count(), 2);
         assert!(r.summary().contains("0<->1"));
     }
 }
