@@ -23,6 +23,10 @@ pub enum Command {
     Compare(CompareArgs),
     /// Measure path-tracing throughput (paths per second per thread) and print a table.
     Bench(BenchArgs),
+    /// Render a path-traced reference, or extend an existing one with more samples.
+    Reference(ReferenceArgs),
+    /// Speed against error: every method's relMSE against a reference as a function of time.
+    Convergence(ConvergenceArgs),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -149,6 +153,72 @@ pub fn parse_crop(s: &str) -> Result<Crop, String> {
             "{s:?} is not X,Y,WIDTH,HEIGHT with a positive width and height"
         )),
     }
+}
+
+#[derive(Args, Debug)]
+pub struct ReferenceArgs {
+    /// Scene: a built-in name (paper, cornell, cornell-sphere, paper-small-light) or a file.
+    #[arg(default_value = "paper")]
+    pub scene: String,
+    #[arg(long, default_value = "128x128", value_parser = parse_resolution)]
+    pub resolution: (u32, u32),
+    /// Seconds of rendering to add.
+    #[arg(long, value_parser = parse_seconds, default_value_t = 300.0)]
+    pub time: f64,
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Option<u32>,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub max_length: u32,
+    /// The reference (its state is kept in OUTPUT.film and OUTPUT.toml beside it).
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct ConvergenceArgs {
+    /// Scenes, comma separated: built-in names or files.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "paper,cornell,paper-small-light"
+    )]
+    pub scenes: Vec<String>,
+    /// Methods, comma separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_enum,
+        default_value = "pt,pssmlt,mlt,remlt"
+    )]
+    pub methods: Vec<Method>,
+    /// Wall-time budgets in seconds (bootstrap included), comma separated.
+    #[arg(long, value_delimiter = ',', value_parser = parse_seconds, default_value = "2.5,5,10,20")]
+    pub budgets: Vec<f64>,
+    /// Independent seeds per budget and method.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub seeds: u32,
+    #[arg(long, default_value = "128x128", value_parser = parse_resolution)]
+    pub resolution: (u32, u32),
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Option<u32>,
+    /// Where references are kept (and reused between runs).
+    #[arg(long, default_value = "target/references")]
+    pub references: PathBuf,
+    /// Seconds for a missing reference's first render.
+    #[arg(long, value_parser = parse_seconds, default_value_t = 120.0)]
+    pub reference_time: f64,
+    /// Longest total time a reference may get when it must be extended.
+    #[arg(long, value_parser = parse_seconds, default_value_t = 900.0)]
+    pub reference_max_time: f64,
+    /// Output directory (CSV, Markdown table, plots, crops).
+    #[arg(long, default_value = "target/convergence")]
+    pub out: PathBuf,
+    /// A smoke test: tiny images, short budgets, one seed, and only a warning
+    /// for an unconverged reference. Checks the pipeline, not any speed.
+    #[arg(long)]
+    pub quick: bool,
 }
 
 #[derive(Args, Debug)]

@@ -55,6 +55,18 @@ impl Image {
         Some(out)
     }
 
+    /// Each pixel repeated `k × k` times (for looking at crops).
+    pub fn upscale(&self, k: u32) -> Image {
+        let k = k.max(1);
+        let mut out = Image::new(self.width * k, self.height * k);
+        for y in 0..out.height {
+            for x in 0..out.width {
+                out.pixels[(y * out.width + x) as usize] = self.get(x / k, y / k);
+            }
+        }
+        out
+    }
+
     /// Mean of each channel over the image.
     pub fn channel_means(&self) -> [f64; 3] {
         let mut m = [0.0f64; 3];
@@ -135,6 +147,63 @@ impl Film {
         image
     }
 
+    /// Estimated relMSE of this film's image against the exact one:
+    /// the mean over pixels and channels of Var(mean) / (mean² + ε), the
+    /// same normalization as [`crate::compare`]. What a reference reports of
+    /// its own convergence.
+    pub fn estimated_rel_mse(&self) -> f64 {
+        let mean = self.resolve();
+        let var = self.variance_of_mean();
+        let mut sum = 0.0;
+        for (m, v) in mean.pixels.iter().zip(&var.pixels) {
+            for c in 0..3 {
+                sum += v[c] as f64 / ((m[c] as f64).powi(2) + crate::compare::REL_MSE_EPSILON);
+            }
+        }
+        sum / (3 * mean.pixels.len().max(1)) as f64
+    }
+
+    const MAGIC: &'static [u8; 8] = b"TMPFILM1";
+
+    /// The film's full state (sums, squares, counts), for resuming a
+    /// reference: little-endian, a header then per-pixel records.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(16 + self.count.len() * 56);
+        out.extend_from_slice(Self::MAGIC);
+        out.extend_from_slice(&self.width.to_le_bytes());
+        out.extend_from_slice(&self.height.to_le_bytes());
+        for i in 0..self.count.len() {
+            for v in self.sum[i].iter().chain(&self.sum_sq[i]) {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+            out.extend_from_slice(&self.count[i].to_le_bytes());
+        }
+        out
+    }
+
+    /// Reads [`Film::to_bytes`] back; `None` if the bytes are not such a film.
+    pub fn from_bytes(bytes: &[u8]) -> Option<Film> {
+        let header = bytes.get(..16)?;
+        if &header[..8] != Self::MAGIC {
+            return None;
+        }
+        let width = u32::from_le_bytes(header[8..12].try_into().ok()?);
+        let height = u32::from_le_bytes(header[12..16].try_into().ok()?);
+        let n = width as usize * height as usize;
+        if width == 0 || height == 0 || bytes.len() != 16 + n * 56 {
+            return None;
+        }
+        let mut film = Film::new(width, height);
+        for (i, rec) in bytes[16..].chunks_exact(56).enumerate() {
+            let f =
+                |k: usize| f64::from_le_bytes(rec[k * 8..k * 8 + 8].try_into().expect("8 bytes"));
+            film.sum[i] = [f(0), f(1), f(2)];
+            film.sum_sq[i] = [f(3), f(4), f(5)];
+            film.count[i] = u64::from_le_bytes(rec[48..56].try_into().expect("8 bytes"));
+        }
+        Some(film)
+    }
+
     /// Per-pixel variance of the mean (sample variance / n), per channel.
     /// Zero where a pixel has fewer than two samples.
     pub fn variance_of_mean(&self) -> Image {
@@ -150,5 +219,26 @@ impl Film {
             }
         }
         image
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn film_bytes_round_trip_and_reject_garbage() {
+        let mut film = Film::new(3, 2);
+        film.add_sample(1, Vec3::new(1.0, 2.0, 3.0));
+        film.add_sample(1, Vec3::new(3.0, 2.0, 1.0));
+        film.add_sample(5, Vec3::splat(0.5));
+        let bytes = film.to_bytes();
+        assert_eq!(Film::from_bytes(&bytes), Some(film.clone()));
+        assert_eq!(Film::from_bytes(&bytes[..bytes.len() - 1]), None);
+        assert_eq!(Film::from_bytes(b"TMPFILM1"), None);
+        assert_eq!(Film::from_bytes(&[0; 100]), None);
+        // Pixel 1: mean (2, 2, 2), sample variances (2, 0, 2), n = 2.
+        let var = film.variance_of_mean();
+        assert_eq!(var.pixels[1], [1.0, 0.0, 1.0]);
     }
 }

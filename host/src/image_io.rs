@@ -179,14 +179,19 @@ pub fn write_png(path: &Path, image: &Image, exposure: f32) -> Result<(), ImageE
             data.push((srgb_encode(v) * 255.0 + 0.5) as u8);
         }
     }
+    write_png_rgb8(path, image.width, image.height, &data)
+}
+
+/// Writes 8-bit sRGB pixels (row-major RGB triples) as a PNG.
+pub fn write_png_rgb8(path: &Path, width: u32, height: u32, data: &[u8]) -> Result<(), ImageError> {
     write_atomically(path, |tmp| {
         let file = std::fs::File::create(tmp).map_err(|e| format!("cannot create: {e}"))?;
-        let mut encoder = png::Encoder::new(BufWriter::new(file), image.width, image.height);
+        let mut encoder = png::Encoder::new(BufWriter::new(file), width, height);
         encoder.set_color(png::ColorType::Rgb);
         encoder.set_depth(png::BitDepth::Eight);
         encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
         let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
-        writer.write_image_data(&data).map_err(|e| e.to_string())?;
+        writer.write_image_data(data).map_err(|e| e.to_string())?;
         writer.finish().map_err(|e| e.to_string())
     })
 }

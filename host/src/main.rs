@@ -8,7 +8,9 @@ use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::time::Duration;
 use tempera::accel::BvhScene;
 use tempera::cli::Levels;
-use tempera::cli::{BenchArgs, Cli, Command, CompareArgs, Method, RenderArgs};
+use tempera::cli::{
+    BenchArgs, Cli, Command, CompareArgs, ConvergenceArgs, Method, ReferenceArgs, RenderArgs,
+};
 use tempera::film::Image;
 use tempera::metropolis::{Checkpoint, MetropolisBudget};
 use tempera::mlt_render::render_remlt;
@@ -32,6 +34,8 @@ fn main() -> ExitCode {
         Command::Render(args) => render(args),
         Command::Compare(args) => compare_images(args),
         Command::Bench(args) => bench(args),
+        Command::Reference(args) => reference(args),
+        Command::Convergence(args) => convergence(args),
     };
     match result {
         Ok(code) => code,
@@ -238,6 +242,7 @@ fn render_pt(
         budget,
         threads,
         seed: args.seed,
+        first_pass: 0,
         tracer: PathTracer::with_max_segments(args.max_length),
     };
     let (film, stats) = render_path_traced(scene, &settings, &STOP, progress, checkpoint);
@@ -372,9 +377,8 @@ fn render_remlt_method(
         Levels::Auto => Ladder::paper(desc.max_glossiness()),
         Levels::Count(n) => Ladder::with_levels(desc.max_glossiness(), n),
     };
-    let mut configs: Vec<MltConfig> = (0..ladder.levels())
-        .map(|k| ladder.level_config(k, &base))
-        .collect();
+    let mut configs =
+        tempera::mlt_render::ladder_configs(desc.max_glossiness(), &base, args.levels);
     if let Some(a) = args.max_angle {
         // --max-angle sets level 0's; the others keep their ratio to it.
         let ratio = a / configs[0].max_angle;
@@ -527,6 +531,7 @@ fn bench(args: BenchArgs) -> Result<ExitCode, String> {
             budget: Budget::Time(Duration::from_secs_f64(args.seconds)),
             threads: t,
             seed: 1,
+            first_pass: 0,
             tracer: PathTracer::with_max_segments(args.max_length),
         };
         let (_, stats) = render_path_traced(&scene, &settings, &STOP, &|_| {}, None);
@@ -541,5 +546,85 @@ fn bench(args: BenchArgs) -> Result<ExitCode, String> {
             break;
         }
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn reference(args: ReferenceArgs) -> Result<ExitCode, String> {
+    check_output(&args.output, "exr", "-o")?;
+    let desc = match scene::load::builtin_scene(&args.scene) {
+        Some(r) => r.map_err(|e| e.to_string())?,
+        None => load(Some(Path::new(&args.scene)))?,
+    };
+    let desc = with_resolution(desc, Some(args.resolution))?;
+    let scene = BvhScene::build(&desc);
+    let threads = args.threads.map_or_else(default_threads, |t| t as usize);
+    install_interrupt_handler();
+    let bar = progress_bar();
+    let info = tempera::reference::render_reference(
+        &scene,
+        &args.scene,
+        &args.output,
+        Budget::Time(Duration::from_secs_f64(args.time)),
+        threads,
+        args.seed,
+        args.max_length,
+        &STOP,
+        &|f| bar.set_position((f * 1000.0) as u64),
+    )?;
+    bar.finish_and_clear();
+    eprintln!(
+        "{}: {:.0} samples per pixel (min {}), {:.0} s in all, estimated relMSE {:.3e}",
+        args.output.display(),
+        info.mean_samples_per_pixel,
+        info.min_samples_per_pixel,
+        info.seconds,
+        info.estimated_rel_mse
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn convergence(args: ConvergenceArgs) -> Result<ExitCode, String> {
+    let threads = args.threads.map_or_else(default_threads, |t| t as usize);
+    let mut budgets = args.budgets.clone();
+    budgets.sort_by(f64::total_cmp);
+    budgets.dedup();
+    let settings = if args.quick {
+        tempera::convergence::BenchSettings {
+            scenes: args.scenes.clone(),
+            methods: args.methods.clone(),
+            budgets: vec![0.3, 0.6],
+            seeds: 1,
+            resolution: (24, 24),
+            threads,
+            reference_dir: args.references.join("quick"),
+            reference_seconds: 1.0,
+            reference_max_seconds: 2.0,
+            out_dir: args.out.clone(),
+            require_converged_reference: false,
+        }
+    } else {
+        tempera::convergence::BenchSettings {
+            scenes: args.scenes.clone(),
+            methods: args.methods.clone(),
+            budgets,
+            seeds: args.seeds,
+            resolution: args.resolution,
+            threads,
+            reference_dir: args.references.clone(),
+            reference_seconds: args.reference_time,
+            reference_max_seconds: args.reference_max_time,
+            out_dir: args.out.clone(),
+            require_converged_reference: true,
+        }
+    };
+    install_interrupt_handler();
+    let runs = tempera::convergence::run_bench(&settings, &STOP, &|line| eprintln!("{line}"))?;
+    let table = std::fs::read_to_string(settings.out_dir.join("table.md")).unwrap_or_default();
+    print!("{table}");
+    eprintln!(
+        "{} runs; outputs in {}",
+        runs.len(),
+        settings.out_dir.display()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -36,6 +36,8 @@ pub struct MetropolisSettings {
 pub struct BootstrapReport {
     pub candidates: u64,
     pub normalization: NormalizationEstimate,
+    /// Wall time of the bootstrap (part of a render's time budget).
+    pub elapsed: std::time::Duration,
 }
 
 /// Path-space MLT as a driver chain.
@@ -188,6 +190,7 @@ pub fn bootstrap_chains<C: Chain>(
     settings: &MetropolisSettings,
     start: impl Fn(u64, u32) -> Result<(C, NormalizationEstimate), BootstrapError> + Sync,
 ) -> Result<(Vec<C>, BootstrapReport), String> {
+    let started_at = std::time::Instant::now();
     let chains = settings.chains.max(1);
     let per_chain = match settings.bootstrap {
         Some(total) => total.div_ceil(chains as u64).clamp(1, u32::MAX as u64) as u32,
@@ -202,8 +205,17 @@ pub fn bootstrap_chains<C: Chain>(
         b.merge(&est);
         out.push(chain);
     }
+    // Under a time budget the refinement may use a fifth of it: the large
+    // steps of the render go on refining b anyway.
+    let refine_until = match settings.budget {
+        MetropolisBudget::Time(t) => Some(started_at + t / 5),
+        MetropolisBudget::MutationsPerPixel(_) => None,
+    };
     if settings.bootstrap.is_none() {
-        while b.relative_standard_error() > TARGET_RELATIVE_ERROR && b.count < MAX_BOOTSTRAP {
+        while b.relative_standard_error() > TARGET_RELATIVE_ERROR
+            && b.count < MAX_BOOTSTRAP
+            && refine_until.is_none_or(|t| std::time::Instant::now() < t)
+        {
             let more = (b.count / chains as u64).clamp(1, u32::MAX as u64) as u32;
             let extra = parallel_chunks(&mut out, settings.threads, |c| {
                 let mut e = NormalizationEstimate::default();
@@ -220,6 +232,7 @@ pub fn bootstrap_chains<C: Chain>(
         BootstrapReport {
             candidates: b.count,
             normalization: b,
+            elapsed: started_at.elapsed(),
         },
     ))
 }
@@ -267,14 +280,21 @@ fn run<C: Chain>(
     progress: &(dyn Fn(f64) + Sync),
     checkpoint: Option<Checkpoint<'_>>,
 ) -> (MetropolisResult<C::Stats>, BootstrapReport) {
+    // A time budget covers the whole render, bootstrap included, so that
+    // methods with costlier bootstraps are not favoured at equal time.
+    let budget = match settings.budget {
+        MetropolisBudget::Time(t) => MetropolisBudget::Time(t.saturating_sub(report.elapsed)),
+        b => b,
+    };
     let control = RunControl {
         threads: settings.threads,
-        budget: settings.budget,
+        budget,
         stop,
         progress,
         checkpoint,
     };
-    let result = run_chains(chains, report.normalization, size, control);
+    let mut result = run_chains(chains, report.normalization, size, control);
+    result.elapsed += report.elapsed;
     (result, report)
 }
 
@@ -322,16 +342,18 @@ pub fn render_remlt<S: SceneQuery + Sync + ?Sized>(
     checkpoint: Option<Checkpoint<'_>>,
 ) -> Result<(MetropolisResult<EnsembleStats>, BootstrapReport), String> {
     let (chains, report) = bootstrap_chains(settings, |i, n| {
-        Ensemble::bootstrap(scene, configs, settings.seed, i, n).map(|(ensemble, b)| {
-            (
-                RemltDriverChain {
-                    ensemble,
-                    scene,
-                    configs,
-                },
-                b,
-            )
-        })
+        Ensemble::bootstrap_with(scene, configs, settings.seed, i, n, (n / 16).max(64)).map(
+            |(ensemble, b)| {
+                (
+                    RemltDriverChain {
+                        ensemble,
+                        scene,
+                        configs,
+                    },
+                    b,
+                )
+            },
+        )
     })?;
     let c = scene.camera();
     Ok(run(
@@ -343,4 +365,23 @@ pub fn render_remlt<S: SceneQuery + Sync + ?Sized>(
         progress,
         checkpoint,
     ))
+}
+
+/// The level configurations of the replica method: the paper's ladder for
+/// `Levels::Auto`, else `n` levels spaced geometrically from n_M to 2; `base`
+/// is level 0's configuration.
+pub fn ladder_configs(
+    max_glossiness: Option<f32>,
+    base: &MltConfig,
+    levels: crate::cli::Levels,
+) -> Vec<MltConfig> {
+    let ladder: tempera_kernel::replica::Ladder = match levels {
+        crate::cli::Levels::Auto => tempera_kernel::replica::Ladder::paper(max_glossiness),
+        crate::cli::Levels::Count(n) => {
+            tempera_kernel::replica::Ladder::with_levels(max_glossiness, n)
+        }
+    };
+    (0..ladder.levels())
+        .map(|k| ladder.level_config(k, base))
+        .collect()
 }

@@ -27,6 +27,9 @@ pub struct RenderSettings {
     pub budget: Budget,
     pub threads: usize,
     pub seed: u64,
+    /// Index of the first pass (stream) to draw: a resumed reference
+    /// continues with new streams instead of repeating old ones.
+    pub first_pass: u64,
     pub tracer: PathTracer,
 }
 
@@ -39,6 +42,9 @@ pub struct RenderStats {
     pub dropped_non_finite: u64,
     pub threads: usize,
     pub interrupted: bool,
+    /// Passes begun, counted from `first_pass`: a resumed render starts at
+    /// `first_pass + passes_started` so that no stream is used twice.
+    pub passes_started: u64,
 }
 
 impl RenderStats {
@@ -68,6 +74,7 @@ pub fn render_path_traced<S: SceneQuery + Sync>(
     };
     let rows_done = AtomicU64::new(0);
     let dropped = AtomicU64::new(0);
+    let passes_started = AtomicU64::new(0);
     let out_of_time = || deadline.is_some_and(|d| Instant::now() >= d);
     // One film per thread; its lock is held for a row at a time, so only a
     // checkpoint ever waits on it.
@@ -85,7 +92,8 @@ pub fn render_path_traced<S: SceneQuery + Sync>(
     let worker = |t: usize| {
         let mut pass = t as u64;
         'passes: while pass < passes {
-            let mut sampler = PcgSampler::new(settings.seed, pass);
+            let mut sampler = PcgSampler::new(settings.seed, settings.first_pass + pass);
+            passes_started.fetch_max(pass + 1, Ordering::Relaxed);
             for y in 0..height {
                 if stop.load(Ordering::Relaxed) || out_of_time() {
                     break 'passes;
@@ -139,6 +147,7 @@ pub fn render_path_traced<S: SceneQuery + Sync>(
         dropped_non_finite: dropped.load(Ordering::Relaxed),
         threads,
         interrupted: stop.load(Ordering::Relaxed),
+        passes_started: passes_started.load(Ordering::Relaxed),
     };
     (film, stats)
 }

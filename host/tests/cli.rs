@@ -168,3 +168,74 @@ fn interrupt_writes_the_image_so_far() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `tempera convergence --quick` runs the whole benchmark pipeline on tiny
+/// images: every scene and method appears in the CSV and the table, and the
+/// plots and crops are written. (A smoke test: it checks no speed.)
+#[test]
+fn convergence_quick_writes_every_output() {
+    let dir = scratch("convergence");
+    let out = dir.join("out");
+    let o = tempera(&[
+        "convergence",
+        "--quick",
+        "--scenes",
+        "cornell,paper",
+        "--out",
+        out.to_str().unwrap(),
+        "--references",
+        dir.join("refs").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 1 + 2 * 4 * 2, "{csv}");
+    for line in &lines[1..] {
+        let fields: Vec<&str> = line.split(',').collect();
+        assert_eq!(fields.len(), 12, "{line}");
+        let rel_mse: f64 = fields[5].parse().unwrap();
+        assert!(rel_mse.is_finite() && rel_mse >= 0.0, "{line}");
+    }
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    for method in ["pt", "pssmlt", "mlt", "remlt"] {
+        assert!(table.contains(&format!("| {method} |")), "{table}");
+    }
+    for scene in ["cornell", "paper"] {
+        assert!(out.join(format!("relmse-{scene}.svg")).exists());
+        assert!(out.join(format!("crop-{scene}-reference.png")).exists());
+        assert!(out.join(format!("crop-{scene}-remlt.png")).exists());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A reference extended in a second call keeps its samples and adds new
+/// streams; a reference of another scene is not extended.
+#[test]
+fn reference_resumes_and_refuses_another_scene() {
+    let dir = scratch("reference");
+    let exr = dir.join("ref.exr");
+    let run = |scene: &str| {
+        tempera(&[
+            "reference",
+            scene,
+            "--resolution",
+            "16x16",
+            "--time",
+            "0.3",
+            "-o",
+            exr.to_str().unwrap(),
+        ])
+    };
+    assert!(run("cornell").status.success());
+    let first = tempera::reference::read_info(&exr).unwrap();
+    assert!(first.min_samples_per_pixel > 0);
+    assert!(run("cornell").status.success());
+    let second = tempera::reference::read_info(&exr).unwrap();
+    assert!(second.min_samples_per_pixel > first.min_samples_per_pixel);
+    assert!(second.next_pass > first.next_pass);
+    assert!(second.estimated_rel_mse < first.estimated_rel_mse);
+    let o = run("paper");
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("refusing to extend"), "{}", stderr(&o));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

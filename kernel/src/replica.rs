@@ -159,6 +159,21 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         stream: u64,
         candidates: u32,
     ) -> Result<(Self, NormalizationEstimate), BootstrapError> {
+        Self::bootstrap_with(scene, configs, seed, stream, candidates, candidates)
+    }
+
+    /// [`Ensemble::bootstrap`] with a smaller pool for the relaxed levels:
+    /// only level 0's pool estimates b, the others only pick start states, so
+    /// `upper_candidates` can be much smaller than `candidates` at little
+    /// start-up cost (what remains decays with the swaps).
+    pub fn bootstrap_with<S: SceneQuery + ?Sized>(
+        scene: &S,
+        configs: &[MltConfig],
+        seed: u64,
+        stream: u64,
+        candidates: u32,
+        upper_candidates: u32,
+    ) -> Result<(Self, NormalizationEstimate), BootstrapError> {
         let mut e = Ensemble {
             states: heapless::Vec::new(),
             from_top: [false; L],
@@ -169,14 +184,9 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         let mut b = NormalizationEstimate::default();
         for (k, config) in configs.iter().take(L).enumerate() {
             let mut state = State::default();
-            let est = bootstrap_state(
-                scene,
-                config,
-                &mut e.sampler,
-                candidates,
-                &mut state,
-                &mut e.scratch,
-            )?;
+            let n = if k == 0 { candidates } else { upper_candidates };
+            let est =
+                bootstrap_state(scene, config, &mut e.sampler, n, &mut state, &mut e.scratch)?;
             if k == 0 {
                 b = est;
             }

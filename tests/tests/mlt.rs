@@ -54,6 +54,7 @@ fn generator_density_matches_the_path_tracer() {
             budget: Budget::SamplesPerPixel(1500),
             threads: 2,
             seed: 3,
+            first_pass: 0,
             tracer: PathTracer::default(),
         };
         let (film, _) = render_path_traced(&scene, &settings, &stop, &|_| {}, None);

@@ -19,6 +19,7 @@ fn settings(spp: u32, threads: usize, seed: u64) -> RenderSettings {
         budget: Budget::SamplesPerPixel(spp),
         threads,
         seed,
+        first_pass: 0,
         tracer: PathTracer::default(),
     }
 }

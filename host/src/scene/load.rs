@@ -128,12 +128,16 @@ pub fn load_scene_str(text: &str, path: &Path) -> Result<SceneDescription, Scene
 
 /// The scenes shipped in `scenes/`, built into the binary so that the
 /// command line and the benchmarks work from any directory.
-pub const BUILTIN_SCENES: [(&str, &str); 3] = [
+pub const BUILTIN_SCENES: [(&str, &str); 4] = [
     ("paper", include_str!("../../../scenes/paper.toml")),
     ("cornell", include_str!("../../../scenes/cornell.toml")),
     (
         "cornell-sphere",
         include_str!("../../../scenes/cornell-sphere.toml"),
+    ),
+    (
+        "paper-small-light",
+        include_str!("../../../scenes/paper-small-light.toml"),
     ),
 ];
 

@@ -57,6 +57,7 @@ pub fn assert_converges(name: &str, scene: &BvhScene, render: impl Fn(u64) -> Im
         budget: Budget::SamplesPerPixel(2048),
         threads: 2,
         seed: 99,
+        first_pass: 0,
         tracer: PathTracer::default(),
     };
     let (film, _) = render_path_traced(scene, &settings, &AtomicBool::new(false), &|_| {}, None);

@@ -1,0 +1,439 @@
+//! Speed against error: every method's relMSE against a converged reference
+//! as a function of wall time, measured side by side (`tempera convergence`).
+//!
+//! For each scene: a path-traced reference (rendered if missing, extended
+//! until it is at least 10× more converged than the best run it judges);
+//! then, for each time budget and seed, every method in turn — alternating,
+//! so that drift of the machine hits all methods alike. Outputs: `runs.csv`
+//! (every run), `table.md` (equal-time relMSE per scene and method and the
+//! ratio to the best), `relmse-SCENE.svg`/`.png` (log–log, spread over
+//! seeds) and crops of the hard region per method at the largest budget.
+
+use crate::accel::BvhScene;
+use crate::cli::Method;
+use crate::compare::compare;
+use crate::film::Image;
+use crate::image_io;
+use crate::metropolis::{MetropolisBudget, SplatFilm};
+use crate::mlt_render::{
+    MetropolisSettings, ladder_configs, render_mlt, render_pssmlt, render_remlt,
+};
+use crate::plot::{Series, plot_error_against_time};
+use crate::reference::{ReferenceInfo, load_reference, render_reference};
+use crate::render::{Budget, RenderSettings, render_path_traced};
+use crate::scene::SceneDescription;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+use tempera_kernel::PathTracer;
+use tempera_kernel::mlt::{MltChain, MltConfig};
+use tempera_kernel::pssmlt::{PssmltChain, PssmltConfig};
+use tempera_kernel::replica::Ensemble;
+
+#[derive(Clone, Debug)]
+pub struct BenchSettings {
+    /// Built-in scene names or scene files.
+    pub scenes: Vec<String>,
+    pub methods: Vec<Method>,
+    /// Wall-time budgets in seconds, ascending.
+    pub budgets: Vec<f64>,
+    pub seeds: u32,
+    pub resolution: (u32, u32),
+    pub threads: usize,
+    pub reference_dir: PathBuf,
+    /// Time of a new reference's first render.
+    pub reference_seconds: f64,
+    /// Longest total time a reference may be given when it must be extended.
+    pub reference_max_seconds: f64,
+    pub out_dir: PathBuf,
+    /// Refuse (false: only warn about) a reference that is not 10× more
+    /// converged than the best run. `--quick` warns.
+    pub require_converged_reference: bool,
+}
+
+/// One measured render.
+#[derive(Clone, Debug)]
+pub struct Run {
+    pub scene: String,
+    pub method: Method,
+    pub budget: f64,
+    pub seed: u64,
+    pub seconds: f64,
+    pub rel_mse: f64,
+    pub rmse: f64,
+    pub mean_ratio: f64,
+    /// Paths (pt) or mutations (sweeps for remlt) done.
+    pub work: u64,
+    /// Bytes of sampler state and films the method held.
+    pub state_bytes: usize,
+    image: Image,
+}
+
+fn load_scene(name: &str, resolution: (u32, u32)) -> Result<SceneDescription, String> {
+    let desc = match crate::scene::load::builtin_scene(name) {
+        Some(r) => r,
+        None => crate::scene::load::load_scene_file(Path::new(name)),
+    }
+    .map_err(|e| e.to_string())?;
+    let mut desc = desc;
+    desc.camera = desc
+        .camera
+        .with_resolution(resolution.0, resolution.1)
+        .map_err(|e| format!("{name}: resolution: {e:?}"))?;
+    Ok(desc)
+}
+
+/// A file-name-friendly name for a scene given by name or path.
+pub fn scene_stem(name: &str) -> String {
+    Path::new(name)
+        .file_stem()
+        .map_or(name.to_string(), |s| s.to_string_lossy().into_owned())
+}
+
+/// The hard region of the shipped rooms: the back wall around and above the
+/// left sphere, where it and its reflection in the right sphere are
+/// reflected (the paper's red frame), as fractions of the image.
+const HARD_REGION: [f32; 4] = [0.12, 0.30, 0.45, 0.40];
+
+/// Renders `method` for `seconds` of wall time (bootstrap included).
+pub fn render_method(
+    method: Method,
+    scene: &BvhScene,
+    desc: &SceneDescription,
+    seconds: f64,
+    threads: usize,
+    seed: u64,
+    stop: &AtomicBool,
+) -> Result<(Image, u64, f64, usize), String> {
+    let time = Duration::from_secs_f64(seconds);
+    let (w, h) = (desc.camera.width() as usize, desc.camera.height() as usize);
+    let splat_films = threads * std::mem::size_of::<SplatFilm>() + threads * w * h * 24;
+    let settings = MetropolisSettings {
+        budget: MetropolisBudget::Time(time),
+        threads,
+        seed,
+        chains: (4 * threads).max(64),
+        bootstrap: None,
+    };
+    let base = MltConfig::for_scene(desc.max_glossiness());
+    let none = &|_: f64| {};
+    Ok(match method {
+        Method::Pt => {
+            let settings = RenderSettings {
+                budget: Budget::Time(time),
+                threads,
+                seed,
+                first_pass: 0,
+                tracer: PathTracer::default(),
+            };
+            let (film, stats) = render_path_traced(scene, &settings, stop, none, None);
+            (
+                film.resolve(),
+                stats.paths,
+                stats.elapsed.as_secs_f64(),
+                threads * w * h * 56,
+            )
+        }
+        Method::Mlt => {
+            let (r, _) = render_mlt(scene, &base, &settings, stop, none, None)?;
+            let bytes = settings.chains * std::mem::size_of::<MltChain>() + splat_films;
+            (r.image, r.mutations, r.elapsed.as_secs_f64(), bytes)
+        }
+        Method::Pssmlt => {
+            let tracer = PathTracer::default();
+            let (r, _) = render_pssmlt(
+                scene,
+                &tracer,
+                &PssmltConfig::default(),
+                &settings,
+                stop,
+                none,
+                None,
+            )?;
+            let bytes = settings.chains * std::mem::size_of::<PssmltChain>() + splat_films;
+            (r.image, r.mutations, r.elapsed.as_secs_f64(), bytes)
+        }
+        Method::Remlt => {
+            let configs = ladder_configs(desc.max_glossiness(), &base, crate::cli::Levels::Auto);
+            let (r, _) = render_remlt(scene, &configs, &settings, stop, none, None)?;
+            let bytes = settings.chains * std::mem::size_of::<Ensemble>() + splat_films;
+            (r.image, r.mutations, r.elapsed.as_secs_f64(), bytes)
+        }
+    })
+}
+
+fn csv_header() -> &'static str {
+    "scene,method,budget_s,seed,seconds,rel_mse,rmse,mean_ratio,work,work_per_s,state_bytes,reference_rel_mse\n"
+}
+
+fn csv_line(r: &Run, reference: &ReferenceInfo) -> String {
+    format!(
+        "{},{},{},{},{:.3},{:.6e},{:.6e},{:.6},{},{:.0},{},{:.3e}\n",
+        r.scene,
+        r.method.name(),
+        r.budget,
+        r.seed,
+        r.seconds,
+        r.rel_mse,
+        r.rmse,
+        r.mean_ratio,
+        r.work,
+        r.work as f64 / r.seconds.max(1e-9),
+        r.state_bytes,
+        reference.estimated_rel_mse
+    )
+}
+
+/// Runs the whole benchmark; `log` gets a line per step.
+pub fn run_bench(
+    settings: &BenchSettings,
+    stop: &AtomicBool,
+    log: &dyn Fn(&str),
+) -> Result<Vec<Run>, String> {
+    std::fs::create_dir_all(&settings.out_dir)
+        .map_err(|e| format!("{}: {e}", settings.out_dir.display()))?;
+    std::fs::create_dir_all(&settings.reference_dir)
+        .map_err(|e| format!("{}: {e}", settings.reference_dir.display()))?;
+    let csv_path = settings.out_dir.join("runs.csv");
+    let mut csv =
+        std::fs::File::create(&csv_path).map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    csv.write_all(csv_header().as_bytes())
+        .map_err(|e| e.to_string())?;
+    let mut all = Vec::new();
+    let mut table = String::new();
+    let (w, h) = settings.resolution;
+    for name in &settings.scenes {
+        let desc = load_scene(name, settings.resolution)?;
+        let scene = BvhScene::build(&desc);
+        let stem = scene_stem(name);
+        let ref_path = settings.reference_dir.join(format!("{stem}-{w}x{h}.exr"));
+        let reference_budget = |secs: f64| Budget::Time(Duration::from_secs_f64(secs));
+        if load_reference(&ref_path).is_err() {
+            log(&format!(
+                "{stem}: rendering a reference ({:.0} s) into {}",
+                settings.reference_seconds,
+                ref_path.display()
+            ));
+            render_reference(
+                &scene,
+                name,
+                &ref_path,
+                reference_budget(settings.reference_seconds),
+                settings.threads,
+                1,
+                16,
+                stop,
+                &|_| {},
+            )?;
+        }
+        let mut runs: Vec<Run> = Vec::new();
+        for &budget in &settings.budgets {
+            for seed in 0..settings.seeds as u64 {
+                for &method in &settings.methods {
+                    if stop.load(Ordering::Relaxed) {
+                        return Err("interrupted".into());
+                    }
+                    let (image, work, seconds, state_bytes) = render_method(
+                        method,
+                        &scene,
+                        &desc,
+                        budget,
+                        settings.threads,
+                        1000 + seed,
+                        stop,
+                    )?;
+                    log(&format!(
+                        "{stem}: {} {budget} s seed {seed}: {seconds:.2} s",
+                        method.name()
+                    ));
+                    runs.push(Run {
+                        scene: stem.clone(),
+                        method,
+                        budget,
+                        seed,
+                        seconds,
+                        rel_mse: 0.0,
+                        rmse: 0.0,
+                        mean_ratio: 0.0,
+                        work,
+                        state_bytes,
+                        image,
+                    });
+                }
+            }
+        }
+        // Judge every run against the reference, extending the reference
+        // until it is 10× more converged than the best run.
+        let (reference, info) = loop {
+            let (reference, info) = load_reference(&ref_path)?;
+            for r in &mut runs {
+                let c = compare(&reference, &r.image)?;
+                (r.rel_mse, r.rmse, r.mean_ratio) =
+                    (c.overall.rel_mse, c.overall.rmse, c.overall.mean_ratio);
+            }
+            let best = runs.iter().map(|r| r.rel_mse).fold(f64::INFINITY, f64::min);
+            if info.estimated_rel_mse * 10.0 <= best {
+                break (reference, info);
+            }
+            let factor = info.estimated_rel_mse * 10.0 / best;
+            if info.seconds * 2.0 > settings.reference_max_seconds {
+                let msg = format!(
+                    "{stem}: the reference {} has relMSE {:.2e}, only {:.1}× below the best run's {best:.2e} (10× needed); \
+                     extend it with `tempera reference {name} --resolution {w}x{h} --time {:.0} -o {}` or raise --reference-max-seconds",
+                    ref_path.display(),
+                    info.estimated_rel_mse,
+                    best / info.estimated_rel_mse,
+                    info.seconds * factor,
+                    ref_path.display(),
+                );
+                if settings.require_converged_reference {
+                    return Err(msg);
+                }
+                log(&format!("warning: {msg}"));
+                break (reference, info);
+            }
+            let more = (info.seconds * (factor - 1.0)).clamp(
+                info.seconds * 0.5,
+                settings.reference_max_seconds - info.seconds,
+            );
+            log(&format!(
+                "{stem}: extending the reference by {more:.0} s (it must be 10× more converged than relMSE {best:.2e})"
+            ));
+            render_reference(
+                &scene,
+                name,
+                &ref_path,
+                reference_budget(more),
+                settings.threads,
+                1,
+                16,
+                stop,
+                &|_| {},
+            )?;
+        };
+        for r in &runs {
+            csv.write_all(csv_line(r, &info).as_bytes())
+                .map_err(|e| e.to_string())?;
+        }
+        write_scene_outputs(settings, &stem, &runs, &reference, &info, &mut table)?;
+        all.extend(runs);
+    }
+    let table_path = settings.out_dir.join("table.md");
+    std::fs::write(&table_path, &table).map_err(|e| format!("{}: {e}", table_path.display()))?;
+    Ok(all)
+}
+
+fn geometric_mean(xs: impl Iterator<Item = f64>) -> f64 {
+    let v: Vec<f64> = xs.filter(|x| *x > 0.0).map(f64::ln).collect();
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        (v.iter().sum::<f64>() / v.len() as f64).exp()
+    }
+}
+
+fn write_scene_outputs(
+    settings: &BenchSettings,
+    stem: &str,
+    runs: &[Run],
+    reference: &Image,
+    info: &ReferenceInfo,
+    table: &mut String,
+) -> Result<(), String> {
+    let series: Vec<Series> = settings
+        .methods
+        .iter()
+        .map(|&m| Series {
+            name: m.name().to_string(),
+            points: settings
+                .budgets
+                .iter()
+                .map(|&b| {
+                    (
+                        b,
+                        runs.iter()
+                            .filter(|r| r.method == m && r.budget == b)
+                            .map(|r| r.rel_mse)
+                            .collect(),
+                    )
+                })
+                .collect(),
+        })
+        .collect();
+    let plot_stem = settings.out_dir.join(format!("relmse-{stem}"));
+    let png =
+        plot_error_against_time(&plot_stem, &format!("{stem}: relMSE against time"), &series)?;
+    if !png {
+        eprintln!(
+            "warning: no DejaVu font found (Debian: fonts-dejavu-core); {} not plotted",
+            plot_stem.display()
+        );
+    }
+    let last = *settings.budgets.last().unwrap_or(&0.0);
+    let equal: Vec<(Method, f64, f64, f64, f64)> = settings
+        .methods
+        .iter()
+        .map(|&m| {
+            let rs: Vec<&Run> = runs
+                .iter()
+                .filter(|r| r.method == m && r.budget == last)
+                .collect();
+            let g = geometric_mean(rs.iter().map(|r| r.rel_mse));
+            let lo = rs.iter().map(|r| r.rel_mse).fold(f64::INFINITY, f64::min);
+            let hi = rs.iter().map(|r| r.rel_mse).fold(0.0, f64::max);
+            let rate = rs
+                .iter()
+                .map(|r| r.work as f64 / r.seconds.max(1e-9))
+                .sum::<f64>()
+                / rs.len().max(1) as f64;
+            (m, g, lo, hi, rate)
+        })
+        .collect();
+    let best = equal.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
+    let _ = writeln!(
+        table,
+        "\n### {stem} ({}x{}, {last} s, {} seeds; reference: {:.0} samples/pixel, estimated relMSE {:.2e})\n",
+        settings.resolution.0,
+        settings.resolution.1,
+        settings.seeds,
+        info.mean_samples_per_pixel,
+        info.estimated_rel_mse
+    );
+    let _ = writeln!(
+        table,
+        "| method | relMSE (geometric mean) | seeds' range | ratio to best | work/s (paths or mutations) |"
+    );
+    let _ = writeln!(table, "| --- | --- | --- | --- | --- |");
+    for (m, g, lo, hi, rate) in &equal {
+        let _ = writeln!(
+            table,
+            "| {} | {g:.3e} | {lo:.2e} – {hi:.2e} | {:.2} | {rate:.0} |",
+            m.name(),
+            g / best
+        );
+    }
+    // Crops of the hard region at the largest budget, seed 0, ×3 nearest.
+    let [fx, fy, fw, fh] = HARD_REGION;
+    let (w, h) = (reference.width as f32, reference.height as f32);
+    let (cx, cy) = ((fx * w) as u32, (fy * h) as u32);
+    let (cw, ch) = (((fw * w) as u32).max(1), ((fh * h) as u32).max(1));
+    let save = |image: &Image, label: &str| -> Result<(), String> {
+        if let Some(crop) = image.crop(cx, cy, cw, ch) {
+            let path = settings.out_dir.join(format!("crop-{stem}-{label}.png"));
+            image_io::write_png(&path, &crop.upscale(3), 0.0).map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    };
+    save(reference, "reference")?;
+    for &m in &settings.methods {
+        if let Some(r) = runs
+            .iter()
+            .find(|r| r.method == m && r.budget == last && r.seed == 0)
+        {
+            save(&r.image, m.name())?;
+        }
+    }
+    Ok(())
+}
