@@ -1,0 +1,577 @@
+//! The render that the firmware (`src/main.rs` on `thumbv7em-none-eabihf`)
+//! and the host build of the same binary both run, so that their outputs can
+//! be compared number for number.
+//!
+//! `#![no_std]` and allocation-free: an analytic scene (spheres and quads in
+//! `static` arrays, after `kernel/examples/analytic.rs`), the paper's
+//! replica-exchange renderer ([`Ensemble`] on the [`Ladder`] of METHOD.md §4,
+//! `bootstrap` then a fixed number of `sweep`s), a fixed-size f32 RGB film,
+//! and a plain-text report of the normalized image written to any
+//! [`core::fmt::Write`].
+//!
+//! Every number in the report that must agree between the targets is printed
+//! as the hexadecimal bits of its IEEE 754 value, so "same report" means
+//! "bit-identical image" (and the firmware links no float formatting code).
+
+#![no_std]
+// `!(x > 0.0)` rejects NaN as well as non-positive values, on purpose.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use core::fmt::{self, Write};
+
+use tempera_kernel::math::try_normalize;
+use tempera_kernel::mh::{NormalizationEstimate, Splat};
+use tempera_kernel::mlt::{BootstrapError, MltConfig, State};
+use tempera_kernel::replica::{Ensemble, EnsembleStats, Ladder};
+use tempera_kernel::{Camera, EmitterSample, Hit, Material, Ray, SceneQuery, Vec2, Vec3};
+
+// ---------------------------------------------------------------------------
+// Capacities and settings.
+
+/// Film size in pixels.
+pub const WIDTH: u32 = 32;
+pub const HEIGHT: u32 = 24;
+pub const PIXELS: usize = (WIDTH * HEIGHT) as usize;
+
+/// Path capacity N (segments) of every replica's state: also the longest
+/// path the chains build (`MltConfig::max_segments`). The kernel's default
+/// is 16.
+pub const SEGMENTS: usize = 16;
+
+/// Ladder capacity L (levels). The paper's ladder for n_M = 200 has
+/// m = round(log₂ 200) = 8 levels; a smaller L cuts the least glossy levels.
+pub const LEVELS: usize = 8;
+
+/// The ensemble this example runs: `(L + 1)` states of N segments, one
+/// random stream, statistics.
+pub type RenderEnsemble = Ensemble<SEGMENTS, LEVELS>;
+
+/// The scene's largest glossiness n_M (the glossy sphere).
+pub const MAX_GLOSSINESS: f32 = 200.0;
+
+/// What to render. [`Settings::CI`] is what `.ci/embedded.sh` runs on both
+/// targets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Settings {
+    pub seed: u64,
+    /// Bootstrap candidates per level.
+    pub bootstrap: u32,
+    /// Sweeps (one move per level and one swap attempt each).
+    pub sweeps: u32,
+}
+
+impl Settings {
+    pub const CI: Settings = Settings {
+        seed: 7,
+        bootstrap: 1024,
+        sweeps: 100_000,
+    };
+}
+
+// ---------------------------------------------------------------------------
+// The scene: a Cornell-box-like room with a glossy back wall, a glossy
+// sphere (n = 200, the ladder's n_M) and a diffuse sphere, one quad light.
+
+#[derive(Clone, Copy)]
+struct Sphere {
+    center: Vec3,
+    radius: f32,
+    material: Material,
+}
+
+/// `corner + u·edge1 + v·edge2`, u, v ∈ [0, 1]; front face along
+/// `edge1 × edge2`.
+#[derive(Clone, Copy)]
+struct Quad {
+    corner: Vec3,
+    edge1: Vec3,
+    edge2: Vec3,
+    material: Material,
+}
+
+const WHITE: Material = Material::diffuse(Vec3::new(0.73, 0.73, 0.73));
+const RED: Material = Material::diffuse(Vec3::new(0.65, 0.05, 0.05));
+const GREEN: Material = Material::diffuse(Vec3::new(0.12, 0.45, 0.15));
+const GLOSSY_WALL: Material =
+    Material::glossy(Vec3::new(0.3, 0.3, 0.3), Vec3::new(0.5, 0.5, 0.5), 30.0);
+const GLOSSY_SPHERE: Material = Material::glossy(
+    Vec3::new(0.05, 0.05, 0.05),
+    Vec3::new(0.9, 0.9, 0.9),
+    MAX_GLOSSINESS,
+);
+const LAMP: Material = Material::emitter(Vec3::new(17.0, 12.0, 4.0));
+
+/// x ∈ [−1, 1], y ∈ [0, 2] (up), z ∈ [−1, 1], open toward +z.
+static QUADS: [Quad; 6] = [
+    // Floor.
+    Quad {
+        corner: Vec3::new(-1.0, 0.0, 1.0),
+        edge1: Vec3::new(2.0, 0.0, 0.0),
+        edge2: Vec3::new(0.0, 0.0, -2.0),
+        material: WHITE,
+    },
+    // Ceiling.
+    Quad {
+        corner: Vec3::new(-1.0, 2.0, 1.0),
+        edge1: Vec3::new(0.0, 0.0, -2.0),
+        edge2: Vec3::new(2.0, 0.0, 0.0),
+        material: WHITE,
+    },
+    // Back wall, glossy.
+    Quad {
+        corner: Vec3::new(-1.0, 0.0, -1.0),
+        edge1: Vec3::new(2.0, 0.0, 0.0),
+        edge2: Vec3::new(0.0, 2.0, 0.0),
+        material: GLOSSY_WALL,
+    },
+    // Left wall.
+    Quad {
+        corner: Vec3::new(-1.0, 0.0, 1.0),
+        edge1: Vec3::new(0.0, 0.0, -2.0),
+        edge2: Vec3::new(0.0, 2.0, 0.0),
+        material: RED,
+    },
+    // Right wall.
+    Quad {
+        corner: Vec3::new(1.0, 0.0, 1.0),
+        edge1: Vec3::new(0.0, 2.0, 0.0),
+        edge2: Vec3::new(0.0, 0.0, -2.0),
+        material: GREEN,
+    },
+    // The light, just below the ceiling, emitting downward.
+    Quad {
+        corner: Vec3::new(-0.25, 1.98, 0.25),
+        edge1: Vec3::new(0.0, 0.0, -0.5),
+        edge2: Vec3::new(0.5, 0.0, 0.0),
+        material: LAMP,
+    },
+];
+
+static SPHERES: [Sphere; 2] = [
+    Sphere {
+        center: Vec3::new(-0.45, 0.4, -0.3),
+        radius: 0.4,
+        material: GLOSSY_SPHERE,
+    },
+    Sphere {
+        center: Vec3::new(0.5, 0.3, 0.35),
+        radius: 0.3,
+        material: WHITE,
+    },
+];
+
+/// Primitive ids: spheres first, then quads.
+const QUAD_ID_BASE: u32 = SPHERES.len() as u32;
+
+fn intersect_sphere(s: &Sphere, ray: &Ray, t_max: f32) -> Option<(f32, Vec3)> {
+    let oc = ray.origin - s.center;
+    let b = ray.direction.dot(oc);
+    let len = oc.length();
+    let c = (len - s.radius) * (len + s.radius);
+    let disc = b * b - c;
+    if !(disc >= 0.0) {
+        return None;
+    }
+    let q = -(b + libm::copysignf(libm::sqrtf(disc), b));
+    let (r0, r1) = (q, if q != 0.0 { c / q } else { 0.0 });
+    let (t0, t1) = (r0.min(r1), r0.max(r1));
+    let t = if t0 > 0.0 { t0 } else { t1 };
+    (t > 0.0 && t < t_max).then(|| (t, ray.at(t) - s.center))
+}
+
+fn intersect_quad(q: &Quad, ray: &Ray, t_max: f32) -> Option<(f32, Vec3)> {
+    let p = ray.direction.cross(q.edge2);
+    let det = q.edge1.dot(p);
+    if !(det.abs() > 1e-12) {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = ray.origin - q.corner;
+    let u = s.dot(p) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let qv = s.cross(q.edge1);
+    let v = ray.direction.dot(qv) * inv;
+    if !(0.0..=1.0).contains(&v) {
+        return None;
+    }
+    let t = q.edge2.dot(qv) * inv;
+    (t > 0.0 && t < t_max).then(|| (t, q.edge1.cross(q.edge2)))
+}
+
+/// The scene: the camera and the emitters' total area; the geometry stays
+/// in the static arrays (flash on the microcontroller).
+pub struct GlossyBox {
+    camera: Camera,
+    emitter_area: f32,
+}
+
+impl GlossyBox {
+    pub fn new() -> Option<GlossyBox> {
+        let camera = Camera::look_at(
+            Vec3::new(0.0, 1.0, 3.6),
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::Y,
+            38.0,
+            WIDTH,
+            HEIGHT,
+        )
+        .ok()?;
+        let mut emitter_area = 0.0;
+        for q in QUADS.iter().filter(|q| q.material.is_emissive()) {
+            emitter_area += q.edge1.cross(q.edge2).length();
+        }
+        Some(GlossyBox {
+            camera,
+            emitter_area,
+        })
+    }
+}
+
+impl SceneQuery for GlossyBox {
+    fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        let mut best = None;
+        let mut t_max = t_max;
+        for (i, s) in SPHERES.iter().enumerate() {
+            if let Some((t, normal)) = intersect_sphere(s, ray, t_max) {
+                t_max = t;
+                best = Some(Hit {
+                    distance: t,
+                    position: ray.at(t),
+                    normal,
+                    material: s.material,
+                    primitive: i as u32,
+                });
+            }
+        }
+        for (i, q) in QUADS.iter().enumerate() {
+            if let Some((t, normal)) = intersect_quad(q, ray, t_max) {
+                t_max = t;
+                best = Some(Hit {
+                    distance: t,
+                    position: ray.at(t),
+                    normal,
+                    material: q.material,
+                    primitive: QUAD_ID_BASE + i as u32,
+                });
+            }
+        }
+        best
+    }
+
+    fn visible(&self, a: Vec3, b: Vec3) -> bool {
+        let d = b - a;
+        let Some(direction) = try_normalize(d) else {
+            return true;
+        };
+        let ray = Ray::new(a, direction);
+        let dist = d.length();
+        !SPHERES
+            .iter()
+            .any(|s| intersect_sphere(s, &ray, dist).is_some())
+            && !QUADS
+                .iter()
+                .any(|q| intersect_quad(q, &ray, dist).is_some())
+    }
+
+    /// Emitter chosen with probability area / total, point uniform on it:
+    /// density 1 / total area everywhere on the emitters.
+    fn sample_emitter(&self, u: [f32; 3]) -> Option<EmitterSample> {
+        if !(self.emitter_area > 0.0) {
+            return None;
+        }
+        let mut pick = u[0] * self.emitter_area;
+        let mut chosen = None;
+        for (i, q) in QUADS
+            .iter()
+            .enumerate()
+            .filter(|(_, q)| q.material.is_emissive())
+        {
+            chosen = Some((i, q));
+            let area = q.edge1.cross(q.edge2).length();
+            if pick < area {
+                break;
+            }
+            pick -= area;
+        }
+        let (i, q) = chosen?;
+        Some(EmitterSample {
+            position: q.corner + q.edge1 * u[1] + q.edge2 * u[2],
+            normal: q.edge1.cross(q.edge2),
+            radiance: q.material.emission,
+            pdf_area: 1.0 / self.emitter_area,
+            primitive: QUAD_ID_BASE + i as u32,
+        })
+    }
+
+    fn emitter_pdf(&self, primitive: u32, _position: Vec3) -> f32 {
+        let emissive = primitive
+            .checked_sub(QUAD_ID_BASE)
+            .and_then(|i| QUADS.get(i as usize))
+            .is_some_and(|q| q.material.is_emissive());
+        if emissive {
+            1.0 / self.emitter_area
+        } else {
+            0.0
+        }
+    }
+
+    fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    fn ray_epsilon(&self) -> f32 {
+        1e-4
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The film.
+
+/// Row-major f32 RGB accumulation of level 0's expected values.
+pub struct Film {
+    pub rgb: [[f32; 3]; PIXELS],
+}
+
+impl Film {
+    pub const fn new() -> Film {
+        Film {
+            rgb: [[0.0; 3]; PIXELS],
+        }
+    }
+}
+
+impl Default for Film {
+    fn default() -> Self {
+        Film::new()
+    }
+}
+
+impl Splat for Film {
+    fn splat(&mut self, film: Vec2, value: Vec3) {
+        // Raster position: pixel (i, j) covers [i, i+1) × [j, j+1). The
+        // comparisons also reject NaN.
+        if !(film.x >= 0.0 && film.y >= 0.0) {
+            return;
+        }
+        let (i, j) = (film.x as u32, film.y as u32);
+        if i < WIDTH && j < HEIGHT {
+            let px = &mut self.rgb[(j * WIDTH + i) as usize];
+            px[0] += value.x;
+            px[1] += value.y;
+            px[2] += value.z;
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The render.
+
+/// What the render produced besides the film.
+#[derive(Clone, Debug)]
+pub struct Summary {
+    pub settings: Settings,
+    pub levels: usize,
+    /// M: level-0 steps, the sum of `sweep`'s return values.
+    pub level0_steps: u64,
+    /// b: the bootstrap's estimate merged with the large steps' of level 0.
+    pub normalization: NormalizationEstimate,
+    pub stats: EnsembleStats<LEVELS>,
+}
+
+impl Summary {
+    /// The factor N_pixels · b / M that turns accumulated splats into pixel
+    /// values (METHOD.md §6). f64 (soft-float on the Cortex-M4, which has a
+    /// single-precision FPU only; IEEE either way).
+    pub fn scale(&self) -> f64 {
+        if self.level0_steps == 0 {
+            return 0.0;
+        }
+        PIXELS as f64 * self.normalization.mean() / self.level0_steps as f64
+    }
+}
+
+/// The level configurations of the paper's ladder for this scene, and how
+/// many are in use.
+pub fn level_configs() -> ([MltConfig; LEVELS], usize) {
+    let ladder: Ladder<LEVELS> = Ladder::paper(Some(MAX_GLOSSINESS));
+    let mut base = MltConfig::for_scene(Some(MAX_GLOSSINESS));
+    base.max_segments = SEGMENTS;
+    let m = ladder.levels();
+    let configs = core::array::from_fn(|k| ladder.level_config(k.min(m - 1), &base));
+    (configs, m)
+}
+
+/// Where [`render_observed`] is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    /// Every level bootstrapped; no sweep yet.
+    Bootstrapped,
+    /// All sweeps done.
+    Swept,
+}
+
+/// Bootstraps the ensemble and runs `settings.sweeps` sweeps into `film`
+/// (which should be zero). The ensemble lives in this function's frame.
+pub fn render(film: &mut Film, settings: &Settings) -> Result<Summary, BootstrapError> {
+    render_observed(film, settings, &mut |_| {})
+}
+
+/// [`render`], calling `observe` between the phases (the firmware measures
+/// the stack there).
+pub fn render_observed<O: FnMut(Phase)>(
+    film: &mut Film,
+    settings: &Settings,
+    observe: &mut O,
+) -> Result<Summary, BootstrapError> {
+    let no_candidates = BootstrapError::NoLightCarryingPath { candidates: 0 };
+    let scene = GlossyBox::new().ok_or(no_candidates)?;
+    let (configs, m) = level_configs();
+    let configs = &configs[..m];
+    // Used in place, by reference: moving the ~10 KiB ensemble out of the
+    // `Result` would cost another copy of it on the stack.
+    let mut booted: Result<(RenderEnsemble, NormalizationEstimate), BootstrapError> =
+        Ensemble::bootstrap(&scene, configs, settings.seed, 0, settings.bootstrap);
+    let (ensemble, b) = match &mut booted {
+        Ok((e, b)) => (e, b),
+        Err(e) => return Err(*e),
+    };
+    observe(Phase::Bootstrapped);
+    let mut swept = NormalizationEstimate::default();
+    let mut steps = 0u64;
+    for _ in 0..settings.sweeps {
+        steps += ensemble.sweep(&scene, configs, film, &mut swept) as u64;
+    }
+    observe(Phase::Swept);
+    b.merge(&swept);
+    Ok(Summary {
+        settings: *settings,
+        levels: ensemble.levels(),
+        level0_steps: steps,
+        normalization: *b,
+        stats: ensemble.stats,
+    })
+}
+
+// ---------------------------------------------------------------------------
+// The report.
+
+/// Writes the report both targets must agree on, byte for byte: settings,
+/// M, b (f64 bits), acceptance counts, then the normalized image, one pixel
+/// per line as the f32 bits of R, G, B, and an FNV-1a checksum of those
+/// bits.
+pub fn write_report<W: Write>(w: &mut W, film: &Film, summary: &Summary) -> fmt::Result {
+    let s = &summary.settings;
+    writeln!(w, "tempera-embedded report 1")?;
+    writeln!(
+        w,
+        "scene glossy-box {WIDTH}x{HEIGHT} n_max {:08x} segments {SEGMENTS} levels {}/{LEVELS}",
+        MAX_GLOSSINESS.to_bits(),
+        summary.levels
+    )?;
+    writeln!(
+        w,
+        "settings seed {} bootstrap {} sweeps {}",
+        s.seed, s.bootstrap, s.sweeps
+    )?;
+    writeln!(w, "level0_steps {}", summary.level0_steps)?;
+    let b = &summary.normalization;
+    writeln!(
+        w,
+        "b count {} sum {:016x} sum_sq {:016x} mean {:016x}",
+        b.count,
+        b.sum.to_bits(),
+        b.sum_sq.to_bits(),
+        b.mean().to_bits()
+    )?;
+    let st = &summary.stats;
+    for k in 0..summary.levels {
+        let l = &st.levels[k];
+        writeln!(
+            w,
+            "level {k} large {}/{} perturb {}/{} swap_up {}/{}",
+            l.large_step.accepted,
+            l.large_step.proposed,
+            l.perturbation.accepted,
+            l.perturbation.proposed,
+            st.swaps[k].accepted,
+            st.swaps[k].proposed
+        )?;
+    }
+    writeln!(w, "round_trips {}", st.round_trips)?;
+    let scale = summary.scale();
+    writeln!(w, "scale {:016x}", scale.to_bits())?;
+    writeln!(w, "pixels {PIXELS} rgb-f32-bits row-major")?;
+    let mut hash = Fnv1a::new();
+    for px in &film.rgb {
+        let [r, g, b] = px.map(|c| ((c as f64) * scale) as f32);
+        hash.word(r.to_bits());
+        hash.word(g.to_bits());
+        hash.word(b.to_bits());
+        writeln!(
+            w,
+            "{:08x} {:08x} {:08x}",
+            r.to_bits(),
+            g.to_bits(),
+            b.to_bits()
+        )?;
+    }
+    writeln!(w, "end fnv1a {:016x}", hash.0)
+}
+
+struct Fnv1a(u64);
+
+impl Fnv1a {
+    fn new() -> Self {
+        Fnv1a(0xcbf2_9ce4_8422_2325)
+    }
+    fn word(&mut self, x: u32) {
+        for byte in x.to_le_bytes() {
+            self.0 = (self.0 ^ byte as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Memory: sizes an embedder budgets for.
+
+/// Writes `core::mem::size_of` of this example's types and of the ensemble
+/// at other capacities, for the target this is compiled for.
+pub fn write_sizes<W: Write>(w: &mut W) -> fmt::Result {
+    use core::mem::size_of;
+    writeln!(
+        w,
+        "size_of: RenderEnsemble = Ensemble<{SEGMENTS}, {LEVELS}> {} B, State<{SEGMENTS}> {} B, \
+         EnsembleStats<{LEVELS}> {} B, Film {} B, GlossyBox {} B, [MltConfig; {LEVELS}] {} B",
+        size_of::<RenderEnsemble>(),
+        size_of::<State<SEGMENTS>>(),
+        size_of::<EnsembleStats<LEVELS>>(),
+        size_of::<Film>(),
+        size_of::<GlossyBox>(),
+        size_of::<[MltConfig; LEVELS]>(),
+    )?;
+    writeln!(
+        w,
+        "size_of: Vertex {} B, Path<1> {} B, State<1> {} B, Ensemble<1, 1> {} B",
+        size_of::<tempera_kernel::path::Vertex>(),
+        size_of::<tempera_kernel::path::Path<1>>(),
+        size_of::<State<1>>(),
+        size_of::<Ensemble<1, 1>>(),
+    )?;
+    macro_rules! ensembles {
+        ($($n:literal x $l:literal),*) => {
+            $(writeln!(
+                w,
+                "size_of: Ensemble<{:2}, {:2}> {:6} B",
+                $n,
+                $l,
+                size_of::<Ensemble<$n, $l>>()
+            )?;)*
+        };
+    }
+    ensembles!(
+        4 x 8, 8 x 8, 16 x 8, 8 x 4, 16 x 4, 16 x 12, 16 x 16, 16 x 24, 8 x 24
+    );
+    Ok(())
+}
