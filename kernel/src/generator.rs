@@ -23,7 +23,7 @@
 use crate::math::{Ray, luminance};
 use crate::path::{Path, Vertex, segment};
 use crate::sampler::Sampler;
-use crate::scene::{SceneQuery, offset_point};
+use crate::scene::{SceneQuery, area_unit, offset_point};
 use glam::{Vec2, Vec3};
 
 /// Probability of ending at an emitter that could also be continued from.
@@ -156,7 +156,8 @@ fn connect<S: SceneQuery + ?Sized>(
 }
 
 /// Area-measure density with which [`generate`] produces exactly these
-/// vertices at `glossiness_scale` (product over all vertices), summing the
+/// vertices at `glossiness_scale` (product over all vertices, each per unit
+/// area of the scene's [`SceneQuery::length_unit`], as f is), summing the
 /// connect and extend-then-stop techniques for the last vertex. 0 when the
 /// generator cannot produce the path.
 pub fn path_pdf<S: SceneQuery + ?Sized>(
@@ -173,9 +174,12 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
     let Some((dir0, d2)) = segment(camera.position, vertices[0].position) else {
         return 0.0;
     };
+    // Densities per unit area of the scene's length unit, as f is (see
+    // `SceneQuery::length_unit`); exactly the scene-unit ones when it is 1.
+    let area = area_unit(scene) as f64;
     // Uniform film position → direction density 1/(A cos³θ) → area.
     let mut pdf =
-        camera.direction_pdf(dir0) as f64 * (vertices[0].normal.dot(dir0).abs() / d2) as f64;
+        camera.direction_pdf(dir0) as f64 * (vertices[0].normal.dot(dir0).abs() / d2) as f64 * area;
     let mut previous = camera.position;
     for i in 0..n {
         let v = &vertices[i];
@@ -201,6 +205,7 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
         let p_extend = extend_probability(v) as f64;
         let traced = v.material.pdf(v.normal, wo, wi, glossiness_scale) as f64
             * (next.normal.dot(wi).abs() / d2) as f64
+            * area
             * p_extend;
         let step = if i + 2 == n {
             let Some((wo_next, _)) = segment(next.position, v.position) else {
@@ -209,7 +214,7 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
             let hit_and_stop =
                 traced * stop_probability(next, wo_next, segments + 1, max_segments) as f64;
             let connect =
-                (1.0 - p_extend) * scene.emitter_pdf(next.primitive, next.position) as f64;
+                (1.0 - p_extend) * scene.emitter_pdf(next.primitive, next.position) as f64 * area;
             hit_and_stop + connect
         } else {
             traced

@@ -104,7 +104,11 @@ impl Material {
     }
 
     /// Probability of choosing the glossy lobe when sampling, proportional to
-    /// the lobes' luminance weights.
+    /// the lobes' luminance weights, but below 1 whenever the material has a
+    /// diffuse lobe: a diffuse weight under 2⁻²⁴ of the glossy one would
+    /// round the ratio to 1 and leave the diffuse lobe, which makes f > 0
+    /// over the whole hemisphere, with pdf 0 outside the glossy lobe (found
+    /// by the `brdf` fuzz target).
     pub fn glossy_lobe_probability(&self) -> f32 {
         let d = luminance(self.diffuse).max(0.0);
         let s = if self.has_glossy_lobe() {
@@ -112,7 +116,12 @@ impl Material {
         } else {
             0.0
         };
-        if d + s > 0.0 { s / (d + s) } else { 0.0 }
+        let p = if d + s > 0.0 { s / (d + s) } else { 0.0 };
+        if self.diffuse.max_element() > 0.0 {
+            p.min(1.0 - f32::EPSILON / 2.0)
+        } else {
+            p
+        }
     }
 
     /// f(wo, wi), RGB. Zero when the directions are on opposite sides of the

@@ -17,7 +17,7 @@
 
 use crate::material::Material;
 use crate::math::{is_finite3, luminance, try_normalize};
-use crate::scene::{Hit, SceneQuery, offset_point};
+use crate::scene::{Hit, SceneQuery, area_unit, offset_point};
 use glam::{Vec2, Vec3};
 
 /// One surface vertex: all that re-evaluating f needs.
@@ -129,10 +129,12 @@ pub fn segment(a: Vec3, b: Vec3) -> Option<(Vec3, f32)> {
 }
 
 /// f(x̄) of eq. (6) from scratch, at `glossiness_scale`, with the film
-/// position of its first segment. `None` when f is zero or undefined: the
-/// first segment leaves the film, a segment has zero length, a material
-/// does not reflect between its neighbours, the last vertex does not emit
-/// toward its neighbour, or (with `check_visibility`) a segment is occluded.
+/// position of its first segment, per unit area of the scene's
+/// [`SceneQuery::length_unit`] at each vertex. `None` when f is zero or
+/// undefined: the first segment leaves the film, a segment has zero length,
+/// a material does not reflect between its neighbours, the last vertex does
+/// not emit toward its neighbour, or (with `check_visibility`) a segment is
+/// occluded.
 pub fn measurement_contribution<S: SceneQuery + ?Sized>(
     scene: &S,
     vertices: &[Vertex],
@@ -145,9 +147,13 @@ pub fn measurement_contribution<S: SceneQuery + ?Sized>(
     let (dir0, d2) = segment(camera.position, first.position)?;
     let film = camera.film_position(dir0)?;
     let importance = camera.importance(dir0);
+    // Squared distances in the scene's length unit (see
+    // `SceneQuery::length_unit`): exactly d² when the unit is 1.
+    let area = area_unit(scene);
     // W_e · G(camera ↔ x₀); cos at the pinhole is dir0 · forward.
-    let mut f =
-        Vec3::splat(importance * dir0.dot(camera.forward()) * first.normal.dot(dir0).abs() / d2);
+    let mut f = Vec3::splat(
+        importance * dir0.dot(camera.forward()) * first.normal.dot(dir0).abs() / (d2 / area),
+    );
     if check_visibility
         && !scene.visible(
             camera.position,
@@ -165,7 +171,7 @@ pub fn measurement_contribution<S: SceneQuery + ?Sized>(
         };
         let (wi, d2) = segment(v.position, next.position)?;
         f *= v.material.eval(v.normal, wo, wi, glossiness_scale);
-        f *= v.normal.dot(wi).abs() * next.normal.dot(wi).abs() / d2;
+        f *= v.normal.dot(wi).abs() * next.normal.dot(wi).abs() / (d2 / area);
         if check_visibility {
             let a = offset_point(v.position, v.normal, wi, eps);
             let b = offset_point(next.position, next.normal, -wi, eps);

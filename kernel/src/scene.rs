@@ -86,6 +86,32 @@ pub trait SceneQuery {
     fn ray_epsilon(&self) -> f32 {
         1e-4
     }
+
+    /// The unit of length in which the path-space methods (MLT, the replica
+    /// ensemble) measure the area of each path vertex, so that the
+    /// measurement contribution f and the generator density p of a path,
+    /// products of one 1/distance² per vertex, stay inside f32's range: in
+    /// scene units a 16-segment path in a room 10⁻³ wide has f ~ 10⁹⁶, and
+    /// in one 10⁴ wide f ~ 10⁻¹²⁸, both beyond f32, so such paths were lost.
+    /// Changing the unit multiplies f and p of a k-vertex path by the same
+    /// L^{2k}, which cancels in every ratio the chains use (acceptances,
+    /// f/p, c = f/f*), so the image does not depend on it; only the range
+    /// does. Make it about the size of the scene's features. The default,
+    /// 10⁴ × [`SceneQuery::ray_epsilon`], is a tenth of the extent for the
+    /// recommended epsilon and exactly 1 for the default epsilon; a
+    /// non-positive or non-finite value counts as 1.
+    fn length_unit(&self) -> f32 {
+        self.ray_epsilon() * 1e4
+    }
+}
+
+/// The unit of area of the path-space densities: the square of
+/// [`SceneQuery::length_unit`], or 1 when that square is not a positive
+/// finite number.
+pub fn area_unit<S: SceneQuery + ?Sized>(scene: &S) -> f32 {
+    let l = scene.length_unit();
+    let a = l * l;
+    if a > 0.0 && a.is_finite() { a } else { 1.0 }
 }
 
 /// Moves `p` off its surface toward `toward` (a direction on the side to

@@ -65,4 +65,8 @@ impl SceneQuery for BruteForceScene {
     fn ray_epsilon(&self) -> f32 {
         self.geometry.epsilon
     }
+
+    fn length_unit(&self) -> f32 {
+        self.geometry.length_unit
+    }
 }

@@ -129,4 +129,8 @@ impl SceneQuery for BvhScene {
     fn ray_epsilon(&self) -> f32 {
         self.geometry.epsilon
     }
+
+    fn length_unit(&self) -> f32 {
+        self.geometry.length_unit
+    }
 }

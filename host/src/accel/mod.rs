@@ -90,6 +90,10 @@ pub(crate) struct Geometry {
     /// Bounding-box padding in scaled space (see `scaled_aabb`).
     padding: f32,
     epsilon: f32,
+    /// Unit of length of the path-space densities: a tenth of the scene's
+    /// diagonal, independent of where the scene sits (the default,
+    /// 10⁴ × epsilon, grows with the distance from the origin).
+    length_unit: f32,
     emitters: Emitters,
 }
 
@@ -166,6 +170,11 @@ impl Geometry {
         // flat, axis-aligned walls do not slip between boxes.
         let padding = max_abs * scale * (1.0 / 1_048_576.0);
         let epsilon = ray_epsilon(diagonal, max_abs);
+        let length_unit = if diagonal > 0.0 && diagonal.is_finite() {
+            diagonal * 0.1
+        } else {
+            1.0
+        };
 
         let mut shapes = Vec::with_capacity(primitive_count);
         let mut candidates = Vec::new();
@@ -224,6 +233,7 @@ impl Geometry {
             inv_scale,
             padding,
             epsilon,
+            length_unit,
             emitters,
         }
     }

@@ -1,0 +1,220 @@
+//! `detailed_balance`: path pairs (x, x') reached by one chain perturbation
+//! (`perturb::propose`) from a generated path x, in an arbitrary scene, at an
+//! arbitrary glossiness scale and largest angle. For each pair with
+//! f(x') > 0:
+//!
+//! * T(x→x') and T(x'→x), computed independently from the two paths by
+//!   `perturb::transition_density`, are both > 0, except where a recomputed
+//!   perturbation angle lies within its f32 error of the largest angle (the
+//!   density's cut-off): with the largest angle at 2√(ln 2)/n ≈ 1.7·10⁻⁶
+//!   rad for n = 10⁶, and directions recomputed from f32 positions good to
+//!   ~10⁻⁷ rad, a move drawn just inside the cut-off can measure just
+//!   outside it (and with an angle below ~10⁻⁷ rad, always: the first
+//!   finding of this target, at 4.6·10⁻⁸ rad). The chain itself never
+//!   evaluates T: it uses the closed-form ratio, which has no cut-off;
+//! * the closed-form ratio `reverse_over_forward` equals T(x'→x)/T(x→x');
+//! * f(x) T(x→x') a(x→x') = f(x') T(x'→x) a(x'→x) with
+//!   `mlt::acceptance_with_ratio`;
+//!
+//! each to a relative tolerance of 10⁻⁴ (see `TOLERANCE`).
+#![no_main]
+// `!(x > 0.0)` rejects NaN too, on purpose.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use arbitrary::Arbitrary;
+use libfuzzer_sys::fuzz_target;
+use tempera_fuzz::scene::{FuzzScene, SceneSpec};
+use tempera_kernel::generator::generate;
+use tempera_kernel::mlt::{acceptance_with_ratio, max_angle_for_glossiness};
+use tempera_kernel::path::Path;
+use tempera_kernel::path::segment;
+use tempera_kernel::perturb::{angle_between, propose, rotate_like, transition_density};
+use tempera_kernel::scene::offset_point;
+use tempera_kernel::{PcgSampler, SceneQuery, Vec3};
+
+const N: usize = 8;
+
+/// Relative tolerance of the ratio and balance checks: the same 10⁻⁴ as the
+/// integration test `tests/tests/mlt.rs::perturbation_satisfies_detailed_balance`.
+/// Both densities multiply the same solid-angle-to-area factors
+/// (`traced_segment` on the same paths) and the same chain probability, so
+/// they differ only through the direction densities at the forward and the
+/// reverse angle, which agree to f32 rounding of the rotations (~10⁻⁷ rad
+/// absolute); α/sin α changes by < 10⁻⁶ relative for that.
+const TOLERANCE: f64 = 1e-4;
+
+/// Unit roundoff of f32.
+const U: f32 = 5.960_464_5e-8;
+
+/// Position of vertex `i`, −1 the camera (as the kernel's perturbation).
+fn position(scene: &FuzzScene, p: &Path<N>, i: isize) -> Vec3 {
+    if i < 0 {
+        scene.camera().position
+    } else {
+        p.vertices[i as usize].position
+    }
+}
+
+/// The traced segment from vertex `i` to `i + 1`, as `perturb` measures
+/// it: from the offset origin. Returns (direction, origin, end).
+fn traced(scene: &FuzzScene, p: &Path<N>, i: isize) -> Option<(Vec3, Vec3, Vec3)> {
+    let next = p.vertices.get((i + 1) as usize)?.position;
+    let origin = if i < 0 {
+        scene.camera().position
+    } else {
+        let v = &p.vertices[i as usize];
+        offset_point(v.position, v.normal, next - v.position, scene.ray_epsilon())
+    };
+    let (dir, _) = segment(origin, next)?;
+    Some((dir, origin, next))
+}
+
+/// The perturbation angle at vertex j of the move `from` → `to` over
+/// (s, e), recomputed as `perturb::transition_density` does (the base
+/// direction carried over by the rotation of mirror directions), and a bound
+/// on its f32 error against the angle the proposal actually drew.
+///
+/// Error: the proposal traced direction d from the origin o and stored the
+/// hit o + t·d rounded; recomputing d from the stored points turns it by up
+/// to √3·u·(|o| + 2|p|)/|p − o| (the perpendicular part of the rounding of
+/// both points over the segment length) + 4u (normalization). The base
+/// direction is built from recomputed directions in the same way (incoming
+/// segments, mirrors, the rotation), and the reverse move recomputes all of
+/// them on the other path: 16 such terms over the segments involved bound
+/// the difference between the drawn, the forward and the reverse angle.
+fn angle_and_error(
+    scene: &FuzzScene,
+    from: &Path<N>,
+    to: &Path<N>,
+    s: isize,
+    j: isize,
+) -> Option<(f32, f32)> {
+    let (old_out, o1, p1) = traced(scene, from, j)?;
+    let base = if j == s {
+        old_out
+    } else {
+        let (old_in, _) = segment(position(scene, from, j), position(scene, from, j - 1))?;
+        let (new_in, _) = segment(position(scene, to, j), position(scene, to, j - 1))?;
+        let mirror = |w: Vec3, n: Vec3| 2.0 * w.dot(n) * n - w;
+        rotate_like(
+            mirror(old_in, from.vertices[j as usize].normal),
+            mirror(new_in, to.vertices[j as usize].normal),
+            old_out,
+        )?
+    };
+    let (dir, o2, p2) = traced(scene, to, j)?;
+    let term = |o: Vec3, p: Vec3| {
+        1.7321 * U * (o.length() + 2.0 * p.length()) / (p - o).length().max(f32::MIN_POSITIVE)
+            + 4.0 * U
+    };
+    let mut worst = term(o1, p1).max(term(o2, p2));
+    if j > s {
+        for path in [from, to] {
+            let (a, b) = (position(scene, path, j - 1), position(scene, path, j));
+            worst = worst.max(term(a, b));
+        }
+    }
+    Some((angle_between(base, dir), 16.0 * worst))
+}
+
+#[derive(Arbitrary, Debug)]
+struct Input {
+    scene: SceneSpec,
+    seed: u64,
+    /// Largest angle: the scene's 2√(ln 2)/n_M times 2^((a % 13) − 6).
+    angle: u8,
+    /// Glossiness scale 2^(−(s % 20)).
+    scale: u8,
+    max_segments: u8,
+    attempts: u8,
+}
+
+fuzz_target!(|input: Input| {
+    let scene = FuzzScene::new(&input.scene);
+    let angle = (max_angle_for_glossiness(scene.max_glossiness())
+        * libm::exp2f((input.angle % 13) as f32 - 6.0))
+    .min(core::f32::consts::PI);
+    let gscale = libm::exp2f(-((input.scale % 20) as f32));
+    let max_segments = 1 + input.max_segments as usize % N;
+    let mut rng = PcgSampler::new(input.seed, 0);
+    let (mut x, mut y) = (Path::<N>::new(), Path::<N>::new());
+    for _ in 0..1 + input.attempts % 32 {
+        if !generate(&scene, &mut rng, max_segments, gscale, &mut x) {
+            continue;
+        }
+        let Some(p) = propose(&scene, &mut rng, &x, gscale, angle, &mut y) else {
+            continue;
+        };
+        if !(y.target > 0.0) {
+            continue;
+        }
+        assert!(y.target.is_finite(), "proposal f* = {}", y.target);
+        assert_eq!(
+            y.vertices.len(),
+            x.vertices.len(),
+            "a perturbation changed the length"
+        );
+        let r = p.reverse_over_forward;
+        assert!(r.is_finite() && r > 0.0, "closed-form ratio {r}");
+        let t_fwd = transition_density(&scene, &x, &y, p.s, p.e, angle);
+        let t_rev = transition_density(&scene, &y, &x, p.s, p.e, angle);
+        let context = || {
+            format!(
+                "s={} e={} n={} angle={angle} scale={gscale} T={t_fwd:e}/{t_rev:e} closed form {r:e}; f*={:e}/{:e}; x={:?} y={:?}",
+                p.s,
+                p.e,
+                x.vertices.len(),
+                x.target,
+                y.target,
+                x.vertices,
+                y.vertices
+            )
+        };
+        assert!(t_fwd.is_finite() && t_fwd >= 0.0 && t_rev.is_finite() && t_rev >= 0.0);
+        if t_fwd == 0.0 || t_rev == 0.0 {
+            // A density of 0 for a move that was made is only allowed where
+            // a recomputed angle lies within its rounding error of the
+            // largest angle, beyond which the density is cut off (see
+            // `angle_and_error`): f32 cannot tell such angles apart.
+            let near_cut_off = (p.s..p.e).any(|j| {
+                [(&x, &y), (&y, &x)].iter().any(|(a, b)| {
+                    angle_and_error(&scene, a, b, p.s, j)
+                        .is_some_and(|(alpha, err)| alpha > angle - err)
+                })
+            });
+            assert!(
+                near_cut_off,
+                "zero transition density away from the cut-off: {}",
+                context()
+            );
+            continue;
+        }
+        let ratio_rel = (t_rev / t_fwd / r - 1.0).abs();
+        assert!(
+            ratio_rel <= TOLERANCE,
+            "closed-form ratio off by {ratio_rel:e}: {}",
+            context()
+        );
+        let a_fwd = acceptance_with_ratio(x.target, y.target, r) as f64;
+        let a_rev = acceptance_with_ratio(y.target, x.target, 1.0 / r) as f64;
+        assert!((0.0..=1.0).contains(&a_fwd) && (0.0..=1.0).contains(&a_rev));
+        // The MH ratio of the forward move, exact in f64. When it or its
+        // inverse is below f32's smallest positive value, the f32
+        // acceptance rounds it to 0 (an absolute error below 1.5·10⁻⁴⁵,
+        // which no relative test can see): check that rounding instead.
+        let q = y.target as f64 / x.target as f64 * r;
+        let smaller = q.min(1.0 / q);
+        if smaller >= f32::MIN_POSITIVE as f64 {
+            let lhs = x.target as f64 * t_fwd * a_fwd;
+            let rhs = y.target as f64 * t_rev * a_rev;
+            assert!(
+                (lhs - rhs).abs() <= TOLERANCE * lhs.max(rhs),
+                "detailed balance: {lhs:e} vs {rhs:e}: {}",
+                context()
+            );
+        } else {
+            assert_eq!(a_fwd.min(a_rev), smaller as f32 as f64, "{}", context());
+            assert_eq!(a_fwd.max(a_rev), 1.0, "{}", context());
+        }
+    }
+});

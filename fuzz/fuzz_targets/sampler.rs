@@ -1,0 +1,316 @@
+//! `sampler`: an arbitrary small scene, then an arbitrary sequence of
+//! operations on a replica ensemble (bootstrap / re-seed, within-level moves,
+//! swaps, sweeps, single MH steps with their acceptance), on a path-space
+//! MLT chain and on a primary-sample-space MLT chain. After every operation
+//! the invariants of METHOD.md §7 are checked:
+//!
+//! * every level's state has f_k > 0 and finite, and its cached f, f*, film
+//!   position and generator pdf equal fresh evaluations at that level's
+//!   glossiness scale, bit for bit (see `check::state`);
+//! * every acceptance probability is in [0, 1]; a proposal with f = 0 gets
+//!   a = 0 and is never accepted; a swap's a equals (4) on fresh
+//!   evaluations;
+//! * a swap only permutes the states: the two levels' vertex lists are
+//!   exchanged or unchanged, every other level is untouched;
+//! * every splat is finite and non-negative, on the film (`CheckingSplat`);
+//! * b's sums stay finite and non-negative; nothing panics.
+#![no_main]
+
+use arbitrary::Arbitrary;
+use libfuzzer_sys::fuzz_target;
+use tempera_fuzz::check::{self, CheckingSplat, vertex_key};
+use tempera_fuzz::scene::{FuzzScene, SceneSpec};
+use tempera_kernel::mh::NormalizationEstimate;
+use tempera_kernel::mlt::{self, MltChain, MltConfig, MltStats, State};
+use tempera_kernel::path::measurement_contribution;
+use tempera_kernel::pssmlt::{PssmltChain, PssmltConfig, SmallStep};
+use tempera_kernel::replica::{Ensemble, Ladder, swap_acceptance};
+use tempera_kernel::{PathTracer, PcgSampler, SceneQuery, luminance};
+
+/// Path capacity and ladder capacity used here (small keeps runs fast; the
+/// kernel is generic over both).
+const N: usize = 8;
+const L: usize = 8;
+
+#[derive(Arbitrary, Debug)]
+enum Op {
+    /// A new ensemble from a fresh bootstrap (re-seeding).
+    Bootstrap {
+        seed: u8,
+        candidates: u8,
+    },
+    /// `Ensemble::move_level`.
+    Move {
+        level: u8,
+    },
+    /// `Ensemble::swap_levels`.
+    Swap {
+        level: u8,
+    },
+    Sweep,
+    /// `mlt::level_step` on a level's state directly, to see its `a`.
+    Step {
+        level: u8,
+        count: u8,
+    },
+    /// Refine b from level 0.
+    Refine {
+        count: u8,
+    },
+    /// Steps of a path-space MLT chain at level 0.
+    Mlt {
+        count: u8,
+    },
+    /// Steps of a primary-sample-space chain.
+    Pssmlt {
+        count: u8,
+    },
+}
+
+#[derive(Arbitrary, Debug)]
+struct Input {
+    scene: SceneSpec,
+    /// 0: the paper's ladder (capped at L levels); else that many levels.
+    levels: u8,
+    /// 1 + s % N.
+    max_segments: u8,
+    /// Large-step probability s / 255.
+    large_step: u8,
+    /// Multiplies every level's largest perturbation angle by 2^((a % 9) − 4).
+    angle: u8,
+    seed: u8,
+    ops: Vec<Op>,
+}
+
+/// Fresh f* of a path at a scale, 0 when the evaluation fails.
+fn fresh_target<S: SceneQuery>(scene: &S, s: &State<N>, config: &MltConfig) -> f32 {
+    measurement_contribution(scene, &s.path.vertices, config.glossiness_scale, false)
+        .map_or(0.0, |e| luminance(e.contribution))
+}
+
+fn check_ensemble(scene: &FuzzScene, e: &Ensemble<N, L>, configs: &[MltConfig]) {
+    assert!(e.levels() >= 1 && e.levels() <= configs.len());
+    for (k, s) in e.states.iter().enumerate() {
+        check::state(&format!("level {k}"), scene, s, &configs[k]);
+    }
+}
+
+fuzz_target!(|input: Input| {
+    let scene = FuzzScene::new(&input.scene);
+    let n_max = scene.max_glossiness();
+    let mut base = MltConfig::for_scene(n_max);
+    base.max_segments = 1 + input.max_segments as usize % N;
+    base.large_step_probability = input.large_step as f32 / 255.0;
+    let ladder = if input.levels == 0 {
+        Ladder::<L>::paper(n_max)
+    } else {
+        Ladder::<L>::with_levels(n_max, input.levels as usize)
+    };
+    let angle_factor = libm::exp2f((input.angle % 9) as f32 - 4.0);
+    let configs: Vec<MltConfig> = (0..ladder.levels())
+        .map(|k| {
+            let mut c = ladder.level_config(k, &base);
+            c.max_angle = (c.max_angle * angle_factor).min(core::f32::consts::PI);
+            c
+        })
+        .collect();
+    let mut splat = CheckingSplat::new(scene.camera());
+    let mut b = NormalizationEstimate::default();
+    let mut ensemble: Option<Ensemble<N, L>> = None;
+    let mut chain: Option<MltChain<N>> = None;
+    let mut pss: Option<PssmltChain> = None;
+    let mut scratch = State::<N>::default();
+    let mut step_rng = PcgSampler::new(input.seed as u64, 99);
+    let tracer = PathTracer::with_max_segments(base.max_segments as u32);
+    let pss_config = PssmltConfig {
+        large_step_probability: base.large_step_probability,
+        small_step: SmallStep::default(),
+    };
+
+    for op in input.ops.iter().take(24) {
+        match *op {
+            Op::Bootstrap { seed, candidates } => {
+                let candidates = 1 + candidates as u32 % 64;
+                match Ensemble::<N, L>::bootstrap(&scene, &configs, seed as u64, 0, candidates) {
+                    Ok((e, est)) => {
+                        check::normalization(&est);
+                        assert_eq!(e.levels(), configs.len().min(L));
+                        ensemble = Some(e);
+                    }
+                    Err(_) => ensemble = None,
+                }
+            }
+            Op::Move { level } => {
+                if let Some(e) = ensemble.as_mut() {
+                    let k = level as usize % e.levels();
+                    e.move_level(&scene, &configs, k, &mut splat, &mut b);
+                }
+            }
+            Op::Swap { level } => {
+                if let Some(e) = ensemble.as_mut() {
+                    let m = e.levels();
+                    let k = level as usize % m.max(2);
+                    let before: Vec<_> = e
+                        .states
+                        .iter()
+                        .map(|s| vertex_key(&s.path.vertices))
+                        .collect();
+                    let expected = (k + 1 < m).then(|| {
+                        swap_acceptance(
+                            fresh_target(&scene, &e.states[k], &configs[k]),
+                            fresh_target(&scene, &e.states[k + 1], &configs[k + 1]),
+                            fresh_target(&scene, &e.states[k + 1], &configs[k]),
+                            fresh_target(&scene, &e.states[k], &configs[k + 1]),
+                        )
+                    });
+                    let result = e.swap_levels(&scene, &configs, k, &mut splat);
+                    assert_eq!(
+                        result.is_some(),
+                        k + 1 < m,
+                        "swap of a pair that does not exist"
+                    );
+                    if let (Some((a, accepted)), Some(expected)) = (result, expected) {
+                        check::probability("swap", a);
+                        assert_eq!(
+                            a.to_bits(),
+                            expected.to_bits(),
+                            "swap acceptance is not (4)"
+                        );
+                        assert!(!accepted || a > 0.0, "swap accepted with a = 0");
+                        let after: Vec<_> = e
+                            .states
+                            .iter()
+                            .map(|s| vertex_key(&s.path.vertices))
+                            .collect();
+                        for j in 0..m {
+                            if j != k && j != k + 1 {
+                                assert!(after[j] == before[j], "swap {k} changed level {j}");
+                            }
+                        }
+                        if accepted {
+                            assert!(
+                                after[k] == before[k + 1] && after[k + 1] == before[k],
+                                "accepted swap did not exchange the paths"
+                            );
+                        } else {
+                            assert!(
+                                after[k] == before[k] && after[k + 1] == before[k + 1],
+                                "rejected swap changed a path"
+                            );
+                        }
+                    }
+                }
+            }
+            Op::Sweep => {
+                if let Some(e) = ensemble.as_mut() {
+                    let steps = e.sweep(&scene, &configs, &mut splat, &mut b);
+                    assert!(steps == 1 || steps == 2, "sweep made {steps} level-0 steps");
+                }
+            }
+            Op::Step { level, count } => {
+                if let Some(e) = ensemble.as_mut() {
+                    let k = level as usize % e.levels();
+                    let mut stats = MltStats::default();
+                    for _ in 0..1 + count % 8 {
+                        let before = e.states[k].clone();
+                        let output = (k == 0).then_some((&mut splat, &mut b));
+                        let a = mlt::level_step(
+                            &scene,
+                            &configs[k],
+                            &mut step_rng,
+                            &mut e.states[k],
+                            &mut scratch,
+                            &mut stats,
+                            output,
+                        );
+                        check::probability("within-level step", a);
+                        let moved = e.states[k].path != before.path;
+                        assert!(!moved || a > 0.0, "a proposal with a = 0 was accepted");
+                        let proposal_f = scratch.path.target;
+                        let valid = proposal_f.is_finite() && proposal_f > 0.0;
+                        if !(moved || valid) {
+                            assert_eq!(a, 0.0, "a proposal with f* = {proposal_f} got a = {a}");
+                        }
+                        if moved {
+                            // What was accepted is what was proposed: the
+                            // old state sits in the scratch now.
+                            assert!(scratch.path == before.path);
+                        }
+                        check::state(
+                            &format!("level {k} after a step"),
+                            &scene,
+                            &e.states[k],
+                            &configs[k],
+                        );
+                    }
+                    let s = stats.large_step.proposed + stats.perturbation.proposed;
+                    assert_eq!(s, 1 + (count % 8) as u64);
+                }
+            }
+            Op::Refine { count } => {
+                if let Some(e) = ensemble.as_mut() {
+                    e.refine_normalization(&scene, &configs[0], count as u32 % 32, &mut b);
+                }
+            }
+            Op::Mlt { count } => {
+                if chain.is_none() {
+                    chain = MltChain::<N>::bootstrap(&scene, &configs[0], input.seed as u64, 1, 32)
+                        .ok()
+                        .map(|(c, est)| {
+                            check::normalization(&est);
+                            c
+                        });
+                }
+                if let Some(c) = chain.as_mut() {
+                    for _ in 0..1 + count % 16 {
+                        let a = c.step(&scene, &configs[0], &mut splat, &mut b);
+                        check::probability("MLT step", a);
+                    }
+                    check::state("MLT chain", &scene, &c.current, &configs[0]);
+                }
+            }
+            Op::Pssmlt { count } => {
+                if pss.is_none() {
+                    pss = PssmltChain::bootstrap(
+                        &scene,
+                        &tracer,
+                        &pss_config,
+                        input.seed as u64,
+                        2,
+                        32,
+                    )
+                    .ok()
+                    .map(|(c, est)| {
+                        check::normalization(&est);
+                        c
+                    });
+                }
+                if let Some(c) = pss.as_mut() {
+                    for _ in 0..1 + count % 16 {
+                        let out = c.step(&scene, &tracer, &pss_config, &mut splat, &mut b);
+                        check::probability("PSSMLT step", out.acceptance);
+                        assert!(
+                            !out.accepted || out.acceptance > 0.0,
+                            "PSSMLT accepted a = 0"
+                        );
+                        let f = c.target();
+                        assert!(f.is_finite() && f > 0.0, "PSSMLT state f* = {f}");
+                        assert_eq!(f, luminance(c.contribution()), "PSSMLT f* is not lum(c)");
+                        assert!(c.contribution().min_element() >= 0.0, "PSSMLT c < 0");
+                        let film = c.film();
+                        assert!(
+                            film.x >= 0.0
+                                && film.x < splat.width
+                                && film.y >= 0.0
+                                && film.y < splat.height
+                        );
+                    }
+                }
+            }
+        }
+        check::normalization(&b);
+        if let Some(e) = ensemble.as_ref() {
+            check_ensemble(&scene, e, &configs);
+        }
+    }
+});
