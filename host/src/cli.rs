@@ -74,6 +74,10 @@ pub struct RenderArgs {
     /// Largest perturbation angle in radians at level 0 (default: 2√(ln 2)/n_M, METHOD.md §4).
     #[arg(long, value_parser = parse_angle)]
     pub max_angle: Option<f32>,
+    /// Probability of an independent proposal (large step) per mutation, for
+    /// the Metropolis methods (default 0.3), at every level of remlt.
+    #[arg(long, value_parser = parse_probability)]
+    pub large_step_probability: Option<f32>,
     /// Replica levels for --method remlt: `auto` (the paper's m = round(log₂ n_M))
     /// or a count, spaced geometrically from n_M down to 2.
     #[arg(long, default_value = "auto", value_parser = parse_levels)]
@@ -272,6 +276,16 @@ pub fn parse_levels(s: &str) -> Result<Levels, String> {
             "{s:?} must be `auto` or a number of levels from 1 to {max}"
         )),
     }
+}
+
+pub fn parse_probability(s: &str) -> Result<f32, String> {
+    let p: f32 = s
+        .parse()
+        .map_err(|_| format!("{s:?} is not a probability"))?;
+    if !(0.0..=1.0).contains(&p) {
+        return Err(format!("{s:?} must be a probability in [0, 1]"));
+    }
+    Ok(p)
 }
 
 pub fn parse_angle(s: &str) -> Result<f32, String> {

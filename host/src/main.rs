@@ -145,6 +145,10 @@ fn render(args: RenderArgs) -> Result<ExitCode, String> {
             (args.chains.is_some(), "--chains"),
             (args.bootstrap.is_some(), "--bootstrap"),
             (args.max_angle.is_some(), "--max-angle"),
+            (
+                args.large_step_probability.is_some(),
+                "--large-step-probability",
+            ),
             (args.stats_json.is_some(), "--stats-json"),
             (args.levels != Levels::Auto, "--levels"),
         ] {
@@ -299,6 +303,9 @@ fn metropolis_config(desc: &SceneDescription, args: &RenderArgs) -> Result<MltCo
     if let Some(a) = args.max_angle {
         config.max_angle = a;
     }
+    if let Some(p) = args.large_step_probability {
+        config.large_step_probability = p;
+    }
     Ok(config)
 }
 
@@ -420,7 +427,10 @@ fn render_pssmlt_method(
     checkpoint: Option<Checkpoint<'_>>,
 ) -> Result<Outcome, String> {
     let tracer = PathTracer::with_max_segments(args.max_length);
-    let config = PssmltConfig::default();
+    let mut config = PssmltConfig::default();
+    if let Some(p) = args.large_step_probability {
+        config.large_step_probability = p;
+    }
     let settings = metropolis_settings(args, threads);
     let (r, boot) = render_pssmlt(
         scene, &tracer, &config, &settings, &STOP, progress, checkpoint,
