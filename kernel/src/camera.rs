@@ -164,7 +164,6 @@ impl Camera {
 
 #[cfg(test)]
 mod tests {
-    extern crate std;
 
     use super::*;
     use crate::sampler::{PcgSampler, Sampler};

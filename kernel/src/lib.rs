@@ -6,7 +6,9 @@
 //! materials ([`Material`], METHOD.md §4), the pinhole [`Camera`], random
 //! streams ([`PcgSampler`]) and the estimators, starting with the unbiased
 //! [`PathTracer`] every other method is tested against.
-#![no_std]
+// The kernel is no_std; only its own unit tests, which run on the host,
+// get std (for printing and test vectors).
+#![cfg_attr(not(test), no_std)]
 #![forbid(unsafe_code)]
 // `!(x > 0.0)` is the kernel's idiom for "reject NaN too": it is deliberate
 // wherever it appears, and `partial_cmp` would only obscure it.

@@ -289,12 +289,10 @@ mod tests {
     //! Material tests. Every tolerance is either an f32 rounding bound derived
     //! in the comment next to it, a quadrature error estimated by comparing two
     //! resolutions, or a multiple of a Monte Carlo standard error.
-    extern crate std;
 
     use super::*;
     use crate::sampler::{PcgSampler, Sampler};
     use core::f64::consts::PI as PI64;
-    use std::vec::Vec;
 
     /// Minimal f64 3-vector for the references (glam's f64 types are not
     /// enabled in this workspace).

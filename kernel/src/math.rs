@@ -111,7 +111,6 @@ pub fn u32_to_unit_f32(x: u32) -> f32 {
 
 #[cfg(test)]
 mod tests {
-    extern crate std;
 
     use super::*;
     use crate::sampler::{PcgSampler, Sampler};

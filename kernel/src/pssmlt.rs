@@ -610,14 +610,12 @@ impl<const D: usize> PssmltChain<D> {
 
 #[cfg(test)]
 mod tests {
-    extern crate std;
 
     use super::*;
     use crate::camera::Camera;
     use crate::material::Material;
     use crate::math::Ray;
     use crate::scene::{EmitterSample, Hit};
-    use std::vec::Vec;
 
     // ----- a minimal analytic scene: axis-aligned rectangles -----
 

@@ -193,7 +193,6 @@ impl PathTracer {
 
 #[cfg(test)]
 mod tests {
-    extern crate std;
 
     use super::*;
     use crate::camera::Camera;

@@ -513,7 +513,6 @@ mod tests {
             self.iter().copied().collect()
         }
     }
-    extern crate std;
 
     #[test]
     fn swap_acceptance_is_a_probability_across_30_orders() {
@@ -664,7 +663,6 @@ mod tests {
 
 #[cfg(test)]
 mod size {
-    extern crate std;
 
     /// The README states these sizes for embedders; keep them in step.
     #[test]
