@@ -257,7 +257,11 @@ impl Geometry {
         let Some((nh, vh, tan2)) = self.half else {
             return 0.0;
         };
-        let p = beckmann_d(n, nh, tan2) * nh / (4.0 * vh);
+        // The Jacobian factor first: nh / (4 V·H) ≤ 5·10¹⁴ (|wo + wi|² >
+        // 10⁻³⁰), so the one remaining product underflows or overflows only
+        // when the density itself does; D · N·H first can underflow on the
+        // way to a density well inside f32's range.
+        let p = beckmann_d(n, nh, tan2) * (nh / (4.0 * vh));
         if p.is_finite() { p } else { 0.0 }
     }
 }
@@ -270,7 +274,13 @@ pub fn beckmann_d(n: f32, cos_h: f32, tan2_h: f32) -> f32 {
         return 0.0;
     }
     let c2 = cos_h * cos_h;
-    n * n * libm::expf(-e) / (PI * c2 * c2)
+    // Grouped as (n² / π cos²θ) · (e⁻ᵉ / cos²θ): below the cut-off
+    // n² / cos²θ = e + n² ≤ 80 + n², so the first factor stays near 1 and
+    // the second is at least e⁻⁸⁰ ≈ 1.8·10⁻³⁵, a normal f32. The product
+    // n² · e⁻ᵉ first underflowed for rough relaxed levels (n·scale ≈ 4·10⁻⁸
+    // at a grazing half vector), where D itself is ~10⁻¹⁴ (`brdf` fuzz
+    // finding, tests/tests/fuzz_regressions.rs).
+    (n * n / (PI * c2)) * (libm::expf(-e) / c2)
 }
 
 /// Half vector around +z with density D(h) cos θ_h (solid angle) for
