@@ -54,8 +54,9 @@ impl Method {
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// Scene file (TOML). Without it, the built-in paper's scene.
-    pub scene: Option<PathBuf>,
+    /// Scene: a file (TOML) or a built-in name (paper, cornell, cornell-sphere,
+    /// paper-small-light). Without it, the built-in paper's scene.
+    pub scene: Option<String>,
     #[arg(long, value_enum, default_value_t = Method::Remlt)]
     pub method: Method,
     /// Samples per pixel, for --method pt (default 64 when --time is not given).
@@ -161,7 +162,7 @@ pub fn parse_crop(s: &str) -> Result<Crop, String> {
 
 #[derive(Args, Debug)]
 pub struct ReferenceArgs {
-    /// Scene: a built-in name (paper, cornell, cornell-sphere, paper-small-light) or a file.
+    /// Scene: a file or a built-in name (paper, cornell, cornell-sphere, paper-small-light).
     #[arg(default_value = "paper")]
     pub scene: String,
     #[arg(long, default_value = "128x128", value_parser = parse_resolution)]
@@ -227,8 +228,8 @@ pub struct ConvergenceArgs {
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// Scene file (default: the built-in cornell-sphere scene).
-    pub scene: Option<PathBuf>,
+    /// Scene: a file or a built-in name (default: the built-in cornell-sphere).
+    pub scene: Option<String>,
     #[arg(long, default_value = "256x256", value_parser = parse_resolution)]
     pub resolution: (u32, u32),
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]

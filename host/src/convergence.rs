@@ -72,12 +72,7 @@ pub struct Run {
 }
 
 fn load_scene(name: &str, resolution: (u32, u32)) -> Result<SceneDescription, String> {
-    let desc = match crate::scene::load::builtin_scene(name) {
-        Some(r) => r,
-        None => crate::scene::load::load_scene_file(Path::new(name)),
-    }
-    .map_err(|e| e.to_string())?;
-    let mut desc = desc;
+    let mut desc = crate::scene::load::load_scene(name).map_err(|e| e.to_string())?;
     desc.camera = desc
         .camera
         .with_resolution(resolution.0, resolution.1)

@@ -59,12 +59,9 @@ fn install_interrupt_handler() {
     });
 }
 
-fn load(path: Option<&Path>) -> Result<SceneDescription, String> {
-    let desc = match path {
-        Some(p) => scene::load::load_scene_file(p),
-        None => scene::load::default_scene(),
-    }
-    .map_err(|e| e.to_string())?;
+/// A scene file or built-in name from the command line (`None`: `default`).
+fn load(arg: Option<&str>, default: &str) -> Result<SceneDescription, String> {
+    let desc = scene::load::load_scene(arg.unwrap_or(default)).map_err(|e| e.to_string())?;
     for w in &desc.warnings {
         eprintln!("warning: {w}");
     }
@@ -159,7 +156,7 @@ fn render(args: RenderArgs) -> Result<ExitCode, String> {
             }
         }
     }
-    let desc = with_resolution(load(args.scene.as_deref())?, args.resolution)?;
+    let desc = with_resolution(load(args.scene.as_deref(), "paper")?, args.resolution)?;
     let scene = BvhScene::build(&desc);
     let threads = args.threads.map_or_else(default_threads, |t| t as usize);
     let (w, h) = (desc.camera.width(), desc.camera.height());
@@ -174,9 +171,7 @@ fn render(args: RenderArgs) -> Result<ExitCode, String> {
         "rendering {} at {w}x{h}: method {}, {budget_text}, {threads} threads, seed {}, max length {}",
         args.scene
             .as_deref()
-            .map_or("the built-in paper's scene".into(), |p| p
-                .display()
-                .to_string()),
+            .unwrap_or("the built-in paper's scene"),
         args.method.name(),
         args.seed,
         args.max_length,
@@ -504,12 +499,7 @@ fn compare_images(args: CompareArgs) -> Result<ExitCode, String> {
 }
 
 fn bench(args: BenchArgs) -> Result<ExitCode, String> {
-    let desc = match &args.scene {
-        Some(p) => load(Some(p))?,
-        None => scene::load::builtin_scene("cornell-sphere")
-            .expect("cornell-sphere is built in")
-            .map_err(|e| e.to_string())?,
-    };
+    let desc = load(args.scene.as_deref(), "cornell-sphere")?;
     let desc = with_resolution(desc, Some(args.resolution))?;
     let scene = BvhScene::build(&desc);
     let mut threads = args.threads.iter().map(|&t| t as usize).collect::<Vec<_>>();
@@ -521,11 +511,7 @@ fn bench(args: BenchArgs) -> Result<ExitCode, String> {
     }
     println!(
         "path tracing {} at {}x{}, max length {}, {:.0} s per row",
-        args.scene
-            .as_deref()
-            .map_or("built-in cornell-sphere".into(), |p| p
-                .display()
-                .to_string()),
+        args.scene.as_deref().unwrap_or("built-in cornell-sphere"),
         args.resolution.0,
         args.resolution.1,
         args.max_length,
@@ -561,10 +547,7 @@ fn bench(args: BenchArgs) -> Result<ExitCode, String> {
 
 fn reference(args: ReferenceArgs) -> Result<ExitCode, String> {
     check_output(&args.output, "exr", "-o")?;
-    let desc = match scene::load::builtin_scene(&args.scene) {
-        Some(r) => r.map_err(|e| e.to_string())?,
-        None => load(Some(Path::new(&args.scene)))?,
-    };
+    let desc = load(Some(&args.scene), "paper")?;
     let desc = with_resolution(desc, Some(args.resolution))?;
     let scene = BvhScene::build(&desc);
     let threads = args.threads.map_or_else(default_threads, |t| t as usize);

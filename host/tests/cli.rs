@@ -239,3 +239,51 @@ fn reference_resumes_and_refuses_another_scene() {
     assert!(stderr(&o).contains("refusing to extend"), "{}", stderr(&o));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn scenes_are_files_or_built_in_names() {
+    let dir = scratch("names");
+    let out = dir.join("cornell.exr");
+    let o = tempera(&[
+        "render",
+        "cornell",
+        "--method",
+        "pt",
+        "--spp",
+        "1",
+        "--resolution",
+        "8x8",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("rendering cornell"), "{}", stderr(&o));
+    assert!(out.exists());
+
+    // A file of a built-in's name wins over the built-in: this one is broken,
+    // so the error proves the file was read.
+    let file = dir.join("paper");
+    std::fs::write(&file, "[camera]\nfov = \"wide\"\n").unwrap();
+    let o = tempera(&[
+        "render",
+        file.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains(&format!("{}:2", file.display())),
+        "{}",
+        stderr(&o)
+    );
+
+    // Neither a file nor a built-in: the message names both possibilities.
+    let o = tempera(&["render", "no-such-scene", "-o", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("no-such-scene") && e.contains("paper-small-light"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -151,6 +151,30 @@ pub fn builtin_scene(name: &str) -> Option<Result<SceneDescription, SceneError>>
     ))
 }
 
+/// A scene named on the command line: the file at `arg` when there is one,
+/// else the built-in scene of that name (`paper`, `cornell`, …). A file wins
+/// so that a scene file called `paper` in the working directory is never
+/// shadowed; when neither exists, the file's error names the built-ins.
+pub fn load_scene(arg: &str) -> Result<SceneDescription, SceneError> {
+    let path = Path::new(arg);
+    if !path.exists()
+        && let Some(builtin) = builtin_scene(arg)
+    {
+        return builtin;
+    }
+    load_scene_file(path).map_err(|mut e| {
+        if !path.exists() {
+            let names: Vec<&str> = BUILTIN_SCENES.iter().map(|(n, _)| *n).collect();
+            e.message = format!(
+                "{} (not a built-in scene either; those are: {})",
+                e.message,
+                names.join(", ")
+            );
+        }
+        e
+    })
+}
+
 /// The paper's scene (`scenes/paper.toml`, built into the binary).
 pub fn default_scene() -> Result<SceneDescription, SceneError> {
     builtin_scene("paper").expect("the paper's scene is built in")
