@@ -77,7 +77,7 @@ where
 {
     out.vertices.clear();
     out.target = 0.0;
-    out.contribution = Vec3::ZERO;
+    out.color = Vec3::ZERO;
     let max_segments = max_segments.min(N);
     let camera = scene.camera();
     let eps = scene.ray_epsilon();
@@ -165,7 +165,7 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
     vertices: &[Vertex],
     max_segments: usize,
     glossiness_scale: f32,
-) -> f32 {
+) -> f64 {
     let camera = scene.camera();
     let n = vertices.len();
     if n == 0 || n > max_segments {
@@ -178,8 +178,18 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
     // `SceneQuery::length_unit`); exactly the scene-unit ones when it is 1.
     let area = area_unit(scene) as f64;
     // Uniform film position → direction density 1/(A cos³θ) → area.
-    let mut pdf =
-        camera.direction_pdf(dir0) as f64 * (vertices[0].normal.dot(dir0).abs() / d2) as f64 * area;
+    let mut pdf = camera.direction_pdf(dir0) as f64 * vertices[0].normal.dot(dir0).abs() as f64
+        / d2 as f64
+        * area;
+    // The generator traces each segment from the offset origin of its
+    // vertex (scene::offset_point) and samples the material with wo toward
+    // the previous ray's origin, so that is the geometry of its density:
+    // the unoffset directions differ by ~ε/d, which at a near-mirror lobe
+    // (width ~1/n, 10⁻⁵ rad at n = 10⁵, against ε/d ≈ 10⁻⁴) changes the
+    // density by orders of magnitude (b was 10% low in the near-mirror room,
+    // `hard_cases::near_mirror_paths_keep_their_contribution`). The camera
+    // ray starts at the pinhole itself.
+    let eps = scene.ray_epsilon();
     let mut previous = camera.position;
     for i in 0..n {
         let v = &vertices[i];
@@ -199,16 +209,21 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
             return 0.0;
         }
         let next = &vertices[i + 1];
-        let Some((wi, d2)) = segment(v.position, next.position) else {
+        let Some((toward, _)) = segment(v.position, next.position) else {
+            return 0.0;
+        };
+        let origin = offset_point(v.position, v.normal, toward, eps);
+        let Some((wi, d2)) = segment(origin, next.position) else {
             return 0.0;
         };
         let p_extend = extend_probability(v) as f64;
         let traced = v.material.pdf(v.normal, wo, wi, glossiness_scale) as f64
-            * (next.normal.dot(wi).abs() / d2) as f64
+            * next.normal.dot(wi).abs() as f64
+            / d2 as f64
             * area
             * p_extend;
         let step = if i + 2 == n {
-            let Some((wo_next, _)) = segment(next.position, v.position) else {
+            let Some((wo_next, _)) = segment(next.position, origin) else {
                 return 0.0;
             };
             let hit_and_stop =
@@ -220,8 +235,9 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
             traced
         };
         pdf *= (1.0 - p_stop as f64) * step;
-        previous = v.position;
+        previous = origin;
     }
-    let pdf = pdf as f32;
+    // In f64 for the reason f* is (crate::path): a glossy vertex's density
+    // is up to ~n² and a few of them exceed f32.
     if pdf.is_finite() { pdf } else { 0.0 }
 }

@@ -21,20 +21,37 @@ impl Splat for NoSplat {
 }
 
 /// `min(1, ratio)` for a Metropolis–Hastings ratio
-/// `f(x') T(x'→x) / (f(x) T(x→x'))`, computed from its four factors so that
-/// no intermediate overflows: the result is always in [0, 1] and never NaN.
-/// A proposal whose target is 0, NaN or infinite gets 0; a current state
-/// whose target is 0 (which the chains never allow) gets 1.
-pub fn acceptance(f_current: f32, t_forward: f32, f_proposed: f32, t_reverse: f32) -> f32 {
-    if !(f_proposed.is_finite() && f_proposed > 0.0 && t_reverse.is_finite() && t_reverse > 0.0) {
+/// `f(x') T(x'→x) / (f(x) T(x→x'))`, computed as a product of two ratios so
+/// that no intermediate overflows for any targets and densities f64 holds:
+/// the result is always in [0, 1] and never NaN. A proposal whose target is
+/// 0, NaN or infinite gets 0; a current state whose target is 0 (which the
+/// chains never allow) gets 1.
+pub fn acceptance(f_current: f64, t_forward: f64, f_proposed: f64, t_reverse: f64) -> f32 {
+    let valid = |x: f64| x.is_finite() && x > 0.0;
+    if !(valid(f_proposed) && valid(t_reverse)) {
         return 0.0;
     }
-    let denominator = f_current as f64 * t_forward as f64;
-    if !(denominator.is_finite() && denominator > 0.0) {
-        return if denominator.is_finite() { 1.0 } else { 0.0 };
+    if !(valid(f_current) && valid(t_forward)) {
+        return if f_current.is_finite() && t_forward.is_finite() {
+            1.0
+        } else {
+            0.0
+        };
     }
-    let a = (f_proposed as f64 * t_reverse as f64) / denominator;
-    if a.is_nan() { 0.0 } else { a.min(1.0) as f32 }
+    ratio_of_products(f_proposed, t_reverse, f_current, t_forward).min(1.0) as f32
+}
+
+/// (n₁ n₂) / (d₁ d₂) for positive finite arguments, without spurious
+/// overflow or underflow: as two ratios when that stays in f64's normal
+/// range (exact to a few ulps), else in the log domain (targets 10³⁰⁰ apart,
+/// e.g. one path at a near-mirror peak of several levels); the result
+/// saturates to ∞ or 0 only when the true value is out of range.
+pub fn ratio_of_products(n1: f64, n2: f64, d1: f64, d2: f64) -> f64 {
+    let r = (n1 / d1) * (n2 / d2);
+    if r.is_finite() && r >= f64::MIN_POSITIVE {
+        return r;
+    }
+    libm::exp((libm::log(n1) - libm::log(d1)) + (libm::log(n2) - libm::log(d2)))
 }
 
 /// Counts for one proposal type.
@@ -74,9 +91,9 @@ pub struct NormalizationEstimate {
 }
 
 impl NormalizationEstimate {
-    pub fn add(&mut self, weight: f32) {
+    pub fn add(&mut self, weight: f64) {
         let w = if weight.is_finite() && weight > 0.0 {
-            weight as f64
+            weight
         } else {
             0.0
         };
@@ -131,12 +148,12 @@ pub struct Reservoir {
 impl Reservoir {
     /// Offers a candidate of weight `w`; true when it replaces the held one.
     /// `u` is a fresh uniform in [0, 1).
-    pub fn offer(&mut self, w: f32, u: f32) -> bool {
+    pub fn offer(&mut self, w: f64, u: f32) -> bool {
         if !(w.is_finite() && w > 0.0) {
             return false;
         }
-        self.total_weight += w as f64;
-        (u as f64) * self.total_weight < w as f64
+        self.total_weight += w;
+        (u as f64) * self.total_weight < w
     }
 }
 
@@ -153,8 +170,10 @@ mod tests {
             1.0,
             1e30,
             3e38,
-            f32::INFINITY,
-            f32::NAN,
+            1e300,
+            f64::MAX,
+            f64::INFINITY,
+            f64::NAN,
             -1.0,
         ];
         for &a in &values {
@@ -170,8 +189,11 @@ mod tests {
         assert_eq!(acceptance(1.0, 1.0, 0.5, 1.0), 0.5);
         assert_eq!(acceptance(1e-30, 1.0, 1e30, 1.0), 1.0);
         assert_eq!(acceptance(1e30, 1.0, 1e-30, 1.0), 1e-60f64 as f32);
-        assert_eq!(acceptance(1.0, 1.0, f32::NAN, 1.0), 0.0);
-        assert_eq!(acceptance(1.0, 1.0, f32::INFINITY, 1.0), 0.0);
+        assert_eq!(acceptance(1.0, 1.0, f64::NAN, 1.0), 0.0);
+        assert_eq!(acceptance(1.0, 1.0, f64::INFINITY, 1.0), 0.0);
+        // Targets beyond f32 (near-mirror paths) keep exact ratios.
+        assert_eq!(acceptance(4e300, 1e-200, 1e300, 2e-200), 0.5);
+        assert_eq!(acceptance(f64::MAX, f64::MAX, f64::MAX, f64::MAX), 1.0);
     }
 
     #[test]
@@ -189,7 +211,7 @@ mod tests {
         for _ in 0..trials {
             let mut r = Reservoir::default();
             let mut held = usize::MAX;
-            for (i, w) in [1.0f32, 2.0, 5.0].iter().enumerate() {
+            for (i, w) in [1.0f64, 2.0, 5.0].iter().enumerate() {
                 if r.offer(*w, next()) {
                     held = i;
                 }
@@ -206,7 +228,7 @@ mod tests {
     #[test]
     fn normalization_estimate_mean_and_error() {
         let mut b = NormalizationEstimate::default();
-        for w in [1.0, 3.0, 0.0, f32::NAN] {
+        for w in [1.0, 3.0, 0.0, f64::NAN] {
             b.add(w);
         }
         assert_eq!(b.count, 4);

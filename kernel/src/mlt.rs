@@ -10,7 +10,9 @@
 //! independent proposals ([`NormalizationEstimate`]).
 
 use crate::generator::{generate, path_pdf};
-use crate::mh::{NormalizationEstimate, ProposalStats, Reservoir, Splat, acceptance};
+use crate::mh::{
+    NormalizationEstimate, ProposalStats, Reservoir, Splat, acceptance, ratio_of_products,
+};
 use crate::path::Path;
 use crate::perturb;
 use crate::sampler::{PcgSampler, Sampler};
@@ -89,13 +91,13 @@ impl MltStats {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct State<const N: usize> {
     pub path: Path<N>,
-    /// p(x̄) of [`path_pdf`] at the holder's level.
-    pub pdf: f32,
+    /// p(x̄) of [`path_pdf`] at the holder's level (f64, as f* is).
+    pub pdf: f64,
 }
 
 impl<const N: usize> State<N> {
     /// Re-evaluates f, f* and p at another level (after a swap).
-    pub fn evaluate_at<S: SceneQuery + ?Sized>(&mut self, scene: &S, config: &MltConfig) -> f32 {
+    pub fn evaluate_at<S: SceneQuery + ?Sized>(&mut self, scene: &S, config: &MltConfig) -> f64 {
         self.pdf = path_pdf(
             scene,
             &self.path.vertices,
@@ -219,7 +221,7 @@ pub fn draw_independent<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
     config: &MltConfig,
     sampler: &mut R,
     out: &mut State<N>,
-) -> f32 {
+) -> f64 {
     if !generate(
         scene,
         sampler,
@@ -341,17 +343,16 @@ pub fn propose_perturbation<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
 
 /// min(1, f*(x')/f*(x) · T(x'→x)/T(x→x')) with the ratio in f64; always in
 /// [0, 1], 0 for a proposal with f* = 0, NaN or infinite.
-pub fn acceptance_with_ratio(f_current: f32, f_proposed: f32, reverse_over_forward: f64) -> f32 {
+pub fn acceptance_with_ratio(f_current: f64, f_proposed: f64, reverse_over_forward: f64) -> f32 {
     let valid = |x: f64| x.is_finite() && x > 0.0;
-    if !(valid(reverse_over_forward) && valid(f_proposed as f64)) {
+    if !(valid(reverse_over_forward) && valid(f_proposed)) {
         return 0.0;
     }
-    if !valid(f_current as f64) {
+    if !valid(f_current) {
         // Chains never hold such a state; leave it for any valid proposal.
         return if f_current.is_finite() { 1.0 } else { 0.0 };
     }
-    let r = f_proposed as f64 / f_current as f64 * reverse_over_forward;
-    r.min(1.0) as f32
+    ratio_of_products(f_proposed, reverse_over_forward, f_current, 1.0).min(1.0) as f32
 }
 
 pub fn splat_expected<F: Splat, const N: usize>(splat: &mut F, path: &Path<N>, weight: f32) {

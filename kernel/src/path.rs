@@ -14,6 +14,13 @@
 //!
 //! and ∫ f dμ over all paths is the mean over the film of the pixel values, so
 //! a pixel's value is N_pixels ∫ 1_pixel f dμ.
+//!
+//! f is kept as its luminance f* in f64 and its colour c = f / f* in f32:
+//! a near-mirror lobe contributes up to n²/π per vertex (3·10⁹ at n = 10⁵),
+//! so a few glossy bounces exceed f32's 3.4·10³⁸, while every chain needs
+//! only ratios of f* and the unit-luminance splat colour c. In f32 such
+//! paths (f* up to 10⁹⁷ in tests/tests/hard_cases.rs's near-mirror room)
+//! became f = 0 and were dropped, 0.9% of that room's b.
 
 use crate::material::Material;
 use crate::math::{is_finite3, luminance, try_normalize};
@@ -52,10 +59,12 @@ pub struct Path<const N: usize> {
     pub vertices: heapless::Vec<Vertex, N>,
     /// Raster position where the first segment meets the film.
     pub film: Vec2,
-    /// f(x̄) at the holder's glossiness scale, RGB.
-    pub contribution: Vec3,
-    /// f*(x̄) = luminance of `contribution`: the chain's scalar target.
-    pub target: f32,
+    /// c(x̄) = f / f* at the holder's glossiness scale: RGB of unit
+    /// luminance (zero when f is).
+    pub color: Vec3,
+    /// f*(x̄) = luminance of f: the chain's scalar target, in f64 (see the
+    /// module documentation).
+    pub target: f64,
 }
 
 impl<const N: usize> Default for Path<N> {
@@ -64,13 +73,22 @@ impl<const N: usize> Default for Path<N> {
     }
 }
 
-/// The parts of f that do not depend on glossiness (emission, importance,
-/// geometry terms) and the film position: a path's evaluation at another
-/// level only redoes the material products.
+/// f(x̄) as colour and luminance, with the film position.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Evaluation {
-    pub contribution: Vec3,
+    /// c = f / f*, unit luminance.
+    pub color: Vec3,
+    /// f* = luminance of f, > 0 and finite.
+    pub target: f64,
     pub film: Vec2,
+}
+
+impl Evaluation {
+    /// f itself in f32, which overflows for very bright paths (tests and
+    /// display only; chains use `color` and `target`).
+    pub fn contribution(&self) -> Vec3 {
+        self.color * self.target as f32
+    }
 }
 
 impl<const N: usize> Path<N> {
@@ -78,7 +96,7 @@ impl<const N: usize> Path<N> {
         Path {
             vertices: heapless::Vec::new(),
             film: Vec2::ZERO,
-            contribution: Vec3::ZERO,
+            color: Vec3::ZERO,
             target: 0.0,
         }
     }
@@ -92,15 +110,15 @@ impl<const N: usize> Path<N> {
     /// not re-tested (it does not depend on the level): use
     /// [`measurement_contribution`] with `check_visibility` for a check from
     /// scratch. Returns the new target.
-    pub fn evaluate_at<S: SceneQuery + ?Sized>(&mut self, scene: &S, glossiness_scale: f32) -> f32 {
+    pub fn evaluate_at<S: SceneQuery + ?Sized>(&mut self, scene: &S, glossiness_scale: f32) -> f64 {
         match measurement_contribution(scene, &self.vertices, glossiness_scale, false) {
             Some(e) => {
-                self.contribution = e.contribution;
+                self.color = e.color;
                 self.film = e.film;
-                self.target = luminance(e.contribution);
+                self.target = e.target;
             }
             None => {
-                self.contribution = Vec3::ZERO;
+                self.color = Vec3::ZERO;
                 self.target = 0.0;
             }
         }
@@ -110,7 +128,7 @@ impl<const N: usize> Path<N> {
     /// c(x̄) = f / f*: the RGB splat of unit luminance.
     pub fn normalized_color(&self) -> Vec3 {
         if self.target > 0.0 {
-            self.contribution / self.target
+            self.color
         } else {
             Vec3::ZERO
         }
@@ -149,11 +167,15 @@ pub fn measurement_contribution<S: SceneQuery + ?Sized>(
     let importance = camera.importance(dir0);
     // Squared distances in the scene's length unit (see
     // `SceneQuery::length_unit`): exactly d² when the unit is 1.
-    let area = area_unit(scene);
-    // W_e · G(camera ↔ x₀); cos at the pinhole is dir0 · forward.
-    let mut f = Vec3::splat(
-        importance * dir0.dot(camera.forward()) * first.normal.dot(dir0).abs() / (d2 / area),
-    );
+    let area = area_unit(scene) as f64;
+    // f = scale · rgb: the scalar factors (W_e, geometry terms) multiply the
+    // f64 `scale`, the RGB factors (f_s, L_e) an f32 vector renormalized to
+    // a largest channel of 1 after each, so that neither over- nor
+    // underflows however many bright or dim vertices the path has.
+    let mut scale =
+        importance as f64 * dir0.dot(camera.forward()) as f64 * first.normal.dot(dir0).abs() as f64
+            / (d2 as f64 / area);
+    let mut rgb = Vec3::ONE;
     if check_visibility
         && !scene.visible(
             camera.position,
@@ -162,27 +184,53 @@ pub fn measurement_contribution<S: SceneQuery + ?Sized>(
     {
         return None;
     }
+    // Each segment is measured from its vertex's offset origin (see
+    // `offset_point`), where the kernel's rays start, and wo points to the
+    // previous segment's origin: the geometry with which the path tracer and
+    // the generator sample. With unoffset directions f would differ from the
+    // sampled geometry by ~ε/d, more than a near-mirror lobe is wide (10⁻⁵
+    // rad at n = 10⁵ against ε/d ≈ 10⁻⁴), and b came out 10% low
+    // (`hard_cases::near_mirror_paths_keep_their_contribution`).
     let mut previous = camera.position;
     for (i, v) in vertices.iter().enumerate() {
         let (wo, _) = segment(v.position, previous)?;
         let Some(next) = vertices.get(i + 1) else {
-            f *= v.material.emitted(v.normal, wo);
+            rgb = renormalized(rgb * v.material.emitted(v.normal, wo), &mut scale)?;
             break;
         };
-        let (wi, d2) = segment(v.position, next.position)?;
-        f *= v.material.eval(v.normal, wo, wi, glossiness_scale);
-        f *= v.normal.dot(wi).abs() * next.normal.dot(wi).abs() / (d2 / area);
+        let (toward, _) = segment(v.position, next.position)?;
+        let origin = offset_point(v.position, v.normal, toward, eps);
+        let (wi, d2) = segment(origin, next.position)?;
+        rgb = renormalized(
+            rgb * v.material.eval(v.normal, wo, wi, glossiness_scale),
+            &mut scale,
+        )?;
+        scale *=
+            v.normal.dot(wi).abs() as f64 * next.normal.dot(wi).abs() as f64 / (d2 as f64 / area);
         if check_visibility {
-            let a = offset_point(v.position, v.normal, wi, eps);
             let b = offset_point(next.position, next.normal, -wi, eps);
-            if !scene.visible(a, b) {
+            if !scene.visible(origin, b) {
                 return None;
             }
         }
-        previous = v.position;
+        previous = origin;
     }
-    (f.max_element() > 0.0 && is_finite3(f)).then_some(Evaluation {
-        contribution: f,
+    let lum = luminance(rgb);
+    let target = scale * lum as f64;
+    (lum > 0.0 && target > 0.0 && target.is_finite()).then_some(Evaluation {
+        color: rgb / lum,
+        target,
         film,
     })
+}
+
+/// `rgb / m` with `m` its largest channel, folding `m` into `scale`; `None`
+/// when `rgb` is zero (f = 0) or not finite.
+fn renormalized(rgb: Vec3, scale: &mut f64) -> Option<Vec3> {
+    let m = rgb.max_element();
+    if !(m > 0.0 && is_finite3(rgb)) {
+        return None;
+    }
+    *scale *= m as f64;
+    Some(rgb / m)
 }

@@ -479,10 +479,10 @@ impl<const D: usize> PssmltChain<D> {
             let (film, radiance) = evaluate(scene, tracer, &mut samples);
             dropped += radiance.dropped_non_finite as u64;
             let f = luminance(radiance.value);
-            b.add(f);
+            b.add(f as f64);
             let u = samples.uniform();
             match target_of(radiance.value) {
-                Some(f) if reservoir.offer(f, u) => {
+                Some(f) if reservoir.offer(f as f64, u) => {
                     samples.accept();
                     held = Some((film, radiance.value, f));
                 }
@@ -519,7 +519,7 @@ impl<const D: usize> PssmltChain<D> {
             self.samples.start_iteration(true, config.small_step);
             let (_, radiance) = evaluate(scene, tracer, &mut self.samples);
             self.dropped_non_finite += radiance.dropped_non_finite as u64;
-            b.add(luminance(radiance.value));
+            b.add(luminance(radiance.value) as f64);
             self.samples.reject();
         }
     }
@@ -553,11 +553,11 @@ impl<const D: usize> PssmltChain<D> {
         stats.proposed += 1;
         if large {
             // The density of a uniform u is 1: f*(u')/p(u') = f*(u').
-            b.add(luminance(radiance.value));
+            b.add(luminance(radiance.value) as f64);
         }
         let proposal = target_of(radiance.value);
         let a = match proposal {
-            Some(f) => acceptance(self.target, 1.0, f, 1.0),
+            Some(f) => acceptance(self.target as f64, 1.0, f as f64, 1.0),
             None => {
                 stats.rejected_zero += 1;
                 0.0

@@ -305,7 +305,7 @@ pub trait Replicas {
     /// counted in b) when k = 0.
     fn move_within(&mut self, k: usize);
     /// [f_k(x_k), f_{k+1}(x_{k+1}), f_k(x_{k+1}), f_{k+1}(x_k)].
-    fn swap_targets(&mut self, k: usize) -> [f32; 4];
+    fn swap_targets(&mut self, k: usize) -> [f64; 4];
     /// Level 0's expected values for an attempt to swap levels 0 and 1
     /// accepted with probability a: (1 − a)·c(x₀) + a·c(x₁).
     fn splat_swap(&mut self, a: f32);
@@ -387,7 +387,7 @@ impl<S: SceneQuery + ?Sized, F: Splat, const N: usize, const L: usize> Replicas
 
     /// Leaves level k+1's path evaluated at level k in the scratch state,
     /// for `splat_swap`.
-    fn swap_targets(&mut self, k: usize) -> [f32; 4] {
+    fn swap_targets(&mut self, k: usize) -> [f64; 4] {
         let e = &mut *self.ensemble;
         e.scratch.path.clone_from(&e.states[k + 1].path);
         let f_k_of_upper = e
@@ -437,18 +437,17 @@ impl<S: SceneQuery + ?Sized, F: Splat, const N: usize, const L: usize> Replicas
 }
 
 /// Acceptance (4): min(1, f_a(X_b) f_b(X_a) / (f_a(X_a) f_b(X_b))), in f64
-/// so that targets 10³⁰ apart neither overflow nor underflow; always in
+/// so that targets 10³⁰⁰ apart neither overflow nor underflow; always in
 /// [0, 1], 0 when a cross-evaluation is 0 or not finite.
-pub fn swap_acceptance(f_a_of_a: f32, f_b_of_b: f32, f_a_of_b: f32, f_b_of_a: f32) -> f32 {
-    let valid = |x: f32| x.is_finite() && x > 0.0;
+pub fn swap_acceptance(f_a_of_a: f64, f_b_of_b: f64, f_a_of_b: f64, f_b_of_a: f64) -> f32 {
+    let valid = |x: f64| x.is_finite() && x > 0.0;
     if !(valid(f_a_of_b) && valid(f_b_of_a)) {
         return 0.0;
     }
     if !(valid(f_a_of_a) && valid(f_b_of_b)) {
         return 1.0;
     }
-    let r = (f_a_of_b as f64 / f_a_of_a as f64) * (f_b_of_a as f64 / f_b_of_b as f64);
-    r.min(1.0) as f32
+    crate::mh::ratio_of_products(f_a_of_b, f_b_of_a, f_a_of_a, f_b_of_b).min(1.0) as f32
 }
 
 #[cfg(test)]
@@ -521,8 +520,21 @@ mod tests {
         let tiny = swap_acceptance(1e30, 1e30, 1e-30, 1e-30);
         assert!((0.0..=1.0).contains(&tiny));
         assert_eq!(swap_acceptance(1.0, 1.0, 0.0, 1.0), 0.0);
-        assert_eq!(swap_acceptance(1.0, 1.0, f32::NAN, 1.0), 0.0);
-        assert_eq!(swap_acceptance(1.0, 1.0, f32::INFINITY, 1.0), 0.0);
+        assert_eq!(swap_acceptance(1.0, 1.0, f64::NAN, 1.0), 0.0);
+        assert_eq!(swap_acceptance(1.0, 1.0, f64::INFINITY, 1.0), 0.0);
+        // Targets past f32's range (near-mirror paths) and 600 orders apart.
+        assert!(close(swap_acceptance(1e300, 1e-300, 5e299, 1e-300), 0.5));
+        assert_eq!(swap_acceptance(1e300, 1e-300, 1e-300, 1e300), 1.0);
+        assert_eq!(
+            swap_acceptance(f64::MAX, f64::MAX, f64::MIN_POSITIVE, f64::MIN_POSITIVE),
+            0.0
+        );
+        // 600 orders of magnitude between the cross ratios, 1 overall.
+        assert_eq!(swap_acceptance(1e-300, 1e300, 1e300, 1e-300), 1.0);
+        assert!(close(
+            swap_acceptance(1e-300, 1e300, 1e300, 1e-300 / 3.0),
+            1.0 / 3.0
+        ));
         assert!(close(swap_acceptance(2.0, 3.0, 1.0, 1.5), 0.25));
     }
 
@@ -539,8 +551,8 @@ mod tests {
     }
 
     impl Toy {
-        fn f(&self, level: usize, state: usize) -> f32 {
-            self.f0[state].powf(self.betas[level]) as f32
+        fn f(&self, level: usize, state: usize) -> f64 {
+            self.f0[state].powf(self.betas[level])
         }
     }
 
@@ -570,7 +582,7 @@ mod tests {
                 self.states[k] = y;
             }
         }
-        fn swap_targets(&mut self, k: usize) -> [f32; 4] {
+        fn swap_targets(&mut self, k: usize) -> [f64; 4] {
             let (x, y) = (self.states[k], self.states[k + 1]);
             [
                 self.f(k, x),

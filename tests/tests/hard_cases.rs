@@ -471,7 +471,7 @@ fn degenerate_hits_cost_a_sample_not_a_crash() {
         let s = &chain.current;
         assert!(s.path.target > 0.0 && s.path.target.is_finite());
         let fresh = measurement_contribution(&scene, &s.path.vertices, 1.0, false).unwrap();
-        assert_eq!(fresh.contribution, s.path.contribution);
+        assert_eq!((fresh.color, fresh.target), (s.path.color, s.path.target));
         assert!(splat.0 > 0);
     }
 }
@@ -572,7 +572,7 @@ fn scaled_scenes_keep_the_normalization() {
                 path.target
             );
             w = path.target / p;
-            paths.push((path.vertices.clone(), w as f64));
+            paths.push((path.vertices.clone(), w));
         }
         b.add(w);
     }
@@ -584,22 +584,15 @@ fn scaled_scenes_keep_the_normalization() {
         let mut worst = 0.0f64;
         let mut outliers = 0;
         for (vertices, w1) in &paths {
-            let moved: Vec<Vertex> = vertices
-                .iter()
-                .map(|v| Vertex {
-                    position: v.position * s,
-                    ..*v
-                })
-                .collect();
-            let f = measurement_contribution(&scene, &moved, 1.0, false)
-                .map_or(0.0, |e| tempera_kernel::luminance(e.contribution));
+            let moved = scaled_vertices(vertices, s);
+            let f = measurement_contribution(&scene, &moved, 1.0, false).map_or(0.0, |e| e.target);
             let p = path_pdf(&scene, &moved, 16, 1.0);
             assert!(
                 f > 0.0 && f.is_finite() && p > 0.0 && p.is_finite(),
                 "scale {s}: a {}-segment path lost: f* = {f}, p = {p} (f*/p = {w1} at scale 1)",
                 vertices.len()
             );
-            let w = (f / p) as f64;
+            let w = f / p;
             let rel = (w - w1).abs() / w1;
             assert!(rel <= 5e-2, "scale {s}: f*/p = {w} vs {w1}");
             outliers += (rel > 1e-4) as usize;
@@ -622,30 +615,38 @@ fn scaled_scenes_keep_the_normalization() {
             paths.len(),
             b.mean()
         );
-        // The fault this guards against: measured in scene units (length
-        // unit 1), long paths leave f32's range and are lost.
+        // The fault this first guarded against: measured in scene units
+        // (length unit 1) with f and p in f32, long paths left f32's range
+        // and were lost (over 100 of these paths). With f* and p in f64
+        // (crate::path) the length unit only matters for the f32 colour:
+        // every path must survive and keep its f*/p in scene units too.
         let unit_one = UnitOne(&scene);
-        let lost = paths
-            .iter()
-            .filter(|(vertices, _)| {
-                let moved: Vec<Vertex> = vertices
-                    .iter()
-                    .map(|v| Vertex {
-                        position: v.position * s,
-                        ..*v
-                    })
-                    .collect();
-                let f = measurement_contribution(&unit_one, &moved, 1.0, false);
-                let p = path_pdf(&unit_one, &moved, 16, 1.0);
-                f.is_none() || !(p > 0.0)
-            })
-            .count();
-        println!("scale {s}: in scene units {lost} of the paths would be lost");
-        assert!(
-            lost > 100,
-            "scale {s}: the unit-1 measure should lose long paths"
-        );
+        let mut lost = 0;
+        for (vertices, w1) in &paths {
+            let moved = scaled_vertices(vertices, s);
+            let f =
+                measurement_contribution(&unit_one, &moved, 1.0, false).map_or(0.0, |e| e.target);
+            let p = path_pdf(&unit_one, &moved, 16, 1.0);
+            if !(f > 0.0 && p > 0.0) {
+                lost += 1;
+                continue;
+            }
+            let rel = (f / p - w1).abs() / w1;
+            assert!(rel <= 5e-2, "scale {s}, unit 1: f*/p = {} vs {w1}", f / p);
+        }
+        assert_eq!(lost, 0, "scale {s}: {lost} paths lost in scene units");
     }
+}
+
+/// The vertices with their positions scaled by `s` about the origin.
+fn scaled_vertices(vertices: &[Vertex], s: f32) -> Vec<Vertex> {
+    vertices
+        .iter()
+        .map(|v| Vertex {
+            position: v.position * s,
+            ..*v
+        })
+        .collect()
 }
 
 /// A scene measured in its own units (length unit 1): the kernel before
@@ -733,39 +734,69 @@ fn scaled_scenes_mlt_matches_the_path_tracer() {
 /// ratio is below f32's range), and 0 for invalid proposals.
 #[test]
 fn extreme_targets_give_exact_probabilities() {
+    // Targets from the smallest subnormal f64 to f64::MAX: f32's range and
+    // far beyond it (near-mirror paths, crate::path).
     let values = [
-        f32::from_bits(1), // smallest subnormal
+        f64::from_bits(1),
+        1e-300,
         1e-38,
         1e-30,
         1e-3,
         1.0,
         1e3,
         1e30,
-        f32::MAX,
+        f32::MAX as f64,
+        1e300,
+        f64::MAX,
     ];
+    // Reference in the log domain (|ln x| ≤ 745, so ~10⁻¹³ relative), an
+    // independent route to the same number; the kernel's result is an f32.
+    let reference = |ln: f64| ln.min(0.0).exp();
+    let check = |a: f32, ln: f64, what: &str| {
+        let exact = reference(ln);
+        assert!((0.0..=1.0).contains(&a), "{what}: {a}");
+        if exact >= f32::MIN_POSITIVE as f64 {
+            assert!(
+                ((a as f64) - exact).abs() <= 2.0 * U * exact,
+                "{what}: {a} vs {exact}"
+            );
+        } else {
+            assert!(
+                (a as f64) < 2.0 * f32::MIN_POSITIVE as f64,
+                "{what}: {a} vs {exact}"
+            );
+        }
+    };
     for &fc in &values {
         for &fp in &values {
-            for &r in &[1e-30f64, 1e-3, 1.0, 1e3, 1e30] {
-                let a = acceptance_with_ratio(fc, fp, r);
-                let exact = (fp as f64 / fc as f64 * r).min(1.0);
-                assert!((0.0..=1.0).contains(&a));
-                assert_eq!(a, exact as f32, "{fc} {fp} {r}");
-                let a = acceptance(fc, 1.0 / r as f32, fp, 1.0);
-                let t = (1.0 / r as f32) as f64;
-                let exact = (fp as f64 / (fc as f64 * t)).min(1.0);
-                if t.is_finite() && t > 0.0 {
-                    assert_eq!(a, exact as f32, "{fc} {fp} {t}");
-                }
+            for &r in &[1e-300, 1e-30f64, 1e-3, 1.0, 1e3, 1e30, 1e300] {
+                let ln = fp.ln() - fc.ln() + r.ln();
+                check(
+                    acceptance_with_ratio(fc, fp, r),
+                    ln,
+                    &format!("ratio {fc} {fp} {r}"),
+                );
+                check(
+                    acceptance(fc, 1.0 / r, fp, 1.0),
+                    ln,
+                    &format!("acceptance {fc} {fp} {r}"),
+                );
             }
-            for bad in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+            for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
                 assert_eq!(acceptance_with_ratio(fc, bad, 1.0), 0.0);
                 assert_eq!(acceptance(fc, 1.0, bad, 1.0), 0.0);
                 assert_eq!(swap_acceptance(fc, fp, bad, fc), 0.0);
                 assert_eq!(swap_acceptance(fc, fp, fp, bad), 0.0);
             }
-            let s = swap_acceptance(fc, fp, fp, fc);
-            let exact = ((fp as f64 / fc as f64) * (fc as f64 / fp as f64)).min(1.0);
-            assert_eq!(s, exact as f32);
+            assert_eq!(swap_acceptance(fc, fp, fp, fc), 1.0, "{fc} {fp}");
+            for &g in &values {
+                let ln = (g.ln() - fc.ln()) + (fc.ln() - fp.ln());
+                check(
+                    swap_acceptance(fc, fp, g, fc),
+                    ln,
+                    &format!("swap {fc} {fp} {g}"),
+                );
+            }
         }
     }
 }
@@ -782,16 +813,14 @@ fn paper_with_emission(k: f32) -> BvhScene {
 
 /// States of tiny and huge contribution: the paper's scene with its light
 /// 10⁻³⁰ and 10³⁰ times as bright. f is linear in the emission and p does
-/// not depend on it, so every path's f* must scale by exactly that factor,
-/// within 8u relative (L_e·k and the product × L_e round once each, the
-/// luminance of either f three times) plus
-/// 4 subnormal spacings absolute: at 10⁻³⁰ the dimmest paths (f* ~ 10⁻¹⁰
-/// at scale 1) become subnormal, where f32 keeps only absolute precision,
-/// and a path may only vanish if it is below 8 such spacings. At 10³⁰ the
-/// brightest glossy paths (f* up to ~10³³ at scale 1, through the n = 1000
-/// lobes' peaks) exceed f32::MAX: there f must come out 0, never ∞ or NaN
-/// (about 1% of the paths here). MLT chains run
-/// on both with every state f > 0 and finite and every splat finite.
+/// not depend on it, so every path's f* must scale by exactly that factor:
+/// f* is f64 (crate::path), so no path may vanish or overflow, including
+/// the brightest glossy ones (f* up to ~10³³ at scale 1, through the
+/// n = 1000 lobes' peaks, so ~10⁶³ here) which f32 could not hold. Bound:
+/// the two evaluations differ in L_e·k and its product with the path's RGB
+/// (1u each), then each renormalizes (1u) and takes a luminance (3u):
+/// 10u relative, 12u stated. MLT chains run on both with every state
+/// f > 0 and finite and every splat finite.
 #[test]
 fn tiny_and_huge_contributions_scale_exactly() {
     let base = paper_with_emission(1.0);
@@ -800,46 +829,27 @@ fn tiny_and_huge_contributions_scale_exactly() {
     let mut paths = Vec::new();
     while paths.len() < 20_000 {
         if generate(&base, &mut rng, 16, 1.0, &mut path) {
-            paths.push((path.vertices.clone(), path.target, path.contribution));
+            paths.push((path.vertices.clone(), path.target));
         }
     }
     for k in [1e-30f32, 1e30] {
         let scene = paper_with_emission(k);
-        let (mut lo, mut hi) = (f32::INFINITY, 0.0f32);
-        let (mut subnormal, mut beyond) = (0, 0);
-        for (vertices, f1, c1) in &paths {
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        let mut beyond_f32 = 0;
+        for (vertices, f1) in &paths {
             let mut v = vertices.clone();
             let last = v.last_mut().unwrap();
             last.material.emission *= k;
-            let f = measurement_contribution(&scene, &v, 1.0, false)
-                .map(|e| tempera_kernel::luminance(e.contribution))
-                .unwrap_or(0.0);
-            let expected = *f1 as f64 * k as f64;
-            if c1.max_element() as f64 * k as f64 * (1.0 + 1e-6) > f32::MAX as f64 {
-                // A channel beyond f32: f is undefined there and must come
-                // out 0, never ∞ or NaN.
-                assert!(f == 0.0 || f.is_finite(), "{f}");
-                beyond += 1;
-                continue;
-            }
-            // Subnormal spacing: below f32::MIN_POSITIVE the last products
-            // (× L_e, the luminance sum) round in absolute terms.
-            let ulp = f32::from_bits(1) as f64;
+            let f = measurement_contribution(&scene, &v, 1.0, false).map_or(0.0, |e| e.target);
+            let expected = f1 * k as f64;
             assert!(
-                ((f as f64) - expected).abs() <= 8.0 * U * expected + 4.0 * ulp,
+                (f - expected).abs() <= 12.0 * U * expected,
                 "emission × {k}: f* = {f}, expected {expected}"
             );
-            assert!(
-                f > 0.0 || expected < 8.0 * ulp,
-                "emission × {k}: lost f* = {expected}"
-            );
-            subnormal += ((f as f64) < f32::MIN_POSITIVE as f64) as usize;
+            beyond_f32 += (expected > f32::MAX as f64) as usize;
             (lo, hi) = (lo.min(f), hi.max(f));
         }
-        println!(
-            "emission × {k:e}: f* from {lo:e} to {hi:e}, {subnormal} subnormal, {beyond} beyond f32::MAX"
-        );
-        assert!(beyond * 50 <= paths.len(), "{beyond} paths beyond f32");
+        println!("emission × {k:e}: f* from {lo:e} to {hi:e}, {beyond_f32} beyond f32::MAX");
         let config = MltConfig::for_scene(Some(1000.0));
         let (mut chain, mut b) = MltChain::<16>::bootstrap(&scene, &config, 2, 0, 20_000).unwrap();
         let mut splat = CheckSplat(0);
@@ -946,7 +956,7 @@ fn swaps_across_thirty_orders_of_magnitude() {
             f(&mut candidate.clone(), &configs[0]),
             f(&mut candidate, &configs[1]),
         );
-        if c0 > 0.0 && (a0 as f64) / (c0 as f64) > 1e30 {
+        if c0 > 0.0 && a0 / c0 > 1e30 {
             (off, b0, b1) = (mirror_path(&scene, film, extra), c0, c1);
             break;
         }
@@ -954,7 +964,7 @@ fn swaps_across_thirty_orders_of_magnitude() {
     println!("peak: f0 = {a0:e}, f1 = {a1:e}; off: f0 = {b0:e}, f1 = {b1:e}");
     assert!(a0 > 0.0 && a1 > 0.0 && b0 > 0.0 && b1 > 0.0);
     assert!(
-        a0 as f64 / b0 as f64 > 1e30,
+        a0 / b0 > 1e30,
         "targets at level 0 differ by only {}",
         a0 / b0
     );
@@ -968,7 +978,7 @@ fn swaps_across_thirty_orders_of_magnitude() {
     let (a, accepted) = ensemble
         .swap_levels(&scene, &configs, 0, &mut splat)
         .unwrap();
-    let exact = (a0 as f64 * b1 as f64 / (b0 as f64 * a1 as f64)).min(1.0);
+    let exact = (a0 * b1 / (b0 * a1)).min(1.0);
     assert_eq!(a, exact as f32);
     assert_eq!(a, 1.0);
     assert!(accepted);
@@ -978,7 +988,11 @@ fn swaps_across_thirty_orders_of_magnitude() {
         let fresh =
             measurement_contribution(&scene, &s.path.vertices, config.glossiness_scale, false)
                 .unwrap();
-        assert_eq!(fresh.contribution, s.path.contribution, "level {k} stale");
+        assert_eq!(
+            (fresh.color, fresh.target),
+            (s.path.color, s.path.target),
+            "level {k} stale"
+        );
         assert_eq!(
             s.pdf,
             path_pdf(
@@ -1000,8 +1014,8 @@ fn swaps_across_thirty_orders_of_magnitude() {
     );
 }
 
-fn exact_ratio(a0: f32, a1: f32, b0: f32, b1: f32) -> f64 {
-    a0 as f64 * b1 as f64 / (b0 as f64 * a1 as f64)
+fn exact_ratio(a0: f64, a1: f64, b0: f64, b1: f64) -> f64 {
+    a0 * b1 / (b0 * a1)
 }
 
 // ---------------------------------------------------------------------------
@@ -1092,7 +1106,11 @@ fn near_mirror_ensemble_runs_a_million_steps() {
         let fresh =
             measurement_contribution(&scene, &s.path.vertices, config.glossiness_scale, false)
                 .unwrap();
-        assert_eq!(fresh.contribution, s.path.contribution, "level {k}");
+        assert_eq!(
+            (fresh.color, fresh.target),
+            (s.path.color, s.path.target),
+            "level {k}"
+        );
         let st = &e.stats.levels[k];
         let accepted = st.large_step.accepted + st.perturbation.accepted;
         let proposed = st.large_step.proposed + st.perturbation.proposed;
@@ -1112,5 +1130,65 @@ fn near_mirror_ensemble_runs_a_million_steps() {
         "{} level steps in {elapsed:.2?}, {} round trips",
         sweeps * m,
         e.stats.round_trips
+    );
+}
+
+/// The normalization b = E[f*/p] of the generator on the near-mirror room
+/// against the path tracer's mean luminance (an independent estimator that
+/// never forms f or p: its throughput is f/p vertex by vertex). Two faults
+/// showed here. (1) f and p measured each segment from the unoffset vertex
+/// while the generator traces from the offset origin: ε/d ≈ 10⁻⁴ rad
+/// against a lobe 10⁻⁵ rad wide, so p was not the generator's density and b
+/// came out 0.1350 ± 0.0008 against 0.1501 ± 0.0008 (13σ). (2) With the
+/// geometry right, near-mirror paths reach f* and p ≈ 10⁹⁷, far past f32,
+/// where they used to be dropped (the run prints what b would be without
+/// them: 0.9% lower, a bias this test alone resolves only at ~1σ; the
+/// exact-scaling test `tiny_and_huge_contributions_scale_exactly` pins
+/// the range). 5σ of the combined standard error.
+#[test]
+fn near_mirror_paths_keep_their_contribution() {
+    let scene = near_mirror_room();
+    let mut b = NormalizationEstimate::default();
+    let mut rng = PcgSampler::new(11, 0);
+    let mut path = Path::<16>::new();
+    let (mut brightest, mut beyond_f32) = (0.0f64, 0u32);
+    let mut b_in_f32 = NormalizationEstimate::default();
+    for _ in 0..2_000_000 {
+        let w = if generate(&scene, &mut rng, 16, 1.0, &mut path) {
+            brightest = brightest.max(path.target);
+            let p = path_pdf(&scene, &path.vertices, 16, 1.0);
+            let beyond = path.target > f32::MAX as f64 || p > f32::MAX as f64;
+            beyond_f32 += beyond as u32;
+            b_in_f32.add(if beyond { 0.0 } else { path.target / p });
+            path.target / p
+        } else {
+            b_in_f32.add(0.0);
+            0.0
+        };
+        b.add(w);
+    }
+    let pt = film_estimate(&PathTracer::default(), &scene, 2_000_000, 5);
+    let w = [0.2126, 0.7152, 0.0722];
+    let pt_mean: f64 = (0..3).map(|c| w[c] * pt.mean[c]).sum();
+    // Channels are positively correlated: the sum of the weighted standard
+    // errors bounds the luminance's.
+    let pt_se: f64 = (0..3).map(|c| w[c] * pt.stderr[c]).sum();
+    let sigma = (b.standard_error().powi(2) + pt_se.powi(2)).sqrt();
+    println!(
+        "b = {} ± {}, path tracer {pt_mean} ± {pt_se}; brightest f* {brightest:e}, {beyond_f32} paths with f* or p beyond f32, b without them {} ± {}",
+        b.mean(),
+        b.standard_error(),
+        b_in_f32.mean(),
+        b_in_f32.standard_error()
+    );
+    assert!(
+        beyond_f32 > 0,
+        "no path beyond f32: the test no longer covers the case"
+    );
+    assert!(
+        (b.mean() - pt_mean).abs() < 5.0 * sigma,
+        "b = {} ± {} but the path tracer gives {pt_mean} ± {pt_se}",
+        b.mean(),
+        b.standard_error()
     );
 }

@@ -114,12 +114,12 @@ fn perturbation_satisfies_detailed_balance() {
                 }
                 let fresh = measurement_contribution(&scene, &y.vertices, 1.0, true);
                 if let Some(fresh) = fresh {
-                    let rel = (luminance(fresh.contribution) - y.target).abs() / y.target;
+                    let rel = (fresh.target - y.target).abs() / y.target;
                     assert!(
                         rel < 1e-5,
                         "{name}: cached f* {} vs fresh {}",
                         y.target,
-                        luminance(fresh.contribution)
+                        fresh.target
                     );
                 } else {
                     // Occluded only within the epsilon of a grazing
@@ -145,8 +145,8 @@ fn perturbation_satisfies_detailed_balance() {
                     acceptance_with_ratio(x.target, y.target, p.reverse_over_forward) as f64;
                 let a_rev =
                     acceptance_with_ratio(y.target, x.target, 1.0 / p.reverse_over_forward) as f64;
-                let lhs = x.target as f64 * t_fwd * a_fwd;
-                let rhs = y.target as f64 * t_rev * a_rev;
+                let lhs = x.target * t_fwd * a_fwd;
+                let rhs = y.target * t_rev * a_rev;
                 assert!(
                     (lhs - rhs).abs() <= 1e-4 * lhs.max(rhs),
                     "{name}: {lhs} vs {rhs}"

@@ -12,7 +12,7 @@ use tempera_kernel::mh::{NoSplat, NormalizationEstimate};
 use tempera_kernel::mlt::MltConfig;
 use tempera_kernel::path::measurement_contribution;
 use tempera_kernel::replica::{Ensemble, Ladder};
-use tempera_kernel::{SceneQuery, generator::path_pdf, luminance};
+use tempera_kernel::{SceneQuery, generator::path_pdf};
 
 fn ladder_configs(max_glossiness: Option<f32>, base: &MltConfig) -> Vec<MltConfig> {
     let ladder: Ladder = Ladder::paper(max_glossiness);
@@ -80,7 +80,7 @@ fn check_levels<S: SceneQuery>(scene: &S, e: &Ensemble, configs: &[MltConfig]) {
             configs[k].glossiness_scale,
             false,
         )
-        .map_or(0.0, |e| luminance(e.contribution));
+        .map_or(0.0, |e| e.target);
         assert!(
             (fresh - f).abs() <= 1e-5 * f,
             "level {k}: cached {f}, fresh {fresh}"
