@@ -429,14 +429,11 @@ pub fn render_observed<O: FnMut(Phase)>(
     let scene = GlossyBox::new().ok_or(no_candidates)?;
     let (configs, m) = level_configs();
     let configs = &configs[..m];
-    // Used in place, by reference: moving the ~10 KiB ensemble out of the
-    // `Result` would cost another copy of it on the stack.
-    let mut booted: Result<(RenderEnsemble, NormalizationEstimate), BootstrapError> =
-        Ensemble::bootstrap(&scene, configs, settings.seed, 0, settings.bootstrap);
-    let (ensemble, b) = match &mut booted {
-        Ok((e, b)) => (e, b),
-        Err(e) => return Err(*e),
-    };
+    // Bootstrapped where it lives: `Ensemble::bootstrap` returns the
+    // ~10 KiB ensemble by value, which held it twice on the stack.
+    let mut ensemble = RenderEnsemble::new(settings.seed, 0);
+    let mut b =
+        ensemble.bootstrap_in_place(&scene, configs, settings.bootstrap, settings.bootstrap)?;
     observe(Phase::Bootstrapped);
     let mut swept = NormalizationEstimate::default();
     let mut steps = 0u64;
@@ -449,7 +446,7 @@ pub fn render_observed<O: FnMut(Phase)>(
         settings: *settings,
         levels: ensemble.levels(),
         level0_steps: steps,
-        normalization: *b,
+        normalization: b,
         stats: ensemble.stats,
     })
 }

@@ -202,11 +202,11 @@ fuzz_target!(|input: Input| {
         // inverse is below f32's smallest positive value, the f32
         // acceptance rounds it to 0 (an absolute error below 1.5·10⁻⁴⁵,
         // which no relative test can see): check that rounding instead.
-        let q = y.target as f64 / x.target as f64 * r;
+        let q = y.target / x.target * r;
         let smaller = q.min(1.0 / q);
         if smaller >= f32::MIN_POSITIVE as f64 {
-            let lhs = x.target as f64 * t_fwd * a_fwd;
-            let rhs = y.target as f64 * t_rev * a_rev;
+            let lhs = x.target * t_fwd * a_fwd;
+            let rhs = y.target * t_rev * a_rev;
             assert!(
                 (lhs - rhs).abs() <= TOLERANCE * lhs.max(rhs),
                 "detailed balance: {lhs:e} vs {rhs:e}: {}",

@@ -34,7 +34,8 @@ const L: usize = 8;
 
 #[derive(Arbitrary, Debug)]
 enum Op {
-    /// A new ensemble from a fresh bootstrap (re-seeding).
+    /// A new ensemble from a fresh bootstrap (re-seeding), or for odd seeds
+    /// the current one bootstrapped again in place on a prefix of the ladder.
     Bootstrap {
         seed: u8,
         candidates: u8,
@@ -83,9 +84,9 @@ struct Input {
 }
 
 /// Fresh f* of a path at a scale, 0 when the evaluation fails.
-fn fresh_target<S: SceneQuery>(scene: &S, s: &State<N>, config: &MltConfig) -> f32 {
+fn fresh_target<S: SceneQuery>(scene: &S, s: &State<N>, config: &MltConfig) -> f64 {
     measurement_contribution(scene, &s.path.vertices, config.glossiness_scale, false)
-        .map_or(0.0, |e| luminance(e.contribution))
+        .map_or(0.0, |e| e.target)
 }
 
 fn check_ensemble(scene: &FuzzScene, e: &Ensemble<N, L>, configs: &[MltConfig]) {
@@ -131,13 +132,32 @@ fuzz_target!(|input: Input| {
         match *op {
             Op::Bootstrap { seed, candidates } => {
                 let candidates = 1 + candidates as u32 % 64;
-                match Ensemble::<N, L>::bootstrap(&scene, &configs, seed as u64, 0, candidates) {
-                    Ok((e, est)) => {
-                        check::normalization(&est);
-                        assert_eq!(e.levels(), configs.len().min(L));
-                        ensemble = Some(e);
+                if let (Some(e), 1) = (ensemble.as_mut(), seed % 2) {
+                    // Re-bootstrap the used ensemble in place, on a prefix of
+                    // the ladder: levels, labels and statistics start afresh.
+                    let levels = 1 + seed as usize / 2 % configs.len();
+                    let upper = 1 + candidates / 4;
+                    match e.bootstrap_in_place(&scene, &configs[..levels], candidates, upper) {
+                        Ok(est) => {
+                            check::normalization(&est);
+                            assert_eq!(e.levels(), levels.min(L));
+                            assert_eq!(e.stats, Default::default(), "statistics not reset");
+                        }
+                        Err(_) => {
+                            assert_eq!(e.levels(), 0, "a failed bootstrap left levels");
+                            ensemble = None;
+                        }
                     }
-                    Err(_) => ensemble = None,
+                } else {
+                    match Ensemble::<N, L>::bootstrap(&scene, &configs, seed as u64, 0, candidates)
+                    {
+                        Ok((e, est)) => {
+                            check::normalization(&est);
+                            assert_eq!(e.levels(), configs.len().min(L));
+                            ensemble = Some(e);
+                        }
+                        Err(_) => ensemble = None,
+                    }
                 }
             }
             Op::Move { level } => {

@@ -71,7 +71,7 @@ pub fn normalization(b: &NormalizationEstimate) {
 ///
 /// Tolerance: exact (bit-for-bit). The cache is written by
 /// `Path::evaluate_at` / `State::evaluate_at`, which call the same
-/// deterministic f32 functions (`measurement_contribution` without
+/// deterministic functions (`measurement_contribution` without
 /// visibility, `path_pdf`) on the same vertices with the same glossiness
 /// scale, so any difference at all means the cache is stale (for example a
 /// state moved to another level without re-evaluation).
@@ -89,14 +89,17 @@ pub fn state<S: SceneQuery + ?Sized, const N: usize>(
         path.target
     );
     assert!(
-        is_finite3(path.contribution) && path.contribution.min_element() >= 0.0,
-        "{what}: contribution {} not finite and non-negative",
-        path.contribution
+        is_finite3(path.color) && path.color.min_element() >= 0.0,
+        "{what}: colour {} not finite and non-negative",
+        path.color
     );
-    assert_eq!(
-        path.target,
-        luminance(path.contribution),
-        "{what}: f* is not the luminance of f"
+    // c = f / f* has unit luminance (to the rounding of one division and
+    // the luminance's 3 products and 2 sums: 8u).
+    let lum = luminance(path.color);
+    assert!(
+        (lum - 1.0).abs() <= 8.0 * f32::EPSILON / 2.0,
+        "{what}: colour {} has luminance {lum}, not 1",
+        path.color
     );
     let fresh = measurement_contribution(scene, &path.vertices, config.glossiness_scale, false);
     let Some(fresh) = fresh else {
@@ -106,7 +109,8 @@ pub fn state<S: SceneQuery + ?Sized, const N: usize>(
         );
     };
     assert_eq!(
-        fresh.contribution, path.contribution,
+        (fresh.color, fresh.target.to_bits()),
+        (path.color, path.target.to_bits()),
         "{what}: cached f differs from a fresh evaluation at scale {}",
         config.glossiness_scale
     );

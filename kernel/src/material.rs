@@ -21,6 +21,14 @@ use glam::Vec3;
 /// `cos θ_h ≥ 10⁻³`.
 const BECKMANN_EXPONENT_CUTOFF: f32 = 80.0;
 
+/// Cosines (N·L, N·V) at or below this count as tangent: f and pdf are both
+/// 0 there. Below it the diffuse pdf (1 − p_glossy)·N·L/π, with
+/// 1 − p_glossy ≥ 2⁻²⁵, could underflow f32 while f = k_d/π stays positive
+/// (`brdf` fuzz finding crash-5e334f5a, N·L = 2·10⁻⁴⁴): a direction no
+/// sampler could produce with f > 0. The directions cut off span a solid
+/// angle ~10⁻³⁰ sr and carry ~10⁻⁶⁰ of a cosine-weighted lobe.
+const MIN_COSINE: f32 = 1e-30;
+
 /// A surface material. `diffuse + specular ≤ 1` per channel keeps it energy
 /// conserving (the scene loader enforces it; the kernel only needs it to be
 /// finite and non-negative).
@@ -125,7 +133,7 @@ impl Material {
     }
 
     /// f(wo, wi), RGB. Zero when the directions are on opposite sides of the
-    /// surface or either is tangent.
+    /// surface or either is tangent (cosine ≤ 10⁻³⁰).
     pub fn eval(&self, normal: Vec3, wo: Vec3, wi: Vec3, glossiness_scale: f32) -> Vec3 {
         let Some(g) = Geometry::new(normal, wo, wi) else {
             return Vec3::ZERO;
@@ -209,7 +217,7 @@ impl Geometry {
         let n = if nv_raw >= 0.0 { normal } else { -normal };
         let nv = nv_raw.abs();
         let nl = n.dot(wi);
-        if !(nv > 0.0 && nl > 0.0) {
+        if !(nv > MIN_COSINE && nl > MIN_COSINE) {
             return None;
         }
         let sum = wo + wi;

@@ -174,29 +174,64 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         candidates: u32,
         upper_candidates: u32,
     ) -> Result<(Self, NormalizationEstimate), BootstrapError> {
-        let mut e = Ensemble {
+        let mut e = Ensemble::new(seed, stream);
+        let b = e.bootstrap_in_place(scene, configs, candidates, upper_candidates)?;
+        Ok((e, b))
+    }
+
+    /// An ensemble without levels that draws from stream `stream` of `seed`;
+    /// [`Ensemble::bootstrap_in_place`] fills it.
+    pub fn new(seed: u64, stream: u64) -> Self {
+        Ensemble {
             states: heapless::Vec::new(),
             from_top: [false; L],
             scratch: State::default(),
             sampler: PcgSampler::new(seed, stream),
             stats: EnsembleStats::default(),
-        };
+        }
+    }
+
+    /// [`Ensemble::bootstrap_with`] into an existing ensemble: its levels,
+    /// round-trip labels and statistics start afresh, its random stream goes
+    /// on. For embedders that keep one ensemble where it lives: returned by
+    /// value, `Ensemble<16, 8>` (10.7 KB) sat twice in the M4 example's
+    /// stack. On an error the ensemble is left without levels.
+    pub fn bootstrap_in_place<S: SceneQuery + ?Sized>(
+        &mut self,
+        scene: &S,
+        configs: &[MltConfig],
+        candidates: u32,
+        upper_candidates: u32,
+    ) -> Result<NormalizationEstimate, BootstrapError> {
+        self.states.clear();
+        self.from_top = [false; L];
+        self.stats = EnsembleStats::default();
         let mut b = NormalizationEstimate::default();
         for (k, config) in configs.iter().take(L).enumerate() {
-            let mut state = State::default();
-            let n = if k == 0 { candidates } else { upper_candidates };
-            let est =
-                bootstrap_state(scene, config, &mut e.sampler, n, &mut state, &mut e.scratch)?;
-            if k == 0 {
-                b = est;
-            }
-            if e.states.push(state).is_err() {
+            if self.states.push(State::default()).is_err() {
                 break;
             }
+            let n = if k == 0 { candidates } else { upper_candidates };
+            let state = &mut self.states[k];
+            match bootstrap_state(
+                scene,
+                config,
+                &mut self.sampler,
+                n,
+                state,
+                &mut self.scratch,
+            ) {
+                Ok(est) if k == 0 => b = est,
+                Ok(_) => {}
+                Err(e) => {
+                    self.states.clear();
+                    return Err(e);
+                }
+            }
         }
-        let top = e.states.len().saturating_sub(1);
-        e.from_top[top] = e.states.len() > 1;
-        Ok((e, b))
+        let top = self.states.len().saturating_sub(1);
+        self.from_top[top] = self.states.len() > 1;
+        Ok(b)
     }
 
     pub fn levels(&self) -> usize {

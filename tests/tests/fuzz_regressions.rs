@@ -66,7 +66,10 @@ fn rough_relaxed_lobe_keeps_a_positive_pdf_at_grazing_light() {
     let scale = 1.7855576e-6;
     let n = Vec3::new(0.0, 0.0, 1.0);
     let wo = Vec3::new(-0.34257063, 0.93949205, 1.4937341e-9);
-    let wi = Vec3::new(2.3596255e-32, -1.0000001, 2.1e-44);
+    // The crash had N·L = 2.1·10⁻⁴⁴, which now counts as tangent (f = pdf
+    // = 0, see the next test); 10⁻²⁸ keeps the case: a diffuse pdf part of
+    // ~10⁻³⁰ beside the glossy ~10⁻²², which underflowed to 0.
+    let wi = Vec3::new(2.3596255e-32, -1.0000001, 1e-28);
     let f = m.eval(n, wo, wi, scale);
     let p = m.pdf(n, wo, wi, scale);
     assert!(f.max_element() > 0.0, "{f}");
@@ -86,7 +89,52 @@ fn rough_relaxed_lobe_keeps_a_positive_pdf_at_grazing_light() {
     );
 }
 
-/// The Beckmann D of the fix above against f64 over glossiness 10⁻¹⁵…10⁶
+/// `brdf`, crash-5e334f5a (after 59 M executions): k_d = (0.18, 0.04, 0.04),
+/// a sharp lobe (n·scale ≈ 1.5·10⁴), wo grazing (N·V = 1.5·10⁻⁹) and wi at
+/// N·L = 2.1·10⁻⁴⁴ nearly opposite it: f = k_d/π > 0 but pdf = 0, since the
+/// diffuse pdf (1 − p)·N·L/π ≈ 5·10⁻⁴⁶ is below the smallest f32 and the
+/// glossy lobe is far away. No f32 pdf can be positive there, so
+/// `material::MIN_COSINE` makes such directions tangent: f and pdf vanish
+/// together below N·L = 10⁻³⁰, and above it the diffuse pdf is positive for
+/// every lobe probability the kernel uses (1 − p ≥ 2⁻²⁵).
+#[test]
+fn f_and_pdf_vanish_together_at_tangent_directions() {
+    let m = Material {
+        diffuse: Vec3::new(0.1764706, 0.039215688, 0.039215688),
+        specular: Vec3::new(1.4693681e-38, 0.9607843, 0.039215688),
+        glossiness: 454435.38,
+        emission: Vec3::ZERO,
+    };
+    let n = Vec3::Z;
+    let wo = Vec3::new(0.0, 1.0, 1.4937341e-9);
+    let wi = Vec3::new(2.3596093e-32, -1.0000001, 2.1e-44);
+    let scale = 0.032920312;
+    assert_eq!(m.eval(n, wo, wi, scale), Vec3::ZERO);
+    assert_eq!(m.pdf(n, wo, wi, scale), 0.0);
+    assert_eq!(m.eval(n, wi, wo, scale), Vec3::ZERO);
+    // Either side of the cut-off, also with the smallest diffuse lobe
+    // probability (k_d far below k_s).
+    let faint = Material::glossy(Vec3::splat(f32::MIN_POSITIVE), Vec3::splat(0.9), 1e4);
+    for material in [m, faint] {
+        for cos in [1e-30f32, 1.0000001e-30, 1e-29, 1e-20, 1e-10] {
+            // Perpendicular to wo in azimuth: H is near the tangent plane,
+            // the glossy lobe gives nothing, the pdf is the diffuse part.
+            let wi = Vec3::new((1.0 - cos * cos).sqrt(), 0.0, cos);
+            let f = material.eval(n, wo, wi, scale);
+            let p = material.pdf(n, wo, wi, scale);
+            if cos <= 1e-30 {
+                assert_eq!((f, p), (Vec3::ZERO, 0.0), "N·L = {cos}");
+            } else {
+                assert!(
+                    f.max_element() > 0.0 && p > 0.0,
+                    "N·L = {cos}: f = {f}, pdf = {p}"
+                );
+            }
+        }
+    }
+}
+
+/// The Beckmann D of crash-99ee0b05's fix against f64 over glossiness 10⁻¹⁵…10⁶
 /// and the whole range below the exponent cut-off (e = n² tan²θ ∈ [0, 80]).
 /// Bound: e's two roundings give |Δe| ≤ 2u·80 = 160u, hence 160u relative
 /// in e⁻ᵉ, plus libm expf's 1 ulp and ~8 roundings of the rest: 200u.

@@ -135,3 +135,62 @@ fn swaps_only_permute_and_keep_evaluations_right() {
         "only {accepted} swaps accepted: the test exercised too few"
     );
 }
+
+/// A splat that records everything, to compare two runs exactly.
+#[derive(Default, PartialEq, Debug)]
+struct Record(Vec<(u32, u32, u32, u32, u32)>);
+
+impl tempera_kernel::mh::Splat for Record {
+    fn splat(&mut self, film: tempera_kernel::Vec2, value: tempera_kernel::Vec3) {
+        self.0.push((
+            film.x.to_bits(),
+            film.y.to_bits(),
+            value.x.to_bits(),
+            value.y.to_bits(),
+            value.z.to_bits(),
+        ));
+    }
+}
+
+/// `bootstrap_in_place` on a used ensemble (other level count, statistics
+/// and round-trip labels from 20 000 sweeps) is a fresh bootstrap from the
+/// same point of the random stream: same states, zero statistics, and the
+/// same splats, acceptances and round trips from then on (which also
+/// covers the hidden labels).
+#[test]
+fn bootstrap_in_place_starts_a_used_ensemble_afresh() {
+    let (scene, config, n_max) = scene("paper", 16, 16);
+    let configs = ladder_configs(n_max, &config);
+    assert!(configs.len() >= 4);
+    let fewer = &configs[..3];
+    // Several seeds, so that some used ensemble holds stale round-trip
+    // labels at levels 1 and 2 (paths on their way down from the top).
+    for seed in 0..8 {
+        let (mut used, _) = Ensemble::<16, 24>::bootstrap(&scene, &configs, seed, 3, 256).unwrap();
+        let mut b = NormalizationEstimate::default();
+        for _ in 0..20_000 {
+            used.sweep(&scene, &configs, &mut NoSplat, &mut b);
+        }
+        let mut fresh = Ensemble::<16, 24>::new(0, 0);
+        fresh.sampler = used.sampler.clone();
+        let b_used = used.bootstrap_in_place(&scene, fewer, 256, 64).unwrap();
+        let b_fresh = fresh.bootstrap_in_place(&scene, fewer, 256, 64).unwrap();
+        assert_eq!(b_used, b_fresh);
+        assert_eq!(used.levels(), 3);
+        assert_eq!(used.stats, fresh.stats);
+        assert_eq!(used.stats.round_trips, 0);
+        for (a, f) in used.states.iter().zip(&fresh.states) {
+            assert_eq!(a, f);
+        }
+        let (mut r_used, mut r_fresh) = (Record::default(), Record::default());
+        let (mut b1, mut b2) = (b_used, b_fresh);
+        for _ in 0..2000 {
+            used.sweep(&scene, fewer, &mut r_used, &mut b1);
+            fresh.sweep(&scene, fewer, &mut r_fresh, &mut b2);
+        }
+        assert_eq!(r_used, r_fresh, "seed {seed}");
+        assert_eq!(used.stats, fresh.stats, "seed {seed}");
+        assert!(used.stats.round_trips > 0, "no round trip to compare");
+        assert_eq!(b1, b2);
+    }
+}
