@@ -55,7 +55,7 @@ impl Method {
 #[derive(Args, Debug)]
 pub struct RenderArgs {
     /// Scene: a file (TOML) or a built-in name (paper, cornell, cornell-sphere,
-    /// paper-small-light). Without it, the built-in paper's scene.
+    /// paper-small-light, paper-mirror). Without it, the built-in paper's scene.
     pub scene: Option<String>,
     #[arg(long, value_enum, default_value_t = Method::Remlt)]
     pub method: Method,
@@ -162,7 +162,7 @@ pub fn parse_crop(s: &str) -> Result<Crop, String> {
 
 #[derive(Args, Debug)]
 pub struct ReferenceArgs {
-    /// Scene: a file or a built-in name (paper, cornell, cornell-sphere, paper-small-light).
+    /// Scene: a file or a built-in name (paper, cornell, cornell-sphere, paper-small-light, paper-mirror).
     #[arg(default_value = "paper")]
     pub scene: String,
     #[arg(long, default_value = "128x128", value_parser = parse_resolution)]

@@ -128,7 +128,7 @@ pub fn load_scene_str(text: &str, path: &Path) -> Result<SceneDescription, Scene
 
 /// The scenes shipped in `scenes/`, built into the binary so that the
 /// command line and the benchmarks work from any directory.
-pub const BUILTIN_SCENES: [(&str, &str); 4] = [
+pub const BUILTIN_SCENES: [(&str, &str); 5] = [
     ("paper", include_str!("../../../scenes/paper.toml")),
     ("cornell", include_str!("../../../scenes/cornell.toml")),
     (
@@ -138,6 +138,10 @@ pub const BUILTIN_SCENES: [(&str, &str); 4] = [
     (
         "paper-small-light",
         include_str!("../../../scenes/paper-small-light.toml"),
+    ),
+    (
+        "paper-mirror",
+        include_str!("../../../scenes/paper-mirror.toml"),
     ),
 ];
 
