@@ -29,7 +29,7 @@ fn scene(name: &str, w: u32, h: u32) -> (BvhScene, MltConfig) {
     )
 }
 
-const SCENES: [&str; 3] = ["cornell", "cornell-sphere", "paper"];
+const SCENES: [&str; 4] = ["cornell", "cornell-sphere", "paper", "paper-mirror"];
 
 /// b = E[f*/p] over the generator must equal the film's mean luminance,
 /// which the path tracer estimates independently: a wrong density anywhere

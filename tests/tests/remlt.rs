@@ -23,7 +23,7 @@ fn ladder_configs(max_glossiness: Option<f32>, base: &MltConfig) -> Vec<MltConfi
 
 #[test]
 fn remlt_converges_to_the_path_tracer() {
-    for name in ["cornell-sphere", "paper"] {
+    for name in ["cornell-sphere", "paper", "paper-mirror"] {
         let (scene, config, n_max) = scene(name, 32, 32);
         let configs = ladder_configs(n_max, &config);
         assert!(configs.len() >= 2, "{name} should have a ladder");
