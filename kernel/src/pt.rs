@@ -77,10 +77,14 @@ impl PathTracer {
         let mut segments = 1u32;
         // The vertex the ray left (position before the offset, normal, wo,
         // material); `None` for the camera ray, which light sampling cannot
-        // produce. MIS weights of traced emitter hits are computed from it
-        // with exactly the geometry next-event estimation uses for the same
-        // point, so the two weights of a path sum to 1 (not to 1 − O(ε/d),
-        // which the furnace test detects).
+        // produce. Both techniques measure a segment from the offset origin
+        // of its vertex (`light_connection`), as material sampling traces
+        // it and as the path-space f does: then they evaluate the same
+        // integrand and the same two densities for the same path, so the
+        // MIS weights sum to 1 and nothing depends on ε/d. (Measuring from
+        // the unoffset vertex put next-event estimation's f_s ~ε/d away from
+        // the traced lobe: at n = 10⁶ with ε/d ≈ 10⁻⁴, 100 lobe widths, the
+        // near-mirror room lost 38% of its light.)
         let mut previous: Option<(Vec3, Vec3, Vec3, crate::Material)> = None;
 
         while segments <= self.max_segments {
@@ -101,20 +105,20 @@ impl PathTracer {
             if le.max_element() > 0.0 {
                 let weight = match previous {
                     None => 1.0,
-                    Some((p, pn, pwo, pm)) => {
-                        let to_hit = hit.position - p;
-                        let dist2 = to_hit.length_squared();
-                        let wi = to_hit / libm::sqrtf(dist2);
-                        let cos_light = -n.dot(wi);
-                        let light_pdf =
-                            scene.emitter_pdf(hit.primitive, hit.position) * dist2 / cos_light;
-                        if light_pdf.is_finite() {
-                            power_heuristic(pm.pdf(pn, pwo, wi, scale), light_pdf)
-                        } else {
-                            // A tangent hit: light sampling cannot make it.
-                            1.0
+                    Some((p, pn, pwo, pm)) => match light_connection(p, pn, hit.position, n, eps) {
+                        Some(c) => {
+                            let light_pdf = scene.emitter_pdf(hit.primitive, hit.position)
+                                * c.dist2
+                                / c.cos_light;
+                            if light_pdf.is_finite() {
+                                power_heuristic(pm.pdf(pn, pwo, c.wi, scale), light_pdf)
+                            } else {
+                                // A tangent hit: light sampling cannot make it.
+                                1.0
+                            }
                         }
-                    }
+                        None => 1.0,
+                    },
                 };
                 add(throughput * le * weight);
             }
@@ -125,19 +129,19 @@ impl PathTracer {
             // Next-event estimation: a path one segment longer ending on a
             // sampled emitter point.
             if let Some(light) = scene.sample_emitter(sampler.next_3()) {
-                let to_light = light.position - hit.position;
-                let dist2 = to_light.length_squared();
-                let light_n = try_normalize(light.normal);
-                if let (Some(wi), Some(light_n)) = (try_normalize(to_light), light_n) {
-                    let cos_light = -light_n.dot(wi);
-                    let f = material.eval(n, wo, wi, scale);
-                    if cos_light > 0.0 && f.max_element() > 0.0 && light.pdf_area > 0.0 {
-                        let a = offset_point(hit.position, n, wi, eps);
-                        let b = offset_point(light.position, light_n, -wi, eps);
-                        if scene.visible(a, b) {
-                            let light_pdf = light.pdf_area * dist2 / cos_light;
-                            let weight = power_heuristic(light_pdf, material.pdf(n, wo, wi, scale));
-                            add(throughput * f * n.dot(wi).abs() * light.radiance * weight
+                let connection = try_normalize(light.normal).and_then(|light_n| {
+                    light_connection(hit.position, n, light.position, light_n, eps)
+                        .map(|c| (c, light_n))
+                });
+                if let Some((c, light_n)) = connection {
+                    let f = material.eval(n, wo, c.wi, scale);
+                    if c.cos_light > 0.0 && f.max_element() > 0.0 && light.pdf_area > 0.0 {
+                        let b = offset_point(light.position, light_n, -c.wi, eps);
+                        if scene.visible(c.origin, b) {
+                            let light_pdf = light.pdf_area * c.dist2 / c.cos_light;
+                            let weight =
+                                power_heuristic(light_pdf, material.pdf(n, wo, c.wi, scale));
+                            add(throughput * f * n.dot(c.wi).abs() * light.radiance * weight
                                 / light_pdf);
                         }
                     }
@@ -189,6 +193,33 @@ impl PathTracer {
             sink(pixel, sum / samples_per_pixel.max(1) as f32);
         }
     }
+}
+
+/// A segment from a surface point `p` (normal `n`) to a light point `y`
+/// (normal `light_n`), measured from `p`'s offset origin: where a ray from
+/// `p` toward `y` starts.
+struct LightConnection {
+    origin: Vec3,
+    /// Unit direction from `origin` to `y`.
+    wi: Vec3,
+    /// |y − origin|².
+    dist2: f32,
+    /// cos θ at the light, toward `origin` (positive on its front face).
+    cos_light: f32,
+}
+
+fn light_connection(p: Vec3, n: Vec3, y: Vec3, light_n: Vec3, eps: f32) -> Option<LightConnection> {
+    let toward = try_normalize(y - p)?;
+    let origin = offset_point(p, n, toward, eps);
+    let to_light = y - origin;
+    let dist2 = to_light.length_squared();
+    let wi = try_normalize(to_light)?;
+    Some(LightConnection {
+        origin,
+        wi,
+        dist2,
+        cos_light: -light_n.dot(wi),
+    })
 }
 
 #[cfg(test)]

@@ -1024,10 +1024,15 @@ fn exact_ratio(a0: f64, a1: f64, b0: f64, b1: f64) -> f64 {
 /// The paper's room with both spheres and the back wall near-mirrors
 /// (n = 10⁵), in the test's analytic scene.
 fn near_mirror_room() -> Scene {
+    near_mirror_room_at(1e5)
+}
+
+/// [`near_mirror_room`] with glossiness `n`.
+fn near_mirror_room_at(n: f32) -> Scene {
     let white = Material::diffuse(Vec3::new(0.725, 0.71, 0.68));
     let red = Material::diffuse(Vec3::new(0.63, 0.065, 0.05));
     let green = Material::diffuse(Vec3::new(0.14, 0.45, 0.091));
-    let mirror = Material::glossy(Vec3::splat(0.05), Vec3::splat(0.9), 1e5);
+    let mirror = Material::glossy(Vec3::splat(0.05), Vec3::splat(0.9), n);
     let quad = |c: [f32; 3], e1: [f32; 3], e2: [f32; 3], material| {
         Shape::Quad(Quad {
             corner: Vec3::from_array(c),
@@ -1134,20 +1139,29 @@ fn near_mirror_ensemble_runs_a_million_steps() {
 }
 
 /// The normalization b = E[f*/p] of the generator on the near-mirror room
-/// against the path tracer's mean luminance (an independent estimator that
-/// never forms f or p: its throughput is f/p vertex by vertex). Two faults
-/// showed here. (1) f and p measured each segment from the unoffset vertex
-/// while the generator traces from the offset origin: ε/d ≈ 10⁻⁴ rad
-/// against a lobe 10⁻⁵ rad wide, so p was not the generator's density and b
-/// came out 0.1350 ± 0.0008 against 0.1501 ± 0.0008 (13σ). (2) With the
-/// geometry right, near-mirror paths reach f* and p ≈ 10⁹⁷, far past f32,
-/// where they used to be dropped (the run prints what b would be without
-/// them: 0.9% lower, a bias this test alone resolves only at ~1σ; the
-/// exact-scaling test `tiny_and_huge_contributions_scale_exactly` pins
-/// the range). 5σ of the combined standard error.
+/// at n = 10⁵ and 10⁶ against the path tracer's mean luminance: two
+/// independent estimators (the path tracer never forms f or p, its
+/// throughput is f/p vertex by vertex, and it adds next-event estimation
+/// with MIS). Three faults showed here. (1) f and p measured each segment
+/// from the unoffset vertex while the generator traces from the offset
+/// origin: ε/d ≈ 10⁻⁴ rad against a lobe 10⁻⁵ rad wide, so p was not the
+/// generator's density and b came out 0.1350 ± 0.0008 against
+/// 0.1501 ± 0.0008 at n = 10⁵ (13σ). (2) With the geometry right, near-mirror
+/// paths reach f* and p ≈ 10⁹⁷ (10¹¹⁹ at n = 10⁶), far past f32, where they
+/// used to be dropped (the run prints what b would be without them: 0.9%
+/// lower at n = 10⁵, 1.9% at 10⁶). (3) The path tracer's next-event
+/// estimation measured from the unoffset vertex too: at n = 10⁶ it gave
+/// 0.0940 ± 0.0006 against b = 0.1507 ± 0.0009 (38% of the light lost).
+/// 5σ of the combined standard error.
 #[test]
 fn near_mirror_paths_keep_their_contribution() {
-    let scene = near_mirror_room();
+    for n in [1e5f32, 1e6] {
+        check_near_mirror_normalization(n);
+    }
+}
+
+fn check_near_mirror_normalization(n: f32) {
+    let scene = near_mirror_room_at(n);
     let mut b = NormalizationEstimate::default();
     let mut rng = PcgSampler::new(11, 0);
     let mut path = Path::<16>::new();
@@ -1175,7 +1189,7 @@ fn near_mirror_paths_keep_their_contribution() {
     let pt_se: f64 = (0..3).map(|c| w[c] * pt.stderr[c]).sum();
     let sigma = (b.standard_error().powi(2) + pt_se.powi(2)).sqrt();
     println!(
-        "b = {} ± {}, path tracer {pt_mean} ± {pt_se}; brightest f* {brightest:e}, {beyond_f32} paths with f* or p beyond f32, b without them {} ± {}",
+        "n = {n}: b = {} ± {}, path tracer {pt_mean} ± {pt_se}; brightest f* {brightest:e}, {beyond_f32} paths with f* or p beyond f32, b without them {} ± {}",
         b.mean(),
         b.standard_error(),
         b_in_f32.mean(),
@@ -1187,7 +1201,7 @@ fn near_mirror_paths_keep_their_contribution() {
     );
     assert!(
         (b.mean() - pt_mean).abs() < 5.0 * sigma,
-        "b = {} ± {} but the path tracer gives {pt_mean} ± {pt_se}",
+        "n = {n}: b = {} ± {} but the path tracer gives {pt_mean} ± {pt_se}",
         b.mean(),
         b.standard_error()
     );
