@@ -82,7 +82,11 @@ pub trait SceneQuery {
     /// Distance by which the kernel moves a point off its surface along the
     /// normal before tracing from it. Make it small against the scene's
     /// features and large against the intersection routine's rounding error:
-    /// scene extent × 10⁻⁵ is a good value for f32 triangles.
+    /// scene extent × 10⁻⁵ is a good value for f32 triangles. Every method
+    /// measures a segment from this offset origin (tracing, f, densities and
+    /// MIS weights alike), so they agree for any epsilon, also where it is
+    /// wider than a near-mirror lobe: the picture is the scene's with each
+    /// reflection leaving from ε off its surface.
     fn ray_epsilon(&self) -> f32 {
         1e-4
     }
