@@ -563,11 +563,14 @@ impl<const D: usize> PssmltChain<D> {
                 0.0
             }
         };
+        // c / f* first (unit luminance, each channel ≤ 1/0.0722): with a
+        // subnormal f*, a / f* alone overflows to ∞ and ∞ · 0 is NaN
+        // (`sampler` fuzz finding crash-61279ae8).
         if let (Some(f), true) = (proposal, a > 0.0) {
-            splat.splat(film, radiance.value * (a / f));
+            splat.splat(film, (radiance.value / f) * a);
         }
         if a < 1.0 {
-            splat.splat(self.film, self.contribution * ((1.0 - a) / self.target));
+            splat.splat(self.film, (self.contribution / self.target) * (1.0 - a));
         }
         let accepted = self.samples.uniform() < a;
         match proposal {
@@ -1295,5 +1298,46 @@ mod tests {
         }
         assert!(chain.small.rejected_zero > 0 && chain.large.rejected_zero > 0);
         assert!(chain.small.accepted + chain.small.rejected_zero <= chain.small.proposed);
+    }
+
+    /// A state whose f* is subnormal (a dim path: the tracer's f/p can be
+    /// anywhere in f32's range) splats finite, non-negative values
+    /// (`sampler` fuzz finding crash-61279ae8: (1 − a)/f* overflowed and the
+    /// splat became [∞, NaN, NaN]). Their luminance is (1 − a) only up to
+    /// the subnormal rounding of f* (6% at f* = 2⁻¹⁴⁹): the splat is
+    /// c = f / f* with the very f* the chain targets, which is what keeps
+    /// E[c] = ∫ f / b exact.
+    #[test]
+    fn subnormal_targets_splat_finite_values() {
+        struct Check(u32);
+        impl Splat for Check {
+            fn splat(&mut self, _film: Vec2, value: Vec3) {
+                assert!(
+                    is_finite3(value) && value.min_element() >= 0.0,
+                    "splat {value}"
+                );
+                self.0 += 1;
+            }
+        }
+        let scene = room();
+        let tracer = PathTracer::default();
+        let config = PssmltConfig::default();
+        let (mut chain, mut b) =
+            PssmltChain::<8>::bootstrap(&scene, &tracer, &config, 1, 1, 200).unwrap();
+        let mut splats = Check(0);
+        let mut kept = 0;
+        for tiny in [1e-39f32, 1e-44, f32::from_bits(1)] {
+            // Red only: luminance 0.2126 · r, r chosen so that f* is
+            // subnormal. Each step from that state; the ones that keep it
+            // (a < 1, e.g. a zero proposal) splat it with weight 1 − a.
+            for _ in 0..200 {
+                chain.contribution = Vec3::new(tiny / 0.2126, 0.0, 0.0);
+                chain.target = luminance(chain.contribution);
+                assert!(chain.target > 0.0 && chain.target < f32::MIN_POSITIVE);
+                let out = chain.step(&scene, &tracer, &config, &mut splats, &mut b);
+                kept += (out.acceptance < 1.0) as u32;
+            }
+        }
+        assert!(kept > 10, "only {kept} steps splatted the subnormal state");
     }
 }
