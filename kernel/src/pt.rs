@@ -209,7 +209,12 @@ struct LightConnection {
 }
 
 fn light_connection(p: Vec3, n: Vec3, y: Vec3, light_n: Vec3, eps: f32) -> Option<LightConnection> {
-    let toward = try_normalize(y - p)?;
+    // offset_point needs only the side of y, so y − p is not normalized
+    // (a software square root per connection saved).
+    let toward = y - p;
+    if !(is_finite3(toward) && toward != Vec3::ZERO) {
+        return None;
+    }
     let origin = offset_point(p, n, toward, eps);
     let to_light = y - origin;
     let dist2 = to_light.length_squared();
