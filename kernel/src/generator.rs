@@ -23,7 +23,7 @@
 use crate::math::{Ray, luminance};
 use crate::path::{Path, Vertex, segment};
 use crate::sampler::Sampler;
-use crate::scene::{SceneQuery, area_unit, offset_point};
+use crate::scene::{SceneQuery, area_unit, offset_point, ray_origin};
 use glam::{Vec2, Vec3};
 
 /// Probability of ending at an emitter that could also be continued from.
@@ -209,10 +209,9 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
             return 0.0;
         }
         let next = &vertices[i + 1];
-        let Some((toward, _)) = segment(v.position, next.position) else {
+        let Some(origin) = ray_origin(v.position, v.normal, next.position, eps) else {
             return 0.0;
         };
-        let origin = offset_point(v.position, v.normal, toward, eps);
         let Some((wi, d2)) = segment(origin, next.position) else {
             return 0.0;
         };

@@ -24,7 +24,7 @@
 
 use crate::material::Material;
 use crate::math::{is_finite3, luminance, try_normalize};
-use crate::scene::{Hit, SceneQuery, area_unit, offset_point};
+use crate::scene::{Hit, SceneQuery, area_unit, offset_point, ray_origin};
 use glam::{Vec2, Vec3};
 
 /// One surface vertex: all that re-evaluating f needs.
@@ -198,8 +198,7 @@ pub fn measurement_contribution<S: SceneQuery + ?Sized>(
             rgb = renormalized(rgb * v.material.emitted(v.normal, wo), &mut scale)?;
             break;
         };
-        let (toward, _) = segment(v.position, next.position)?;
-        let origin = offset_point(v.position, v.normal, toward, eps);
+        let origin = ray_origin(v.position, v.normal, next.position, eps)?;
         let (wi, d2) = segment(origin, next.position)?;
         rgb = renormalized(
             rgb * v.material.eval(v.normal, wo, wi, glossiness_scale),

@@ -9,7 +9,7 @@
 
 use crate::math::{Ray, is_finite3, power_heuristic, try_normalize};
 use crate::sampler::Sampler;
-use crate::scene::{SceneQuery, offset_point};
+use crate::scene::{SceneQuery, offset_point, ray_origin};
 use glam::{Vec2, Vec3};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -209,13 +209,7 @@ struct LightConnection {
 }
 
 fn light_connection(p: Vec3, n: Vec3, y: Vec3, light_n: Vec3, eps: f32) -> Option<LightConnection> {
-    // offset_point needs only the side of y, so y − p is not normalized
-    // (a software square root per connection saved).
-    let toward = y - p;
-    if !(is_finite3(toward) && toward != Vec3::ZERO) {
-        return None;
-    }
-    let origin = offset_point(p, n, toward, eps);
+    let origin = ray_origin(p, n, y, eps)?;
     let to_light = y - origin;
     let dist2 = to_light.length_squared();
     let wi = try_normalize(to_light)?;

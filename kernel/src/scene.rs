@@ -118,6 +118,16 @@ pub fn area_unit<S: SceneQuery + ?Sized>(scene: &S) -> f32 {
     if a > 0.0 && a.is_finite() { a } else { 1.0 }
 }
 
+/// Where a ray from the surface point `p` (unit normal `n`) toward the
+/// point `target` starts: `p` moved off its surface to `target`'s side
+/// (only the side matters, so no normalization). `None` when `target` is
+/// `p` or the segment is not finite.
+pub fn ray_origin(p: Vec3, n: Vec3, target: Vec3, epsilon: f32) -> Option<Vec3> {
+    let d = target - p;
+    let d2 = d.length_squared();
+    (d2 > 0.0 && d2.is_finite()).then(|| offset_point(p, n, d, epsilon))
+}
+
 /// Moves `p` off its surface toward `toward` (a direction on the side to
 /// leave to), along the geometric normal `n` (unit).
 pub fn offset_point(p: Vec3, n: Vec3, toward: Vec3, epsilon: f32) -> Vec3 {
