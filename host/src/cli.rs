@@ -270,7 +270,7 @@ pub fn parse_levels(s: &str) -> Result<Levels, String> {
     if s == "auto" {
         return Ok(Levels::Auto);
     }
-    let max = tempera_kernel::replica::DEFAULT_MAX_LEVELS;
+    let max = tempera_kernel::DEFAULT_MAX_LEVELS;
     match s.parse::<usize>() {
         Ok(n) if (1..=max).contains(&n) => Ok(Levels::Count(n)),
         _ => Err(format!(

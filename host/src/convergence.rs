@@ -15,9 +15,7 @@ use crate::compare::compare;
 use crate::film::Image;
 use crate::image_io;
 use crate::metropolis::{MetropolisBudget, SplatFilm};
-use crate::mlt_render::{
-    MetropolisSettings, ladder_configs, render_mlt, render_pssmlt, render_remlt,
-};
+use crate::mlt_render::{MetropolisSettings, render_metropolis};
 use crate::plot::{Series, plot_error_against_time};
 use crate::reference::{ReferenceInfo, load_reference, render_reference};
 use crate::render::{Budget, RenderSettings, render_path_traced};
@@ -27,10 +25,9 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
+use tempera_kernel::Ensemble;
 use tempera_kernel::PathTracer;
-use tempera_kernel::mlt::{MltChain, MltConfig};
-use tempera_kernel::pssmlt::{PssmltChain, PssmltConfig};
-use tempera_kernel::replica::Ensemble;
+use tempera_kernel::{Ladder, MltChain, MltConfig, PssmltChain, PssmltConfig};
 
 #[derive(Clone, Debug)]
 pub struct BenchSettings {
@@ -132,15 +129,14 @@ pub fn render_method(
             )
         }
         Method::Mlt => {
-            let (r, _) = render_mlt(scene, &base, &settings, stop, none, None)?;
+            let (r, _) =
+                render_metropolis::<_, MltChain>(scene, &base, &settings, stop, none, None)?;
             let bytes = settings.chains * std::mem::size_of::<MltChain>() + splat_films;
             (r.image, r.mutations, r.elapsed.as_secs_f64(), bytes)
         }
         Method::Pssmlt => {
-            let tracer = PathTracer::default();
-            let (r, _) = render_pssmlt(
+            let (r, _) = render_metropolis::<_, PssmltChain>(
                 scene,
-                &tracer,
                 &PssmltConfig::default(),
                 &settings,
                 stop,
@@ -151,8 +147,9 @@ pub fn render_method(
             (r.image, r.mutations, r.elapsed.as_secs_f64(), bytes)
         }
         Method::Remlt => {
-            let configs = ladder_configs(desc.max_glossiness(), &base, crate::cli::Levels::Auto);
-            let (r, _) = render_remlt(scene, &configs, &settings, stop, none, None)?;
+            let configs = Ladder::paper(desc.max_glossiness()).level_configs(&base, None);
+            let (r, _) =
+                render_metropolis::<_, Ensemble>(scene, &configs, &settings, stop, none, None)?;
             let bytes = settings.chains * std::mem::size_of::<Ensemble>() + splat_films;
             (r.image, r.mutations, r.elapsed.as_secs_f64(), bytes)
         }

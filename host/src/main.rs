@@ -13,17 +13,15 @@ use tempera::cli::{
 };
 use tempera::film::Image;
 use tempera::metropolis::{Checkpoint, MetropolisBudget};
-use tempera::mlt_render::render_remlt;
-use tempera::mlt_render::{BootstrapReport, MetropolisSettings, render_mlt, render_pssmlt};
+use tempera::mlt_render::{BootstrapReport, MetropolisSettings, render_metropolis};
 use tempera::render::{Budget, RenderSettings, render_path_traced};
 use tempera::report::{LevelReport, RenderReport};
 use tempera::scene::SceneDescription;
 use tempera::{compare, image_io, scene};
-use tempera_kernel::PathTracer;
-use tempera_kernel::mh::NormalizationEstimate;
-use tempera_kernel::mlt::{DEFAULT_MAX_SEGMENTS, MltConfig};
-use tempera_kernel::pssmlt::PssmltConfig;
-use tempera_kernel::replica::Ladder;
+use tempera_kernel::{
+    DEFAULT_MAX_SEGMENTS, Ensemble, Ladder, MltChain, MltConfig, NormalizationEstimate, PathTracer,
+    PssmltChain, PssmltConfig,
+};
 
 static STOP: AtomicBool = AtomicBool::new(false);
 static INTERRUPTS: AtomicU32 = AtomicU32::new(0);
@@ -345,7 +343,8 @@ fn render_mlt_method(
 ) -> Result<Outcome, String> {
     let config = metropolis_config(desc, args)?;
     let settings = metropolis_settings(args, threads);
-    let (r, boot) = render_mlt(scene, &config, &settings, &STOP, progress, checkpoint)?;
+    let (r, boot) =
+        render_metropolis::<_, MltChain>(scene, &config, &settings, &STOP, progress, checkpoint)?;
     let mut report = report_base(
         "mlt",
         &settings,
@@ -379,17 +378,11 @@ fn render_remlt_method(
         Levels::Auto => Ladder::paper(desc.max_glossiness()),
         Levels::Count(n) => Ladder::with_levels(desc.max_glossiness(), n),
     };
-    let mut configs =
-        tempera::mlt_render::ladder_configs(desc.max_glossiness(), &base, args.levels);
-    if let Some(a) = args.max_angle {
-        // --max-angle sets level 0's; the others keep their ratio to it.
-        let ratio = a / configs[0].max_angle;
-        for c in &mut configs {
-            c.max_angle = (c.max_angle * ratio).min(std::f32::consts::PI);
-        }
-    }
+    // --max-angle sets level 0's; the others keep their ratio to it.
+    let configs = ladder.level_configs(&base, args.max_angle);
     let settings = metropolis_settings(args, threads);
-    let (r, boot) = render_remlt(scene, &configs, &settings, &STOP, progress, checkpoint)?;
+    let (r, boot) =
+        render_metropolis::<_, Ensemble>(scene, &configs, &settings, &STOP, progress, checkpoint)?;
     let mut report = report_base(
         "remlt",
         &settings,
@@ -401,7 +394,7 @@ fn render_remlt_method(
     for (k, c) in configs.iter().enumerate() {
         report.levels.push(LevelReport {
             glossiness: ladder.max_glossiness.map(|_| ladder.glossiness[k]),
-            glossiness_scale: c.glossiness_scale,
+            glossiness_scale: c.relaxation.glossiness_scale(),
             max_angle: Some(c.max_angle),
             proposals: vec![
                 ("large step", r.stats.levels[k].large_step),
@@ -421,14 +414,16 @@ fn render_pssmlt_method(
     progress: &(dyn Fn(f64) + Sync),
     checkpoint: Option<Checkpoint<'_>>,
 ) -> Result<Outcome, String> {
-    let tracer = PathTracer::with_max_segments(args.max_length);
-    let mut config = PssmltConfig::default();
+    let mut config = PssmltConfig {
+        tracer: PathTracer::with_max_segments(args.max_length),
+        ..PssmltConfig::default()
+    };
     if let Some(p) = args.large_step_probability {
         config.large_step_probability = p;
     }
     let settings = metropolis_settings(args, threads);
-    let (r, boot) = render_pssmlt(
-        scene, &tracer, &config, &settings, &STOP, progress, checkpoint,
+    let (r, boot) = render_metropolis::<_, PssmltChain>(
+        scene, &config, &settings, &STOP, progress, checkpoint,
     )?;
     let mut report = report_base(
         "pssmlt",

@@ -7,14 +7,14 @@
 //! same image for the same seed and thread count. Every chain starts from its
 //! own share of the bootstrap (resampled, so without start-up bias); b =
 //! ∫ f* dμ pools every chain's bootstrap and large-step estimates. The image
-//! is N_pixels · b / M · Σ splats (METHOD.md §6).
+//! is N_pixels · b / M · Σ splats (docs/method.md §6).
 
 use crate::film::Image;
 use glam::{Vec2, Vec3};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
-use tempera_kernel::mh::{NormalizationEstimate, Splat};
+use tempera_kernel::{Chain, ChainStats, NormalizationEstimate, SceneQuery, Splat};
 
 /// A per-thread accumulation buffer of splats (f64, box filter).
 #[derive(Clone, Debug, PartialEq)]
@@ -64,19 +64,6 @@ impl Splat for SplatFilm {
     }
 }
 
-/// One chain as the driver sees it.
-pub trait Chain: Send {
-    /// Acceptance statistics, merged over chains for the summary.
-    type Stats: Default + Copy + Send;
-    /// One mutation (a sweep, for an ensemble); returns how many level-0
-    /// steps it splatted, which is what normalizes the image.
-    fn step(&mut self, splat: &mut SplatFilm, b: &mut NormalizationEstimate) -> u32;
-    /// Adds `n` independent samples of f*/p to `b`, leaving the state alone.
-    fn refine_normalization(&mut self, n: u32, b: &mut NormalizationEstimate);
-    fn stats(&self) -> Self::Stats;
-    fn merge_stats(into: &mut Self::Stats, from: &Self::Stats);
-}
-
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum MetropolisBudget {
     /// Total mutations = this × the number of pixels, split over chains.
@@ -104,7 +91,8 @@ const BATCH: u64 = 1024;
 /// checkpoints (the lock is held per batch, so it is uncontended).
 struct ThreadTally {
     film: SplatFilm,
-    b: NormalizationEstimate,
+    /// (chain index, the chain's estimate of b after its last batch).
+    b: Vec<(u64, NormalizationEstimate)>,
     mutations: u64,
     /// Level-0 steps splatted (M of the normalization).
     steps: u64,
@@ -119,11 +107,10 @@ pub struct Checkpoint<'a> {
 
 fn normalized_image(
     tallies: &[Mutex<ThreadTally>],
-    bootstrap_b: &NormalizationEstimate,
     pixels: u64,
 ) -> (Image, SplatFilm, NormalizationEstimate, u64) {
     let mut film: Option<SplatFilm> = None;
-    let mut b = *bootstrap_b;
+    let mut per_chain = Vec::new();
     let (mut mutations, mut steps) = (0, 0);
     for t in tallies {
         let t = t.lock().expect("tally lock");
@@ -131,17 +118,28 @@ fn normalized_image(
             Some(f) => f.merge(&t.film),
             None => film = Some(t.film.clone()),
         }
-        b.merge(&t.b);
+        per_chain.extend_from_slice(&t.b);
         mutations += t.mutations;
         steps += t.steps;
     }
+    // Pooled in chain order, whatever the threads: b is then the same for
+    // a seed with any thread count.
+    per_chain.sort_by_key(|(i, _)| *i);
+    let b = pooled(per_chain.iter().map(|(_, b)| b));
     let film = film.expect("at least one thread");
-    let scale = if steps > 0 {
-        pixels as f64 * b.mean() / steps as f64
-    } else {
-        0.0
-    };
+    let scale = b.image_scale(pixels, steps);
     (film.resolve(scale), film, b, mutations)
+}
+
+/// The chains' estimates of b merged, in the order given.
+pub fn pooled<'a>(
+    estimates: impl Iterator<Item = &'a NormalizationEstimate>,
+) -> NormalizationEstimate {
+    let mut b = NormalizationEstimate::default();
+    for e in estimates {
+        b.merge(e);
+    }
+    b
 }
 
 /// How a run is driven: threads, budget, and the caller's controls.
@@ -155,14 +153,17 @@ pub struct RunControl<'a> {
     pub checkpoint: Option<Checkpoint<'a>>,
 }
 
-/// Runs `chains` (already bootstrapped, with `bootstrap_b` their pooled
-/// normalization estimate) on a `width × height` film.
-pub fn run_chains<C: Chain>(
+/// Runs `chains` (already bootstrapped) on `scene`'s film.
+pub fn run_chains<S, C>(
+    scene: &S,
     mut chains: Vec<C>,
-    bootstrap_b: NormalizationEstimate,
-    (width, height): (u32, u32),
     control: RunControl<'_>,
-) -> MetropolisResult<C::Stats> {
+) -> MetropolisResult<C::Stats>
+where
+    S: SceneQuery + Sync + ?Sized,
+    C: Chain + Send,
+{
+    let (width, height) = (scene.camera().width(), scene.camera().height());
     let RunControl {
         threads,
         budget,
@@ -182,21 +183,21 @@ pub fn run_chains<C: Chain>(
     // Chain i's share of a mutation budget: an even split, the remainder to
     // the first chains.
     let share = |i: u64| quota.map(|q| q / n_chains + u64::from(i < q % n_chains));
-    let tallies: Vec<Mutex<ThreadTally>> = (0..threads)
-        .map(|_| {
+    let mut per_thread: Vec<Vec<(u64, C)>> = (0..threads).map(|_| Vec::new()).collect();
+    for (i, c) in chains.drain(..).enumerate() {
+        per_thread[i % threads].push((i as u64, c));
+    }
+    let tallies: Vec<Mutex<ThreadTally>> = per_thread
+        .iter()
+        .map(|mine| {
             Mutex::new(ThreadTally {
                 film: SplatFilm::new(width, height),
-                b: NormalizationEstimate::default(),
+                b: mine.iter().map(|(i, c)| (*i, *c.normalization())).collect(),
                 mutations: 0,
                 steps: 0,
             })
         })
         .collect();
-
-    let mut per_thread: Vec<Vec<(u64, C)>> = (0..threads).map(|_| Vec::new()).collect();
-    for (i, c) in chains.drain(..).enumerate() {
-        per_thread[i % threads].push((i as u64, c));
-    }
 
     let finished_chains = std::thread::scope(|s| {
         let handles: Vec<_> = per_thread
@@ -219,8 +220,9 @@ pub fn run_chains<C: Chain>(
                                 let mut t = tally.lock().expect("tally lock");
                                 let t = &mut *t;
                                 for _ in 0..n {
-                                    t.steps += chain.step(&mut t.film, &mut t.b) as u64;
+                                    t.steps += chain.step(scene, &mut t.film) as u64;
                                 }
+                                t.b[k].1 = *chain.normalization();
                                 t.mutations += n;
                             }
                             counts[k] += n;
@@ -250,7 +252,7 @@ pub fn run_chains<C: Chain>(
             if let Some(c) = &checkpoint
                 && last_checkpoint.elapsed() >= c.interval
             {
-                (c.write)(&normalized_image(&tallies, &bootstrap_b, pixels).0);
+                (c.write)(&normalized_image(&tallies, pixels).0);
                 last_checkpoint = Instant::now();
             }
             std::thread::sleep(Duration::from_millis(50));
@@ -261,10 +263,10 @@ pub fn run_chains<C: Chain>(
             .collect::<Vec<_>>()
     });
 
-    let (image, film, normalization, mutations) = normalized_image(&tallies, &bootstrap_b, pixels);
+    let (image, film, normalization, mutations) = normalized_image(&tallies, pixels);
     let mut stats = C::Stats::default();
     for (_, c) in finished_chains.iter().flatten() {
-        C::merge_stats(&mut stats, &c.stats());
+        stats.merge(c.stats());
     }
     MetropolisResult {
         image,

@@ -3,7 +3,7 @@
 
 use std::fmt::Write;
 use std::time::Duration;
-use tempera_kernel::mh::{NormalizationEstimate, ProposalStats};
+use tempera_kernel::{NormalizationEstimate, ProposalStats};
 
 /// One level of a render (MLT and PSSMLT have one).
 #[derive(Clone, Debug)]

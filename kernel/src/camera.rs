@@ -12,11 +12,14 @@
 //! over the pixel's film area, what a path tracer sampling the film uniformly
 //! estimates (METHOD.md §6).
 
+use crate::error::Error;
 use crate::math::{Ray, try_normalize};
 use glam::{Vec2, Vec3};
 
+/// A pinhole camera: where the film is and how directions map to raster positions (and back).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
+    /// The pinhole's position.
     pub position: Vec3,
     forward: Vec3,
     right: Vec3,
@@ -25,19 +28,6 @@ pub struct Camera {
     tan_half_fov_y: f32,
     width: u32,
     height: u32,
-}
-
-/// Why a camera could not be built.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum CameraError {
-    /// Position and look-at coincide, or a value is not finite.
-    DegenerateDirection,
-    /// `up` is parallel to the viewing direction.
-    UpParallelToView,
-    /// Field of view outside (0°, 180°).
-    FieldOfView,
-    /// Zero width or height.
-    Resolution,
 }
 
 impl Camera {
@@ -50,22 +40,22 @@ impl Camera {
         fov_y_degrees: f32,
         width: u32,
         height: u32,
-    ) -> Result<Camera, CameraError> {
-        let forward = try_normalize(target - position).ok_or(CameraError::DegenerateDirection)?;
+    ) -> Result<Camera, Error> {
+        let forward = try_normalize(target - position).ok_or(Error::CameraDirection)?;
         if !crate::math::is_finite3(position) {
-            return Err(CameraError::DegenerateDirection);
+            return Err(Error::CameraDirection);
         }
         let side = forward.cross(up);
         if !(side.length() > 1e-6 * up.length()) {
-            return Err(CameraError::UpParallelToView);
+            return Err(Error::CameraUpParallelToView);
         }
         let right = side.normalize();
         let up = right.cross(forward);
         if !(fov_y_degrees > 0.0 && fov_y_degrees < 180.0) {
-            return Err(CameraError::FieldOfView);
+            return Err(Error::CameraFieldOfView);
         }
         if width == 0 || height == 0 {
-            return Err(CameraError::Resolution);
+            return Err(Error::CameraResolution);
         }
         let tan_half_fov_y = libm::tanf(fov_y_degrees.to_radians() * 0.5);
         Ok(Camera {
@@ -80,27 +70,31 @@ impl Camera {
     }
 
     /// The same camera with another resolution (the aspect follows it).
-    pub fn with_resolution(mut self, width: u32, height: u32) -> Result<Camera, CameraError> {
+    pub fn with_resolution(mut self, width: u32, height: u32) -> Result<Camera, Error> {
         if width == 0 || height == 0 {
-            return Err(CameraError::Resolution);
+            return Err(Error::CameraResolution);
         }
         self.width = width;
         self.height = height;
         Ok(self)
     }
 
+    /// Image width in pixels.
     pub fn width(&self) -> u32 {
         self.width
     }
 
+    /// Image height in pixels.
     pub fn height(&self) -> u32 {
         self.height
     }
 
+    /// width · height.
     pub fn pixel_count(&self) -> u32 {
         self.width * self.height
     }
 
+    /// Unit viewing direction.
     pub fn forward(&self) -> Vec3 {
         self.forward
     }
@@ -362,7 +356,10 @@ mod tests {
 
     #[test]
     fn look_at_rejects_degenerate_input() {
-        use CameraError::*;
+        use crate::Error::{
+            CameraDirection as DegenerateDirection, CameraFieldOfView as FieldOfView,
+            CameraResolution as Resolution, CameraUpParallelToView as UpParallelToView,
+        };
         let (p, t, up) = (Vec3::ZERO, Vec3::new(0.0, 0.0, -1.0), Vec3::Y);
         let nan = Vec3::splat(f32::NAN);
         let inf = Vec3::new(f32::INFINITY, 0.0, 0.0);

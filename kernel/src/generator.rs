@@ -20,6 +20,7 @@
 //! f/p bounded where either technique alone is poor (small lights, glossy
 //! surfaces).
 
+use crate::material::Relaxation;
 use crate::math::{Ray, luminance};
 use crate::path::{Path, Vertex, segment};
 use crate::sampler::Sampler;
@@ -59,7 +60,7 @@ fn can_continue(v: &Vertex, segments: usize, max_segments: usize) -> bool {
     v.material.reflects() && segments < max_segments
 }
 
-/// Draws a new path into `out` at `glossiness_scale`, with at most
+/// Draws a new path into `out` at `relaxation`, with at most
 /// `max_segments` (≤ N) segments. Returns false when the draw produced no
 /// path (a ray left the scene, a light sample was occluded or faced away, a
 /// non-emitting vertex could not continue): such a proposal has f = 0.
@@ -68,7 +69,7 @@ pub fn generate<S, R, const N: usize>(
     scene: &S,
     sampler: &mut R,
     max_segments: usize,
-    glossiness_scale: f32,
+    relaxation: Relaxation,
     out: &mut Path<N>,
 ) -> bool
 where
@@ -123,13 +124,13 @@ where
         }
         let Some(s) = v
             .material
-            .sample(v.normal, wo, sampler.next_3(), glossiness_scale)
+            .sample(v.normal, wo, sampler.next_3(), relaxation)
         else {
             return false;
         };
         ray = Ray::new(offset_point(v.position, v.normal, s.wi, eps), s.wi);
     }
-    out.evaluate_at(scene, glossiness_scale) > 0.0
+    out.evaluate_at(scene, relaxation) > 0.0
 }
 
 /// The vertex at `target` on `primitive` as seen from `v`, when the ray from
@@ -156,7 +157,7 @@ fn connect<S: SceneQuery + ?Sized>(
 }
 
 /// Area-measure density with which [`generate`] produces exactly these
-/// vertices at `glossiness_scale` (product over all vertices, each per unit
+/// vertices at `relaxation` (product over all vertices, each per unit
 /// area of the scene's [`SceneQuery::length_unit`], as f is), summing the
 /// connect and extend-then-stop techniques for the last vertex. 0 when the
 /// generator cannot produce the path.
@@ -164,7 +165,7 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
     scene: &S,
     vertices: &[Vertex],
     max_segments: usize,
-    glossiness_scale: f32,
+    relaxation: Relaxation,
 ) -> f64 {
     let camera = scene.camera();
     let n = vertices.len();
@@ -216,7 +217,7 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
             return 0.0;
         };
         let p_extend = extend_probability(v) as f64;
-        let traced = v.material.pdf(v.normal, wo, wi, glossiness_scale) as f64
+        let traced = v.material.pdf(v.normal, wo, wi, relaxation) as f64
             * next.normal.dot(wi).abs() as f64
             / d2 as f64
             * area

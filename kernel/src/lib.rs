@@ -2,36 +2,79 @@
 //!
 //! `#![no_std]`, no `alloc`, no panics on scene data. The embedder supplies
 //! geometry through [`SceneQuery`] (see `kernel/examples/analytic.rs` for a
-//! complete implementation over a few spheres and quads); the kernel supplies
-//! materials ([`Material`], METHOD.md §4), the pinhole [`Camera`], random
-//! streams ([`PcgSampler`]) and the estimators, starting with the unbiased
-//! [`PathTracer`] every other method is tested against.
+//! complete program); the kernel supplies materials ([`Material`] and their
+//! [`Relaxation`], docs/method.md §4), the pinhole [`Camera`], random
+//! streams ([`PcgSampler`]) and the estimators: the unbiased [`PathTracer`]
+//! every other method is tested against, and three Metropolis [`Chain`]s —
+//! path-space MLT ([`MltChain`]), replica exchange over the glossiness
+//! [`Ladder`] ([`Ensemble`], the paper's method) and primary-sample-space MLT
+//! ([`PssmltChain`]) — that splat into any [`Splat`] target.
+//!
+//! The crate root is what an embedder needs. [`path_space`] exposes the
+//! building blocks below the chains (paths, the generator and its density,
+//! the perturbation and its transition densities, the one-level step) for
+//! tests, fuzz targets and research on estimators.
 // The kernel is no_std; only its own unit tests, which run on the host,
 // get std (for printing and test vectors).
 #![cfg_attr(not(test), no_std)]
 #![forbid(unsafe_code)]
+#![warn(missing_docs)]
 // `!(x > 0.0)` is the kernel's idiom for "reject NaN too": it is deliberate
 // wherever it appears, and `partial_cmp` would only obscure it.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod camera;
-pub mod generator;
-pub mod material;
-pub mod math;
-pub mod mh;
-pub mod mlt;
-pub mod path;
-pub mod perturb;
-pub mod pssmlt;
-pub mod pt;
-pub mod replica;
-pub mod sampler;
-pub mod scene;
+mod camera;
+mod chain;
+mod error;
+mod generator;
+mod material;
+mod math;
+mod mh;
+mod mlt;
+mod path;
+mod perturb;
+mod pssmlt;
+mod pt;
+mod replica;
+mod sampler;
+mod scene;
 
-pub use camera::{Camera, CameraError};
+pub use camera::Camera;
+pub use chain::{Chain, ChainStats};
+pub use error::Error;
 pub use glam::{Vec2, Vec3};
-pub use material::{Material, MaterialSample};
+pub use material::{Material, MaterialSample, Relaxation};
 pub use math::{Ray, luminance};
+pub use mh::{NoSplat, NormalizationEstimate, ProposalStats, Splat, acceptance};
+pub use mlt::{
+    DEFAULT_MAX_SEGMENTS, DIFFUSE_MAX_ANGLE, MltChain, MltConfig, MltStats,
+    max_angle_for_glossiness,
+};
+pub use pssmlt::{
+    DEFAULT_DIMENSION, PssmltChain, PssmltConfig, PssmltStats, SmallStep, StepOutcome,
+    primary_dimension,
+};
 pub use pt::{PathTracer, Radiance};
+pub use replica::{DEFAULT_MAX_LEVELS, Ensemble, EnsembleStats, Ladder, LevelConfigs};
 pub use sampler::{PcgSampler, Sampler};
 pub use scene::{EmitterSample, Hit, SceneQuery};
+
+/// The building blocks below the chains, for tests, fuzz targets and
+/// research on estimators; an embedder needs none of them.
+pub mod path_space {
+    pub use crate::generator::{extend_probability, generate, path_pdf};
+    pub use crate::material::{beckmann_d, sample_beckmann_half_vector};
+    pub use crate::math::{Frame, is_finite3, try_normalize};
+    pub use crate::mh::{Reservoir, ratio_of_products};
+    pub use crate::mlt::{
+        State, bootstrap_state, draw_independent, level_step, propose_perturbation, splat_expected,
+    };
+    pub use crate::path::{Evaluation, Path, Vertex, measurement_contribution, segment};
+    pub use crate::perturb::{
+        PerturbationProposal, angle_between, chain_probability, choose_chain, direction_density,
+        perturb_direction, propose, rotate_like, transition_density,
+    };
+    pub use crate::pssmlt::PrimarySamples;
+    pub use crate::replica::{Replicas, attempt_swap, sweep};
+    pub use crate::scene::{area_unit, offset_point, ray_origin};
+}

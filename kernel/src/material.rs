@@ -1,9 +1,10 @@
 //! Materials of METHOD.md §4: diffuse `k_d / π`, plus Cook–Torrance without
 //! Fresnel (eq. 9–11, Beckmann with α = 1/n), plus one-sided emission.
 //!
-//! Every function takes a `glossiness_scale`: the replica levels evaluate the
-//! same material at `n · scale` (METHOD.md §4), so sampling, evaluation and pdf
-//! must agree on the scaled value. Level 0 passes `1.0`.
+//! Every function takes the [`Relaxation`] of the level it serves: the replica
+//! levels evaluate the same material at `n · scale` (docs/method.md §4), so
+//! sampling, evaluation and pdf must agree on the scaled value. Level 0, the
+//! real scene, passes [`Relaxation::NONE`].
 //!
 //! Conventions (pbrt's): `wo` points from the surface toward the previous
 //! vertex (the viewer on a camera path), `wi` toward the next (the light).
@@ -28,6 +29,41 @@ const BECKMANN_EXPONENT_CUTOFF: f32 = 80.0;
 /// sampler could produce with f > 0. The directions cut off span a solid
 /// angle ~10⁻³⁰ sr and carry ~10⁻⁶⁰ of a cosine-weighted lobe.
 const MIN_COSINE: f32 = 1e-30;
+
+/// How far a level relaxes the scene's materials: every glossiness n is
+/// evaluated at `n · glossiness_scale` (docs/method.md §4). A value rather
+/// than a bare `f32`, so that a level's scale cannot be confused with a
+/// glossiness, an angle or a probability on its way through the samplers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Relaxation {
+    glossiness_scale: f32,
+}
+
+impl Relaxation {
+    /// The real scene (level 0): glossiness unchanged.
+    pub const NONE: Relaxation = Relaxation {
+        glossiness_scale: 1.0,
+    };
+
+    /// Every glossiness multiplied by `scale` (n_k / n_M for level k). Any
+    /// value is kept as given: the materials stay finite for 0, tiny, huge
+    /// and NaN scales (tested), and the ladder never makes such values.
+    pub const fn with_glossiness_scale(scale: f32) -> Relaxation {
+        Relaxation {
+            glossiness_scale: scale,
+        }
+    }
+
+    /// The factor applied to every glossiness.
+    pub const fn glossiness_scale(self) -> f32 {
+        self.glossiness_scale
+    }
+
+    /// The relaxed value of glossiness `n`.
+    pub fn glossiness(self, n: f32) -> f32 {
+        n * self.glossiness_scale
+    }
+}
 
 /// A surface material. `diffuse + specular ≤ 1` per channel keeps it energy
 /// conserving (the scene loader enforces it; the kernel only needs it to be
@@ -58,6 +94,7 @@ pub struct MaterialSample {
 }
 
 impl Material {
+    /// Absorbs everything and emits nothing.
     pub const BLACK: Material = Material {
         diffuse: Vec3::ZERO,
         specular: Vec3::ZERO,
@@ -65,6 +102,7 @@ impl Material {
         emission: Vec3::ZERO,
     };
 
+    /// A Lambertian material of albedo k_d.
     pub const fn diffuse(albedo: Vec3) -> Material {
         Material {
             diffuse: albedo,
@@ -72,6 +110,7 @@ impl Material {
         }
     }
 
+    /// Diffuse k_d plus a Cook–Torrance lobe of weight k_s and glossiness n (docs/method.md §4).
     pub const fn glossy(diffuse: Vec3, specular: Vec3, glossiness: f32) -> Material {
         Material {
             diffuse,
@@ -81,6 +120,7 @@ impl Material {
         }
     }
 
+    /// An emitter that reflects nothing.
     pub const fn emitter(emission: Vec3) -> Material {
         Material {
             emission,
@@ -88,6 +128,7 @@ impl Material {
         }
     }
 
+    /// True when the front face emits.
     pub fn is_emissive(&self) -> bool {
         self.emission.max_element() > 0.0
     }
@@ -97,6 +138,7 @@ impl Material {
         self.diffuse.max_element() > 0.0 || self.has_glossy_lobe()
     }
 
+    /// True when the Cook–Torrance lobe has weight.
     pub fn has_glossy_lobe(&self) -> bool {
         self.specular.max_element() > 0.0
     }
@@ -134,20 +176,20 @@ impl Material {
 
     /// f(wo, wi), RGB. Zero when the directions are on opposite sides of the
     /// surface or either is tangent (cosine ≤ 10⁻³⁰).
-    pub fn eval(&self, normal: Vec3, wo: Vec3, wi: Vec3, glossiness_scale: f32) -> Vec3 {
+    pub fn eval(&self, normal: Vec3, wo: Vec3, wi: Vec3, relaxation: Relaxation) -> Vec3 {
         let Some(g) = Geometry::new(normal, wo, wi) else {
             return Vec3::ZERO;
         };
         let mut f = self.diffuse * FRAC_1_PI;
         if self.has_glossy_lobe() {
-            f += self.specular * g.cook_torrance(self.glossiness * glossiness_scale);
+            f += self.specular * g.cook_torrance(relaxation.glossiness(self.glossiness));
         }
         f
     }
 
     /// Mixture density of sampling `wi` given `wo`, with respect to solid
     /// angle: exactly the density of [`Material::sample`].
-    pub fn pdf(&self, normal: Vec3, wo: Vec3, wi: Vec3, glossiness_scale: f32) -> f32 {
+    pub fn pdf(&self, normal: Vec3, wo: Vec3, wi: Vec3, relaxation: Relaxation) -> f32 {
         let Some(g) = Geometry::new(normal, wo, wi) else {
             return 0.0;
         };
@@ -157,7 +199,7 @@ impl Material {
             pdf += (1.0 - p_glossy) * g.nl * FRAC_1_PI;
         }
         if p_glossy > 0.0 {
-            pdf += p_glossy * g.beckmann_reflection_pdf(self.glossiness * glossiness_scale);
+            pdf += p_glossy * g.beckmann_reflection_pdf(relaxation.glossiness(self.glossiness));
         }
         pdf
     }
@@ -172,7 +214,7 @@ impl Material {
         normal: Vec3,
         wo: Vec3,
         u: [f32; 3],
-        glossiness_scale: f32,
+        relaxation: Relaxation,
     ) -> Option<MaterialSample> {
         if !self.reflects() {
             return None;
@@ -185,15 +227,15 @@ impl Material {
         let frame = Frame::from_normal(side);
         let p_glossy = self.glossy_lobe_probability();
         let wi = if u[0] < p_glossy {
-            let h = sample_beckmann_half_vector(self.glossiness * glossiness_scale, u[1], u[2]);
+            let h = sample_beckmann_half_vector(relaxation.glossiness(self.glossiness), u[1], u[2]);
             let h = frame.to_world(h);
             2.0 * wo.dot(h) * h - wo
         } else {
             frame.to_world(cosine_hemisphere(u[1], u[2]))
         };
         let wi = crate::math::try_normalize(wi)?;
-        let pdf = self.pdf(normal, wo, wi, glossiness_scale);
-        let value = self.eval(normal, wo, wi, glossiness_scale);
+        let pdf = self.pdf(normal, wo, wi, relaxation);
+        let value = self.eval(normal, wo, wi, relaxation);
         if pdf > 0.0 && pdf.is_finite() {
             Some(MaterialSample { wi, value, pdf })
         } else {

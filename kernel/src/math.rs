@@ -7,15 +7,19 @@ use glam::Vec3;
 /// A ray `origin + t * direction`, `t > 0`. `direction` is unit length.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ray {
+    /// Where the ray starts.
     pub origin: Vec3,
+    /// Unit direction.
     pub direction: Vec3,
 }
 
 impl Ray {
+    /// A ray from `origin` along unit `direction`.
     pub const fn new(origin: Vec3, direction: Vec3) -> Self {
         Ray { origin, direction }
     }
 
+    /// The point at distance `t`.
     pub fn at(&self, t: f32) -> Vec3 {
         self.origin + self.direction * t
     }
@@ -48,12 +52,16 @@ pub fn try_normalize(v: Vec3) -> Option<Vec3> {
 /// revisited"), so it is continuous everywhere except the measure-zero seam.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Frame {
+    /// First tangent.
     pub s: Vec3,
+    /// Second tangent.
     pub t: Vec3,
+    /// The normal.
     pub n: Vec3,
 }
 
 impl Frame {
+    /// An orthonormal frame around unit normal `n`.
     pub fn from_normal(n: Vec3) -> Self {
         let sign = libm::copysignf(1.0, n.z);
         let a = -1.0 / (sign + n.z);
@@ -63,10 +71,12 @@ impl Frame {
         Frame { s, t, n }
     }
 
+    /// Local (s, t, n) coordinates to world.
     pub fn to_world(&self, v: Vec3) -> Vec3 {
         self.s * v.x + self.t * v.y + self.n * v.z
     }
 
+    /// World to local (s, t, n) coordinates.
     pub fn to_local(&self, v: Vec3) -> Vec3 {
         Vec3::new(v.dot(self.s), v.dot(self.t), v.dot(self.n))
     }

@@ -1,15 +1,17 @@
 //! Metropolis–Hastings pieces shared by every chain (path-space MLT, primary
-//! sample space MLT, each replica level): the acceptance probability, the
-//! film a chain splats into, the normalization constant b, and per-proposal
-//! statistics.
+//! sample space MLT, each replica level): the one acceptance probability
+//! (within-level moves and swaps alike), the film a chain splats into, the
+//! normalization constant b, and per-proposal statistics.
 
 use glam::{Vec2, Vec3};
 
 /// Where a chain's expected values go: the host's film, or an embedder's own
 /// framebuffer. `film` is a raster position (see [`crate::Camera`]); `value`
 /// is RGB, already weighted. Implementations accumulate; the image is
-/// `N_pixels · b / M · accumulated` (METHOD.md §6), applied when resolving.
+/// `N_pixels · b / M · accumulated` (docs/method.md §6;
+/// [`NormalizationEstimate::image_scale`]), applied when resolving.
 pub trait Splat {
+    /// Adds `value` at raster position `film`.
     fn splat(&mut self, film: Vec2, value: Vec3);
 }
 
@@ -26,6 +28,11 @@ impl Splat for NoSplat {
 /// the result is always in [0, 1] and never NaN. A proposal whose target is
 /// 0, NaN or infinite gets 0; a current state whose target is 0 (which the
 /// chains never allow) gets 1.
+///
+/// Every acceptance of the kernel is this one: a perturbation passes its
+/// density ratio as `t_reverse` with `t_forward` = 1, and a swap of levels
+/// a and b (eq. 4) is `acceptance(f_a(X_a), f_b(X_b), f_a(X_b), f_b(X_a))`,
+/// the other level's target standing in for the proposal densities.
 pub fn acceptance(f_current: f64, t_forward: f64, f_proposed: f64, t_reverse: f64) -> f32 {
     let valid = |x: f64| x.is_finite() && x > 0.0;
     if !(valid(f_proposed) && valid(t_reverse)) {
@@ -57,7 +64,9 @@ pub fn ratio_of_products(n1: f64, n2: f64, d1: f64, d2: f64) -> f64 {
 /// Counts for one proposal type.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ProposalStats {
+    /// Proposals made.
     pub proposed: u64,
+    /// Proposals accepted.
     pub accepted: u64,
     /// Proposals whose contribution was 0, NaN or infinite (or that could not
     /// be built: missed geometry, outside the film), rejected outright.
@@ -65,6 +74,7 @@ pub struct ProposalStats {
 }
 
 impl ProposalStats {
+    /// accepted / proposed (0 before the first proposal).
     pub fn acceptance_rate(&self) -> f64 {
         if self.proposed == 0 {
             0.0
@@ -73,6 +83,7 @@ impl ProposalStats {
         }
     }
 
+    /// Adds `other`'s counts to these.
     pub fn merge(&mut self, other: &ProposalStats) {
         self.proposed += other.proposed;
         self.accepted += other.accepted;
@@ -85,12 +96,16 @@ impl ProposalStats {
 /// f64: a long render adds 10⁹ terms.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct NormalizationEstimate {
+    /// Samples added, zeros included.
     pub count: u64,
+    /// Σ f*/p.
     pub sum: f64,
+    /// Σ (f*/p)², for the standard error.
     pub sum_sq: f64,
 }
 
 impl NormalizationEstimate {
+    /// Adds one sample f*/p (0, NaN or infinite count as 0).
     pub fn add(&mut self, weight: f64) {
         let w = if weight.is_finite() && weight > 0.0 {
             weight
@@ -102,12 +117,14 @@ impl NormalizationEstimate {
         self.sum_sq += w * w;
     }
 
+    /// Pools `other`'s samples with these.
     pub fn merge(&mut self, other: &NormalizationEstimate) {
         self.count += other.count;
         self.sum += other.sum;
         self.sum_sq += other.sum_sq;
     }
 
+    /// The estimate of b (0 before the first sample).
     pub fn mean(&self) -> f64 {
         if self.count == 0 {
             0.0
@@ -127,6 +144,7 @@ impl NormalizationEstimate {
         libm::sqrt(var / n)
     }
 
+    /// Standard error over mean (∞ while the mean is 0).
     pub fn relative_standard_error(&self) -> f64 {
         let m = self.mean();
         if m > 0.0 {
@@ -135,13 +153,25 @@ impl NormalizationEstimate {
             f64::INFINITY
         }
     }
+
+    /// The factor N_pixels · b / M that turns accumulated splats into pixel
+    /// values (docs/method.md §6), M being the picture-making steps of every
+    /// chain ([`crate::Chain::step`]'s returns summed); 0 before any step.
+    pub fn image_scale(&self, pixels: u64, steps: u64) -> f64 {
+        if steps > 0 {
+            pixels as f64 * self.mean() / steps as f64
+        } else {
+            0.0
+        }
+    }
 }
 
 /// Weighted reservoir of one: after offering candidates with weights w_i,
 /// holds candidate i with probability w_i / Σw — the resampling of a
-/// bootstrap pool without storing the pool (METHOD.md §6, start-up bias).
+/// bootstrap pool without storing the pool (docs/method.md §6, start-up bias).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Reservoir {
+    /// Σ w of the candidates offered so far.
     pub total_weight: f64,
 }
 

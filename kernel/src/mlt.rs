@@ -1,5 +1,5 @@
 //! Path-space Metropolis light transport (Veach & Guibas 1997 in the form of
-//! METHOD.md §6): one chain on one level. The paper's baseline "MLT" is this
+//! docs/method.md §6): one chain on one level. The paper's baseline "MLT" is this
 //! chain at level 0; the replica method runs one per level.
 //!
 //! A step proposes either an independent path (large step, probability
@@ -9,10 +9,11 @@
 //! the number of steps of all chains and b = ∫ f* dμ estimated from the
 //! independent proposals ([`NormalizationEstimate`]).
 
+use crate::chain::{Chain, ChainStats};
+use crate::error::Error;
 use crate::generator::{generate, path_pdf};
-use crate::mh::{
-    NormalizationEstimate, ProposalStats, Reservoir, Splat, acceptance, ratio_of_products,
-};
+use crate::material::Relaxation;
+use crate::mh::{NormalizationEstimate, ProposalStats, Reservoir, Splat, acceptance};
 use crate::path::Path;
 use crate::perturb;
 use crate::sampler::{PcgSampler, Sampler};
@@ -21,14 +22,14 @@ use crate::scene::SceneQuery;
 /// Default capacity of a path, in segments: the default maximum length.
 pub const DEFAULT_MAX_SEGMENTS: usize = 16;
 
-/// Largest perturbation angle for a scene with no glossy material (METHOD.md
+/// Largest perturbation angle for a scene with no glossy material (docs/method.md
 /// §4 ties the angle to the glossiness, which such a scene lacks): 0.1 rad,
 /// small enough that most perturbations of a diffuse path keep its
 /// reconnections unoccluded, large enough to move across a pixel in a few
 /// steps in the shipped scenes.
 pub const DIFFUSE_MAX_ANGLE: f32 = 0.1;
 
-/// The largest perturbation angle for glossiness n: 2√(ln 2)/n (METHOD.md §4),
+/// The largest perturbation angle for glossiness n: 2√(ln 2)/n (docs/method.md §4),
 /// or [`DIFFUSE_MAX_ANGLE`] for a scene without glossy material.
 pub fn max_angle_for_glossiness(n: Option<f32>) -> f32 {
     match n {
@@ -44,11 +45,13 @@ pub fn max_angle_for_glossiness(n: Option<f32>) -> f32 {
 pub struct MltConfig {
     /// Longest path in segments (≤ the path capacity N).
     pub max_segments: usize,
+    /// Probability that a step is an independent proposal (large step).
     pub large_step_probability: f32,
     /// Largest perturbation angle in radians.
     pub max_angle: f32,
-    /// Glossiness scale of the level (1 = the real scene).
-    pub glossiness_scale: f32,
+    /// The level's relaxation of the materials ([`Relaxation::NONE`]: the
+    /// real scene).
+    pub relaxation: Relaxation,
 }
 
 impl MltConfig {
@@ -58,29 +61,22 @@ impl MltConfig {
             max_segments: DEFAULT_MAX_SEGMENTS,
             large_step_probability: 0.3,
             max_angle: max_angle_for_glossiness(max_glossiness),
-            glossiness_scale: 1.0,
+            relaxation: Relaxation::NONE,
         }
     }
-}
-
-/// Why a chain could not start.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BootstrapError {
-    /// None of the bootstrap candidates carried light to the camera: the
-    /// scene has no emitter the camera can see directly or indirectly
-    /// (e.g. the light faces away), or the bootstrap was far too small.
-    NoLightCarryingPath { candidates: u32 },
 }
 
 /// Acceptance statistics of one chain.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct MltStats {
+    /// Independent proposals.
     pub large_step: ProposalStats,
+    /// Chain perturbations.
     pub perturbation: ProposalStats,
 }
 
-impl MltStats {
-    pub fn merge(&mut self, other: &MltStats) {
+impl ChainStats for MltStats {
+    fn merge(&mut self, other: &MltStats) {
         self.large_step.merge(&other.large_step);
         self.perturbation.merge(&other.perturbation);
     }
@@ -90,6 +86,7 @@ impl MltStats {
 /// the large step's acceptance).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct State<const N: usize> {
+    /// The path, evaluated at the holder's level.
     pub path: Path<N>,
     /// p(x̄) of [`path_pdf`] at the holder's level (f64, as f* is).
     pub pdf: f64,
@@ -102,39 +99,58 @@ impl<const N: usize> State<N> {
             scene,
             &self.path.vertices,
             config.max_segments,
-            config.glossiness_scale,
+            config.relaxation,
         );
-        self.path.evaluate_at(scene, config.glossiness_scale)
+        self.path.evaluate_at(scene, config.relaxation)
     }
 }
 
-/// One path-space Metropolis chain: its state, a scratch path for proposals,
-/// its own random stream and its statistics. About 2·N·72 bytes.
+/// One path-space Metropolis chain: its configuration, its state, a scratch
+/// path for proposals, its own random stream, its estimate of b and its
+/// statistics. About 2·N·68 bytes.
 #[derive(Clone, Debug)]
 pub struct MltChain<const N: usize = DEFAULT_MAX_SEGMENTS> {
-    pub current: State<N>,
+    config: MltConfig,
+    current: State<N>,
     proposal: State<N>,
-    pub sampler: PcgSampler,
-    pub stats: MltStats,
+    sampler: PcgSampler,
+    normalization: NormalizationEstimate,
+    stats: MltStats,
 }
 
 impl<const N: usize> MltChain<N> {
-    /// Starts a chain without start-up bias (see [`bootstrap_state`]) on
-    /// stream `stream` of `seed`.
-    pub fn bootstrap<S: SceneQuery + ?Sized>(
+    /// The chain's current state.
+    pub fn current(&self) -> &State<N> {
+        &self.current
+    }
+
+    /// The configuration the chain moves with.
+    pub fn config(&self) -> &MltConfig {
+        &self.config
+    }
+}
+
+impl<const N: usize> Chain for MltChain<N> {
+    type Config = MltConfig;
+    type Stats = MltStats;
+
+    /// Starts a chain without start-up bias (see [`bootstrap_state`]).
+    fn bootstrap<S: SceneQuery + ?Sized>(
         scene: &S,
         config: &MltConfig,
         seed: u64,
         stream: u64,
         candidates: u32,
-    ) -> Result<(Self, NormalizationEstimate), BootstrapError> {
+    ) -> Result<Self, Error> {
         let mut chain = MltChain {
+            config: *config,
             current: State::default(),
             proposal: State::default(),
             sampler: PcgSampler::new(seed, stream),
+            normalization: NormalizationEstimate::default(),
             stats: MltStats::default(),
         };
-        let b = bootstrap_state(
+        chain.normalization = bootstrap_state(
             scene,
             config,
             &mut chain.sampler,
@@ -142,53 +158,47 @@ impl<const N: usize> MltChain<N> {
             &mut chain.current,
             &mut chain.proposal,
         )?;
-        Ok((chain, b))
+        Ok(chain)
     }
 
-    /// Adds `n` more independent samples of f*/p to `b` without touching the
-    /// chain's state: refines the normalization when the bootstrap was too
-    /// small for the wanted accuracy.
-    pub fn refine_normalization<S: SceneQuery + ?Sized>(
-        &mut self,
-        scene: &S,
-        config: &MltConfig,
-        n: u32,
-        b: &mut NormalizationEstimate,
-    ) {
+    /// One Metropolis–Hastings step (see [`level_step`]), splatted.
+    fn step<S: SceneQuery + ?Sized, F: Splat + ?Sized>(&mut self, scene: &S, splat: &mut F) -> u32 {
+        level_step(
+            scene,
+            &self.config,
+            &mut self.sampler,
+            &mut self.current,
+            &mut self.proposal,
+            &mut self.stats,
+            Some((splat, &mut self.normalization)),
+        );
+        1
+    }
+
+    fn refine_normalization<S: SceneQuery + ?Sized>(&mut self, scene: &S, n: u32) {
         for _ in 0..n {
-            b.add(draw_independent(
+            self.normalization.add(draw_independent(
                 scene,
-                config,
+                &self.config,
                 &mut self.sampler,
                 &mut self.proposal,
             ));
         }
     }
 
-    /// One Metropolis–Hastings step (see [`level_step`]), splatted.
-    pub fn step<S: SceneQuery + ?Sized, F: Splat>(
-        &mut self,
-        scene: &S,
-        config: &MltConfig,
-        splat: &mut F,
-        b: &mut NormalizationEstimate,
-    ) -> f32 {
-        level_step(
-            scene,
-            config,
-            &mut self.sampler,
-            &mut self.current,
-            &mut self.proposal,
-            &mut self.stats,
-            Some((splat, b)),
-        )
+    fn normalization(&self) -> &NormalizationEstimate {
+        &self.normalization
+    }
+
+    fn stats(&self) -> &MltStats {
+        &self.stats
     }
 }
 
 /// Draws `candidates` independent paths at `config`'s level, adds each
 /// f*/p to the returned estimate of b, and leaves in `state` one of them
 /// picked with probability proportional to f*/p (weighted reservoir: the
-/// resampled bootstrap pool of METHOD.md §6 without storing the pool), so the
+/// resampled bootstrap pool of docs/method.md §6 without storing the pool), so the
 /// chain starts without start-up bias. `scratch` is working space.
 pub fn bootstrap_state<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
     scene: &S,
@@ -197,7 +207,7 @@ pub fn bootstrap_state<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
     candidates: u32,
     state: &mut State<N>,
     scratch: &mut State<N>,
-) -> Result<NormalizationEstimate, BootstrapError> {
+) -> Result<NormalizationEstimate, Error> {
     let mut b = NormalizationEstimate::default();
     let mut reservoir = Reservoir::default();
     state.path.target = 0.0;
@@ -211,7 +221,9 @@ pub fn bootstrap_state<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
     if state.path.target > 0.0 {
         Ok(b)
     } else {
-        Err(BootstrapError::NoLightCarryingPath { candidates })
+        Err(Error::NoLightCarryingPath {
+            candidates: candidates as u64,
+        })
     }
 }
 
@@ -226,7 +238,7 @@ pub fn draw_independent<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
         scene,
         sampler,
         config.max_segments,
-        config.glossiness_scale,
+        config.relaxation,
         &mut out.path,
     ) {
         out.pdf = 0.0;
@@ -236,7 +248,7 @@ pub fn draw_independent<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
         scene,
         &out.path.vertices,
         config.max_segments,
-        config.glossiness_scale,
+        config.relaxation,
     );
     let w = out.path.target / out.pdf;
     if out.pdf > 0.0 && w.is_finite() {
@@ -264,7 +276,7 @@ pub fn level_step<S, R, F, const N: usize>(
 where
     S: SceneQuery + ?Sized,
     R: Sampler,
-    F: Splat,
+    F: Splat + ?Sized,
 {
     let large = sampler.next_f32() < config.large_step_probability;
     let mut output = output;
@@ -320,7 +332,7 @@ pub fn propose_perturbation<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
         scene,
         sampler,
         &current.path,
-        config.glossiness_scale,
+        config.relaxation,
         config.max_angle,
         &mut out.path,
     );
@@ -330,9 +342,14 @@ pub fn propose_perturbation<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
                 scene,
                 &out.path.vertices,
                 config.max_segments,
-                config.glossiness_scale,
+                config.relaxation,
             );
-            acceptance_with_ratio(current.path.target, out.path.target, p.reverse_over_forward)
+            acceptance(
+                current.path.target,
+                1.0,
+                out.path.target,
+                p.reverse_over_forward,
+            )
         }
         _ => {
             out.path.target = 0.0;
@@ -341,21 +358,12 @@ pub fn propose_perturbation<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
     }
 }
 
-/// min(1, f*(x')/f*(x) · T(x'→x)/T(x→x')) with the ratio in f64; always in
-/// [0, 1], 0 for a proposal with f* = 0, NaN or infinite.
-pub fn acceptance_with_ratio(f_current: f64, f_proposed: f64, reverse_over_forward: f64) -> f32 {
-    let valid = |x: f64| x.is_finite() && x > 0.0;
-    if !(valid(reverse_over_forward) && valid(f_proposed)) {
-        return 0.0;
-    }
-    if !valid(f_current) {
-        // Chains never hold such a state; leave it for any valid proposal.
-        return if f_current.is_finite() { 1.0 } else { 0.0 };
-    }
-    ratio_of_products(f_proposed, reverse_over_forward, f_current, 1.0).min(1.0) as f32
-}
-
-pub fn splat_expected<F: Splat, const N: usize>(splat: &mut F, path: &Path<N>, weight: f32) {
+/// Expected-value splat of `path`'s colour with `weight` (skipped when 0).
+pub fn splat_expected<F: Splat + ?Sized, const N: usize>(
+    splat: &mut F,
+    path: &Path<N>,
+    weight: f32,
+) {
     if weight > 0.0 && path.target > 0.0 {
         splat.splat(path.film, path.normalized_color() * weight);
     }

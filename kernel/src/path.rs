@@ -22,7 +22,7 @@
 //! paths (f* up to 10⁹⁷ in tests/tests/hard_cases.rs's near-mirror room)
 //! became f = 0 and were dropped, 0.9% of that room's b.
 
-use crate::material::Material;
+use crate::material::{Material, Relaxation};
 use crate::math::{is_finite3, luminance, try_normalize};
 use crate::scene::{Hit, SceneQuery, area_unit, offset_point, ray_origin};
 use glam::{Vec2, Vec3};
@@ -30,9 +30,11 @@ use glam::{Vec2, Vec3};
 /// One surface vertex: all that re-evaluating f needs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Vertex {
+    /// Where the path meets the surface.
     pub position: Vec3,
     /// Unit geometric normal, front-facing as the scene reported it.
     pub normal: Vec3,
+    /// The surface's material (at the real scene's glossiness; levels relax it when evaluating).
     pub material: Material,
     /// The scene's primitive id (emitter pdf look-ups).
     pub primitive: u32,
@@ -56,6 +58,7 @@ impl Vertex {
 /// level that holds it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Path<const N: usize> {
+    /// The surface vertices, eye first; the last lies on an emitter.
     pub vertices: heapless::Vec<Vertex, N>,
     /// Raster position where the first segment meets the film.
     pub film: Vec2,
@@ -80,6 +83,7 @@ pub struct Evaluation {
     pub color: Vec3,
     /// f* = luminance of f, > 0 and finite.
     pub target: f64,
+    /// Raster position where the first segment meets the film.
     pub film: Vec2,
 }
 
@@ -92,6 +96,7 @@ impl Evaluation {
 }
 
 impl<const N: usize> Path<N> {
+    /// An empty path.
     pub const fn new() -> Self {
         Path {
             vertices: heapless::Vec::new(),
@@ -106,12 +111,16 @@ impl<const N: usize> Path<N> {
         self.vertices.len()
     }
 
-    /// Re-evaluates and caches f and f* at `glossiness_scale`. Visibility is
+    /// Re-evaluates and caches f and f* at `relaxation`. Visibility is
     /// not re-tested (it does not depend on the level): use
     /// [`measurement_contribution`] with `check_visibility` for a check from
     /// scratch. Returns the new target.
-    pub fn evaluate_at<S: SceneQuery + ?Sized>(&mut self, scene: &S, glossiness_scale: f32) -> f64 {
-        match measurement_contribution(scene, &self.vertices, glossiness_scale, false) {
+    pub fn evaluate_at<S: SceneQuery + ?Sized>(
+        &mut self,
+        scene: &S,
+        relaxation: Relaxation,
+    ) -> f64 {
+        match measurement_contribution(scene, &self.vertices, relaxation, false) {
             Some(e) => {
                 self.color = e.color;
                 self.film = e.film;
@@ -146,7 +155,7 @@ pub fn segment(a: Vec3, b: Vec3) -> Option<(Vec3, f32)> {
     Some((d / libm::sqrtf(d2), d2))
 }
 
-/// f(x̄) of eq. (6) from scratch, at `glossiness_scale`, with the film
+/// f(x̄) of eq. (6) from scratch, at `relaxation`, with the film
 /// position of its first segment, per unit area of the scene's
 /// [`SceneQuery::length_unit`] at each vertex. `None` when f is zero or
 /// undefined: the first segment leaves the film, a segment has zero length,
@@ -156,7 +165,7 @@ pub fn segment(a: Vec3, b: Vec3) -> Option<(Vec3, f32)> {
 pub fn measurement_contribution<S: SceneQuery + ?Sized>(
     scene: &S,
     vertices: &[Vertex],
-    glossiness_scale: f32,
+    relaxation: Relaxation,
     check_visibility: bool,
 ) -> Option<Evaluation> {
     let camera = scene.camera();
@@ -201,7 +210,7 @@ pub fn measurement_contribution<S: SceneQuery + ?Sized>(
         let origin = ray_origin(v.position, v.normal, next.position, eps)?;
         let (wi, d2) = segment(origin, next.position)?;
         rgb = renormalized(
-            rgb * v.material.eval(v.normal, wo, wi, glossiness_scale),
+            rgb * v.material.eval(v.normal, wo, wi, relaxation),
             &mut scale,
         )?;
         scale *=

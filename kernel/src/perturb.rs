@@ -22,6 +22,7 @@
 //! [`transition_density`] computes either density in full from the two paths
 //! alone — the reverse move's own code path — for the detailed-balance tests.
 
+use crate::material::Relaxation;
 use crate::math::{Frame, Ray};
 use crate::path::{Path, Vertex, segment};
 use crate::sampler::Sampler;
@@ -170,7 +171,9 @@ fn base_direction<S: SceneQuery + ?Sized, const N: usize>(
 /// ratio the acceptance needs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PerturbationProposal {
+    /// First perturbed vertex (−1: the camera).
     pub s: isize,
+    /// Last vertex of the perturbed chain.
     pub e: isize,
     /// T(x'→x) / T(x→x'), in f64 because products of 1/d² over many
     /// vertices leave f32's range.
@@ -178,7 +181,7 @@ pub struct PerturbationProposal {
 }
 
 /// Builds a chain perturbation of `current` into `out` at
-/// `glossiness_scale` with largest angle `max_angle`. `None` when the
+/// `relaxation` with largest angle `max_angle`. `None` when the
 /// proposal failed to build (a traced ray missed, the rotation was
 /// undefined): it has f = 0 and is rejected. On success `out` is evaluated
 /// (its target may still be 0, e.g. a reconnection that is occluded).
@@ -186,7 +189,7 @@ pub fn propose<S, R, const N: usize>(
     scene: &S,
     sampler: &mut R,
     current: &Path<N>,
-    glossiness_scale: f32,
+    relaxation: Relaxation,
     max_angle: f32,
     out: &mut Path<N>,
 ) -> Option<PerturbationProposal>
@@ -230,7 +233,7 @@ where
     if !(ratio.is_finite() && ratio > 0.0) {
         return None;
     }
-    out.evaluate_at(scene, glossiness_scale);
+    out.evaluate_at(scene, relaxation);
     Some(PerturbationProposal {
         s,
         e,

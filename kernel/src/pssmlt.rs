@@ -1,5 +1,5 @@
 //! Primary sample space MLT (Kelemen et al. 2002): the second baseline
-//! renderer (METHOD.md §6, "Baselines, same code").
+//! renderer (docs/method.md §6, "Baselines, same code").
 //!
 //! The chain's state is not a path but the vector u ∈ [0,1)^∞ of random
 //! numbers the unchanged [`PathTracer`] reads through [`Sampler`]: u₀, u₁ pick
@@ -28,6 +28,8 @@
 //! pbrt-v3's `MLTSampler`: a coordinate is only brought up to date when the
 //! path tracer reads it.
 
+use crate::chain::{Chain, ChainStats};
+use crate::error::Error;
 use crate::math::{is_finite3, luminance, u32_to_unit_f32};
 use crate::mh::{NormalizationEstimate, ProposalStats, Reservoir, Splat, acceptance};
 use crate::pt::{PathTracer, Radiance};
@@ -297,15 +299,19 @@ impl<const D: usize> Sampler for PrimarySamples<D> {
 /// Parameters of a primary-sample-space chain.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PssmltConfig {
+    /// The path generator the primary samples drive.
+    pub tracer: PathTracer,
     /// Probability of a large step. Default 0.3. Values ≤ 0 (or NaN) give
     /// only small steps, ≥ 1 only large steps (independent sampling).
     pub large_step_probability: f32,
+    /// The small step's kernel.
     pub small_step: SmallStep,
 }
 
 impl Default for PssmltConfig {
     fn default() -> Self {
         PssmltConfig {
+            tracer: PathTracer::default(),
             large_step_probability: 0.3,
             small_step: SmallStep::default(),
         }
@@ -319,50 +325,45 @@ impl PssmltConfig {
     }
 }
 
-/// Why [`PssmltChain::bootstrap`] could not start a chain.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BootstrapError {
-    /// `candidates` was 0.
-    NoCandidates,
-    /// None of the candidates carried light (f* > 0 and finite): the camera
-    /// sees no emitter, directly or through the scene, within the tracer's
-    /// path length, or the light is too rare for this many candidates.
-    NoLightCarryingPath { candidates: u32 },
+/// Acceptance statistics of primary-sample-space chains.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PssmltStats {
+    /// Small steps.
+    pub small: ProposalStats,
+    /// Large steps.
+    pub large: ProposalStats,
+    /// Non-finite terms the tracer dropped over all evaluations.
+    pub dropped_non_finite: u64,
 }
 
-impl core::fmt::Display for BootstrapError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            BootstrapError::NoCandidates => {
-                write!(f, "the bootstrap needs at least one candidate path")
-            }
-            BootstrapError::NoLightCarryingPath { candidates } => write!(
-                f,
-                "none of {candidates} bootstrap paths carried light: the camera sees no emitter \
-                 (directly or via the scene) within the path-length limit"
-            ),
-        }
+impl ChainStats for PssmltStats {
+    fn merge(&mut self, other: &PssmltStats) {
+        self.small.merge(&other.small);
+        self.large.merge(&other.large);
+        self.dropped_non_finite += other.dropped_non_finite;
     }
 }
 
-/// What one [`PssmltChain::step`] did.
+/// What one [`PssmltChain::mutate`] did.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepOutcome {
+    /// Whether it was a large step.
     pub large_step: bool,
     /// The acceptance probability a ∈ [0, 1].
     pub acceptance: f32,
+    /// Whether the proposal was accepted.
     pub accepted: bool,
 }
 
 /// One primary-sample-space Metropolis chain.
 ///
-/// The current state always has f* > 0 and finite (METHOD.md §7): it starts
+/// The current state always has f* > 0 and finite (docs/method.md §7): it starts
 /// from a light-carrying bootstrap candidate and only accepts such proposals.
 ///
 /// # Resolving the image (the host's part)
 ///
 /// Over all chains of a render, with M the total number of [`step`] calls
-/// and b the merged [`NormalizationEstimate`] (every chain's bootstrap
+/// and b the merged [`NormalizationEstimate`]s (every chain's bootstrap
 /// estimate plus the large steps its `step` calls added),
 ///
 /// ```text
@@ -377,7 +378,7 @@ pub struct StepOutcome {
 /// ([`Radiance::dropped_non_finite`]), the chain uses the finite remainder
 /// as the sample's value, exactly as the path tracer's own estimate does, so
 /// both converge to the same image; the drops are counted in
-/// [`PssmltChain::dropped_non_finite`] for the host to report. A sample whose
+/// [`PssmltStats::dropped_non_finite`] for the host to report. A sample whose
 /// remaining value is itself not finite is rejected (`rejected_zero`) and
 /// counts 0 in b.
 ///
@@ -387,20 +388,18 @@ pub struct StepOutcome {
 /// 136 bytes; `size_of::<PssmltChain>()` is 1816 bytes for
 /// [`DEFAULT_DIMENSION`] = 105 (checked by a test). No heap.
 ///
-/// [`step`]: PssmltChain::step
+/// [`step`]: Chain::step
 #[derive(Clone, Debug)]
 pub struct PssmltChain<const D: usize = DEFAULT_DIMENSION> {
+    config: PssmltConfig,
     samples: PrimarySamples<D>,
     /// c(x): the RGB value of the current state.
     contribution: Vec3,
     /// f*(x) = luminance(c(x)), > 0 and finite.
     target: f32,
     film: Vec2,
-    /// Statistics of small and large steps.
-    pub small: ProposalStats,
-    pub large: ProposalStats,
-    /// Non-finite terms the tracer dropped over all evaluations.
-    pub dropped_non_finite: u64,
+    normalization: NormalizationEstimate,
+    stats: PssmltStats,
 }
 
 /// Evaluates the proposal held in `samples`: the raster position from the
@@ -438,8 +437,11 @@ fn target_of(value: Vec3) -> Option<f32> {
     (f.is_finite() && f > 0.0 && is_finite3(value)).then_some(f)
 }
 
-impl<const D: usize> PssmltChain<D> {
-    /// Starts a chain without start-up bias (METHOD.md §6): draws
+impl<const D: usize> Chain for PssmltChain<D> {
+    type Config = PssmltConfig;
+    type Stats = PssmltStats;
+
+    /// Starts a chain without start-up bias (docs/method.md §6): draws
     /// `candidates` independent primary vectors, adds each f* to the returned
     /// estimate of b (zeros included), and keeps one with probability
     /// proportional to f* (weighted reservoir sampling, so no pool is
@@ -452,20 +454,20 @@ impl<const D: usize> PssmltChain<D> {
     /// [`PrimarySamples`]: the proposal buffer is the candidate buffer, and
     /// "accepting" one copies it into the held state, so no second vector
     /// is needed.
-    pub fn bootstrap<S>(
+    fn bootstrap<S>(
         scene: &S,
-        tracer: &PathTracer,
         config: &PssmltConfig,
         seed: u64,
         stream: u64,
         candidates: u32,
-    ) -> Result<(Self, NormalizationEstimate), BootstrapError>
+    ) -> Result<Self, Error>
     where
         S: SceneQuery + ?Sized,
     {
         if candidates == 0 {
-            return Err(BootstrapError::NoCandidates);
+            return Err(Error::NoCandidates);
         }
+        let tracer = &config.tracer;
         let mut samples = PrimarySamples::<D>::new(seed, stream);
         let mut b = NormalizationEstimate::default();
         let mut reservoir = Reservoir::default();
@@ -490,70 +492,76 @@ impl<const D: usize> PssmltChain<D> {
             }
         }
         let Some((film, contribution, target)) = held else {
-            return Err(BootstrapError::NoLightCarryingPath { candidates });
+            return Err(Error::NoLightCarryingPath {
+                candidates: candidates as u64,
+            });
         };
-        let chain = PssmltChain {
+        Ok(PssmltChain {
+            config: *config,
             samples,
             contribution,
             target,
             film,
-            small: ProposalStats::default(),
-            large: ProposalStats::default(),
-            dropped_non_finite: dropped,
-        };
-        Ok((chain, b))
+            normalization: b,
+            stats: PssmltStats {
+                dropped_non_finite: dropped,
+                ..PssmltStats::default()
+            },
+        })
     }
 
     /// Adds `n` independent samples of f* (large-step proposals that are
     /// then rejected, so the state is untouched) to `b`: refines the
     /// normalization when the bootstrap was too small.
-    pub fn refine_normalization<S: SceneQuery + ?Sized>(
-        &mut self,
-        scene: &S,
-        tracer: &PathTracer,
-        config: &PssmltConfig,
-        n: u32,
-        b: &mut NormalizationEstimate,
-    ) {
+    fn refine_normalization<S: SceneQuery + ?Sized>(&mut self, scene: &S, n: u32) {
         for _ in 0..n {
-            self.samples.start_iteration(true, config.small_step);
-            let (_, radiance) = evaluate(scene, tracer, &mut self.samples);
-            self.dropped_non_finite += radiance.dropped_non_finite as u64;
-            b.add(luminance(radiance.value) as f64);
+            self.samples.start_iteration(true, self.config.small_step);
+            let (_, radiance) = evaluate(scene, &self.config.tracer, &mut self.samples);
+            self.stats.dropped_non_finite += radiance.dropped_non_finite as u64;
+            self.normalization.add(luminance(radiance.value) as f64);
             self.samples.reject();
         }
     }
 
+    /// One Metropolis step ([`PssmltChain::mutate`]).
+    fn step<S: SceneQuery + ?Sized, F: Splat + ?Sized>(&mut self, scene: &S, splat: &mut F) -> u32 {
+        self.mutate(scene, splat);
+        1
+    }
+
+    fn normalization(&self) -> &NormalizationEstimate {
+        &self.normalization
+    }
+
+    fn stats(&self) -> &PssmltStats {
+        &self.stats
+    }
+}
+
+impl<const D: usize> PssmltChain<D> {
     /// One Metropolis step: a large step with probability
     /// `config.large_step_probability`, else a small step; splats the
     /// expected values a·c(x')/f*(x') at the proposal's film position and
     /// (1 − a)·c(x)/f*(x) at the current one (zero weights skipped); large
-    /// steps add f*(x') to `b`.
-    pub fn step<S, P>(
-        &mut self,
-        scene: &S,
-        tracer: &PathTracer,
-        config: &PssmltConfig,
-        splat: &mut P,
-        b: &mut NormalizationEstimate,
-    ) -> StepOutcome
+    /// steps add f*(x') to the chain's estimate of b.
+    pub fn mutate<S, P>(&mut self, scene: &S, splat: &mut P) -> StepOutcome
     where
         S: SceneQuery + ?Sized,
         P: Splat + ?Sized,
     {
-        let large = self.samples.uniform() < config.large_step_probability;
-        self.samples.start_iteration(large, config.small_step);
-        let (film, radiance) = evaluate(scene, tracer, &mut self.samples);
-        self.dropped_non_finite += radiance.dropped_non_finite as u64;
+        let large = self.samples.uniform() < self.config.large_step_probability;
+        self.samples.start_iteration(large, self.config.small_step);
+        let (film, radiance) = evaluate(scene, &self.config.tracer, &mut self.samples);
+        self.stats.dropped_non_finite += radiance.dropped_non_finite as u64;
         let stats = if large {
-            &mut self.large
+            &mut self.stats.large
         } else {
-            &mut self.small
+            &mut self.stats.small
         };
         stats.proposed += 1;
         if large {
             // The density of a uniform u is 1: f*(u')/p(u') = f*(u').
-            b.add(luminance(radiance.value) as f64);
+            self.normalization.add(luminance(radiance.value) as f64);
         }
         let proposal = target_of(radiance.value);
         let a = match proposal {
@@ -608,6 +616,11 @@ impl<const D: usize> PssmltChain<D> {
     /// The primary sample vector.
     pub fn samples(&self) -> &PrimarySamples<D> {
         &self.samples
+    }
+
+    /// The configuration the chain moves with.
+    pub fn config(&self) -> &PssmltConfig {
+        &self.config
     }
 }
 

@@ -7,19 +7,22 @@
 //! directly is a path of one segment; `max_segments` bounds the longest path
 //! that contributes.
 
+use crate::material::Relaxation;
 use crate::math::{Ray, is_finite3, power_heuristic, try_normalize};
 use crate::sampler::Sampler;
 use crate::scene::{SceneQuery, offset_point, ray_origin};
 use glam::{Vec2, Vec3};
 
+/// Unidirectional path tracing with next-event estimation and MIS (power heuristic) and Russian roulette: the unbiased reference of every other estimator.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PathTracer {
     /// Longest path that contributes, in segments (camera to light). Default 16.
     pub max_segments: u32,
     /// Russian roulette starts once a path has this many segments.
     pub roulette_after: u32,
-    /// Glossiness scale the materials are evaluated at (1 = the real scene).
-    pub glossiness_scale: f32,
+    /// The relaxation the materials are evaluated at (`Relaxation::NONE`:
+    /// the real scene).
+    pub relaxation: Relaxation,
 }
 
 impl Default for PathTracer {
@@ -27,7 +30,7 @@ impl Default for PathTracer {
         PathTracer {
             max_segments: 16,
             roulette_after: 3,
-            glossiness_scale: 1.0,
+            relaxation: Relaxation::NONE,
         }
     }
 }
@@ -36,11 +39,14 @@ impl Default for PathTracer {
 /// that were dropped for not being finite (a scene bug worth reporting).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Radiance {
+    /// The sample's RGB value (finite terms only).
     pub value: Vec3,
+    /// Terms that were NaN or infinite and dropped.
     pub dropped_non_finite: u32,
 }
 
 impl PathTracer {
+    /// The default tracer with another maximum path length.
     pub fn with_max_segments(max_segments: u32) -> Self {
         PathTracer {
             max_segments,
@@ -64,7 +70,7 @@ impl PathTracer {
         R: Sampler,
     {
         let eps = scene.ray_epsilon();
-        let scale = self.glossiness_scale;
+        let relaxation = self.relaxation;
         let mut out = Radiance::default();
         let mut add = |c: Vec3| {
             if is_finite3(c) {
@@ -111,7 +117,7 @@ impl PathTracer {
                                 * c.dist2
                                 / c.cos_light;
                             if light_pdf.is_finite() {
-                                power_heuristic(pm.pdf(pn, pwo, c.wi, scale), light_pdf)
+                                power_heuristic(pm.pdf(pn, pwo, c.wi, relaxation), light_pdf)
                             } else {
                                 // A tangent hit: light sampling cannot make it.
                                 1.0
@@ -134,13 +140,13 @@ impl PathTracer {
                         .map(|c| (c, light_n))
                 });
                 if let Some((c, light_n)) = connection {
-                    let f = material.eval(n, wo, c.wi, scale);
+                    let f = material.eval(n, wo, c.wi, relaxation);
                     if c.cos_light > 0.0 && f.max_element() > 0.0 && light.pdf_area > 0.0 {
                         let b = offset_point(light.position, light_n, -c.wi, eps);
                         if scene.visible(c.origin, b) {
                             let light_pdf = light.pdf_area * c.dist2 / c.cos_light;
                             let weight =
-                                power_heuristic(light_pdf, material.pdf(n, wo, c.wi, scale));
+                                power_heuristic(light_pdf, material.pdf(n, wo, c.wi, relaxation));
                             add(throughput * f * n.dot(c.wi).abs() * light.radiance * weight
                                 / light_pdf);
                         }
@@ -149,7 +155,7 @@ impl PathTracer {
             }
 
             // Material sampling continues the path.
-            let Some(s) = material.sample(n, wo, sampler.next_3(), scale) else {
+            let Some(s) = material.sample(n, wo, sampler.next_3(), relaxation) else {
                 break;
             };
             throughput *= s.value * (n.dot(s.wi).abs() / s.pdf);
@@ -425,7 +431,7 @@ mod tests {
         for (i, scale) in [1.0, 0.0, 1e-3, 1e3, f32::NAN].into_iter().enumerate() {
             let pt = PathTracer {
                 max_segments: 1 + 7 * i as u32,
-                glossiness_scale: scale,
+                relaxation: scale,
                 ..PathTracer::default()
             };
             for _ in 0..40_000 {

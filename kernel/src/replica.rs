@@ -1,5 +1,5 @@
 //! Replica exchange over relaxed glossiness levels: the paper's method
-//! (METHOD.md §2–§6).
+//! (docs/method.md §2–§6).
 //!
 //! An [`Ensemble`] holds one path-space Metropolis state per level. Level k
 //! evaluates every material at glossiness scale n_k / n_M; its chain moves
@@ -14,11 +14,14 @@
 //! sweep makes one or two level-0 steps; the image is N_pixels · b / M ·
 //! Σ splats with M the number of level-0 steps.
 
-use crate::mh::{NormalizationEstimate, ProposalStats, Splat};
+use crate::chain::{Chain, ChainStats};
+use crate::error::Error;
+use crate::material::Relaxation;
+use crate::mh::{NormalizationEstimate, ProposalStats, Splat, acceptance};
 use crate::mlt::DEFAULT_MAX_SEGMENTS;
 use crate::mlt::{
-    BootstrapError, MltConfig, MltStats, State, bootstrap_state, level_step,
-    max_angle_for_glossiness, splat_expected,
+    MltConfig, MltStats, State, bootstrap_state, level_step, max_angle_for_glossiness,
+    splat_expected,
 };
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
@@ -26,7 +29,7 @@ use crate::scene::SceneQuery;
 /// Default capacity of the ladder: n_M up to 2^24 ≈ 1.7·10⁷ fits.
 pub const DEFAULT_MAX_LEVELS: usize = 24;
 
-/// The glossiness ladder of METHOD.md §4.
+/// The glossiness ladder of docs/method.md §4.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ladder<const L: usize = DEFAULT_MAX_LEVELS> {
     /// n_M, the scene's largest glossiness (`None`: no glossy material).
@@ -75,6 +78,7 @@ impl<const L: usize> Ladder<L> {
         }
     }
 
+    /// m, the number of levels.
     pub fn levels(&self) -> usize {
         self.glossiness.len()
     }
@@ -86,16 +90,37 @@ impl<const L: usize> Ladder<L> {
             Some(n_max) if n_max > 0.0 && n_max.is_finite() => {
                 let n = self.glossiness[k];
                 MltConfig {
-                    glossiness_scale: n / n_max,
+                    relaxation: Relaxation::with_glossiness_scale(n / n_max),
                     max_angle: max_angle_for_glossiness(Some(n)),
                     ..*base
                 }
             }
             _ => MltConfig {
-                glossiness_scale: 1.0,
+                relaxation: Relaxation::NONE,
                 ..*base
             },
         }
+    }
+
+    /// Every level's configuration ([`Ladder::level_config`]), level 0
+    /// first. With `level0_max_angle` (the user's choice for level 0), every
+    /// level's largest perturbation angle is scaled by the same factor, so
+    /// the levels keep their ratios to each other (capped at π).
+    pub fn level_configs(
+        &self,
+        base: &MltConfig,
+        level0_max_angle: Option<f32>,
+    ) -> LevelConfigs<L> {
+        let mut configs: LevelConfigs<L> = (0..self.levels())
+            .map(|k| self.level_config(k, base))
+            .collect();
+        if let (Some(a), Some(first)) = (level0_max_angle, configs.first()) {
+            let ratio = a / first.max_angle;
+            for c in &mut configs {
+                c.max_angle = (c.max_angle * ratio).min(core::f32::consts::PI);
+            }
+        }
+        configs
     }
 }
 
@@ -103,6 +128,7 @@ impl<const L: usize> Ladder<L> {
 /// trips (paths that entered the top level and later reached level 0).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EnsembleStats<const L: usize = DEFAULT_MAX_LEVELS> {
+    /// `levels[k]`: level k's within-level proposals.
     pub levels: [MltStats; L],
     /// `swaps[k]`: swaps proposed and accepted between levels k and k + 1.
     pub swaps: [ProposalStats; L],
@@ -120,8 +146,8 @@ impl<const L: usize> Default for EnsembleStats<L> {
     }
 }
 
-impl<const L: usize> EnsembleStats<L> {
-    pub fn merge(&mut self, other: &Self) {
+impl<const L: usize> ChainStats for EnsembleStats<L> {
+    fn merge(&mut self, other: &Self) {
         for k in 0..L {
             self.levels[k].merge(&other.levels[k]);
             self.swaps[k].merge(&other.swaps[k]);
@@ -130,41 +156,34 @@ impl<const L: usize> EnsembleStats<L> {
     }
 }
 
-/// One replica-exchange ensemble: a state per level, a scratch state, one
-/// random stream. Its size is about (L + 1) · N · 72 bytes plus the
+/// The level configurations of an ensemble, level 0 first.
+pub type LevelConfigs<const L: usize = DEFAULT_MAX_LEVELS> = heapless::Vec<MltConfig, L>;
+
+/// One replica-exchange ensemble: the level configurations, a state per
+/// level, a scratch state, one random stream, level 0's estimate of b and
+/// the statistics. Its size is about (L + 1) · N · 68 bytes plus the
 /// statistics (see `core::mem::size_of`; the README states it for the
 /// default capacities).
 #[derive(Clone, Debug)]
 pub struct Ensemble<const N: usize = DEFAULT_MAX_SEGMENTS, const L: usize = DEFAULT_MAX_LEVELS> {
+    /// `configs[k]` is level k's; the levels in use are the first
+    /// `states.len()`.
+    configs: LevelConfigs<L>,
     /// `states[k]` is level k's state, evaluated at level k.
-    pub states: heapless::Vec<State<N>, L>,
+    states: heapless::Vec<State<N>, L>,
     /// Per level: whether the path now there last visited the top level
     /// (it travels with the path through swaps).
     from_top: [bool; L],
     scratch: State<N>,
-    pub sampler: PcgSampler,
-    pub stats: EnsembleStats<L>,
+    sampler: PcgSampler,
+    normalization: NormalizationEstimate,
+    stats: EnsembleStats<L>,
 }
 
 impl<const N: usize, const L: usize> Ensemble<N, L> {
-    /// Starts every level without start-up bias: level k is resampled from
-    /// its own bootstrap pool (`candidates` paths drawn at level k, weights
-    /// f*_k/p_k). Level 0 draws first, from the same stream as a
-    /// [`crate::mlt::MltChain`] would, so that a one-level ensemble is that
-    /// chain. Returns level 0's estimate of b.
-    pub fn bootstrap<S: SceneQuery + ?Sized>(
-        scene: &S,
-        configs: &[MltConfig],
-        seed: u64,
-        stream: u64,
-        candidates: u32,
-    ) -> Result<(Self, NormalizationEstimate), BootstrapError> {
-        Self::bootstrap_with(scene, configs, seed, stream, candidates, candidates)
-    }
-
-    /// [`Ensemble::bootstrap`] with a smaller pool for the relaxed levels:
-    /// only level 0's pool estimates b, the others only pick start states, so
-    /// `upper_candidates` can be much smaller than `candidates` at little
+    /// [`Chain::bootstrap`] with a chosen pool size for the relaxed levels:
+    /// only level 0's pool estimates b, the others only pick start states,
+    /// so `upper_candidates` can be much smaller than `candidates` at little
     /// start-up cost (what remains decays with the swaps).
     pub fn bootstrap_with<S: SceneQuery + ?Sized>(
         scene: &S,
@@ -173,42 +192,50 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         stream: u64,
         candidates: u32,
         upper_candidates: u32,
-    ) -> Result<(Self, NormalizationEstimate), BootstrapError> {
+    ) -> Result<Self, Error> {
         let mut e = Ensemble::new(seed, stream);
-        let b = e.bootstrap_in_place(scene, configs, candidates, upper_candidates)?;
-        Ok((e, b))
+        e.bootstrap_in_place(scene, configs, candidates, upper_candidates)?;
+        Ok(e)
     }
 
     /// An ensemble without levels that draws from stream `stream` of `seed`;
     /// [`Ensemble::bootstrap_in_place`] fills it.
     pub fn new(seed: u64, stream: u64) -> Self {
         Ensemble {
+            configs: heapless::Vec::new(),
             states: heapless::Vec::new(),
             from_top: [false; L],
             scratch: State::default(),
             sampler: PcgSampler::new(seed, stream),
+            normalization: NormalizationEstimate::default(),
             stats: EnsembleStats::default(),
         }
     }
 
-    /// [`Ensemble::bootstrap_with`] into an existing ensemble: its levels,
-    /// round-trip labels and statistics start afresh, its random stream goes
-    /// on. For embedders that keep one ensemble where it lives: returned by
-    /// value, `Ensemble<16, 8>` (10.7 KB) sat twice in the M4 example's
-    /// stack. On an error the ensemble is left without levels.
+    /// Takes `configs` (at most L of them) as the ensemble's levels and
+    /// starts every level without start-up bias: level k is resampled from
+    /// its own bootstrap pool (`candidates` paths drawn at level 0,
+    /// `upper_candidates` at the others, weights f*_k/p_k). Level 0 draws
+    /// first, from the same stream as an [`crate::MltChain`] would, so that
+    /// a one-level ensemble is that chain. The levels, round-trip labels,
+    /// statistics and b start afresh; the random stream goes on. For
+    /// embedders that keep one ensemble where it lives: returned by value,
+    /// `Ensemble<16, 8>` (10.7 KB) sat twice in the M4 example's stack. On
+    /// an error the ensemble is left without levels.
     pub fn bootstrap_in_place<S: SceneQuery + ?Sized>(
         &mut self,
         scene: &S,
         configs: &[MltConfig],
         candidates: u32,
         upper_candidates: u32,
-    ) -> Result<NormalizationEstimate, BootstrapError> {
+    ) -> Result<(), Error> {
+        self.configs.clear();
         self.states.clear();
         self.from_top = [false; L];
         self.stats = EnsembleStats::default();
-        let mut b = NormalizationEstimate::default();
+        self.normalization = NormalizationEstimate::default();
         for (k, config) in configs.iter().take(L).enumerate() {
-            if self.states.push(State::default()).is_err() {
+            if self.states.push(State::default()).is_err() || self.configs.push(*config).is_err() {
                 break;
             }
             let n = if k == 0 { candidates } else { upper_candidates };
@@ -221,34 +248,126 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
                 state,
                 &mut self.scratch,
             ) {
-                Ok(est) if k == 0 => b = est,
+                Ok(est) if k == 0 => self.normalization = est,
                 Ok(_) => {}
                 Err(e) => {
                     self.states.clear();
+                    self.configs.clear();
                     return Err(e);
                 }
             }
         }
         let top = self.states.len().saturating_sub(1);
         self.from_top[top] = self.states.len() > 1;
-        Ok(b)
+        Ok(())
     }
 
+    /// Levels in use.
     pub fn levels(&self) -> usize {
         self.states.len()
     }
 
-    /// Adds `n` independent samples of level 0's f*/p to `b` (as
-    /// [`crate::mlt::MltChain::refine_normalization`]).
-    pub fn refine_normalization<S: SceneQuery + ?Sized>(
+    /// The level configurations in use, level 0 first.
+    pub fn configs(&self) -> &[MltConfig] {
+        &self.configs[..self.states.len()]
+    }
+
+    /// The states, level 0 first, each evaluated at its level.
+    pub fn states(&self) -> &[State<N>] {
+        &self.states
+    }
+
+    /// Direct access to the states, for tests and fuzzing. A state put here
+    /// must be evaluated at its level ([`State::evaluate_at`]) and have
+    /// f* > 0, or the ensemble's invariants (docs/method.md §7) no longer
+    /// hold.
+    pub fn states_mut(&mut self) -> &mut [State<N>] {
+        &mut self.states
+    }
+
+    /// One within-level move at level `k` alone (the sweep's first part;
+    /// for tests and fuzzing); level 0 splats into `splat` and adds to b.
+    /// Returns the acceptance probability used, `None` when there is no
+    /// level k.
+    pub fn move_level<S: SceneQuery + ?Sized, F: Splat + ?Sized>(
         &mut self,
         scene: &S,
-        level0: &MltConfig,
-        n: u32,
-        b: &mut NormalizationEstimate,
-    ) {
+        k: usize,
+        splat: &mut F,
+    ) -> Option<f32> {
+        if k < self.levels() {
+            Some(self.replicas(scene, splat).move_within(k))
+        } else {
+            None
+        }
+    }
+
+    /// One attempt to swap levels `k` and `k + 1` alone (the sweep's second
+    /// part; for tests and fuzzing). Returns (a, accepted), or `None` when
+    /// there is no such pair.
+    pub fn swap_levels<S: SceneQuery + ?Sized, F: Splat + ?Sized>(
+        &mut self,
+        scene: &S,
+        k: usize,
+        splat: &mut F,
+    ) -> Option<(f32, bool)> {
+        if k + 1 >= self.levels() {
+            return None;
+        }
+        Some(attempt_swap(&mut self.replicas(scene, splat), k))
+    }
+
+    fn replicas<'a, S: SceneQuery + ?Sized, F: Splat + ?Sized>(
+        &'a mut self,
+        scene: &'a S,
+        splat: &'a mut F,
+    ) -> PathReplicas<'a, S, F, N, L> {
+        PathReplicas {
+            levels: self.states.len(),
+            ensemble: self,
+            scene,
+            splat,
+        }
+    }
+}
+
+impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
+    type Config = LevelConfigs<L>;
+    type Stats = EnsembleStats<L>;
+
+    /// Starts every level (see [`Ensemble::bootstrap_in_place`]) with
+    /// `candidates` paths at level 0 and a sixteenth of them, at least 64,
+    /// at every other level.
+    fn bootstrap<S: SceneQuery + ?Sized>(
+        scene: &S,
+        configs: &LevelConfigs<L>,
+        seed: u64,
+        stream: u64,
+        candidates: u32,
+    ) -> Result<Self, Error> {
+        Self::bootstrap_with(
+            scene,
+            configs,
+            seed,
+            stream,
+            candidates,
+            (candidates / 16).max(64),
+        )
+    }
+
+    /// One sweep (see the module docs). Returns the number of level-0
+    /// steps splatted (1 or 2).
+    fn step<S: SceneQuery + ?Sized, F: Splat + ?Sized>(&mut self, scene: &S, splat: &mut F) -> u32 {
+        sweep(&mut self.replicas(scene, splat))
+    }
+
+    /// Adds `n` independent samples of level 0's f*/p to b.
+    fn refine_normalization<S: SceneQuery + ?Sized>(&mut self, scene: &S, n: u32) {
+        let Some(level0) = self.configs.first() else {
+            return;
+        };
         for _ in 0..n {
-            b.add(crate::mlt::draw_independent(
+            self.normalization.add(crate::mlt::draw_independent(
                 scene,
                 level0,
                 &mut self.sampler,
@@ -257,74 +376,12 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         }
     }
 
-    /// One sweep (see the module docs). `configs[k]` is level k's. Returns
-    /// the number of level-0 steps splatted (1 or 2).
-    pub fn sweep<S: SceneQuery + ?Sized, F: Splat>(
-        &mut self,
-        scene: &S,
-        configs: &[MltConfig],
-        splat: &mut F,
-        b: &mut NormalizationEstimate,
-    ) -> u32 {
-        let m = self.states.len().min(configs.len());
-        sweep(&mut PathReplicas {
-            ensemble: self,
-            levels: m,
-            scene,
-            configs,
-            splat,
-            b,
-        })
+    fn normalization(&self) -> &NormalizationEstimate {
+        &self.normalization
     }
 
-    /// One within-level move at level `k` alone (the sweep's first part;
-    /// for tests and fuzzing). Level 0 splats into `splat` and adds to `b`.
-    pub fn move_level<S: SceneQuery + ?Sized, F: Splat>(
-        &mut self,
-        scene: &S,
-        configs: &[MltConfig],
-        k: usize,
-        splat: &mut F,
-        b: &mut NormalizationEstimate,
-    ) {
-        let m = self.states.len().min(configs.len());
-        if k < m {
-            let mut r = PathReplicas {
-                ensemble: self,
-                levels: m,
-                scene,
-                configs,
-                splat,
-                b,
-            };
-            r.move_within(k);
-        }
-    }
-
-    /// One attempt to swap levels `k` and `k + 1` alone (the sweep's second
-    /// part; for tests and fuzzing). Returns (a, accepted), or `None` when
-    /// there is no such pair.
-    pub fn swap_levels<S: SceneQuery + ?Sized, F: Splat>(
-        &mut self,
-        scene: &S,
-        configs: &[MltConfig],
-        k: usize,
-        splat: &mut F,
-    ) -> Option<(f32, bool)> {
-        let m = self.states.len().min(configs.len());
-        if k + 1 >= m {
-            return None;
-        }
-        let mut b = NormalizationEstimate::default();
-        let mut r = PathReplicas {
-            ensemble: self,
-            levels: m,
-            scene,
-            configs,
-            splat,
-            b: &mut b,
-        };
-        Some(attempt_swap(&mut r, k))
+    fn stats(&self) -> &EnsembleStats<L> {
+        &self.stats
     }
 }
 
@@ -337,8 +394,8 @@ pub trait Replicas {
     /// A uniform number in [0, 1) from the ensemble's stream.
     fn uniform(&mut self) -> f32;
     /// One within-level Metropolis–Hastings move at level k, splatted (and
-    /// counted in b) when k = 0.
-    fn move_within(&mut self, k: usize);
+    /// counted in b) when k = 0; returns its acceptance probability.
+    fn move_within(&mut self, k: usize) -> f32;
     /// [f_k(x_k), f_{k+1}(x_{k+1}), f_k(x_{k+1}), f_{k+1}(x_k)].
     fn swap_targets(&mut self, k: usize) -> [f64; 4];
     /// Level 0's expected values for an attempt to swap levels 0 and 1
@@ -346,6 +403,7 @@ pub trait Replicas {
     fn splat_swap(&mut self, a: f32);
     /// Exchanges the states of levels k and k + 1.
     fn commit_swap(&mut self, k: usize);
+    /// Counts a swap attempt between levels k and k + 1.
     fn record_swap(&mut self, k: usize, accepted: bool, a: f32);
 }
 
@@ -369,7 +427,9 @@ pub fn sweep<R: Replicas + ?Sized>(r: &mut R) -> u32 {
 /// expected values are splatted when k = 0. Returns (a, accepted).
 pub fn attempt_swap<R: Replicas + ?Sized>(r: &mut R, k: usize) -> (f32, bool) {
     let [f_aa, f_bb, f_ab, f_ba] = r.swap_targets(k);
-    let a = swap_acceptance(f_aa, f_bb, f_ab, f_ba);
+    // Eq. (4) is eq. (2) with the other level's target standing in for the
+    // proposal densities.
+    let a = acceptance(f_aa, f_bb, f_ab, f_ba);
     if k == 0 {
         r.splat_swap(a);
     }
@@ -382,16 +442,14 @@ pub fn attempt_swap<R: Replicas + ?Sized>(r: &mut R, k: usize) -> (f32, bool) {
 }
 
 /// An ensemble of paths in the middle of a sweep.
-struct PathReplicas<'a, S: ?Sized, F, const N: usize, const L: usize> {
+struct PathReplicas<'a, S: ?Sized, F: ?Sized, const N: usize, const L: usize> {
     ensemble: &'a mut Ensemble<N, L>,
     levels: usize,
     scene: &'a S,
-    configs: &'a [MltConfig],
     splat: &'a mut F,
-    b: &'a mut NormalizationEstimate,
 }
 
-impl<S: SceneQuery + ?Sized, F: Splat, const N: usize, const L: usize> Replicas
+impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> Replicas
     for PathReplicas<'_, S, F, N, L>
 {
     fn levels(&self) -> usize {
@@ -402,22 +460,22 @@ impl<S: SceneQuery + ?Sized, F: Splat, const N: usize, const L: usize> Replicas
         self.ensemble.sampler.next_f32()
     }
 
-    fn move_within(&mut self, k: usize) {
+    fn move_within(&mut self, k: usize) -> f32 {
         let e = &mut *self.ensemble;
         let output = if k == 0 {
-            Some((&mut *self.splat, &mut *self.b))
+            Some((&mut *self.splat, &mut e.normalization))
         } else {
             None
         };
         level_step(
             self.scene,
-            &self.configs[k],
+            &e.configs[k],
             &mut e.sampler,
             &mut e.states[k],
             &mut e.scratch,
             &mut e.stats.levels[k],
             output,
-        );
+        )
     }
 
     /// Leaves level k+1's path evaluated at level k in the scratch state,
@@ -428,9 +486,9 @@ impl<S: SceneQuery + ?Sized, F: Splat, const N: usize, const L: usize> Replicas
         let f_k_of_upper = e
             .scratch
             .path
-            .evaluate_at(self.scene, self.configs[k].glossiness_scale);
+            .evaluate_at(self.scene, e.configs[k].relaxation);
         let mut lower = e.states[k].path.clone();
-        let f_upper_of_lower = lower.evaluate_at(self.scene, self.configs[k + 1].glossiness_scale);
+        let f_upper_of_lower = lower.evaluate_at(self.scene, e.configs[k + 1].relaxation);
         [
             e.states[k].path.target,
             e.states[k + 1].path.target,
@@ -450,8 +508,8 @@ impl<S: SceneQuery + ?Sized, F: Splat, const N: usize, const L: usize> Replicas
     fn commit_swap(&mut self, k: usize) {
         let e = &mut *self.ensemble;
         e.states.swap(k, k + 1);
-        e.states[k].evaluate_at(self.scene, &self.configs[k]);
-        e.states[k + 1].evaluate_at(self.scene, &self.configs[k + 1]);
+        e.states[k].evaluate_at(self.scene, &e.configs[k]);
+        e.states[k + 1].evaluate_at(self.scene, &e.configs[k + 1]);
         e.from_top.swap(k, k + 1);
         let top = self.levels - 1;
         if k + 1 == top {
@@ -469,20 +527,6 @@ impl<S: SceneQuery + ?Sized, F: Splat, const N: usize, const L: usize> Replicas
         s.accepted += accepted as u64;
         s.rejected_zero += (a == 0.0) as u64;
     }
-}
-
-/// Acceptance (4): min(1, f_a(X_b) f_b(X_a) / (f_a(X_a) f_b(X_b))), in f64
-/// so that targets 10³⁰⁰ apart neither overflow nor underflow; always in
-/// [0, 1], 0 when a cross-evaluation is 0 or not finite.
-pub fn swap_acceptance(f_a_of_a: f64, f_b_of_b: f64, f_a_of_b: f64, f_b_of_a: f64) -> f32 {
-    let valid = |x: f64| x.is_finite() && x > 0.0;
-    if !(valid(f_a_of_b) && valid(f_b_of_a)) {
-        return 0.0;
-    }
-    if !(valid(f_a_of_a) && valid(f_b_of_b)) {
-        return 1.0;
-    }
-    crate::mh::ratio_of_products(f_a_of_b, f_b_of_a, f_a_of_a, f_b_of_b).min(1.0) as f32
 }
 
 #[cfg(test)]
@@ -521,7 +565,7 @@ mod tests {
         let base = MltConfig::for_scene(Some(1000.0));
         let ladder = Ladder::<24>::paper(Some(1000.0));
         let top = ladder.level_config(9, &base);
-        assert!(close(top.glossiness_scale, 2.0 / 1000.0));
+        assert!(close(top.relaxation.glossiness_scale(), 2.0 / 1000.0));
         assert!(close(
             top.max_angle,
             2.0 * core::f32::consts::LN_2.sqrt() / 2.0
@@ -550,27 +594,32 @@ mod tests {
 
     #[test]
     fn swap_acceptance_is_a_probability_across_30_orders() {
-        assert_eq!(swap_acceptance(1e30, 1e-30, 1e-30, 1e30), 1.0);
-        assert_eq!(swap_acceptance(1e-30, 1e30, 1e30, 1e-30), 1.0);
-        let tiny = swap_acceptance(1e30, 1e30, 1e-30, 1e-30);
+        // Eq. (4) through the one acceptance: (f_a(X_a), f_b(X_b), f_a(X_b), f_b(X_a)).
+        swap_acceptance_checks();
+    }
+
+    fn swap_acceptance_checks() {
+        assert_eq!(acceptance(1e30, 1e-30, 1e-30, 1e30), 1.0);
+        assert_eq!(acceptance(1e-30, 1e30, 1e30, 1e-30), 1.0);
+        let tiny = acceptance(1e30, 1e30, 1e-30, 1e-30);
         assert!((0.0..=1.0).contains(&tiny));
-        assert_eq!(swap_acceptance(1.0, 1.0, 0.0, 1.0), 0.0);
-        assert_eq!(swap_acceptance(1.0, 1.0, f64::NAN, 1.0), 0.0);
-        assert_eq!(swap_acceptance(1.0, 1.0, f64::INFINITY, 1.0), 0.0);
+        assert_eq!(acceptance(1.0, 1.0, 0.0, 1.0), 0.0);
+        assert_eq!(acceptance(1.0, 1.0, f64::NAN, 1.0), 0.0);
+        assert_eq!(acceptance(1.0, 1.0, f64::INFINITY, 1.0), 0.0);
         // Targets past f32's range (near-mirror paths) and 600 orders apart.
-        assert!(close(swap_acceptance(1e300, 1e-300, 5e299, 1e-300), 0.5));
-        assert_eq!(swap_acceptance(1e300, 1e-300, 1e-300, 1e300), 1.0);
+        assert!(close(acceptance(1e300, 1e-300, 5e299, 1e-300), 0.5));
+        assert_eq!(acceptance(1e300, 1e-300, 1e-300, 1e300), 1.0);
         assert_eq!(
-            swap_acceptance(f64::MAX, f64::MAX, f64::MIN_POSITIVE, f64::MIN_POSITIVE),
+            acceptance(f64::MAX, f64::MAX, f64::MIN_POSITIVE, f64::MIN_POSITIVE),
             0.0
         );
         // 600 orders of magnitude between the cross ratios, 1 overall.
-        assert_eq!(swap_acceptance(1e-300, 1e300, 1e300, 1e-300), 1.0);
+        assert_eq!(acceptance(1e-300, 1e300, 1e300, 1e-300), 1.0);
         assert!(close(
-            swap_acceptance(1e-300, 1e300, 1e300, 1e-300 / 3.0),
+            acceptance(1e-300, 1e300, 1e300, 1e-300 / 3.0),
             1.0 / 3.0
         ));
-        assert!(close(swap_acceptance(2.0, 3.0, 1.0, 1.5), 0.25));
+        assert!(close(acceptance(2.0, 3.0, 1.0, 1.5), 0.25));
     }
 
     /// A discrete toy ensemble: states 0..K, f_k = f_0^β_k, within-level
@@ -598,7 +647,7 @@ mod tests {
         fn uniform(&mut self) -> f32 {
             self.rng.next_f32()
         }
-        fn move_within(&mut self, k: usize) {
+        fn move_within(&mut self, k: usize) -> f32 {
             let n = self.f0.len();
             let x = self.states[k];
             let y = if self.uniform() < 0.3 {
@@ -616,6 +665,7 @@ mod tests {
             if self.uniform() < a {
                 self.states[k] = y;
             }
+            a
         }
         fn swap_targets(&mut self, k: usize) -> [f64; 4] {
             let (x, y) = (self.states[k], self.states[k + 1]);

@@ -9,8 +9,10 @@ use rand_pcg::Pcg32;
 
 /// A source of uniform numbers in [0, 1).
 pub trait Sampler {
+    /// A uniform number in [0, 1).
     fn next_f32(&mut self) -> f32;
 
+    /// Three uniforms in [0, 1), in order.
     fn next_3(&mut self) -> [f32; 3] {
         [self.next_f32(), self.next_f32(), self.next_f32()]
     }
@@ -39,6 +41,7 @@ impl PcgSampler {
         }
     }
 
+    /// The next 32 random bits.
     pub fn next_u32(&mut self) -> u32 {
         self.rng.next_u32()
     }

@@ -37,6 +37,7 @@ pub struct Hit {
 /// A point drawn on the emitters by [`SceneQuery::sample_emitter`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EmitterSample {
+    /// The point on the emitter.
     pub position: Vec3,
     /// Front-facing geometric normal at `position` (need not be unit).
     pub normal: Vec3,

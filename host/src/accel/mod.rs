@@ -43,7 +43,7 @@ use crate::scene::SceneDescription;
 use emitters::{EmitterShape, Emitters};
 use glam::{DVec3, Vec3, Vec3A};
 use shape::Shape;
-use tempera_kernel::math::is_finite3;
+use tempera_kernel::path_space::is_finite3;
 use tempera_kernel::{Camera, Hit, Material, Ray};
 
 /// Coordinates beyond this (in scene units) make a primitive invalid: the

@@ -15,7 +15,7 @@ use std::fmt;
 use std::io::Read;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
-use tempera_kernel::{Camera, CameraError, Material};
+use tempera_kernel::{Camera, Error as KernelError, Material};
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
@@ -353,22 +353,22 @@ impl Loader<'_> {
         let [width, height] = self.resolution(resolution_value)?;
 
         Camera::look_at(position, look_at, up, fov, width, height).map_err(|e| match e {
-            CameraError::DegenerateDirection => self.error(
+            KernelError::CameraDirection => self.error(
                 look_at_value.span(),
                 "camera: `position` and `look_at` coincide, so there is no viewing direction",
             ),
-            CameraError::UpParallelToView => self.error(
+            KernelError::CameraUpParallelToView => self.error(
                 up_value.map_or(t.span.clone(), |v| v.span()),
                 format!(
                     "camera: `up` ({}) is parallel to the viewing direction (look_at − position) or zero",
                     show3(up)
                 ),
             ),
-            CameraError::FieldOfView => self.error(
+            KernelError::CameraFieldOfView => self.error(
                 fov_value.span(),
                 format!("camera: `fov_y` {fov} is outside (0, 180) degrees"),
             ),
-            CameraError::Resolution => self.error(
+            KernelError::CameraResolution | KernelError::NoCandidates | KernelError::NoLightCarryingPath { .. } => self.error(
                 resolution_value.span(),
                 "camera: `resolution` must be at least 1 × 1",
             ),

@@ -1,0 +1,61 @@
+//! The interface every Metropolis estimator of the kernel offers a driver:
+//! path-space MLT ([`crate::MltChain`]), the replica ensemble
+//! ([`crate::Ensemble`]) and primary-sample-space MLT
+//! ([`crate::PssmltChain`]). A driver (the host's threads, an embedder's
+//! main loop) bootstraps chains, steps them into a [`Splat`] target and
+//! resolves the image from their normalization and step counts; it needs
+//! nothing else of them.
+
+use crate::error::Error;
+use crate::mh::{NormalizationEstimate, Splat};
+use crate::scene::SceneQuery;
+
+/// A Markov chain that makes a picture.
+///
+/// Each chain owns its configuration, its random stream, its estimate of
+/// the normalization b = ∫ f* dμ (bootstrap and every independent proposal
+/// since) and its statistics. Over all chains of a render, with M the sum
+/// of what [`Chain::step`] returned and b the chains' estimates merged,
+/// a pixel's value is N_pixels · b / M · (its accumulated splats)
+/// ([`NormalizationEstimate::image_scale`]; docs/method.md §6).
+pub trait Chain {
+    /// What the chain needs to know besides the scene.
+    type Config;
+    /// Acceptance statistics, merged over chains for a report.
+    type Stats: ChainStats;
+
+    /// Starts a chain without start-up bias on PCG stream `stream` of
+    /// `seed`, from `candidates` independent paths (docs/method.md §6).
+    /// Chains of one render use distinct streams.
+    fn bootstrap<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &Self::Config,
+        seed: u64,
+        stream: u64,
+        candidates: u32,
+    ) -> Result<Self, Error>
+    where
+        Self: Sized;
+
+    /// One mutation (a sweep of every level, for an ensemble), its expected
+    /// values splatted into `splat`. Returns how many picture-making steps
+    /// it splatted: the M of the normalization.
+    fn step<S: SceneQuery + ?Sized, F: Splat + ?Sized>(&mut self, scene: &S, splat: &mut F) -> u32;
+
+    /// Adds `n` independent samples to the normalization estimate without
+    /// touching the chain's state: refines b when the bootstrap was too
+    /// small for the wanted accuracy.
+    fn refine_normalization<S: SceneQuery + ?Sized>(&mut self, scene: &S, n: u32);
+
+    /// The chain's estimate of b so far.
+    fn normalization(&self) -> &NormalizationEstimate;
+
+    /// The chain's acceptance statistics so far.
+    fn stats(&self) -> &Self::Stats;
+}
+
+/// Statistics that add up over chains.
+pub trait ChainStats: Copy + Default {
+    /// Adds `other`'s counts to these.
+    fn merge(&mut self, other: &Self);
+}
