@@ -4,7 +4,7 @@
 //!
 //! `#![no_std]` and allocation-free: an analytic scene (spheres and quads in
 //! `static` arrays, after `kernel/examples/analytic.rs`), the paper's
-//! replica-exchange renderer ([`Ensemble`] on the [`Ladder`] of METHOD.md §4,
+//! replica-exchange renderer ([`Ensemble`] on the [`Ladder`] of docs/method.md §4,
 //! `bootstrap` then a fixed number of `sweep`s), a fixed-size f32 RGB film,
 //! and a plain-text report of the normalized image written to any
 //! [`core::fmt::Write`].
@@ -382,7 +382,7 @@ pub struct Summary {
 
 impl Summary {
     /// The factor N_pixels · b / M that turns accumulated splats into pixel
-    /// values (METHOD.md §6). f64 (soft-float on the Cortex-M4, which has a
+    /// values (docs/method.md §6). f64 (soft-float on the Cortex-M4, which has a
     /// single-precision FPU only; IEEE either way).
     pub fn scale(&self) -> f64 {
         if self.level0_steps == 0 {

@@ -2,7 +2,7 @@
 //! operations on a replica ensemble (bootstrap / re-seed, within-level moves,
 //! swaps, sweeps, single MH steps with their acceptance), on a path-space
 //! MLT chain and on a primary-sample-space MLT chain. After every operation
-//! the invariants of METHOD.md §7 are checked:
+//! the invariants of docs/method.md §7 are checked:
 //!
 //! * every level's state has f_k > 0 and finite, and its cached f, f*, film
 //!   position and generator pdf equal fresh evaluations at that level's

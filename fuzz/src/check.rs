@@ -1,5 +1,5 @@
 //! Invariant checks shared by the fuzz targets. Every check panics with a
-//! message naming the invariant (METHOD.md §7), which libFuzzer reports as a
+//! message naming the invariant (docs/method.md §7), which libFuzzer reports as a
 //! crash.
 
 use glam::{Vec2, Vec3};

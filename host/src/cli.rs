@@ -72,7 +72,7 @@ pub struct RenderArgs {
     /// start states (default: grow until b's relative standard error is under 1%).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1 << 32))]
     pub bootstrap: Option<u64>,
-    /// Largest perturbation angle in radians at level 0 (default: 2√(ln 2)/n_M, METHOD.md §4).
+    /// Largest perturbation angle in radians at level 0 (default: 2√(ln 2)/n_M, docs/method.md §4).
     #[arg(long, value_parser = parse_angle)]
     pub max_angle: Option<f32>,
     /// Probability of an independent proposal (large step) per mutation, for

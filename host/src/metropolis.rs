@@ -7,7 +7,7 @@
 //! same image for the same seed and thread count. Every chain starts from its
 //! own share of the bootstrap (resampled, so without start-up bias); b =
 //! ∫ f* dμ pools every chain's bootstrap and large-step estimates. The image
-//! is N_pixels · b / M · Σ splats (METHOD.md §6).
+//! is N_pixels · b / M · Σ splats (docs/method.md §6).
 
 use crate::film::Image;
 use glam::{Vec2, Vec3};

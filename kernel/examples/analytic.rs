@@ -67,7 +67,7 @@ struct Quad {
     material: Material,
 }
 
-// Materials (METHOD.md §4): diffuse albedo k_d, glossy weight k_s and
+// Materials (docs/method.md §4): diffuse albedo k_d, glossy weight k_s and
 // glossiness n of the Cook–Torrance lobe (larger n = sharper), emission.
 // Keep k_d + k_s ≤ 1 per channel for energy conservation.
 const WHITE: Material = Material::diffuse(Vec3::new(0.73, 0.73, 0.73));

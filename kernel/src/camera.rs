@@ -10,7 +10,7 @@
 //! viewing axis, so that ∫ W_e cos θ dω = 1. A pixel's value is then
 //! N_pixels · ∫ 1_pixel W_e L cos θ dω, which is exactly the mean radiance
 //! over the pixel's film area, what a path tracer sampling the film uniformly
-//! estimates (METHOD.md §6).
+//! estimates (docs/method.md §3).
 
 use crate::math::{Ray, try_normalize};
 use glam::{Vec2, Vec3};

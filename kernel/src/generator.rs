@@ -1,6 +1,6 @@
 //! The independent proposal (large step) of path-space MLT: a path-tracing
 //! generator that draws a whole new path, its length included, and the
-//! density `path_pdf` of having drawn any given path (METHOD.md §6,
+//! density `path_pdf` of having drawn any given path (docs/method.md §6,
 //! proposal 1).
 //!
 //! The generator walks from the camera. At each vertex it makes choices

@@ -3,7 +3,7 @@
 //! `#![no_std]`, no `alloc`, no panics on scene data. The embedder supplies
 //! geometry through [`SceneQuery`] (see `kernel/examples/analytic.rs` for a
 //! complete implementation over a few spheres and quads); the kernel supplies
-//! materials ([`Material`], METHOD.md §4), the pinhole [`Camera`], random
+//! materials ([`Material`], docs/method.md §4), the pinhole [`Camera`], random
 //! streams ([`PcgSampler`]) and the estimators, starting with the unbiased
 //! [`PathTracer`] every other method is tested against.
 // The kernel is no_std; only its own unit tests, which run on the host,

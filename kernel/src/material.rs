@@ -1,8 +1,8 @@
-//! Materials of METHOD.md §4: diffuse `k_d / π`, plus Cook–Torrance without
+//! Materials of docs/method.md §4: diffuse `k_d / π`, plus Cook–Torrance without
 //! Fresnel (eq. 9–11, Beckmann with α = 1/n), plus one-sided emission.
 //!
 //! Every function takes a `glossiness_scale`: the replica levels evaluate the
-//! same material at `n · scale` (METHOD.md §4), so sampling, evaluation and pdf
+//! same material at `n · scale` (docs/method.md §4), so sampling, evaluation and pdf
 //! must agree on the scaled value. Level 0 passes `1.0`.
 //!
 //! Conventions (pbrt's): `wo` points from the surface toward the previous

@@ -22,7 +22,7 @@ impl Ray {
 }
 
 /// Rec. 709 luminance: the scalar target of every Metropolis chain (f* in
-/// METHOD.md) and the weight that chooses between material lobes.
+/// docs/method.md §3) and the weight that chooses between material lobes.
 pub fn luminance(c: Vec3) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }

@@ -8,7 +8,7 @@ use glam::{Vec2, Vec3};
 /// Where a chain's expected values go: the host's film, or an embedder's own
 /// framebuffer. `film` is a raster position (see [`crate::Camera`]); `value`
 /// is RGB, already weighted. Implementations accumulate; the image is
-/// `N_pixels · b / M · accumulated` (METHOD.md §6), applied when resolving.
+/// `N_pixels · b / M · accumulated` (docs/method.md §6), applied when resolving.
 pub trait Splat {
     fn splat(&mut self, film: Vec2, value: Vec3);
 }
@@ -139,7 +139,7 @@ impl NormalizationEstimate {
 
 /// Weighted reservoir of one: after offering candidates with weights w_i,
 /// holds candidate i with probability w_i / Σw — the resampling of a
-/// bootstrap pool without storing the pool (METHOD.md §6, start-up bias).
+/// bootstrap pool without storing the pool (docs/method.md §6, start-up bias).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Reservoir {
     pub total_weight: f64,

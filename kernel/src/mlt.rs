@@ -1,5 +1,5 @@
 //! Path-space Metropolis light transport (Veach & Guibas 1997 in the form of
-//! METHOD.md §6): one chain on one level. The paper's baseline "MLT" is this
+//! docs/method.md §6): one chain on one level. The paper's baseline "MLT" is this
 //! chain at level 0; the replica method runs one per level.
 //!
 //! A step proposes either an independent path (large step, probability
@@ -21,14 +21,14 @@ use crate::scene::SceneQuery;
 /// Default capacity of a path, in segments: the default maximum length.
 pub const DEFAULT_MAX_SEGMENTS: usize = 16;
 
-/// Largest perturbation angle for a scene with no glossy material (METHOD.md
+/// Largest perturbation angle for a scene with no glossy material (docs/method.md
 /// §4 ties the angle to the glossiness, which such a scene lacks): 0.1 rad,
 /// small enough that most perturbations of a diffuse path keep its
 /// reconnections unoccluded, large enough to move across a pixel in a few
 /// steps in the shipped scenes.
 pub const DIFFUSE_MAX_ANGLE: f32 = 0.1;
 
-/// The largest perturbation angle for glossiness n: 2√(ln 2)/n (METHOD.md §4),
+/// The largest perturbation angle for glossiness n: 2√(ln 2)/n (docs/method.md §4),
 /// or [`DIFFUSE_MAX_ANGLE`] for a scene without glossy material.
 pub fn max_angle_for_glossiness(n: Option<f32>) -> f32 {
     match n {
@@ -188,7 +188,7 @@ impl<const N: usize> MltChain<N> {
 /// Draws `candidates` independent paths at `config`'s level, adds each
 /// f*/p to the returned estimate of b, and leaves in `state` one of them
 /// picked with probability proportional to f*/p (weighted reservoir: the
-/// resampled bootstrap pool of METHOD.md §6 without storing the pool), so the
+/// resampled bootstrap pool of docs/method.md §6 without storing the pool), so the
 /// chain starts without start-up bias. `scratch` is working space.
 pub fn bootstrap_state<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
     scene: &S,

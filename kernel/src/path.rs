@@ -1,11 +1,11 @@
-//! Light paths in path space (METHOD.md §3): the state of every path-space
+//! Light paths in path space (docs/method.md §3): the state of every path-space
 //! Metropolis chain and of every replica.
 //!
 //! A path of k segments is stored eye first: `vertices[0]` is the surface the
 //! camera sees, `vertices[k-1]` lies on an emitter, and the pinhole camera is
 //! the implicit vertex before `vertices[0]`. Storing geometry (not random
 //! numbers) is what lets a swap hand the *same* path to another level
-//! (METHOD.md §6, "State").
+//! (docs/method.md §6, "State").
 //!
 //! With the camera's importance W_e normalized over the film (see
 //! [`crate::camera`]), the measurement contribution (eq. 6) of a path is

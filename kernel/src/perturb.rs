@@ -1,4 +1,4 @@
-//! The chain perturbation (small step) of path-space MLT, METHOD.md §6
+//! The chain perturbation (small step) of path-space MLT, docs/method.md §6
 //! proposal 2.
 //!
 //! A start vertex s and an end vertex e on the eye side are chosen by a rule

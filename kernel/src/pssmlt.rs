@@ -1,5 +1,5 @@
 //! Primary sample space MLT (Kelemen et al. 2002): the second baseline
-//! renderer (METHOD.md §6, "Baselines, same code").
+//! renderer (docs/method.md §6, "Baselines, same code").
 //!
 //! The chain's state is not a path but the vector u ∈ [0,1)^∞ of random
 //! numbers the unchanged [`PathTracer`] reads through [`Sampler`]: u₀, u₁ pick
@@ -356,7 +356,7 @@ pub struct StepOutcome {
 
 /// One primary-sample-space Metropolis chain.
 ///
-/// The current state always has f* > 0 and finite (METHOD.md §7): it starts
+/// The current state always has f* > 0 and finite (docs/method.md §7): it starts
 /// from a light-carrying bootstrap candidate and only accepts such proposals.
 ///
 /// # Resolving the image (the host's part)
@@ -439,7 +439,7 @@ fn target_of(value: Vec3) -> Option<f32> {
 }
 
 impl<const D: usize> PssmltChain<D> {
-    /// Starts a chain without start-up bias (METHOD.md §6): draws
+    /// Starts a chain without start-up bias (docs/method.md §6): draws
     /// `candidates` independent primary vectors, adds each f* to the returned
     /// estimate of b (zeros included), and keeps one with probability
     /// proportional to f* (weighted reservoir sampling, so no pool is

@@ -1,5 +1,5 @@
 //! Replica exchange over relaxed glossiness levels: the paper's method
-//! (METHOD.md §2–§6).
+//! (docs/method.md §2–§6).
 //!
 //! An [`Ensemble`] holds one path-space Metropolis state per level. Level k
 //! evaluates every material at glossiness scale n_k / n_M; its chain moves
@@ -26,7 +26,7 @@ use crate::scene::SceneQuery;
 /// Default capacity of the ladder: n_M up to 2^24 ≈ 1.7·10⁷ fits.
 pub const DEFAULT_MAX_LEVELS: usize = 24;
 
-/// The glossiness ladder of METHOD.md §4.
+/// The glossiness ladder of docs/method.md §4.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ladder<const L: usize = DEFAULT_MAX_LEVELS> {
     /// n_M, the scene's largest glossiness (`None`: no glossy material).

@@ -1,4 +1,4 @@
-//! Numerical hard cases of METHOD.md §7 that the kernel's unit tests do not
+//! Numerical hard cases of docs/method.md §7 that the kernel's unit tests do not
 //! already cover (kernel/src/material.rs tests eval against f64 at n up to
 //! 10⁶, reciprocity, finiteness on random inputs, the pdf's pointwise
 //! accuracy for n ≤ 50 and sampling histograms for n ≤ 10⁴):

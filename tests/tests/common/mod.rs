@@ -1,8 +1,8 @@
 //! Shared helpers of the analytic integration tests: a small analytic scene
 //! (spheres and parallelograms) implementing `SceneQuery`, estimators that
 //! report a standard error with their mean, and f64 references (Lambert's
-//! polygon irradiance, the Cook–Torrance directional albedo of METHOD.md
-//! eq. 9–11).
+//! polygon irradiance, the Cook–Torrance directional albedo of docs/method.md
+//! §4, eq. 9–11).
 #![allow(dead_code)] // each test binary uses a different subset
 // `!(x >= 0.0)` rejects NaN too, on purpose.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
