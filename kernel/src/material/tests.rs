@@ -552,8 +552,8 @@ fn reciprocity() {
             f32v(direction(r, t, 2.0 * PI64 * rng.f64()))
         };
         let normal = f32v(normal);
-        let a = m.eval(normal, wo, wi, 1.0);
-        let b = m.eval(normal, wi, wo, 1.0);
+        let a = m.eval(normal, wo, wi, Relaxation::NONE);
+        let b = m.eval(normal, wi, wo, Relaxation::NONE);
         assert_eq!(a, b, "{m:?} {normal} {wo} {wi}");
         if a.x > 0.0 {
             positive += 1;
@@ -593,8 +593,8 @@ fn finite_and_non_negative_everywhere() {
         let wo = f32v(with_cosine(&mut rng, normal * side_o, c1));
         let wi = f32v(with_cosine(&mut rng, normal * side_i, c2));
         let normal = f32v(normal);
-        let f = m.eval(normal, wo, wi, 1.0);
-        let p = m.pdf(normal, wo, wi, 1.0);
+        let f = m.eval(normal, wo, wi, Relaxation::NONE);
+        let p = m.pdf(normal, wo, wi, Relaxation::NONE);
         assert!(
             f.is_finite() && f.min_element() >= 0.0,
             "{f} {m:?} {wo} {wi}"
@@ -617,12 +617,12 @@ fn finite_and_non_negative_everywhere() {
         } else {
             rng.u3()
         };
-        if let Some(s) = m.sample(normal, wo, u, 1.0) {
+        if let Some(s) = m.sample(normal, wo, u, Relaxation::NONE) {
             assert!(s.pdf.is_finite() && s.pdf > 0.0, "{s:?}");
             assert!(s.value.is_finite() && s.value.min_element() >= 0.0, "{s:?}");
             assert!((s.wi.length() - 1.0).abs() < 4e-7, "{s:?}");
-            assert_eq!(s.pdf, m.pdf(normal, wo, s.wi, 1.0));
-            assert_eq!(s.value, m.eval(normal, wo, s.wi, 1.0));
+            assert_eq!(s.pdf, m.pdf(normal, wo, s.wi, Relaxation::NONE));
+            assert_eq!(s.value, m.eval(normal, wo, s.wi, Relaxation::NONE));
             assert!(normal.dot(s.wi) * normal.dot(wo) > 0.0, "{s:?}");
         }
     }
@@ -644,24 +644,24 @@ fn degenerate_arguments() {
         (z, Vec3::ZERO),
         (Vec3::ZERO, z),
     ] {
-        assert_eq!(m.eval(z, wo, wi, 1.0), Vec3::ZERO, "{wo} {wi}");
-        assert_eq!(m.pdf(z, wo, wi, 1.0), 0.0, "{wo} {wi}");
+        assert_eq!(m.eval(z, wo, wi, Relaxation::NONE), Vec3::ZERO, "{wo} {wi}");
+        assert_eq!(m.pdf(z, wo, wi, Relaxation::NONE), 0.0, "{wo} {wi}");
     }
     let nan = Vec3::splat(f32::NAN);
     for (normal, wo, wi) in [(nan, z, z), (z, nan, z), (z, z, nan)] {
-        assert_eq!(m.eval(normal, wo, wi, 1.0), Vec3::ZERO);
-        assert_eq!(m.pdf(normal, wo, wi, 1.0), 0.0);
-        let s = m.sample(normal, wo, [0.5; 3], 1.0);
+        assert_eq!(m.eval(normal, wo, wi, Relaxation::NONE), Vec3::ZERO);
+        assert_eq!(m.pdf(normal, wo, wi, Relaxation::NONE), 0.0);
+        let s = m.sample(normal, wo, [0.5; 3], Relaxation::NONE);
         assert!(s.is_none() || s.unwrap().value.is_finite(), "{s:?}");
     }
     // Glossiness 0 (and scale 0) is degenerate but must stay finite.
     for (n, scale) in [(0.0, 1.0), (100.0, 0.0), (1e-30, 1.0), (3e38, 10.0)] {
         let g = glossy(0.0, 1.0, n);
         let wi = Vec3::new(0.6, 0.0, 0.8);
-        assert!(g.eval(z, z, wi, scale).is_finite());
-        assert!(g.pdf(z, z, wi, scale).is_finite());
+        assert!(g.eval(z, z, wi, Relaxation::with_glossiness_scale(scale)).is_finite());
+        assert!(g.pdf(z, z, wi, Relaxation::with_glossiness_scale(scale)).is_finite());
         for u in [[0.0, 0.0, 0.0], [0.5, 0.5, 0.5], [0.999_999_9; 3]] {
-            if let Some(s) = g.sample(z, z, u, scale) {
+            if let Some(s) = g.sample(z, z, u, Relaxation::with_glossiness_scale(scale)) {
                 assert!(
                     s.value.is_finite() && s.pdf.is_finite() && s.pdf > 0.0,
                     "{s:?}"
@@ -671,8 +671,8 @@ fn degenerate_arguments() {
     }
     // A pure emitter neither reflects nor samples.
     let e = Material::emitter(Vec3::ONE);
-    assert_eq!(e.sample(z, z, [0.5; 3], 1.0), None);
-    assert_eq!(e.eval(z, z, z, 1.0), Vec3::ZERO);
+    assert_eq!(e.sample(z, z, [0.5; 3], Relaxation::NONE), None);
+    assert_eq!(e.eval(z, z, z, Relaxation::NONE), Vec3::ZERO);
 }
 
 /// Emission is one-sided: the front face is the side the normal points to.
@@ -704,10 +704,10 @@ fn glossiness_scale_is_a_glossiness_product() {
         let (c1, c2) = (rng.cosine(), rng.cosine());
         let wo = f32v(with_cosine(&mut rng, dv(normal), c1));
         let wi = f32v(with_cosine(&mut rng, dv(normal), c2));
-        assert_eq!(a.eval(normal, wo, wi, s), b.eval(normal, wo, wi, 1.0));
-        assert_eq!(a.pdf(normal, wo, wi, s), b.pdf(normal, wo, wi, 1.0));
+        assert_eq!(a.eval(normal, wo, wi, Relaxation::with_glossiness_scale(s)), b.eval(normal, wo, wi, Relaxation::NONE));
+        assert_eq!(a.pdf(normal, wo, wi, Relaxation::with_glossiness_scale(s)), b.pdf(normal, wo, wi, Relaxation::NONE));
         let u = rng.u3();
-        assert_eq!(a.sample(normal, wo, u, s), b.sample(normal, wo, u, 1.0));
+        assert_eq!(a.sample(normal, wo, u, Relaxation::with_glossiness_scale(s)), b.sample(normal, wo, u, Relaxation::NONE));
     }
 }
 
@@ -792,7 +792,7 @@ fn cook_torrance_matches_f64_reference_at_hard_cases() {
                 continue;
             };
             let m = glossy(0.0, 1.0, n as f32);
-            let k = m.eval(normal32, wo32, wi32, 1.0).x as f64;
+            let k = m.eval(normal32, wo32, wi32, Relaxation::NONE).x as f64;
             let b = error_bound(n, &r, (normal32, wo32, wi32));
             let bound = b.relative;
             if b.exponent_low > 80.0 {
@@ -890,13 +890,13 @@ fn sample_is_distributed_as_pdf() {
         let axis = mirror(normal, wo);
         let edges = theta_edges(lobe_width(m.glossiness as f64));
         let (s, t) = basis(axis);
-        let pdf = |d: DVec3| m.pdf(n32, wo32, f32v(d), 1.0) as f64;
+        let pdf = |d: DVec3| m.pdf(n32, wo32, f32v(d), Relaxation::NONE) as f64;
         let coarse = sphere_bins(axis, &edges, sectors, 6, 8, pdf);
         let fine = sphere_bins(axis, &edges, sectors, 12, 16, pdf);
         let mut counts = std::vec![0usize; fine.len()];
         let mut missing = 0usize;
         for _ in 0..draws {
-            match m.sample(n32, wo32, rng.u3(), 1.0) {
+            match m.sample(n32, wo32, rng.u3(), Relaxation::NONE) {
                 None => missing += 1,
                 Some(smp) => {
                     let w = dv(smp.wi);
@@ -965,7 +965,7 @@ fn pdf_integrates_to_at_most_one() {
         let wo32 = f32v(wo);
         let axis = mirror(normal, wo);
         let w = lobe_width(m.glossiness as f64);
-        let pdf = |d: DVec3| m.pdf(n32, wo32, f32v(d), 1.0) as f64;
+        let pdf = |d: DVec3| m.pdf(n32, wo32, f32v(d), Relaxation::NONE) as f64;
         let (integral, err) = hemisphere_integral(normal, axis, w, 6, pdf);
         // f32 evaluation error: ∫ pdf · (pointwise relative bound).
         let (f32_err, _) = hemisphere_integral(normal, axis, w, 6, |d| {
@@ -1030,7 +1030,7 @@ fn directional_albedo_at_most_one() {
                 let value = |d: DVec3| {
                     let wi = f32v(d);
                     let cos = wi.dot(n32).max(0.0) as f64;
-                    m.eval(n32, wo32, wi, 1.0).x as f64 * cos
+                    m.eval(n32, wo32, wi, Relaxation::NONE).x as f64 * cos
                 };
                 let (axis, w) = (mirror(normal, wo), lobe_width(n));
                 let (quad, err) = hemisphere_integral(normal, axis, w, 6, value);
@@ -1051,7 +1051,7 @@ fn directional_albedo_at_most_one() {
                 let draws = 40_000;
                 let (mut sum, mut sum2) = (0.0, 0.0);
                 for _ in 0..draws {
-                    if let Some(s) = m.sample(n32, wo32, rng.u3(), 1.0) {
+                    if let Some(s) = m.sample(n32, wo32, rng.u3(), Relaxation::NONE) {
                         let x = s.value.x as f64 * s.wi.dot(n32).abs() as f64 / s.pdf as f64;
                         sum += x;
                         sum2 += x * x;
@@ -1139,7 +1139,7 @@ fn sample_draws_beckmann_half_vectors() {
                 if let Some(r) = reference(n, n32, wo32, wi32) {
                     let d = r.fs * 4.0 * r.nl * r.nv / r.g;
                     let expected = d * r.nh / (4.0 * r.vh);
-                    let got = m.pdf(n32, wo32, wi32, 1.0) as f64;
+                    let got = m.pdf(n32, wo32, wi32, Relaxation::NONE) as f64;
                     let b = error_bound(n, &r, (n32, wo32, wi32));
                     if expected > 0.0 && b.exponent_high < 80.0 {
                         let rel = (got - expected).abs() / expected;
@@ -1152,7 +1152,7 @@ fn sample_draws_beckmann_half_vectors() {
             let mut counts = std::vec![0usize; fine.len()];
             let mut missing = 0usize;
             for _ in 0..draws {
-                match m.sample(n32, wo32, rng.u3(), 1.0) {
+                match m.sample(n32, wo32, rng.u3(), Relaxation::NONE) {
                     None => missing += 1,
                     Some(smp) => {
                         let h = (wo + dv(smp.wi).normalize()).normalize();
