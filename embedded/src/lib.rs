@@ -19,10 +19,11 @@
 
 use core::fmt::{self, Write};
 
-use tempera_kernel::math::try_normalize;
-use tempera_kernel::mh::{NormalizationEstimate, Splat};
-use tempera_kernel::mlt::{BootstrapError, MltConfig, State};
-use tempera_kernel::replica::{Ensemble, EnsembleStats, Ladder};
+use tempera_kernel::path_space::try_normalize;
+use tempera_kernel::{NormalizationEstimate, Splat};
+use tempera_kernel::{BootstrapError, MltConfig};
+use tempera_kernel::path_space::State;
+use tempera_kernel::{Ensemble, EnsembleStats, Ladder};
 use tempera_kernel::{Camera, EmitterSample, Hit, Material, Ray, SceneQuery, Vec2, Vec3};
 
 // ---------------------------------------------------------------------------
@@ -551,8 +552,8 @@ pub fn write_sizes<W: Write>(w: &mut W) -> fmt::Result {
     writeln!(
         w,
         "size_of: Vertex {} B, Path<1> {} B, State<1> {} B, Ensemble<1, 1> {} B",
-        size_of::<tempera_kernel::path::Vertex>(),
-        size_of::<tempera_kernel::path::Path<1>>(),
+        size_of::<tempera_kernel::path_space::Vertex>(),
+        size_of::<tempera_kernel::path_space::Path<1>>(),
         size_of::<State<1>>(),
         size_of::<Ensemble<1, 1>>(),
     )?;

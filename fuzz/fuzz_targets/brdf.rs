@@ -29,8 +29,9 @@
 use arbitrary::Arbitrary;
 use glam::Vec3;
 use libfuzzer_sys::fuzz_target;
-use tempera_kernel::math::{is_finite3, try_normalize};
-use tempera_kernel::path::Vertex;
+use tempera_kernel::Relaxation;
+use tempera_kernel::path_space::{is_finite3, try_normalize};
+use tempera_kernel::path_space::Vertex;
 use tempera_kernel::{Hit, Material};
 
 #[derive(Arbitrary, Debug, Clone, Copy)]
@@ -302,9 +303,9 @@ fuzz_target!(|input: Input| {
     let unit_inputs = is_unit(wo) && is_unit(wi);
 
     for (nrm, strict) in [(normal, true), (normal_raw, false)] {
-        let f = material.eval(nrm, wo, wi, gscale);
-        let p = material.pdf(nrm, wo, wi, gscale);
-        let f_rev = material.eval(nrm, wi, wo, gscale);
+        let f = material.eval(nrm, wo, wi, Relaxation::with_glossiness_scale(gscale));
+        let p = material.pdf(nrm, wo, wi, Relaxation::with_glossiness_scale(gscale));
+        let f_rev = material.eval(nrm, wi, wo, Relaxation::with_glossiness_scale(gscale));
         if valid {
             assert!(
                 !f.is_nan() && f.min_element() >= 0.0,
@@ -336,7 +337,7 @@ fuzz_target!(|input: Input| {
             }
         }
         let u = input.u.map(unit_float);
-        if let Some(s) = material.sample(nrm, wo, u, gscale) {
+        if let Some(s) = material.sample(nrm, wo, u, Relaxation::with_glossiness_scale(gscale)) {
             assert!(
                 s.pdf.is_finite() && s.pdf > 0.0,
                 "sampled pdf {} not > 0 and finite",
@@ -349,10 +350,10 @@ fuzz_target!(|input: Input| {
             );
             assert_eq!(
                 s.pdf.to_bits(),
-                material.pdf(nrm, wo, s.wi, gscale).to_bits(),
+                material.pdf(nrm, wo, s.wi, Relaxation::with_glossiness_scale(gscale)).to_bits(),
                 "sampled pdf is not pdf() at the sampled direction"
             );
-            let value = material.eval(nrm, wo, s.wi, gscale);
+            let value = material.eval(nrm, wo, s.wi, Relaxation::with_glossiness_scale(gscale));
             assert!(
                 s.value.to_array().map(f32::to_bits) == value.to_array().map(f32::to_bits),
                 "sampled value {} is not eval() = {value}",

@@ -24,12 +24,13 @@
 use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
 use tempera_fuzz::scene::{FuzzScene, SceneSpec};
-use tempera_kernel::generator::generate;
-use tempera_kernel::mlt::{acceptance_with_ratio, max_angle_for_glossiness};
-use tempera_kernel::path::Path;
-use tempera_kernel::path::segment;
-use tempera_kernel::perturb::{angle_between, propose, rotate_like, transition_density};
-use tempera_kernel::scene::offset_point;
+use tempera_kernel::Relaxation;
+use tempera_kernel::path_space::generate;
+use tempera_kernel::{acceptance_with_ratio, max_angle_for_glossiness};
+use tempera_kernel::path_space::Path;
+use tempera_kernel::path_space::segment;
+use tempera_kernel::path_space::{angle_between, propose, rotate_like, transition_density};
+use tempera_kernel::path_space::offset_point;
 use tempera_kernel::{PcgSampler, SceneQuery, Vec3};
 
 const N: usize = 8;
@@ -139,10 +140,10 @@ fuzz_target!(|input: Input| {
     let mut rng = PcgSampler::new(input.seed, 0);
     let (mut x, mut y) = (Path::<N>::new(), Path::<N>::new());
     for _ in 0..1 + input.attempts % 32 {
-        if !generate(&scene, &mut rng, max_segments, gscale, &mut x) {
+        if !generate(&scene, &mut rng, max_segments, Relaxation::with_glossiness_scale(gscale), &mut x) {
             continue;
         }
-        let Some(p) = propose(&scene, &mut rng, &x, gscale, angle, &mut y) else {
+        let Some(p) = propose(&scene, &mut rng, &x, Relaxation::with_glossiness_scale(gscale), angle, &mut y) else {
             continue;
         };
         if !(y.target > 0.0) {

@@ -20,11 +20,12 @@ use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
 use tempera_fuzz::check::{self, CheckingSplat, vertex_key};
 use tempera_fuzz::scene::{FuzzScene, SceneSpec};
-use tempera_kernel::mh::NormalizationEstimate;
-use tempera_kernel::mlt::{self, MltChain, MltConfig, MltStats, State};
-use tempera_kernel::path::measurement_contribution;
-use tempera_kernel::pssmlt::{PssmltChain, PssmltConfig, SmallStep};
-use tempera_kernel::replica::{Ensemble, Ladder, swap_acceptance};
+use tempera_kernel::NormalizationEstimate;
+use tempera_kernel::{MltChain, MltConfig, MltStats};
+use tempera_kernel::path_space::State;
+use tempera_kernel::path_space::measurement_contribution;
+use tempera_kernel::{PssmltChain, PssmltConfig, SmallStep};
+use tempera_kernel::{Ensemble, Ladder, swap_acceptance};
 use tempera_kernel::{PathTracer, PcgSampler, SceneQuery, luminance};
 
 /// Path capacity and ladder capacity used here (small keeps runs fast; the
@@ -85,7 +86,7 @@ struct Input {
 
 /// Fresh f* of a path at a scale, 0 when the evaluation fails.
 fn fresh_target<S: SceneQuery>(scene: &S, s: &State<N>, config: &MltConfig) -> f64 {
-    measurement_contribution(scene, &s.path.vertices, config.glossiness_scale, false)
+    measurement_contribution(scene, &s.path.vertices, config.relaxation, false)
         .map_or(0.0, |e| e.target)
 }
 

@@ -3,11 +3,13 @@
 //! crash.
 
 use glam::{Vec2, Vec3};
-use tempera_kernel::generator::path_pdf;
-use tempera_kernel::math::{is_finite3, luminance};
-use tempera_kernel::mh::{NormalizationEstimate, Splat};
-use tempera_kernel::mlt::{MltConfig, State};
-use tempera_kernel::path::{Vertex, measurement_contribution};
+use tempera_kernel::path_space::path_pdf;
+use tempera_kernel::luminance;
+use tempera_kernel::path_space::is_finite3;
+use tempera_kernel::{NormalizationEstimate, Splat};
+use tempera_kernel::MltConfig;
+use tempera_kernel::path_space::State;
+use tempera_kernel::path_space::{Vertex, measurement_contribution};
 use tempera_kernel::{Camera, SceneQuery};
 
 /// A `Splat` that checks every splat: finite, non-negative value, position
@@ -101,18 +103,18 @@ pub fn state<S: SceneQuery + ?Sized, const N: usize>(
         "{what}: colour {} has luminance {lum}, not 1",
         path.color
     );
-    let fresh = measurement_contribution(scene, &path.vertices, config.glossiness_scale, false);
+    let fresh = measurement_contribution(scene, &path.vertices, config.relaxation, false);
     let Some(fresh) = fresh else {
         panic!(
             "{what}: cached f* = {} but a fresh evaluation is 0 (scale {})",
-            path.target, config.glossiness_scale
+            path.target, config.relaxation
         );
     };
     assert_eq!(
         (fresh.color, fresh.target.to_bits()),
         (path.color, path.target.to_bits()),
         "{what}: cached f differs from a fresh evaluation at scale {}",
-        config.glossiness_scale
+        config.relaxation
     );
     assert_eq!(
         fresh.film, path.film,
@@ -122,7 +124,7 @@ pub fn state<S: SceneQuery + ?Sized, const N: usize>(
         scene,
         &path.vertices,
         config.max_segments,
-        config.glossiness_scale,
+        config.relaxation,
     );
     assert!(
         pdf.to_bits() == state.pdf.to_bits(),

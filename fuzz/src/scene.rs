@@ -14,7 +14,7 @@
 
 use arbitrary::Arbitrary;
 use glam::Vec3;
-use tempera_kernel::math::try_normalize;
+use tempera_kernel::path_space::try_normalize;
 use tempera_kernel::{Camera, EmitterSample, Hit, Material, Ray, SceneQuery};
 
 /// Most extra shapes besides the room.

@@ -38,7 +38,7 @@
 
 use std::io::Write;
 
-use tempera_kernel::math::try_normalize;
+use tempera_kernel::path_space::try_normalize;
 use tempera_kernel::{
     Camera, EmitterSample, Hit, Material, PathTracer, PcgSampler, Ray, SceneQuery, Vec3,
 };

@@ -128,6 +128,24 @@ impl<const N: usize> MltChain<N> {
     pub fn config(&self) -> &MltConfig {
         &self.config
     }
+
+    /// One Metropolis–Hastings step (see [`level_step`]), splatted; returns
+    /// the acceptance probability it used.
+    pub fn mutate<S: SceneQuery + ?Sized, F: Splat + ?Sized>(
+        &mut self,
+        scene: &S,
+        splat: &mut F,
+    ) -> f32 {
+        level_step(
+            scene,
+            &self.config,
+            &mut self.sampler,
+            &mut self.current,
+            &mut self.proposal,
+            &mut self.stats,
+            Some((splat, &mut self.normalization)),
+        )
+    }
 }
 
 impl<const N: usize> Chain for MltChain<N> {
@@ -161,17 +179,9 @@ impl<const N: usize> Chain for MltChain<N> {
         Ok(chain)
     }
 
-    /// One Metropolis–Hastings step (see [`level_step`]), splatted.
+    /// One Metropolis–Hastings step ([`MltChain::mutate`]).
     fn step<S: SceneQuery + ?Sized, F: Splat + ?Sized>(&mut self, scene: &S, splat: &mut F) -> u32 {
-        level_step(
-            scene,
-            &self.config,
-            &mut self.sampler,
-            &mut self.current,
-            &mut self.proposal,
-            &mut self.stats,
-            Some((splat, &mut self.normalization)),
-        );
+        self.mutate(scene, splat);
         1
     }
 

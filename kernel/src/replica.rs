@@ -201,12 +201,18 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
     /// An ensemble without levels that draws from stream `stream` of `seed`;
     /// [`Ensemble::bootstrap_in_place`] fills it.
     pub fn new(seed: u64, stream: u64) -> Self {
+        Self::with_sampler(PcgSampler::new(seed, stream))
+    }
+
+    /// An ensemble without levels that goes on with `sampler`'s stream
+    /// (e.g. another ensemble's, to compare the two from one point).
+    pub fn with_sampler(sampler: PcgSampler) -> Self {
         Ensemble {
             configs: heapless::Vec::new(),
             states: heapless::Vec::new(),
             from_top: [false; L],
             scratch: State::default(),
-            sampler: PcgSampler::new(seed, stream),
+            sampler,
             normalization: NormalizationEstimate::default(),
             stats: EnsembleStats::default(),
         }
@@ -265,6 +271,11 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
     /// Levels in use.
     pub fn levels(&self) -> usize {
         self.states.len()
+    }
+
+    /// The ensemble's random stream.
+    pub fn sampler(&self) -> &PcgSampler {
+        &self.sampler
     }
 
     /// The level configurations in use, level 0 first.

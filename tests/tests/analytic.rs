@@ -9,6 +9,7 @@ mod common;
 
 use common::*;
 use std::f64::consts::PI;
+use tempera_kernel::Relaxation;
 use tempera_kernel::{Camera, Material, PathTracer, PcgSampler, Vec3};
 
 /// f32 slack of a path-traced mean: each path's value is a product/sum of
@@ -471,7 +472,7 @@ fn glossiness_scale_matches_scaled_materials() {
     };
     let (base, scaled) = (scene_with(200.0), scene_with(20.0));
     let pt_scaled = PathTracer {
-        glossiness_scale: 0.1,
+        relaxation: Relaxation::with_glossiness_scale(0.1),
         ..PathTracer::with_max_segments(4)
     };
     let pt = PathTracer::with_max_segments(4);

@@ -2,6 +2,7 @@
 //! fuzz/README.md for how a crash artifact becomes a test here). Each test
 //! names the target, the input that failed and the fix.
 
+use tempera_kernel::Relaxation;
 use tempera_kernel::{Material, Vec3};
 
 /// `brdf`, crash-c79aa0b3: a material whose diffuse albedo is far below its
@@ -22,8 +23,8 @@ fn tiny_diffuse_lobe_keeps_a_positive_pdf() {
     let scale = 0.01542536;
     let n = Vec3::new(-0.5264657, -0.85019636, -0.00019859253);
     let w = Vec3::new(-0.4474956, 0.27753207, -0.8501315);
-    let f = m.eval(n, w, w, scale);
-    let p = m.pdf(n, w, w, scale);
+    let f = m.eval(n, w, w, Relaxation::with_glossiness_scale(scale));
+    let p = m.pdf(n, w, w, Relaxation::with_glossiness_scale(scale));
     assert!(f.max_element() > 0.0, "{f}");
     assert!(p > 0.0, "f = {f} > 0 but pdf = {p}");
     assert!(m.glossy_lobe_probability() < 1.0);
@@ -33,12 +34,17 @@ fn tiny_diffuse_lobe_keeps_a_positive_pdf() {
         let m = Material::glossy(Vec3::splat(kd), Vec3::splat(0.9), 1000.0);
         let wo = Vec3::new(0.6, 0.0, 0.8);
         let wi = Vec3::new(-0.8, 0.0, 0.6);
-        assert!(m.eval(Vec3::Z, wo, wi, 1.0).max_element() > 0.0);
-        assert!(m.pdf(Vec3::Z, wo, wi, 1.0) > 0.0, "k_d = {kd}");
+        assert!(m.eval(Vec3::Z, wo, wi, Relaxation::NONE).max_element() > 0.0);
+        assert!(m.pdf(Vec3::Z, wo, wi, Relaxation::NONE) > 0.0, "k_d = {kd}");
         // The largest uniform the samplers produce, 1 − 2⁻²⁴, picks the
         // diffuse lobe: a cosine-distributed direction with f, pdf > 0.
         let s = m
-            .sample(Vec3::Z, wo, [1.0 - f32::EPSILON / 2.0, 0.3, 0.7], 1.0)
+            .sample(
+                Vec3::Z,
+                wo,
+                [1.0 - f32::EPSILON / 2.0, 0.3, 0.7],
+                Relaxation::NONE,
+            )
             .unwrap();
         assert!(s.pdf > 0.0 && s.value.max_element() > 0.0, "{s:?}");
     }
@@ -70,8 +76,8 @@ fn rough_relaxed_lobe_keeps_a_positive_pdf_at_grazing_light() {
     // = 0, see the next test); 10⁻²⁸ keeps the case: a diffuse pdf part of
     // ~10⁻³⁰ beside the glossy ~10⁻²², which underflowed to 0.
     let wi = Vec3::new(2.3596255e-32, -1.0000001, 1e-28);
-    let f = m.eval(n, wo, wi, scale);
-    let p = m.pdf(n, wo, wi, scale);
+    let f = m.eval(n, wo, wi, Relaxation::with_glossiness_scale(scale));
+    let p = m.pdf(n, wo, wi, Relaxation::with_glossiness_scale(scale));
     assert!(f.max_element() > 0.0, "{f}");
     assert!(p > 0.0, "f = {f} > 0 but pdf = {p}");
     // The f64 density of this pair (glossy lobe only: the diffuse part is
@@ -109,9 +115,18 @@ fn f_and_pdf_vanish_together_at_tangent_directions() {
     let wo = Vec3::new(0.0, 1.0, 1.4937341e-9);
     let wi = Vec3::new(2.3596093e-32, -1.0000001, 2.1e-44);
     let scale = 0.032920312;
-    assert_eq!(m.eval(n, wo, wi, scale), Vec3::ZERO);
-    assert_eq!(m.pdf(n, wo, wi, scale), 0.0);
-    assert_eq!(m.eval(n, wi, wo, scale), Vec3::ZERO);
+    assert_eq!(
+        m.eval(n, wo, wi, Relaxation::with_glossiness_scale(scale)),
+        Vec3::ZERO
+    );
+    assert_eq!(
+        m.pdf(n, wo, wi, Relaxation::with_glossiness_scale(scale)),
+        0.0
+    );
+    assert_eq!(
+        m.eval(n, wi, wo, Relaxation::with_glossiness_scale(scale)),
+        Vec3::ZERO
+    );
     // Either side of the cut-off, also with the smallest diffuse lobe
     // probability (k_d far below k_s).
     let faint = Material::glossy(Vec3::splat(f32::MIN_POSITIVE), Vec3::splat(0.9), 1e4);
@@ -120,8 +135,8 @@ fn f_and_pdf_vanish_together_at_tangent_directions() {
             // Perpendicular to wo in azimuth: H is near the tangent plane,
             // the glossy lobe gives nothing, the pdf is the diffuse part.
             let wi = Vec3::new((1.0 - cos * cos).sqrt(), 0.0, cos);
-            let f = material.eval(n, wo, wi, scale);
-            let p = material.pdf(n, wo, wi, scale);
+            let f = material.eval(n, wo, wi, Relaxation::with_glossiness_scale(scale));
+            let p = material.pdf(n, wo, wi, Relaxation::with_glossiness_scale(scale));
             if cos <= 1e-30 {
                 assert_eq!((f, p), (Vec3::ZERO, 0.0), "N·L = {cos}");
             } else {
@@ -148,7 +163,7 @@ fn beckmann_d_is_accurate_for_rough_and_sharp_lobes() {
             let e_target = 80.0 * j as f64 / 64.0;
             let tan2 = (e_target / (n as f64 * n as f64)) as f32;
             let cos = (1.0 / (1.0 + tan2 as f64).sqrt()) as f32;
-            let d = tempera_kernel::material::beckmann_d(n, cos, tan2);
+            let d = tempera_kernel::path_space::beckmann_d(n, cos, tan2);
             let (n64, c64, t64) = (n as f64, cos as f64, tan2 as f64);
             let e = n64 * n64 * t64;
             if e > 80.0 * (1.0 - 200.0 * U) {

@@ -27,18 +27,20 @@ use common::{Quad, Scene, Shape, Sphere, film_estimate};
 use std::f64::consts::PI;
 use tempera::accel::BvhScene;
 use tempera::scene::load::builtin_scene;
-use tempera_kernel::generator::{generate, path_pdf};
-use tempera_kernel::material::sample_beckmann_half_vector;
-use tempera_kernel::math::{Frame, is_finite3};
-use tempera_kernel::mh::{NormalizationEstimate, Splat, acceptance};
-use tempera_kernel::mlt::{MltChain, MltConfig, State, acceptance_with_ratio};
-use tempera_kernel::path::{Path, Vertex, measurement_contribution};
-use tempera_kernel::perturb::propose;
-use tempera_kernel::replica::{Ensemble, Ladder, swap_acceptance};
-use tempera_kernel::sampler::Sampler;
+use tempera_kernel::Relaxation;
+use tempera_kernel::Sampler;
+use tempera_kernel::path_space::State;
+use tempera_kernel::path_space::propose;
+use tempera_kernel::path_space::sample_beckmann_half_vector;
+use tempera_kernel::path_space::{Frame, is_finite3};
+use tempera_kernel::path_space::{Path, Vertex, measurement_contribution};
+use tempera_kernel::path_space::{generate, path_pdf};
 use tempera_kernel::{
     Camera, EmitterSample, Hit, Material, PathTracer, PcgSampler, Ray, SceneQuery, Vec2, Vec3,
 };
+use tempera_kernel::{Chain, MltChain, MltConfig};
+use tempera_kernel::{Ensemble, Ladder};
+use tempera_kernel::{NormalizationEstimate, Splat, acceptance};
 
 /// Unit roundoff of f32.
 const U: f64 = 5.960_464_477_539_063e-8;
@@ -170,7 +172,7 @@ fn high_glossiness_pdf_matches_f64_near_the_peak() {
             let hi_theta = th + dtheta;
             let lo_theta = (th - dtheta).max(0.0);
             let e_of = |t: f64| (n * t.tan()).powi(2);
-            let got = m.pdf(n32, wo32, wi32, 1.0) as f64;
+            let got = m.pdf(n32, wo32, wi32, Relaxation::NONE) as f64;
             if e_of(lo_theta) > 80.0 {
                 assert_eq!(got, 0.0, "n={n}: past the cut-off, pdf {got}");
                 continue;
@@ -260,7 +262,7 @@ fn high_glossiness_sampling_matches_f64() {
             // (checked bit for bit by the material unit tests); here the
             // pdf at it must be finite and positive unless past the cut-off.
             let m = Material::glossy(Vec3::ZERO, Vec3::ONE, n as f32);
-            if let Some(smp) = m.sample(n32, wo, [0.0, u1, u2], 1.0) {
+            if let Some(smp) = m.sample(n32, wo, [0.0, u1, u2], Relaxation::NONE) {
                 assert!(smp.pdf.is_finite() && smp.pdf > 0.0 && is_finite3(smp.value));
                 assert!((smp.wi - wi32).length() <= 4e-7, "{} vs {wi32}", smp.wi);
             }
@@ -300,8 +302,8 @@ fn grazing_opposite_and_back_facing_stay_finite() {
                     _ => around(mul(normal, -1.0), 1.5 * rng.f64(), 2.0 * PI * rng.f64()),
                 };
                 let (wo32, wi32) = (f3(wo).normalize(), f3(wi).normalize());
-                let f = m.eval(n32, wo32, wi32, 1.0);
-                let p = m.pdf(n32, wo32, wi32, 1.0);
+                let f = m.eval(n32, wo32, wi32, Relaxation::NONE);
+                let p = m.pdf(n32, wo32, wi32, Relaxation::NONE);
                 assert!(is_finite3(f) && f.min_element() >= 0.0, "n={n} f={f}");
                 assert!(p.is_finite() && p >= 0.0, "n={n} p={p}");
                 let (so, si) = (n32.dot(wo32), n32.dot(wi32));
@@ -314,7 +316,7 @@ fn grazing_opposite_and_back_facing_stay_finite() {
                     assert!(p > 0.0, "n={n}: f = {f} > 0 but pdf 0 at {wo32} {wi32}");
                 }
                 let u = [rng.f64() as f32, rng.f64() as f32, rng.f64() as f32];
-                if let Some(s) = m.sample(n32, wo32, u, 1.0) {
+                if let Some(s) = m.sample(n32, wo32, u, Relaxation::NONE) {
                     assert!(s.pdf.is_finite() && s.pdf > 0.0 && is_finite3(s.value));
                     assert!(s.value.min_element() >= 0.0);
                     assert!(
@@ -457,20 +459,19 @@ fn degenerate_hits_cost_a_sample_not_a_crash() {
             );
         }
         let config = MltConfig::for_scene(Some(1e5));
-        let Ok((mut chain, b)) = MltChain::<16>::bootstrap(&scene, &config, 1, mode as u64, 2000)
-        else {
+        let Ok(mut chain) = MltChain::<16>::bootstrap(&scene, &config, 1, mode as u64, 2000) else {
             continue; // no light-carrying path: a clean error is fine
         };
-        assert!(b.mean().is_finite());
+        assert!(chain.normalization().mean().is_finite());
         let mut splat = CheckSplat(0);
-        let mut b = b;
         for _ in 0..5000 {
-            let a = chain.step(&scene, &config, &mut splat, &mut b);
+            let a = chain.mutate(&scene, &mut splat);
             assert!((0.0..=1.0).contains(&a), "mode {mode}: a = {a}");
         }
-        let s = &chain.current;
+        let s = chain.current();
         assert!(s.path.target > 0.0 && s.path.target.is_finite());
-        let fresh = measurement_contribution(&scene, &s.path.vertices, 1.0, false).unwrap();
+        let fresh =
+            measurement_contribution(&scene, &s.path.vertices, Relaxation::NONE, false).unwrap();
         assert_eq!((fresh.color, fresh.target), (s.path.color, s.path.target));
         assert!(splat.0 > 0);
     }
@@ -502,23 +503,26 @@ fn zero_length_segments_are_rejected() {
         &[floor, light, light],
         &[v(camera.position, FLOOR, 0, Vec3::Z), light],
     ] {
-        assert_eq!(measurement_contribution(&scene, vertices, 1.0, true), None);
-        assert_eq!(path_pdf(&scene, vertices, 4, 1.0), 0.0);
+        assert_eq!(
+            measurement_contribution(&scene, vertices, Relaxation::NONE, true),
+            None
+        );
+        assert_eq!(path_pdf(&scene, vertices, 4, Relaxation::NONE), 0.0);
         path.vertices.clear();
         for x in vertices {
             path.vertices.push(*x).unwrap();
         }
-        assert_eq!(path.evaluate_at(&scene, 1.0), 0.0);
+        assert_eq!(path.evaluate_at(&scene, Relaxation::NONE), 0.0);
         let mut out = Path::<4>::new();
         let mut rng = PcgSampler::new(3, 0);
         for _ in 0..100 {
-            if propose(&scene, &mut rng, &path, 1.0, 0.1, &mut out).is_some() {
+            if propose(&scene, &mut rng, &path, Relaxation::NONE, 0.1, &mut out).is_some() {
                 assert!(out.target.is_finite() && out.target >= 0.0);
             }
         }
     }
     // The sane path through the same vertices has f > 0.
-    assert!(measurement_contribution(&scene, &[floor, light], 1.0, true).is_some());
+    assert!(measurement_contribution(&scene, &[floor, light], Relaxation::NONE, true).is_some());
 }
 
 // ---------------------------------------------------------------------------
@@ -564,8 +568,8 @@ fn scaled_scenes_keep_the_normalization() {
     let mut b = NormalizationEstimate::default();
     for _ in 0..200_000 {
         let mut w = 0.0;
-        if generate(&base, &mut rng, 16, 1.0, &mut path) {
-            let p = path_pdf(&base, &path.vertices, 16, 1.0);
+        if generate(&base, &mut rng, 16, Relaxation::NONE, &mut path) {
+            let p = path_pdf(&base, &path.vertices, 16, Relaxation::NONE);
             assert!(
                 p > 0.0 && p.is_finite(),
                 "scale 1: pdf {p} for f* = {}",
@@ -585,8 +589,9 @@ fn scaled_scenes_keep_the_normalization() {
         let mut outliers = 0;
         for (vertices, w1) in &paths {
             let moved = scaled_vertices(vertices, s);
-            let f = measurement_contribution(&scene, &moved, 1.0, false).map_or(0.0, |e| e.target);
-            let p = path_pdf(&scene, &moved, 16, 1.0);
+            let f = measurement_contribution(&scene, &moved, Relaxation::NONE, false)
+                .map_or(0.0, |e| e.target);
+            let p = path_pdf(&scene, &moved, 16, Relaxation::NONE);
             assert!(
                 f > 0.0 && f.is_finite() && p > 0.0 && p.is_finite(),
                 "scale {s}: a {}-segment path lost: f* = {f}, p = {p} (f*/p = {w1} at scale 1)",
@@ -624,9 +629,9 @@ fn scaled_scenes_keep_the_normalization() {
         let mut lost = 0;
         for (vertices, w1) in &paths {
             let moved = scaled_vertices(vertices, s);
-            let f =
-                measurement_contribution(&unit_one, &moved, 1.0, false).map_or(0.0, |e| e.target);
-            let p = path_pdf(&unit_one, &moved, 16, 1.0);
+            let f = measurement_contribution(&unit_one, &moved, Relaxation::NONE, false)
+                .map_or(0.0, |e| e.target);
+            let p = path_pdf(&unit_one, &moved, 16, Relaxation::NONE);
             if !(f > 0.0 && p > 0.0) {
                 lost += 1;
                 continue;
@@ -689,17 +694,16 @@ fn scaled_scenes_mlt_matches_the_path_tracer() {
         let config = MltConfig::for_scene(Some(1000.0));
         let mut b = NormalizationEstimate::default();
         for chain in 0..4 {
-            let (mut c, est) =
-                MltChain::<16>::bootstrap(&scene, &config, 5, chain, 50_000).unwrap();
-            b.merge(&est);
-            c.refine_normalization(&scene, &config, 200_000, &mut b);
+            let mut c = MltChain::<16>::bootstrap(&scene, &config, 5, chain, 50_000).unwrap();
+            c.refine_normalization(&scene, 200_000);
+            b.merge(c.normalization());
             // And the chain runs: every state f > 0 and finite.
             let mut splat = CheckSplat(0);
-            let mut bb = NormalizationEstimate::default();
             for _ in 0..20_000 {
-                c.step(&scene, &config, &mut splat, &mut bb);
+                c.step(&scene, &mut splat);
             }
-            assert!(c.current.path.target > 0.0 && c.current.path.target.is_finite());
+            let t = c.current().path.target;
+            assert!(t > 0.0 && t.is_finite());
         }
         let pt = film_estimate(&PathTracer::default(), &scene, 400_000, 7);
         let lum = |m: [f64; 3]| 0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2];
@@ -772,7 +776,7 @@ fn extreme_targets_give_exact_probabilities() {
             for &r in &[1e-300, 1e-30f64, 1e-3, 1.0, 1e3, 1e30, 1e300] {
                 let ln = fp.ln() - fc.ln() + r.ln();
                 check(
-                    acceptance_with_ratio(fc, fp, r),
+                    acceptance(fc, 1.0, fp, r),
                     ln,
                     &format!("ratio {fc} {fp} {r}"),
                 );
@@ -783,16 +787,17 @@ fn extreme_targets_give_exact_probabilities() {
                 );
             }
             for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-                assert_eq!(acceptance_with_ratio(fc, bad, 1.0), 0.0);
                 assert_eq!(acceptance(fc, 1.0, bad, 1.0), 0.0);
-                assert_eq!(swap_acceptance(fc, fp, bad, fc), 0.0);
-                assert_eq!(swap_acceptance(fc, fp, fp, bad), 0.0);
+                assert_eq!(acceptance(fc, 1.0, fp, bad), 0.0);
+                // Swaps (eq. 4): (f_a(X_a), f_b(X_b), f_a(X_b), f_b(X_a)).
+                assert_eq!(acceptance(fc, fp, bad, fc), 0.0);
+                assert_eq!(acceptance(fc, fp, fp, bad), 0.0);
             }
-            assert_eq!(swap_acceptance(fc, fp, fp, fc), 1.0, "{fc} {fp}");
+            assert_eq!(acceptance(fc, fp, fp, fc), 1.0, "{fc} {fp}");
             for &g in &values {
                 let ln = (g.ln() - fc.ln()) + (fc.ln() - fp.ln());
                 check(
-                    swap_acceptance(fc, fp, g, fc),
+                    acceptance(fc, fp, g, fc),
                     ln,
                     &format!("swap {fc} {fp} {g}"),
                 );
@@ -828,7 +833,7 @@ fn tiny_and_huge_contributions_scale_exactly() {
     let mut path = Path::<16>::new();
     let mut paths = Vec::new();
     while paths.len() < 20_000 {
-        if generate(&base, &mut rng, 16, 1.0, &mut path) {
+        if generate(&base, &mut rng, 16, Relaxation::NONE, &mut path) {
             paths.push((path.vertices.clone(), path.target));
         }
     }
@@ -840,7 +845,8 @@ fn tiny_and_huge_contributions_scale_exactly() {
             let mut v = vertices.clone();
             let last = v.last_mut().unwrap();
             last.material.emission *= k;
-            let f = measurement_contribution(&scene, &v, 1.0, false).map_or(0.0, |e| e.target);
+            let f = measurement_contribution(&scene, &v, Relaxation::NONE, false)
+                .map_or(0.0, |e| e.target);
             let expected = f1 * k as f64;
             assert!(
                 (f - expected).abs() <= 12.0 * U * expected,
@@ -851,15 +857,16 @@ fn tiny_and_huge_contributions_scale_exactly() {
         }
         println!("emission × {k:e}: f* from {lo:e} to {hi:e}, {beyond_f32} beyond f32::MAX");
         let config = MltConfig::for_scene(Some(1000.0));
-        let (mut chain, mut b) = MltChain::<16>::bootstrap(&scene, &config, 2, 0, 20_000).unwrap();
+        let mut chain = MltChain::<16>::bootstrap(&scene, &config, 2, 0, 20_000).unwrap();
         let mut splat = CheckSplat(0);
         for _ in 0..50_000 {
-            let a = chain.step(&scene, &config, &mut splat, &mut b);
+            let a = chain.mutate(&scene, &mut splat);
             assert!((0.0..=1.0).contains(&a));
         }
-        let t = chain.current.path.target;
+        let t = chain.current().path.target;
         assert!(t > 0.0 && t.is_finite(), "{t}");
-        assert!(b.mean().is_finite() && b.mean() > 0.0);
+        let b = chain.normalization().mean();
+        assert!(b.is_finite() && b > 0.0);
     }
 }
 
@@ -936,9 +943,10 @@ fn swaps_across_thirty_orders_of_magnitude() {
     let scene = mirror_floor_scene(n);
     let base = MltConfig::for_scene(Some(n));
     let ladder = Ladder::<24>::with_levels(Some(n), 2);
-    let configs: Vec<MltConfig> = (0..2).map(|k| ladder.level_config(k, &base)).collect();
-    assert_eq!(configs[1].glossiness_scale, 2.0 / n);
-    let (mut ensemble, _) = Ensemble::<4, 24>::bootstrap(&scene, &configs, 3, 0, 20_000).unwrap();
+    let configs = ladder.level_configs(&base, None);
+    assert_eq!(configs[1].relaxation.glossiness_scale(), 2.0 / n);
+    let mut ensemble =
+        Ensemble::<4, 24>::bootstrap_with(&scene, &configs, 3, 0, 20_000, 20_000).unwrap();
     let film = Vec2::new(4.3, 3.7);
     let f = |s: &mut State<4>, c: &MltConfig| s.evaluate_at(&scene, c);
     let mut peak = mirror_path(&scene, film, 0.0);
@@ -972,22 +980,19 @@ fn swaps_across_thirty_orders_of_magnitude() {
     // overwhelmingly favourable.
     f(&mut off, &configs[0]);
     f(&mut peak, &configs[1]);
-    ensemble.states[0] = off.clone();
-    ensemble.states[1] = peak.clone();
+    ensemble.states_mut()[0] = off.clone();
+    ensemble.states_mut()[1] = peak.clone();
     let mut splat = CheckSplat(0);
-    let (a, accepted) = ensemble
-        .swap_levels(&scene, &configs, 0, &mut splat)
-        .unwrap();
+    let (a, accepted) = ensemble.swap_levels(&scene, 0, &mut splat).unwrap();
     let exact = (a0 * b1 / (b0 * a1)).min(1.0);
     assert_eq!(a, exact as f32);
     assert_eq!(a, 1.0);
     assert!(accepted);
-    assert_eq!(ensemble.states[0].path.vertices, peak.path.vertices);
-    assert_eq!(ensemble.states[1].path.vertices, off.path.vertices);
-    for (k, (s, config)) in ensemble.states.iter().zip(&configs).enumerate() {
+    assert_eq!(ensemble.states()[0].path.vertices, peak.path.vertices);
+    assert_eq!(ensemble.states()[1].path.vertices, off.path.vertices);
+    for (k, (s, config)) in ensemble.states().iter().zip(&configs).enumerate() {
         let fresh =
-            measurement_contribution(&scene, &s.path.vertices, config.glossiness_scale, false)
-                .unwrap();
+            measurement_contribution(&scene, &s.path.vertices, config.relaxation, false).unwrap();
         assert_eq!(
             (fresh.color, fresh.target),
             (s.path.color, s.path.target),
@@ -999,14 +1004,12 @@ fn swaps_across_thirty_orders_of_magnitude() {
                 &scene,
                 &s.path.vertices,
                 config.max_segments,
-                config.glossiness_scale
+                config.relaxation
             )
         );
     }
     // The way back: a ≈ 10⁻³³, still a positive f32, rarely accepted.
-    let (a, _) = ensemble
-        .swap_levels(&scene, &configs, 0, &mut splat)
-        .unwrap();
+    let (a, _) = ensemble.swap_levels(&scene, 0, &mut splat).unwrap();
     let back = 1.0 / exact_ratio(a0, a1, b0, b1);
     assert!(
         a > 0.0 && ((a as f64) / back - 1.0).abs() < 1e-6,
@@ -1094,29 +1097,28 @@ fn near_mirror_ensemble_runs_a_million_steps() {
     let ladder = Ladder::<24>::paper(n);
     let m = ladder.levels();
     assert_eq!(m, 17);
-    let configs: Vec<MltConfig> = (0..m).map(|k| ladder.level_config(k, &base)).collect();
+    let configs = ladder.level_configs(&base, None);
     let start = std::time::Instant::now();
-    let (mut e, mut b) = Ensemble::<16, 24>::bootstrap(&scene, &configs, 1, 0, 2000).unwrap();
+    let mut e = Ensemble::<16, 24>::bootstrap_with(&scene, &configs, 1, 0, 2000, 2000).unwrap();
     let mut splat = CheckSplat(0);
     let sweeps = 1_000_000 / m;
     for _ in 0..sweeps {
-        e.sweep(&scene, &configs, &mut splat, &mut b);
+        e.step(&scene, &mut splat);
     }
     let elapsed = start.elapsed();
-    for (k, (s, config)) in e.states.iter().zip(&configs).enumerate() {
+    for (k, (s, config)) in e.states().iter().zip(&configs).enumerate() {
         assert!(
             s.path.target > 0.0 && s.path.target.is_finite(),
             "level {k}"
         );
         let fresh =
-            measurement_contribution(&scene, &s.path.vertices, config.glossiness_scale, false)
-                .unwrap();
+            measurement_contribution(&scene, &s.path.vertices, config.relaxation, false).unwrap();
         assert_eq!(
             (fresh.color, fresh.target),
             (s.path.color, s.path.target),
             "level {k}"
         );
-        let st = &e.stats.levels[k];
+        let st = &e.stats().levels[k];
         let accepted = st.large_step.accepted + st.perturbation.accepted;
         let proposed = st.large_step.proposed + st.perturbation.proposed;
         assert_eq!(proposed, sweeps as u64);
@@ -1126,15 +1128,16 @@ fn near_mirror_ensemble_runs_a_million_steps() {
             ladder.glossiness[k],
             st.large_step.acceptance_rate(),
             st.perturbation.acceptance_rate(),
-            e.stats.swaps[k].acceptance_rate()
+            e.stats().swaps[k].acceptance_rate()
         );
     }
-    assert!(b.mean().is_finite() && b.mean() > 0.0);
+    let b = e.normalization().mean();
+    assert!(b.is_finite() && b > 0.0);
     assert!(splat.0 > 0);
     println!(
         "{} level steps in {elapsed:.2?}, {} round trips",
         sweeps * m,
-        e.stats.round_trips
+        e.stats().round_trips
     );
 }
 
@@ -1168,9 +1171,9 @@ fn check_near_mirror_normalization(n: f32) {
     let (mut brightest, mut beyond_f32) = (0.0f64, 0u32);
     let mut b_in_f32 = NormalizationEstimate::default();
     for _ in 0..2_000_000 {
-        let w = if generate(&scene, &mut rng, 16, 1.0, &mut path) {
+        let w = if generate(&scene, &mut rng, 16, Relaxation::NONE, &mut path) {
             brightest = brightest.max(path.target);
-            let p = path_pdf(&scene, &path.vertices, 16, 1.0);
+            let p = path_pdf(&scene, &path.vertices, 16, Relaxation::NONE);
             let beyond = path.target > f32::MAX as f64 || p > f32::MAX as f64;
             beyond_f32 += beyond as u32;
             b_in_f32.add(if beyond { 0.0 } else { path.target / p });

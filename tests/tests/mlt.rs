@@ -9,15 +9,16 @@ use convergence::assert_converges;
 use std::sync::atomic::AtomicBool;
 use tempera::accel::BvhScene;
 use tempera::metropolis::MetropolisBudget;
-use tempera::mlt_render::{MetropolisSettings, render_mlt, render_pssmlt};
+use tempera::mlt_render::{MetropolisSettings, render_metropolis};
 use tempera::render::{Budget, RenderSettings, render_path_traced};
 use tempera::scene::load::builtin_scene;
-use tempera_kernel::generator::{generate, path_pdf};
-use tempera_kernel::mh::NormalizationEstimate;
-use tempera_kernel::mlt::{MltConfig, acceptance_with_ratio};
-use tempera_kernel::path::{Path, measurement_contribution};
-use tempera_kernel::perturb::{propose, transition_density};
-use tempera_kernel::pssmlt::PssmltConfig;
+use tempera_kernel::NormalizationEstimate;
+use tempera_kernel::PssmltConfig;
+use tempera_kernel::Relaxation;
+use tempera_kernel::path_space::{Path, measurement_contribution};
+use tempera_kernel::path_space::{generate, path_pdf};
+use tempera_kernel::path_space::{propose, transition_density};
+use tempera_kernel::{MltChain, MltConfig, PssmltChain, acceptance};
 use tempera_kernel::{PathTracer, PcgSampler, luminance};
 
 fn scene(name: &str, w: u32, h: u32) -> (BvhScene, MltConfig) {
@@ -42,8 +43,20 @@ fn generator_density_matches_the_path_tracer() {
         let mut rng = PcgSampler::new(11, 0);
         let mut path = Path::<16>::new();
         for _ in 0..400_000 {
-            let w = if generate(&scene, &mut rng, config.max_segments, 1.0, &mut path) {
-                path.target / path_pdf(&scene, &path.vertices, config.max_segments, 1.0)
+            let w = if generate(
+                &scene,
+                &mut rng,
+                config.max_segments,
+                Relaxation::NONE,
+                &mut path,
+            ) {
+                path.target
+                    / path_pdf(
+                        &scene,
+                        &path.vertices,
+                        config.max_segments,
+                        Relaxation::NONE,
+                    )
             } else {
                 0.0
             };
@@ -103,16 +116,22 @@ fn perturbation_satisfies_detailed_balance() {
             let mut tries = 0;
             while checked < 300 && tries < 200_000 {
                 tries += 1;
-                if !generate(&scene, &mut rng, config.max_segments, 1.0, &mut x) {
+                if !generate(
+                    &scene,
+                    &mut rng,
+                    config.max_segments,
+                    Relaxation::NONE,
+                    &mut x,
+                ) {
                     continue;
                 }
-                let Some(p) = propose(&scene, &mut rng, &x, 1.0, angle, &mut y) else {
+                let Some(p) = propose(&scene, &mut rng, &x, Relaxation::NONE, angle, &mut y) else {
                     continue;
                 };
                 if y.target <= 0.0 {
                     continue;
                 }
-                let fresh = measurement_contribution(&scene, &y.vertices, 1.0, true);
+                let fresh = measurement_contribution(&scene, &y.vertices, Relaxation::NONE, true);
                 if let Some(fresh) = fresh {
                     let rel = (fresh.target - y.target).abs() / y.target;
                     assert!(
@@ -141,10 +160,9 @@ fn perturbation_satisfies_detailed_balance() {
                     p.reverse_over_forward,
                     t_rev / t_fwd
                 );
-                let a_fwd =
-                    acceptance_with_ratio(x.target, y.target, p.reverse_over_forward) as f64;
+                let a_fwd = acceptance(x.target, 1.0, y.target, p.reverse_over_forward) as f64;
                 let a_rev =
-                    acceptance_with_ratio(y.target, x.target, 1.0 / p.reverse_over_forward) as f64;
+                    acceptance(y.target, 1.0, x.target, 1.0 / p.reverse_over_forward) as f64;
                 let lhs = x.target * t_fwd * a_fwd;
                 let rhs = y.target * t_rev * a_rev;
                 assert!(
@@ -173,7 +191,7 @@ fn mlt_converges_to_the_path_tracer() {
                 chains: 8,
                 bootstrap: None,
             };
-            render_mlt(
+            render_metropolis::<_, MltChain>(
                 &scene,
                 &config,
                 &settings,
@@ -202,10 +220,8 @@ fn pssmlt_converges_to_the_path_tracer() {
                 chains: 8,
                 bootstrap: None,
             };
-            let tracer = PathTracer::default();
-            render_pssmlt(
+            render_metropolis::<_, PssmltChain>(
                 &scene,
-                &tracer,
                 &PssmltConfig::default(),
                 &settings,
                 &AtomicBool::new(false),
@@ -233,7 +249,7 @@ fn mlt_is_reproducible() {
             chains: 6,
             bootstrap: Some(6000),
         };
-        render_mlt(&scene, &config, &settings, &stop, &|_| {}, None)
+        render_metropolis::<_, MltChain>(&scene, &config, &settings, &stop, &|_| {}, None)
             .unwrap()
             .0
     };
@@ -269,6 +285,7 @@ fn no_light_carrying_path_is_a_clear_error() {
         bootstrap: Some(20_000),
     };
     let stop = AtomicBool::new(false);
-    let err = render_mlt(&scene, &config, &settings, &stop, &|_| {}, None).unwrap_err();
+    let err = render_metropolis::<_, MltChain>(&scene, &config, &settings, &stop, &|_| {}, None)
+        .unwrap_err();
     assert!(err.contains("no light-carrying path"), "{err}");
 }

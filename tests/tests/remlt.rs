@@ -7,18 +7,16 @@ mod convergence;
 use convergence::{assert_converges, scene};
 use std::sync::atomic::AtomicBool;
 use tempera::metropolis::MetropolisBudget;
-use tempera::mlt_render::{MetropolisSettings, render_mlt, render_remlt};
-use tempera_kernel::mh::{NoSplat, NormalizationEstimate};
-use tempera_kernel::mlt::MltConfig;
-use tempera_kernel::path::measurement_contribution;
-use tempera_kernel::replica::{Ensemble, Ladder};
-use tempera_kernel::{SceneQuery, generator::path_pdf};
+use tempera::mlt_render::{MetropolisSettings, render_metropolis};
+use tempera_kernel::MltConfig;
+use tempera_kernel::NoSplat;
+use tempera_kernel::path_space::measurement_contribution;
+use tempera_kernel::path_space::path_pdf;
+use tempera_kernel::{Chain, LevelConfigs, MltChain, SceneQuery};
+use tempera_kernel::{Ensemble, Ladder};
 
-fn ladder_configs(max_glossiness: Option<f32>, base: &MltConfig) -> Vec<MltConfig> {
-    let ladder: Ladder = Ladder::paper(max_glossiness);
-    (0..ladder.levels())
-        .map(|k| ladder.level_config(k, base))
-        .collect()
+fn ladder_configs(max_glossiness: Option<f32>, base: &MltConfig) -> LevelConfigs {
+    Ladder::paper(max_glossiness).level_configs(base, None)
 }
 
 #[test]
@@ -35,7 +33,7 @@ fn remlt_converges_to_the_path_tracer() {
                 chains: 8,
                 bootstrap: None,
             };
-            render_remlt(
+            render_metropolis::<_, Ensemble>(
                 &scene,
                 &configs,
                 &settings,
@@ -63,24 +61,24 @@ fn one_level_is_exactly_mlt() {
         bootstrap: None,
     };
     let stop = AtomicBool::new(false);
-    let (mlt, _) = render_mlt(&scene, &config, &settings, &stop, &|_| {}, None).unwrap();
-    let (remlt, _) = render_remlt(&scene, &[config], &settings, &stop, &|_| {}, None).unwrap();
+    let (mlt, _) =
+        render_metropolis::<_, MltChain>(&scene, &config, &settings, &stop, &|_| {}, None).unwrap();
+    let one_level = LevelConfigs::from_slice(&[config]).unwrap();
+    let (remlt, _) =
+        render_metropolis::<_, Ensemble>(&scene, &one_level, &settings, &stop, &|_| {}, None)
+            .unwrap();
     assert_eq!(mlt.image, remlt.image);
     assert_eq!(mlt.normalization, remlt.normalization);
     assert_eq!(mlt.stats, remlt.stats.levels[0]);
 }
 
 fn check_levels<S: SceneQuery>(scene: &S, e: &Ensemble, configs: &[MltConfig]) {
-    for (k, state) in e.states.iter().enumerate() {
+    for (k, state) in e.states().iter().enumerate() {
         let f = state.path.target;
         assert!(f > 0.0 && f.is_finite(), "level {k}: f* = {f}");
-        let fresh = measurement_contribution(
-            scene,
-            &state.path.vertices,
-            configs[k].glossiness_scale,
-            false,
-        )
-        .map_or(0.0, |e| e.target);
+        let fresh =
+            measurement_contribution(scene, &state.path.vertices, configs[k].relaxation, false)
+                .map_or(0.0, |e| e.target);
         assert!(
             (fresh - f).abs() <= 1e-5 * f,
             "level {k}: cached {f}, fresh {fresh}"
@@ -89,7 +87,7 @@ fn check_levels<S: SceneQuery>(scene: &S, e: &Ensemble, configs: &[MltConfig]) {
             scene,
             &state.path.vertices,
             configs[k].max_segments,
-            configs[k].glossiness_scale,
+            configs[k].relaxation,
         );
         assert!(
             (p - state.pdf).abs() <= 1e-5 * p,
@@ -105,18 +103,17 @@ fn check_levels<S: SceneQuery>(scene: &S, e: &Ensemble, configs: &[MltConfig]) {
 fn swaps_only_permute_and_keep_evaluations_right() {
     let (scene, config, n_max) = scene("paper", 16, 16);
     let configs = ladder_configs(n_max, &config);
-    let (mut e, _) = Ensemble::bootstrap(&scene, &configs, 3, 0, 2000).unwrap();
-    let mut b = NormalizationEstimate::default();
+    let mut e: Ensemble = Ensemble::bootstrap_with(&scene, &configs, 3, 0, 2000, 2000).unwrap();
     let mut accepted = 0;
     for i in 0..3000 {
         let k = i % configs.len();
-        e.move_level(&scene, &configs, k, &mut NoSplat, &mut b);
+        e.move_level(&scene, k, &mut NoSplat);
         check_levels(&scene, &e, &configs);
         let pair = (i * 7) % (configs.len() - 1);
-        let before: Vec<_> = e.states.iter().map(|s| s.path.vertices.clone()).collect();
-        let (a, ok) = e.swap_levels(&scene, &configs, pair, &mut NoSplat).unwrap();
+        let before: Vec<_> = e.states().iter().map(|s| s.path.vertices.clone()).collect();
+        let (a, ok) = e.swap_levels(&scene, pair, &mut NoSplat).unwrap();
         assert!((0.0..=1.0).contains(&a));
-        let after: Vec<_> = e.states.iter().map(|s| s.path.vertices.clone()).collect();
+        let after: Vec<_> = e.states().iter().map(|s| s.path.vertices.clone()).collect();
         let mut expected = before.clone();
         if ok {
             expected.swap(pair, pair + 1);
@@ -140,7 +137,7 @@ fn swaps_only_permute_and_keep_evaluations_right() {
 #[derive(Default, PartialEq, Debug)]
 struct Record(Vec<(u32, u32, u32, u32, u32)>);
 
-impl tempera_kernel::mh::Splat for Record {
+impl tempera_kernel::Splat for Record {
     fn splat(&mut self, film: tempera_kernel::Vec2, value: tempera_kernel::Vec3) {
         self.0.push((
             film.x.to_bits(),
@@ -166,31 +163,29 @@ fn bootstrap_in_place_starts_a_used_ensemble_afresh() {
     // Several seeds, so that some used ensemble holds stale round-trip
     // labels at levels 1 and 2 (paths on their way down from the top).
     for seed in 0..8 {
-        let (mut used, _) = Ensemble::<16, 24>::bootstrap(&scene, &configs, seed, 3, 256).unwrap();
-        let mut b = NormalizationEstimate::default();
+        let mut used =
+            Ensemble::<16, 24>::bootstrap_with(&scene, &configs, seed, 3, 256, 256).unwrap();
         for _ in 0..20_000 {
-            used.sweep(&scene, &configs, &mut NoSplat, &mut b);
+            used.step(&scene, &mut NoSplat);
         }
-        let mut fresh = Ensemble::<16, 24>::new(0, 0);
-        fresh.sampler = used.sampler.clone();
-        let b_used = used.bootstrap_in_place(&scene, fewer, 256, 64).unwrap();
-        let b_fresh = fresh.bootstrap_in_place(&scene, fewer, 256, 64).unwrap();
-        assert_eq!(b_used, b_fresh);
+        let mut fresh = Ensemble::<16, 24>::with_sampler(used.sampler().clone());
+        used.bootstrap_in_place(&scene, fewer, 256, 64).unwrap();
+        fresh.bootstrap_in_place(&scene, fewer, 256, 64).unwrap();
+        assert_eq!(used.normalization(), fresh.normalization());
         assert_eq!(used.levels(), 3);
-        assert_eq!(used.stats, fresh.stats);
-        assert_eq!(used.stats.round_trips, 0);
-        for (a, f) in used.states.iter().zip(&fresh.states) {
+        assert_eq!(used.stats(), fresh.stats());
+        assert_eq!(used.stats().round_trips, 0);
+        for (a, f) in used.states().iter().zip(fresh.states()) {
             assert_eq!(a, f);
         }
         let (mut r_used, mut r_fresh) = (Record::default(), Record::default());
-        let (mut b1, mut b2) = (b_used, b_fresh);
         for _ in 0..2000 {
-            used.sweep(&scene, fewer, &mut r_used, &mut b1);
-            fresh.sweep(&scene, fewer, &mut r_fresh, &mut b2);
+            used.step(&scene, &mut r_used);
+            fresh.step(&scene, &mut r_fresh);
         }
         assert_eq!(r_used, r_fresh, "seed {seed}");
-        assert_eq!(used.stats, fresh.stats, "seed {seed}");
-        assert!(used.stats.round_trips > 0, "no round trip to compare");
-        assert_eq!(b1, b2);
+        assert_eq!(used.stats(), fresh.stats(), "seed {seed}");
+        assert!(used.stats().round_trips > 0, "no round trip to compare");
+        assert_eq!(used.normalization(), fresh.normalization());
     }
 }

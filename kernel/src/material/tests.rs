@@ -658,8 +658,14 @@ fn degenerate_arguments() {
     for (n, scale) in [(0.0, 1.0), (100.0, 0.0), (1e-30, 1.0), (3e38, 10.0)] {
         let g = glossy(0.0, 1.0, n);
         let wi = Vec3::new(0.6, 0.0, 0.8);
-        assert!(g.eval(z, z, wi, Relaxation::with_glossiness_scale(scale)).is_finite());
-        assert!(g.pdf(z, z, wi, Relaxation::with_glossiness_scale(scale)).is_finite());
+        assert!(
+            g.eval(z, z, wi, Relaxation::with_glossiness_scale(scale))
+                .is_finite()
+        );
+        assert!(
+            g.pdf(z, z, wi, Relaxation::with_glossiness_scale(scale))
+                .is_finite()
+        );
         for u in [[0.0, 0.0, 0.0], [0.5, 0.5, 0.5], [0.999_999_9; 3]] {
             if let Some(s) = g.sample(z, z, u, Relaxation::with_glossiness_scale(scale)) {
                 assert!(
@@ -704,10 +710,19 @@ fn glossiness_scale_is_a_glossiness_product() {
         let (c1, c2) = (rng.cosine(), rng.cosine());
         let wo = f32v(with_cosine(&mut rng, dv(normal), c1));
         let wi = f32v(with_cosine(&mut rng, dv(normal), c2));
-        assert_eq!(a.eval(normal, wo, wi, Relaxation::with_glossiness_scale(s)), b.eval(normal, wo, wi, Relaxation::NONE));
-        assert_eq!(a.pdf(normal, wo, wi, Relaxation::with_glossiness_scale(s)), b.pdf(normal, wo, wi, Relaxation::NONE));
+        assert_eq!(
+            a.eval(normal, wo, wi, Relaxation::with_glossiness_scale(s)),
+            b.eval(normal, wo, wi, Relaxation::NONE)
+        );
+        assert_eq!(
+            a.pdf(normal, wo, wi, Relaxation::with_glossiness_scale(s)),
+            b.pdf(normal, wo, wi, Relaxation::NONE)
+        );
         let u = rng.u3();
-        assert_eq!(a.sample(normal, wo, u, Relaxation::with_glossiness_scale(s)), b.sample(normal, wo, u, Relaxation::NONE));
+        assert_eq!(
+            a.sample(normal, wo, u, Relaxation::with_glossiness_scale(s)),
+            b.sample(normal, wo, u, Relaxation::NONE)
+        );
     }
 }
 

@@ -10,8 +10,8 @@
 use std::cell::Cell;
 use std::f64::consts::PI;
 
-use tempera_kernel::math::try_normalize;
-use tempera_kernel::sampler::Sampler;
+use tempera_kernel::Sampler;
+use tempera_kernel::path_space::try_normalize;
 use tempera_kernel::{
     Camera, EmitterSample, Hit, Material, PathTracer, PcgSampler, Ray, SceneQuery, Vec2, Vec3,
 };

@@ -6,8 +6,8 @@ use tempera::accel::BvhScene;
 use tempera::film::Image;
 use tempera::render::{Budget, RenderSettings, render_path_traced};
 use tempera::scene::load::builtin_scene;
+use tempera_kernel::MltConfig;
 use tempera_kernel::PathTracer;
-use tempera_kernel::mlt::MltConfig;
 
 /// A built-in scene at `w × h`, its level-0 MLT configuration and n_M.
 #[allow(dead_code)]
