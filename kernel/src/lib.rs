@@ -17,7 +17,6 @@
 // The kernel is no_std; only its own unit tests, which run on the host,
 // get std (for printing and test vectors).
 #![cfg_attr(not(test), no_std)]
-#![forbid(unsafe_code)]
 #![warn(missing_docs)]
 // `!(x > 0.0)` is the kernel's idiom for "reject NaN too": it is deliberate
 // wherever it appears, and `partial_cmp` would only obscure it.
