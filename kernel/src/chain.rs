@@ -8,6 +8,7 @@
 
 use crate::error::Error;
 use crate::mh::{NormalizationEstimate, Splat};
+use crate::sampler::PcgSampler;
 use crate::scene::SceneQuery;
 
 /// A Markov chain that makes a picture.
@@ -52,6 +53,55 @@ pub trait Chain {
 
     /// The chain's acceptance statistics so far.
     fn stats(&self) -> &Self::Stats;
+
+    // Starting from a render-wide bootstrap pool (docs/method.md §6,
+    // "Start-up bias"): a driver draws independent candidates on streams of
+    // its own, estimates b from all of them, resamples every chain's start
+    // states from the same pool and starts each chain with `start_from`.
+    // [`Chain::bootstrap`] is the same done by one chain on its own stream.
+
+    /// One independent sample as a bootstrap pool keeps it.
+    type Candidate: Clone + Default;
+
+    /// Draws one independent sample of the chain's independent proposal
+    /// (level 0's, for an ensemble) into `out`; returns f*/p, its term of b
+    /// and its resampling weight for level 0 (0 when it carries no light).
+    fn draw_candidate<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &Self::Config,
+        sampler: &mut PcgSampler,
+        out: &mut Self::Candidate,
+    ) -> f64;
+
+    /// How many start states a chain takes (its levels; 1 but for an
+    /// ensemble).
+    fn start_levels(config: &Self::Config) -> usize;
+
+    /// The resampling weight of a drawn candidate for level `level`'s start
+    /// state, f*_level / p: `weight` (what `draw_candidate` returned) for
+    /// level 0, the candidate's target at the relaxed level over the same
+    /// density above it. 0 when the candidate cannot start that level.
+    fn start_weight<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &Self::Config,
+        level: usize,
+        candidate: &Self::Candidate,
+        weight: f64,
+    ) -> f64;
+
+    /// A chain on PCG stream `stream` of `seed` whose level k starts at
+    /// `starts[k]` (candidates resampled with [`Chain::start_weight`]). Its
+    /// estimate of b starts empty: the pool's estimate belongs to the
+    /// driver, which pools it with the chains'.
+    fn start_from<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &Self::Config,
+        seed: u64,
+        stream: u64,
+        starts: &[Self::Candidate],
+    ) -> Result<Self, Error>
+    where
+        Self: Sized;
 }
 
 /// Statistics that add up over chains.

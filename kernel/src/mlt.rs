@@ -203,6 +203,53 @@ impl<const N: usize> Chain for MltChain<N> {
     fn stats(&self) -> &MltStats {
         &self.stats
     }
+
+    type Candidate = State<N>;
+
+    fn draw_candidate<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &MltConfig,
+        sampler: &mut PcgSampler,
+        out: &mut State<N>,
+    ) -> f64 {
+        draw_independent(scene, config, sampler, out)
+    }
+
+    fn start_levels(_config: &MltConfig) -> usize {
+        1
+    }
+
+    fn start_weight<S: SceneQuery + ?Sized>(
+        _scene: &S,
+        _config: &MltConfig,
+        level: usize,
+        _candidate: &State<N>,
+        weight: f64,
+    ) -> f64 {
+        if level == 0 { weight } else { 0.0 }
+    }
+
+    fn start_from<S: SceneQuery + ?Sized>(
+        _scene: &S,
+        config: &MltConfig,
+        seed: u64,
+        stream: u64,
+        starts: &[State<N>],
+    ) -> Result<Self, Error> {
+        match starts.first() {
+            Some(start) if start.path.target > 0.0 && start.path.target.is_finite() => {
+                Ok(MltChain {
+                    config: *config,
+                    current: start.clone(),
+                    proposal: State::default(),
+                    sampler: PcgSampler::new(seed, stream),
+                    normalization: NormalizationEstimate::default(),
+                    stats: MltStats::default(),
+                })
+            }
+            _ => Err(Error::NoLightCarryingPath { candidates: 0 }),
+        }
+    }
 }
 
 /// Draws `candidates` independent paths at `config`'s level, adds each

@@ -241,6 +241,21 @@ impl<const D: usize> PrimarySamples<D> {
     /// Discards the proposal: the current state is unchanged.
     pub fn reject(&mut self) {}
 
+    /// Makes `coordinates` (the stored part of a vector drawn elsewhere,
+    /// e.g. by a bootstrap pool) the current state, as if a large step had
+    /// proposed them and been accepted: coordinates past them are fresh
+    /// uniforms when first read.
+    pub fn adopt(&mut self, coordinates: &[u32]) {
+        let n = coordinates.len().min(D);
+        let next = self.iteration + 1;
+        self.values[..n].copy_from_slice(&coordinates[..n]);
+        for m in &mut self.modified[..n] {
+            *m = next;
+        }
+        self.iteration = next;
+        self.last_large_step = next;
+    }
+
     /// Index of the current state: 1 + the number of accepted proposals
     /// (bootstrap candidates taken by the reservoir included).
     pub fn iteration(&self) -> u64 {
@@ -341,6 +356,42 @@ impl ChainStats for PssmltStats {
         self.small.merge(&other.small);
         self.large.merge(&other.large);
         self.dropped_non_finite += other.dropped_non_finite;
+    }
+}
+
+/// A primary sample vector drawn by a bootstrap pool, with what its
+/// evaluation gave: the stored coordinates a tracer read (at most `D`; reads
+/// past them are fresh uniforms in the chain too), the film position and
+/// the sample's value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PssmltCandidate<const D: usize = DEFAULT_DIMENSION> {
+    coordinates: heapless::Vec<u32, D>,
+    film: Vec2,
+    contribution: Vec3,
+}
+
+impl<const D: usize> Default for PssmltCandidate<D> {
+    fn default() -> Self {
+        PssmltCandidate {
+            coordinates: heapless::Vec::new(),
+            film: Vec2::ZERO,
+            contribution: Vec3::ZERO,
+        }
+    }
+}
+
+/// A [`Sampler`] that hands out fresh uniforms from a stream and keeps the
+/// first `D` of them (as the chain's fixed-point coordinates).
+struct Recording<'a, const D: usize> {
+    rng: &'a mut PcgSampler,
+    kept: &'a mut heapless::Vec<u32, D>,
+}
+
+impl<const D: usize> Sampler for Recording<'_, D> {
+    fn next_f32(&mut self) -> f32 {
+        let v = self.rng.next_u32();
+        let _ = self.kept.push(v);
+        u32_to_unit_f32(v)
     }
 }
 
@@ -535,6 +586,71 @@ impl<const D: usize> Chain for PssmltChain<D> {
 
     fn stats(&self) -> &PssmltStats {
         &self.stats
+    }
+
+    type Candidate = PssmltCandidate<D>;
+
+    /// A uniform vector (a large step) from `sampler`, evaluated; its weight
+    /// is f*, the uniform density being 1.
+    fn draw_candidate<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &PssmltConfig,
+        sampler: &mut PcgSampler,
+        out: &mut PssmltCandidate<D>,
+    ) -> f64 {
+        out.coordinates.clear();
+        let mut recording = Recording {
+            rng: sampler,
+            kept: &mut out.coordinates,
+        };
+        let camera = scene.camera();
+        out.film = Vec2::new(
+            raster(recording.next_f32(), camera.width()),
+            raster(recording.next_f32(), camera.height()),
+        );
+        let radiance = config.tracer.sample_film(scene, out.film, &mut recording);
+        out.contribution = radiance.value;
+        target_of(radiance.value).map_or(0.0, |f| f as f64)
+    }
+
+    fn start_levels(_config: &PssmltConfig) -> usize {
+        1
+    }
+
+    fn start_weight<S: SceneQuery + ?Sized>(
+        _scene: &S,
+        _config: &PssmltConfig,
+        level: usize,
+        _candidate: &PssmltCandidate<D>,
+        weight: f64,
+    ) -> f64 {
+        if level == 0 { weight } else { 0.0 }
+    }
+
+    fn start_from<S: SceneQuery + ?Sized>(
+        _scene: &S,
+        config: &PssmltConfig,
+        seed: u64,
+        stream: u64,
+        starts: &[PssmltCandidate<D>],
+    ) -> Result<Self, Error> {
+        let Some((start, target)) = starts
+            .first()
+            .and_then(|s| target_of(s.contribution).map(|t| (s, t)))
+        else {
+            return Err(Error::NoLightCarryingPath { candidates: 0 });
+        };
+        let mut samples = PrimarySamples::<D>::new(seed, stream);
+        samples.adopt(&start.coordinates);
+        Ok(PssmltChain {
+            config: *config,
+            samples,
+            contribution: start.contribution,
+            target,
+            film: start.film,
+            normalization: NormalizationEstimate::default(),
+            stats: PssmltStats::default(),
+        })
     }
 }
 

@@ -23,6 +23,7 @@ use crate::mlt::{
     MltConfig, MltStats, State, bootstrap_state, level_step, max_angle_for_glossiness,
     splat_expected,
 };
+use crate::path::measurement_contribution;
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
 
@@ -393,6 +394,75 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
 
     fn stats(&self) -> &EnsembleStats<L> {
         &self.stats
+    }
+
+    type Candidate = State<N>;
+
+    /// An independent path of level 0's generator.
+    fn draw_candidate<S: SceneQuery + ?Sized>(
+        scene: &S,
+        configs: &LevelConfigs<L>,
+        sampler: &mut PcgSampler,
+        out: &mut State<N>,
+    ) -> f64 {
+        match configs.first() {
+            Some(level0) => crate::mlt::draw_independent(scene, level0, sampler, out),
+            None => 0.0,
+        }
+    }
+
+    fn start_levels(configs: &LevelConfigs<L>) -> usize {
+        configs.len()
+    }
+
+    /// f*_k(y) / p_0(y): the candidate was drawn by level 0's generator, so
+    /// resampling with these weights approaches level k's target π_k.
+    fn start_weight<S: SceneQuery + ?Sized>(
+        scene: &S,
+        configs: &LevelConfigs<L>,
+        level: usize,
+        candidate: &State<N>,
+        weight: f64,
+    ) -> f64 {
+        if level == 0 {
+            return weight;
+        }
+        let (Some(config), true) = (configs.get(level), candidate.pdf > 0.0) else {
+            return 0.0;
+        };
+        let target =
+            measurement_contribution(scene, &candidate.path.vertices, config.relaxation, false)
+                .map_or(0.0, |e| e.target);
+        let w = target / candidate.pdf;
+        if w.is_finite() { w } else { 0.0 }
+    }
+
+    /// Level k starts at `starts[k]`, re-evaluated at level k; fails when a
+    /// start carries no light at its level or a level has no start.
+    fn start_from<S: SceneQuery + ?Sized>(
+        scene: &S,
+        configs: &LevelConfigs<L>,
+        seed: u64,
+        stream: u64,
+        starts: &[State<N>],
+    ) -> Result<Self, Error> {
+        let mut e = Ensemble::new(seed, stream);
+        for (config, start) in configs.iter().zip(starts) {
+            let mut state = start.clone();
+            let f = state.evaluate_at(scene, config);
+            if !(f > 0.0 && f.is_finite() && state.pdf > 0.0)
+                || e.states.push(state).is_err()
+                || e.configs.push(*config).is_err()
+            {
+                return Err(Error::NoLightCarryingPath { candidates: 0 });
+            }
+        }
+        if e.states.len() < configs.len().min(L) || e.states.is_empty() {
+            return Err(Error::NoLightCarryingPath { candidates: 0 });
+        }
+        let top = e.states.len() - 1;
+        e.from_top[top] = top > 0;
+        Ok(e)
     }
 }
 
