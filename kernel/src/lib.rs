@@ -54,7 +54,9 @@ pub use pssmlt::{
     primary_dimension,
 };
 pub use pt::{PathTracer, Radiance};
-pub use replica::{DEFAULT_MAX_LEVELS, Ensemble, EnsembleStats, Ladder, LevelConfigs};
+pub use replica::{
+    DEFAULT_MAX_LEVELS, Ensemble, EnsembleConfig, EnsembleStats, Ladder, LevelConfigs, SwapSchedule,
+};
 pub use sampler::{PcgSampler, Sampler};
 pub use scene::{EmitterSample, Hit, SceneQuery};
 

@@ -160,6 +160,40 @@ impl<const L: usize> ChainStats for EnsembleStats<L> {
 /// The level configurations of an ensemble, level 0 first.
 pub type LevelConfigs<const L: usize = DEFAULT_MAX_LEVELS> = heapless::Vec<MltConfig, L>;
 
+/// Which neighbouring pairs a sweep tries to swap.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SwapSchedule {
+    /// One pair chosen uniformly per sweep: the paper's reading
+    /// (docs/method.md §6, "Swaps").
+    #[default]
+    RandomPair,
+    /// Non-reversible parallel tempering: even sweeps try every pair (0, 1),
+    /// (2, 3), …, odd sweeps (1, 2), (3, 4), …, so a path can travel the
+    /// ladder in O(m) sweeps instead of a random walk's O(m²) (Okabe et al.
+    /// 2001; Syed, Bouchard-Côté, Deligiannidis & Doucet 2021;
+    /// docs/method.md §8).
+    EvenOdd,
+}
+
+/// Everything an ensemble needs besides the scene.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EnsembleConfig<const L: usize = DEFAULT_MAX_LEVELS> {
+    /// The levels, level 0 first.
+    pub levels: LevelConfigs<L>,
+    /// Which pairs a sweep tries to swap.
+    pub swaps: SwapSchedule,
+}
+
+impl<const L: usize> EnsembleConfig<L> {
+    /// `levels` with the paper's swap schedule.
+    pub fn new(levels: LevelConfigs<L>) -> Self {
+        EnsembleConfig {
+            levels,
+            swaps: SwapSchedule::RandomPair,
+        }
+    }
+}
+
 /// One replica-exchange ensemble: the level configurations, a state per
 /// level, a scratch state, one random stream, level 0's estimate of b and
 /// the statistics. Its size is about (L + 1) · N · 68 bytes plus the
@@ -170,6 +204,10 @@ pub struct Ensemble<const N: usize = DEFAULT_MAX_SEGMENTS, const L: usize = DEFA
     /// `configs[k]` is level k's; the levels in use are the first
     /// `states.len()`.
     configs: LevelConfigs<L>,
+    swaps: SwapSchedule,
+    /// Sweeps made since the bootstrap (their parity picks the pairs of an
+    /// even/odd schedule).
+    sweeps: u64,
     /// `states[k]` is level k's state, evaluated at level k.
     states: heapless::Vec<State<N>, L>,
     /// Per level: whether the path now there last visited the top level
@@ -210,6 +248,8 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
     pub fn with_sampler(sampler: PcgSampler) -> Self {
         Ensemble {
             configs: heapless::Vec::new(),
+            swaps: SwapSchedule::RandomPair,
+            sweeps: 0,
             states: heapless::Vec::new(),
             from_top: [false; L],
             scratch: State::default(),
@@ -237,6 +277,7 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         upper_candidates: u32,
     ) -> Result<(), Error> {
         self.configs.clear();
+        self.sweeps = 0;
         self.states.clear();
         self.from_top = [false; L];
         self.stats = EnsembleStats::default();
@@ -282,6 +323,16 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
     /// The level configurations in use, level 0 first.
     pub fn configs(&self) -> &[MltConfig] {
         &self.configs[..self.states.len()]
+    }
+
+    /// The swap schedule of the sweeps (the paper's unless set).
+    pub fn swap_schedule(&self) -> SwapSchedule {
+        self.swaps
+    }
+
+    /// Sets the swap schedule of the sweeps to come.
+    pub fn set_swap_schedule(&mut self, swaps: SwapSchedule) {
+        self.swaps = swaps;
     }
 
     /// The states, level 0 first, each evaluated at its level.
@@ -344,7 +395,7 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
 }
 
 impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
-    type Config = LevelConfigs<L>;
+    type Config = EnsembleConfig<L>;
     type Stats = EnsembleStats<L>;
 
     /// Starts every level (see [`Ensemble::bootstrap_in_place`]) with
@@ -352,25 +403,29 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
     /// at every other level.
     fn bootstrap<S: SceneQuery + ?Sized>(
         scene: &S,
-        configs: &LevelConfigs<L>,
+        config: &EnsembleConfig<L>,
         seed: u64,
         stream: u64,
         candidates: u32,
     ) -> Result<Self, Error> {
-        Self::bootstrap_with(
+        let mut e = Self::bootstrap_with(
             scene,
-            configs,
+            &config.levels,
             seed,
             stream,
             candidates,
             (candidates / 16).max(64),
-        )
+        )?;
+        e.swaps = config.swaps;
+        Ok(e)
     }
 
     /// One sweep (see the module docs). Returns the number of level-0
     /// steps splatted (1 or 2).
     fn step<S: SceneQuery + ?Sized, F: Splat + ?Sized>(&mut self, scene: &S, splat: &mut F) -> u32 {
-        sweep(&mut self.replicas(scene, splat))
+        let (swaps, parity) = (self.swaps, self.sweeps % 2);
+        self.sweeps += 1;
+        sweep(&mut self.replicas(scene, splat), swaps, parity as usize)
     }
 
     /// Adds `n` independent samples of level 0's f*/p to b.
@@ -401,25 +456,25 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
     /// An independent path of level 0's generator.
     fn draw_candidate<S: SceneQuery + ?Sized>(
         scene: &S,
-        configs: &LevelConfigs<L>,
+        config: &EnsembleConfig<L>,
         sampler: &mut PcgSampler,
         out: &mut State<N>,
     ) -> f64 {
-        match configs.first() {
+        match config.levels.first() {
             Some(level0) => crate::mlt::draw_independent(scene, level0, sampler, out),
             None => 0.0,
         }
     }
 
-    fn start_levels(configs: &LevelConfigs<L>) -> usize {
-        configs.len()
+    fn start_levels(config: &EnsembleConfig<L>) -> usize {
+        config.levels.len()
     }
 
     /// f*_k(y) / p_0(y): the candidate was drawn by level 0's generator, so
     /// resampling with these weights approaches level k's target π_k.
     fn start_weight<S: SceneQuery + ?Sized>(
         scene: &S,
-        configs: &LevelConfigs<L>,
+        config: &EnsembleConfig<L>,
         level: usize,
         candidate: &State<N>,
         weight: f64,
@@ -427,7 +482,7 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
         if level == 0 {
             return weight;
         }
-        let (Some(config), true) = (configs.get(level), candidate.pdf > 0.0) else {
+        let (Some(config), true) = (config.levels.get(level), candidate.pdf > 0.0) else {
             return 0.0;
         };
         let target =
@@ -441,12 +496,14 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
     /// start carries no light at its level or a level has no start.
     fn start_from<S: SceneQuery + ?Sized>(
         scene: &S,
-        configs: &LevelConfigs<L>,
+        config: &EnsembleConfig<L>,
         seed: u64,
         stream: u64,
         starts: &[State<N>],
     ) -> Result<Self, Error> {
+        let configs = &config.levels;
         let mut e = Ensemble::new(seed, stream);
+        e.swaps = config.swaps;
         for (config, start) in configs.iter().zip(starts) {
             let mut state = start.clone();
             let f = state.evaluate_at(scene, config);
@@ -488,10 +545,12 @@ pub trait Replicas {
     fn record_swap(&mut self, k: usize, accepted: bool, a: f32);
 }
 
-/// One sweep of the schedule: a within-level move per level from 0 up, then
-/// one swap attempt between a uniformly chosen neighbouring pair, accepted by
-/// (4). Returns the level-0 steps splatted: 2 when the pair was (0, 1).
-pub fn sweep<R: Replicas + ?Sized>(r: &mut R) -> u32 {
+/// One sweep: a within-level move per level from 0 up, then swap attempts
+/// accepted by (4): one uniformly chosen neighbouring pair
+/// ([`SwapSchedule::RandomPair`]), or every pair (k, k + 1) with k of the
+/// sweep's `parity` ([`SwapSchedule::EvenOdd`]). Returns the level-0 steps
+/// splatted: 2 when the pair (0, 1) was tried.
+pub fn sweep<R: Replicas + ?Sized>(r: &mut R, swaps: SwapSchedule, parity: usize) -> u32 {
     let m = r.levels();
     for k in 0..m {
         r.move_within(k);
@@ -499,9 +558,21 @@ pub fn sweep<R: Replicas + ?Sized>(r: &mut R) -> u32 {
     if m < 2 {
         return 1;
     }
-    let pair = ((r.uniform() * (m - 1) as f32) as usize).min(m - 2);
-    attempt_swap(r, pair);
-    if pair == 0 { 2 } else { 1 }
+    match swaps {
+        SwapSchedule::RandomPair => {
+            let pair = ((r.uniform() * (m - 1) as f32) as usize).min(m - 2);
+            attempt_swap(r, pair);
+            if pair == 0 { 2 } else { 1 }
+        }
+        SwapSchedule::EvenOdd => {
+            let mut pair = parity % 2;
+            while pair + 1 < m {
+                attempt_swap(r, pair);
+                pair += 2;
+            }
+            if parity % 2 == 0 { 2 } else { 1 }
+        }
+    }
 }
 
 /// One attempt to swap levels `k` and `k + 1`, accepted by (4); level 0's
@@ -611,233 +682,7 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn close(a: f32, b: f32) -> bool {
-        (a - b).abs() <= 1e-5 * b.abs()
-    }
-
-    #[test]
-    fn ladder_numbers_are_the_papers() {
-        let n = |m: f32| Ladder::<24>::paper(Some(m)).glossiness.to_vec_f32();
-        assert_eq!(n(2.0), [2.0]);
-        assert_eq!(n(5.0), [5.0, 2.0]);
-        let l500 = n(500.0);
-        assert_eq!(l500.len(), 9); // round(log₂ 500 = 8.97)
-        for (k, v) in l500.iter().enumerate() {
-            assert!(
-                close(*v, 2.0 * 250f32.powf((8 - k) as f32 / 8.0)),
-                "{k}: {v}"
-            );
-        }
-        assert!(close(l500[0], 500.0) && close(l500[4], 31.622_776) && close(l500[8], 2.0));
-        let l1000 = n(1000.0);
-        assert_eq!(l1000.len(), 10); // round(9.97)
-        assert!(close(l1000[0], 1000.0) && close(l1000[9], 2.0));
-        assert!(close(l1000[1], 2.0 * 500f32.powf(8.0 / 9.0)));
-        let l1e6 = n(1e6);
-        assert_eq!(l1e6.len(), 20); // round(19.93)
-        assert!(close(l1e6[0], 1e6) && close(l1e6[19], 2.0));
-        // Below 2 and without glossy material: one level.
-        assert_eq!(n(1.0).len(), 1);
-        assert_eq!(Ladder::<24>::paper(None).levels(), 1);
-        // Level configs: scale n_k / n_M and angle 2√(ln 2)/n_k.
-        let base = MltConfig::for_scene(Some(1000.0));
-        let ladder = Ladder::<24>::paper(Some(1000.0));
-        let top = ladder.level_config(9, &base);
-        assert!(close(top.relaxation.glossiness_scale(), 2.0 / 1000.0));
-        assert!(close(
-            top.max_angle,
-            2.0 * core::f32::consts::LN_2.sqrt() / 2.0
-        ));
-        assert!(close(ladder.level_config(0, &base).max_angle, 1.665_109e-3));
-        // An explicit count spaces geometrically between n_M and 2.
-        let four = Ladder::<24>::with_levels(Some(16.0), 4)
-            .glossiness
-            .to_vec_f32();
-        assert!(
-            four.iter()
-                .zip([16.0, 8.0, 4.0, 2.0])
-                .all(|(a, b)| close(*a, b)),
-            "{four:?}"
-        );
-    }
-
-    trait ToVec {
-        fn to_vec_f32(&self) -> std::vec::Vec<f32>;
-    }
-    impl<const L: usize> ToVec for heapless::Vec<f32, L> {
-        fn to_vec_f32(&self) -> std::vec::Vec<f32> {
-            self.iter().copied().collect()
-        }
-    }
-
-    #[test]
-    fn swap_acceptance_is_a_probability_across_30_orders() {
-        // Eq. (4) through the one acceptance: (f_a(X_a), f_b(X_b), f_a(X_b), f_b(X_a)).
-        swap_acceptance_checks();
-    }
-
-    fn swap_acceptance_checks() {
-        assert_eq!(acceptance(1e30, 1e-30, 1e-30, 1e30), 1.0);
-        assert_eq!(acceptance(1e-30, 1e30, 1e30, 1e-30), 1.0);
-        let tiny = acceptance(1e30, 1e30, 1e-30, 1e-30);
-        assert!((0.0..=1.0).contains(&tiny));
-        assert_eq!(acceptance(1.0, 1.0, 0.0, 1.0), 0.0);
-        assert_eq!(acceptance(1.0, 1.0, f64::NAN, 1.0), 0.0);
-        assert_eq!(acceptance(1.0, 1.0, f64::INFINITY, 1.0), 0.0);
-        // Targets past f32's range (near-mirror paths) and 600 orders apart.
-        assert!(close(acceptance(1e300, 1e-300, 5e299, 1e-300), 0.5));
-        assert_eq!(acceptance(1e300, 1e-300, 1e-300, 1e300), 1.0);
-        assert_eq!(
-            acceptance(f64::MAX, f64::MAX, f64::MIN_POSITIVE, f64::MIN_POSITIVE),
-            0.0
-        );
-        // 600 orders of magnitude between the cross ratios, 1 overall.
-        assert_eq!(acceptance(1e-300, 1e300, 1e300, 1e-300), 1.0);
-        assert!(close(
-            acceptance(1e-300, 1e300, 1e300, 1e-300 / 3.0),
-            1.0 / 3.0
-        ));
-        assert!(close(acceptance(2.0, 3.0, 1.0, 1.5), 0.25));
-    }
-
-    /// A discrete toy ensemble: states 0..K, f_k = f_0^β_k, within-level
-    /// moves are Metropolis with a symmetric proposal (a neighbour ±1 on a
-    /// ring, or a uniform state); "splats" are expected-value counts.
-    struct Toy {
-        states: std::vec::Vec<usize>,
-        betas: std::vec::Vec<f64>,
-        f0: std::vec::Vec<f64>,
-        rng: PcgSampler,
-        splats: std::vec::Vec<f64>,
-        swaps: bool,
-    }
-
-    impl Toy {
-        fn f(&self, level: usize, state: usize) -> f64 {
-            self.f0[state].powf(self.betas[level])
-        }
-    }
-
-    impl Replicas for Toy {
-        fn levels(&self) -> usize {
-            if self.swaps { self.states.len() } else { 1 }
-        }
-        fn uniform(&mut self) -> f32 {
-            self.rng.next_f32()
-        }
-        fn move_within(&mut self, k: usize) -> f32 {
-            let n = self.f0.len();
-            let x = self.states[k];
-            let y = if self.uniform() < 0.3 {
-                ((self.uniform() * n as f32) as usize).min(n - 1)
-            } else if self.uniform() < 0.5 {
-                (x + 1) % n
-            } else {
-                (x + n - 1) % n
-            };
-            let a = crate::mh::acceptance(self.f(k, x), 1.0, self.f(k, y), 1.0);
-            if k == 0 {
-                self.splats[x] += (1.0 - a) as f64;
-                self.splats[y] += a as f64;
-            }
-            if self.uniform() < a {
-                self.states[k] = y;
-            }
-            a
-        }
-        fn swap_targets(&mut self, k: usize) -> [f64; 4] {
-            let (x, y) = (self.states[k], self.states[k + 1]);
-            [
-                self.f(k, x),
-                self.f(k + 1, y),
-                self.f(k, y),
-                self.f(k + 1, x),
-            ]
-        }
-        fn splat_swap(&mut self, a: f32) {
-            let (x, y) = (self.states[0], self.states[1]);
-            self.splats[x] += (1.0 - a) as f64;
-            self.splats[y] += a as f64;
-        }
-        fn commit_swap(&mut self, k: usize) {
-            self.states.swap(k, k + 1);
-        }
-        fn record_swap(&mut self, _k: usize, _accepted: bool, a: f32) {
-            assert!((0.0..=1.0).contains(&a));
-        }
-    }
-
-    /// The schedule keeps level 0's marginal at f_0: the histogram of level
-    /// 0's state, thinned to every 10th sweep (the toy decorrelates in a
-    /// few sweeps), passes a χ² test (7 degrees of freedom, critical value
-    /// 24.3 at p = 10⁻³), with and without swaps; the expected-value splats
-    /// agree with f_0 within 4 standard errors from batch means.
-    #[test]
-    fn toy_ensemble_samples_level_zero_exactly() {
-        let f0 = std::vec![1.0, 2.0, 8.0, 3.0, 1.0, 0.5, 6.0, 2.0];
-        let total: f64 = f0.iter().sum();
-        for swaps in [true, false] {
-            let mut toy = Toy {
-                states: std::vec![0, 3, 5, 7],
-                betas: std::vec![1.0, 0.6, 0.3, 0.1],
-                f0: f0.clone(),
-                rng: PcgSampler::new(9, swaps as u64),
-                splats: std::vec![0.0; 8],
-                swaps,
-            };
-            let mut hist = [0u64; 8];
-            let batches = 20;
-            let mut batch_means = std::vec::Vec::new();
-            let (mut steps, mut samples) = (0u64, 0u64);
-            for batch in 0..batches {
-                toy.splats.iter_mut().for_each(|s| *s = 0.0);
-                let mut batch_steps = 0u64;
-                for i in 0..20_000u64 {
-                    let n = sweep(&mut toy) as u64;
-                    batch_steps += n;
-                    if i % 10 == 0 && batch > 0 {
-                        hist[toy.states[0]] += 1;
-                        samples += 1;
-                    }
-                }
-                steps += batch_steps;
-                batch_means.push(
-                    toy.splats
-                        .iter()
-                        .map(|s| s / batch_steps as f64)
-                        .collect::<std::vec::Vec<_>>(),
-                );
-            }
-            let chi2: f64 = (0..8)
-                .map(|i| {
-                    let e = samples as f64 * f0[i] / total;
-                    (hist[i] as f64 - e).powi(2) / e
-                })
-                .sum();
-            assert!(
-                chi2 < 24.3,
-                "swaps {swaps}: χ² = {chi2}, histogram {hist:?}"
-            );
-            for i in 0..8 {
-                let xs: std::vec::Vec<f64> = batch_means.iter().map(|m| m[i]).collect();
-                let mean = xs.iter().sum::<f64>() / batches as f64;
-                let se = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>()
-                    / (batches as f64 - 1.0)
-                    / batches as f64)
-                    .sqrt();
-                let expected = f0[i] / total;
-                assert!(
-                    (mean - expected).abs() < 4.0 * se,
-                    "swaps {swaps}: state {i}: {mean} vs {expected} ± {se}"
-                );
-            }
-            assert!(steps > 0);
-        }
-    }
-}
+mod tests;
 
 #[cfg(test)]
 mod size {

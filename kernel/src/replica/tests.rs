@@ -1,0 +1,231 @@
+//! Unit tests of `replica.rs`.
+use super::*;
+
+fn close(a: f32, b: f32) -> bool {
+    (a - b).abs() <= 1e-5 * b.abs()
+}
+
+#[test]
+fn ladder_numbers_are_the_papers() {
+    let n = |m: f32| Ladder::<24>::paper(Some(m)).glossiness.to_vec_f32();
+    assert_eq!(n(2.0), [2.0]);
+    assert_eq!(n(5.0), [5.0, 2.0]);
+    let l500 = n(500.0);
+    assert_eq!(l500.len(), 9); // round(log₂ 500 = 8.97)
+    for (k, v) in l500.iter().enumerate() {
+        assert!(
+            close(*v, 2.0 * 250f32.powf((8 - k) as f32 / 8.0)),
+            "{k}: {v}"
+        );
+    }
+    assert!(close(l500[0], 500.0) && close(l500[4], 31.622_776) && close(l500[8], 2.0));
+    let l1000 = n(1000.0);
+    assert_eq!(l1000.len(), 10); // round(9.97)
+    assert!(close(l1000[0], 1000.0) && close(l1000[9], 2.0));
+    assert!(close(l1000[1], 2.0 * 500f32.powf(8.0 / 9.0)));
+    let l1e6 = n(1e6);
+    assert_eq!(l1e6.len(), 20); // round(19.93)
+    assert!(close(l1e6[0], 1e6) && close(l1e6[19], 2.0));
+    // Below 2 and without glossy material: one level.
+    assert_eq!(n(1.0).len(), 1);
+    assert_eq!(Ladder::<24>::paper(None).levels(), 1);
+    // Level configs: scale n_k / n_M and angle 2√(ln 2)/n_k.
+    let base = MltConfig::for_scene(Some(1000.0));
+    let ladder = Ladder::<24>::paper(Some(1000.0));
+    let top = ladder.level_config(9, &base);
+    assert!(close(top.relaxation.glossiness_scale(), 2.0 / 1000.0));
+    assert!(close(
+        top.max_angle,
+        2.0 * core::f32::consts::LN_2.sqrt() / 2.0
+    ));
+    assert!(close(ladder.level_config(0, &base).max_angle, 1.665_109e-3));
+    // An explicit count spaces geometrically between n_M and 2.
+    let four = Ladder::<24>::with_levels(Some(16.0), 4)
+        .glossiness
+        .to_vec_f32();
+    assert!(
+        four.iter()
+            .zip([16.0, 8.0, 4.0, 2.0])
+            .all(|(a, b)| close(*a, b)),
+        "{four:?}"
+    );
+}
+
+trait ToVec {
+    fn to_vec_f32(&self) -> std::vec::Vec<f32>;
+}
+impl<const L: usize> ToVec for heapless::Vec<f32, L> {
+    fn to_vec_f32(&self) -> std::vec::Vec<f32> {
+        self.iter().copied().collect()
+    }
+}
+
+#[test]
+fn swap_acceptance_is_a_probability_across_30_orders() {
+    // Eq. (4) through the one acceptance: (f_a(X_a), f_b(X_b), f_a(X_b), f_b(X_a)).
+    swap_acceptance_checks();
+}
+
+fn swap_acceptance_checks() {
+    assert_eq!(acceptance(1e30, 1e-30, 1e-30, 1e30), 1.0);
+    assert_eq!(acceptance(1e-30, 1e30, 1e30, 1e-30), 1.0);
+    let tiny = acceptance(1e30, 1e30, 1e-30, 1e-30);
+    assert!((0.0..=1.0).contains(&tiny));
+    assert_eq!(acceptance(1.0, 1.0, 0.0, 1.0), 0.0);
+    assert_eq!(acceptance(1.0, 1.0, f64::NAN, 1.0), 0.0);
+    assert_eq!(acceptance(1.0, 1.0, f64::INFINITY, 1.0), 0.0);
+    // Targets past f32's range (near-mirror paths) and 600 orders apart.
+    assert!(close(acceptance(1e300, 1e-300, 5e299, 1e-300), 0.5));
+    assert_eq!(acceptance(1e300, 1e-300, 1e-300, 1e300), 1.0);
+    assert_eq!(
+        acceptance(f64::MAX, f64::MAX, f64::MIN_POSITIVE, f64::MIN_POSITIVE),
+        0.0
+    );
+    // 600 orders of magnitude between the cross ratios, 1 overall.
+    assert_eq!(acceptance(1e-300, 1e300, 1e300, 1e-300), 1.0);
+    assert!(close(
+        acceptance(1e-300, 1e300, 1e300, 1e-300 / 3.0),
+        1.0 / 3.0
+    ));
+    assert!(close(acceptance(2.0, 3.0, 1.0, 1.5), 0.25));
+}
+
+/// A discrete toy ensemble: states 0..K, f_k = f_0^β_k, within-level
+/// moves are Metropolis with a symmetric proposal (a neighbour ±1 on a
+/// ring, or a uniform state); "splats" are expected-value counts.
+struct Toy {
+    states: std::vec::Vec<usize>,
+    betas: std::vec::Vec<f64>,
+    f0: std::vec::Vec<f64>,
+    rng: PcgSampler,
+    splats: std::vec::Vec<f64>,
+    swaps: bool,
+}
+
+impl Toy {
+    fn f(&self, level: usize, state: usize) -> f64 {
+        self.f0[state].powf(self.betas[level])
+    }
+}
+
+impl Replicas for Toy {
+    fn levels(&self) -> usize {
+        if self.swaps { self.states.len() } else { 1 }
+    }
+    fn uniform(&mut self) -> f32 {
+        self.rng.next_f32()
+    }
+    fn move_within(&mut self, k: usize) -> f32 {
+        let n = self.f0.len();
+        let x = self.states[k];
+        let y = if self.uniform() < 0.3 {
+            ((self.uniform() * n as f32) as usize).min(n - 1)
+        } else if self.uniform() < 0.5 {
+            (x + 1) % n
+        } else {
+            (x + n - 1) % n
+        };
+        let a = crate::mh::acceptance(self.f(k, x), 1.0, self.f(k, y), 1.0);
+        if k == 0 {
+            self.splats[x] += (1.0 - a) as f64;
+            self.splats[y] += a as f64;
+        }
+        if self.uniform() < a {
+            self.states[k] = y;
+        }
+        a
+    }
+    fn swap_targets(&mut self, k: usize) -> [f64; 4] {
+        let (x, y) = (self.states[k], self.states[k + 1]);
+        [
+            self.f(k, x),
+            self.f(k + 1, y),
+            self.f(k, y),
+            self.f(k + 1, x),
+        ]
+    }
+    fn splat_swap(&mut self, a: f32) {
+        let (x, y) = (self.states[0], self.states[1]);
+        self.splats[x] += (1.0 - a) as f64;
+        self.splats[y] += a as f64;
+    }
+    fn commit_swap(&mut self, k: usize) {
+        self.states.swap(k, k + 1);
+    }
+    fn record_swap(&mut self, _k: usize, _accepted: bool, a: f32) {
+        assert!((0.0..=1.0).contains(&a));
+    }
+}
+
+/// The schedule keeps level 0's marginal at f_0: the histogram of level
+/// 0's state, thinned to every 10th sweep (the toy decorrelates in a
+/// few sweeps), passes a χ² test (7 degrees of freedom, critical value
+/// 24.3 at p = 10⁻³), with swaps (either schedule) and without; the expected-value splats
+/// agree with f_0 within 4 standard errors from batch means.
+#[test]
+fn toy_ensemble_samples_level_zero_exactly() {
+    let f0 = std::vec![1.0, 2.0, 8.0, 3.0, 1.0, 0.5, 6.0, 2.0];
+    let total: f64 = f0.iter().sum();
+    let cases = [
+        (true, SwapSchedule::RandomPair),
+        (true, SwapSchedule::EvenOdd),
+        (false, SwapSchedule::RandomPair),
+    ];
+    for (case, (swaps, schedule)) in cases.into_iter().enumerate() {
+        let mut toy = Toy {
+            states: std::vec![0, 3, 5, 7],
+            betas: std::vec![1.0, 0.6, 0.3, 0.1],
+            f0: f0.clone(),
+            rng: PcgSampler::new(9, case as u64),
+            splats: std::vec![0.0; 8],
+            swaps,
+        };
+        let mut hist = [0u64; 8];
+        let batches = 20;
+        let mut batch_means = std::vec::Vec::new();
+        let (mut steps, mut samples) = (0u64, 0u64);
+        for batch in 0..batches {
+            toy.splats.iter_mut().for_each(|s| *s = 0.0);
+            let mut batch_steps = 0u64;
+            for i in 0..20_000u64 {
+                let n = sweep(&mut toy, schedule, i as usize) as u64;
+                batch_steps += n;
+                if i % 10 == 0 && batch > 0 {
+                    hist[toy.states[0]] += 1;
+                    samples += 1;
+                }
+            }
+            steps += batch_steps;
+            batch_means.push(
+                toy.splats
+                    .iter()
+                    .map(|s| s / batch_steps as f64)
+                    .collect::<std::vec::Vec<_>>(),
+            );
+        }
+        let chi2: f64 = (0..8)
+            .map(|i| {
+                let e = samples as f64 * f0[i] / total;
+                (hist[i] as f64 - e).powi(2) / e
+            })
+            .sum();
+        assert!(
+            chi2 < 24.3,
+            "swaps {swaps} ({schedule:?}): χ² = {chi2}, histogram {hist:?}"
+        );
+        for i in 0..8 {
+            let xs: std::vec::Vec<f64> = batch_means.iter().map(|m| m[i]).collect();
+            let mean = xs.iter().sum::<f64>() / batches as f64;
+            let se = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>()
+                / (batches as f64 - 1.0)
+                / batches as f64)
+                .sqrt();
+            let expected = f0[i] / total;
+            assert!(
+                (mean - expected).abs() < 4.0 * se,
+                "swaps {swaps} ({schedule:?}): state {i}: {mean} vs {expected} ± {se}"
+            );
+        }
+        assert!(steps > 0);
+    }
+}
