@@ -27,7 +27,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use tempera_kernel::Ensemble;
 use tempera_kernel::PathTracer;
-use tempera_kernel::{Ladder, MltChain, MltConfig, PssmltChain, PssmltConfig};
+use tempera_kernel::{EnsembleConfig, Ladder, MltChain, MltConfig, PssmltChain, PssmltConfig};
 
 #[derive(Clone, Debug)]
 pub struct BenchSettings {
@@ -147,7 +147,9 @@ pub fn render_method(
             (r.image, r.mutations, r.elapsed.as_secs_f64(), bytes)
         }
         Method::Remlt => {
-            let configs = Ladder::paper(desc.max_glossiness()).level_configs(&base, None);
+            let configs = EnsembleConfig::new(
+                Ladder::paper(desc.max_glossiness()).level_configs(&base, None),
+            );
             let (r, _) =
                 render_metropolis::<_, Ensemble>(scene, &configs, &settings, stop, none, None)?;
             let bytes = settings.chains * std::mem::size_of::<Ensemble>() + splat_films;

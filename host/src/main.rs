@@ -19,8 +19,8 @@ use tempera::report::{LevelReport, RenderReport};
 use tempera::scene::SceneDescription;
 use tempera::{compare, image_io, scene};
 use tempera_kernel::{
-    DEFAULT_MAX_SEGMENTS, Ensemble, Ladder, MltChain, MltConfig, NormalizationEstimate, PathTracer,
-    PssmltChain, PssmltConfig,
+    DEFAULT_MAX_SEGMENTS, Ensemble, EnsembleConfig, Ladder, MltChain, MltConfig,
+    NormalizationEstimate, PathTracer, PssmltChain, PssmltConfig,
 };
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -379,7 +379,7 @@ fn render_remlt_method(
         Levels::Count(n) => Ladder::with_levels(desc.max_glossiness(), n),
     };
     // --max-angle sets level 0's; the others keep their ratio to it.
-    let configs = ladder.level_configs(&base, args.max_angle);
+    let configs = EnsembleConfig::new(ladder.level_configs(&base, args.max_angle));
     let settings = metropolis_settings(args, threads);
     let (r, boot) =
         render_metropolis::<_, Ensemble>(scene, &configs, &settings, &STOP, progress, checkpoint)?;
@@ -391,7 +391,7 @@ fn render_remlt_method(
         r.normalization,
         &boot,
     );
-    for (k, c) in configs.iter().enumerate() {
+    for (k, c) in configs.levels.iter().enumerate() {
         report.levels.push(LevelReport {
             glossiness: ladder.max_glossiness.map(|_| ladder.glossiness[k]),
             glossiness_scale: c.relaxation.glossiness_scale(),
@@ -402,7 +402,7 @@ fn render_remlt_method(
             ],
         });
     }
-    report.swaps = r.stats.swaps[..configs.len().saturating_sub(1)].to_vec();
+    report.swaps = r.stats.swaps[..configs.levels.len().saturating_sub(1)].to_vec();
     report.round_trips = Some(r.stats.round_trips);
     Ok(metropolis_outcome(report, r.image, r.interrupted))
 }

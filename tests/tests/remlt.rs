@@ -12,11 +12,15 @@ use tempera_kernel::MltConfig;
 use tempera_kernel::NoSplat;
 use tempera_kernel::path_space::measurement_contribution;
 use tempera_kernel::path_space::path_pdf;
-use tempera_kernel::{Chain, LevelConfigs, MltChain, SceneQuery};
+use tempera_kernel::{Chain, EnsembleConfig, LevelConfigs, MltChain, SceneQuery};
 use tempera_kernel::{Ensemble, Ladder};
 
 fn ladder_configs(max_glossiness: Option<f32>, base: &MltConfig) -> LevelConfigs {
     Ladder::paper(max_glossiness).level_configs(base, None)
+}
+
+fn paper_ensemble(levels: &LevelConfigs) -> EnsembleConfig {
+    EnsembleConfig::new(levels.clone())
 }
 
 #[test]
@@ -35,7 +39,7 @@ fn remlt_converges_to_the_path_tracer() {
             };
             render_metropolis::<_, Ensemble>(
                 &scene,
-                &configs,
+                &paper_ensemble(&configs),
                 &settings,
                 &AtomicBool::new(false),
                 &|_| {},
@@ -64,9 +68,15 @@ fn one_level_is_exactly_mlt() {
     let (mlt, _) =
         render_metropolis::<_, MltChain>(&scene, &config, &settings, &stop, &|_| {}, None).unwrap();
     let one_level = LevelConfigs::from_slice(&[config]).unwrap();
-    let (remlt, _) =
-        render_metropolis::<_, Ensemble>(&scene, &one_level, &settings, &stop, &|_| {}, None)
-            .unwrap();
+    let (remlt, _) = render_metropolis::<_, Ensemble>(
+        &scene,
+        &paper_ensemble(&one_level),
+        &settings,
+        &stop,
+        &|_| {},
+        None,
+    )
+    .unwrap();
     assert_eq!(mlt.image, remlt.image);
     assert_eq!(mlt.normalization, remlt.normalization);
     assert_eq!(mlt.stats, remlt.stats.levels[0]);
