@@ -55,20 +55,25 @@ pub trait Chain {
     fn stats(&self) -> &Self::Stats;
 
     // Starting from a render-wide bootstrap pool (docs/method.md §6,
-    // "Start-up bias"): a driver draws independent candidates on streams of
-    // its own, estimates b from all of them, resamples every chain's start
-    // states from the same pool and starts each chain with `start_from`.
+    // "Start-up bias"): a driver draws independent candidates at every
+    // level on streams of its own, estimates b from level 0's, resamples
+    // every chain's start state at each level from that level's draws and
+    // starts each chain with `start_from`.
     // [`Chain::bootstrap`] is the same done by one chain on its own stream.
 
     /// One independent sample as a bootstrap pool keeps it.
     type Candidate: Clone + Default;
 
-    /// Draws one independent sample of the chain's independent proposal
-    /// (level 0's, for an ensemble) into `out`; returns f*/p, its term of b
-    /// and its resampling weight for level 0 (0 when it carries no light).
+    /// Draws one independent sample of level `level`'s independent proposal
+    /// into `out`; returns its resampling weight f*/p at that level (0 when
+    /// it carries no light), for level 0 also its term of b. Each level
+    /// resamples its starts from its own draws: level 0's generator reaches
+    /// a relaxed level's broad lobes too rarely for f*_k/p_0 to be a usable
+    /// weight: its heavy tail starts many chains from the same few paths.
     fn draw_candidate<S: SceneQuery + ?Sized>(
         scene: &S,
         config: &Self::Config,
+        level: usize,
         sampler: &mut PcgSampler,
         out: &mut Self::Candidate,
     ) -> f64;
@@ -77,20 +82,8 @@ pub trait Chain {
     /// ensemble).
     fn start_levels(config: &Self::Config) -> usize;
 
-    /// The resampling weight of a drawn candidate for level `level`'s start
-    /// state, f*_level / p: `weight` (what `draw_candidate` returned) for
-    /// level 0, the candidate's target at the relaxed level over the same
-    /// density above it. 0 when the candidate cannot start that level.
-    fn start_weight<S: SceneQuery + ?Sized>(
-        scene: &S,
-        config: &Self::Config,
-        level: usize,
-        candidate: &Self::Candidate,
-        weight: f64,
-    ) -> f64;
-
     /// A chain on PCG stream `stream` of `seed` whose level k starts at
-    /// `starts[k]` (candidates resampled with [`Chain::start_weight`]). Its
+    /// `starts[k]` (a level-k candidate resampled by its weight). Its
     /// estimate of b starts empty: the pool's estimate belongs to the
     /// driver, which pools it with the chains'.
     fn start_from<S: SceneQuery + ?Sized>(

@@ -209,6 +209,7 @@ impl<const N: usize> Chain for MltChain<N> {
     fn draw_candidate<S: SceneQuery + ?Sized>(
         scene: &S,
         config: &MltConfig,
+        _level: usize,
         sampler: &mut PcgSampler,
         out: &mut State<N>,
     ) -> f64 {
@@ -217,16 +218,6 @@ impl<const N: usize> Chain for MltChain<N> {
 
     fn start_levels(_config: &MltConfig) -> usize {
         1
-    }
-
-    fn start_weight<S: SceneQuery + ?Sized>(
-        _scene: &S,
-        _config: &MltConfig,
-        level: usize,
-        _candidate: &State<N>,
-        weight: f64,
-    ) -> f64 {
-        if level == 0 { weight } else { 0.0 }
     }
 
     fn start_from<S: SceneQuery + ?Sized>(

@@ -595,6 +595,7 @@ impl<const D: usize> Chain for PssmltChain<D> {
     fn draw_candidate<S: SceneQuery + ?Sized>(
         scene: &S,
         config: &PssmltConfig,
+        _level: usize,
         sampler: &mut PcgSampler,
         out: &mut PssmltCandidate<D>,
     ) -> f64 {
@@ -615,16 +616,6 @@ impl<const D: usize> Chain for PssmltChain<D> {
 
     fn start_levels(_config: &PssmltConfig) -> usize {
         1
-    }
-
-    fn start_weight<S: SceneQuery + ?Sized>(
-        _scene: &S,
-        _config: &PssmltConfig,
-        level: usize,
-        _candidate: &PssmltCandidate<D>,
-        weight: f64,
-    ) -> f64 {
-        if level == 0 { weight } else { 0.0 }
     }
 
     fn start_from<S: SceneQuery + ?Sized>(

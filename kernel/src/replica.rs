@@ -23,7 +23,6 @@ use crate::mlt::{
     MltConfig, MltStats, State, bootstrap_state, level_step, max_angle_for_glossiness,
     splat_expected,
 };
-use crate::path::measurement_contribution;
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
 
@@ -453,43 +452,23 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
 
     type Candidate = State<N>;
 
-    /// An independent path of level 0's generator.
+    /// An independent path of level `level`'s generator, weighted
+    /// f*_level/p_level.
     fn draw_candidate<S: SceneQuery + ?Sized>(
         scene: &S,
         config: &EnsembleConfig<L>,
+        level: usize,
         sampler: &mut PcgSampler,
         out: &mut State<N>,
     ) -> f64 {
-        match config.levels.first() {
-            Some(level0) => crate::mlt::draw_independent(scene, level0, sampler, out),
+        match config.levels.get(level) {
+            Some(c) => crate::mlt::draw_independent(scene, c, sampler, out),
             None => 0.0,
         }
     }
 
     fn start_levels(config: &EnsembleConfig<L>) -> usize {
         config.levels.len()
-    }
-
-    /// f*_k(y) / p_0(y): the candidate was drawn by level 0's generator, so
-    /// resampling with these weights approaches level k's target π_k.
-    fn start_weight<S: SceneQuery + ?Sized>(
-        scene: &S,
-        config: &EnsembleConfig<L>,
-        level: usize,
-        candidate: &State<N>,
-        weight: f64,
-    ) -> f64 {
-        if level == 0 {
-            return weight;
-        }
-        let (Some(config), true) = (config.levels.get(level), candidate.pdf > 0.0) else {
-            return 0.0;
-        };
-        let target =
-            measurement_contribution(scene, &candidate.path.vertices, config.relaxation, false)
-                .map_or(0.0, |e| e.target);
-        let w = target / candidate.pdf;
-        if w.is_finite() { w } else { 0.0 }
     }
 
     /// Level k starts at `starts[k]`, re-evaluated at level k; fails when a
@@ -506,6 +485,8 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
         e.swaps = config.swaps;
         for (config, start) in configs.iter().zip(starts) {
             let mut state = start.clone();
+            // Drawn at this level already; evaluating again costs no ray
+            // and guards against a start from elsewhere.
             let f = state.evaluate_at(scene, config);
             if !(f > 0.0 && f.is_finite() && state.pdf > 0.0)
                 || e.states.push(state).is_err()
