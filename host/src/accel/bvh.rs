@@ -1,23 +1,18 @@
-//! [`BvhScene`]: CWBVH traversal (obvhs) over all primitives.
+//! [`Bvh`]: CWBVH traversal (obvhs) over all primitives.
 
-use super::Geometry;
 use super::shape::Shape;
-use crate::scene::SceneDescription;
-use glam::Vec3;
+use super::{Accelerated, Geometry, PrimitiveSearch};
 use obvhs::BvhBuildParams;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
 use obvhs::ploc::PlocBuilder;
-use obvhs::ray::RayHit;
-use tempera_kernel::{Camera, EmitterSample, Hit, Ray, SceneQuery};
+use obvhs::ray::{Ray, RayHit};
 
-/// The accelerated scene: one compressed 8-wide BVH over every triangle and
-/// sphere, primitives stored in the BVH's leaf order. `Send + Sync`; build
-/// once, query from every thread.
+/// One compressed 8-wide BVH over every triangle and sphere, primitives
+/// stored in the BVH's leaf order.
 #[derive(Clone, Debug)]
-pub struct BvhScene {
-    geometry: Geometry,
+pub struct Bvh {
     bvh: CwBvh,
     /// Primitive data in leaf order (`bvh.primitive_indices` applied), so
     /// traversal reads it without an indirection.
@@ -26,12 +21,10 @@ pub struct BvhScene {
     ids: Vec<u32>,
 }
 
-impl BvhScene {
-    /// Builds the BVH (PLOC with reinsertion, obvhs' `medium_build`
-    /// parameters, collapsed to CWBVH with up to 3 primitives per leaf).
-    /// Never fails: invalid primitives are left out (see the module docs).
-    pub fn build(desc: &SceneDescription) -> BvhScene {
-        let geometry = Geometry::new(desc);
+impl PrimitiveSearch for Bvh {
+    /// PLOC with reinsertion, obvhs' `medium_build` parameters, collapsed to
+    /// CWBVH with up to 3 primitives per leaf.
+    fn build(geometry: &Geometry) -> Bvh {
         let aabbs: Vec<_> = geometry
             .shapes
             .iter()
@@ -55,32 +48,14 @@ impl BvhScene {
             .iter()
             .map(|&i| geometry.shapes[i as usize])
             .unzip();
-        BvhScene {
-            geometry,
-            bvh,
-            shapes,
-            ids,
-        }
+        Bvh { bvh, shapes, ids }
     }
 
-    /// Number of primitives in the BVH (valid triangles and spheres).
-    pub fn primitive_count(&self) -> usize {
-        self.shapes.len()
-    }
-
-    /// Number of 8-wide nodes.
-    pub fn node_count(&self) -> usize {
-        self.bvh.nodes.len()
-    }
-}
-
-impl SceneQuery for BvhScene {
     #[inline]
-    fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+    fn closest(&self, _: &Geometry, r: Ray) -> Option<(u32, f32)> {
         if self.shapes.is_empty() {
             return None;
         }
-        let r = self.geometry.scaled_ray(ray.origin, ray.direction, t_max)?;
         let mut hit = RayHit::none();
         let shapes = &self.shapes;
         let found = self.bvh.ray_traverse(r, &mut hit, |r, slot| {
@@ -91,17 +66,11 @@ impl SceneQuery for BvhScene {
         if !found {
             return None;
         }
-        let id = *self.ids.get(hit.primitive_id as usize)?;
-        self.geometry.hit(ray, id, hit.t)
+        Some((*self.ids.get(hit.primitive_id as usize)?, hit.t))
     }
 
     #[inline]
-    fn visible(&self, a: Vec3, b: Vec3) -> bool {
-        let r = match self.geometry.segment_ray(a, b) {
-            Ok(Some(r)) => r,
-            Ok(None) => return true,
-            Err(()) => return false,
-        };
+    fn unblocked(&self, _: &Geometry, r: Ray) -> bool {
         if self.shapes.is_empty() {
             return true;
         }
@@ -112,25 +81,16 @@ impl SceneQuery for BvhScene {
             })
         })
     }
+}
 
-    fn sample_emitter(&self, u: [f32; 3]) -> Option<EmitterSample> {
-        self.geometry.emitters.sample(u)
+impl Accelerated<Bvh> {
+    /// Number of primitives in the BVH (valid triangles and spheres).
+    pub fn primitive_count(&self) -> usize {
+        self.search.shapes.len()
     }
 
-    #[inline]
-    fn emitter_pdf(&self, primitive: u32, _position: Vec3) -> f32 {
-        self.geometry.emitters.pdf(primitive)
-    }
-
-    fn camera(&self) -> &Camera {
-        &self.geometry.camera
-    }
-
-    fn ray_epsilon(&self) -> f32 {
-        self.geometry.epsilon
-    }
-
-    fn length_unit(&self) -> f32 {
-        self.geometry.length_unit
+    /// Number of 8-wide nodes.
+    pub fn node_count(&self) -> usize {
+        self.search.bvh.nodes.len()
     }
 }

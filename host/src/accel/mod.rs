@@ -1,11 +1,12 @@
-//! The host's [`SceneQuery`] implementations over a [`SceneDescription`]:
+//! The host's [`SceneQuery`] over a [`SceneDescription`]: one
+//! implementation, [`Accelerated`], with two ways to search the primitives:
 //!
-//! * [`BvhScene`], the fast one: one compressed 8-wide BVH (obvhs' CWBVH)
-//!   over all triangles and spheres, the spheres entering the builder through
-//!   their bounding boxes;
-//! * [`BruteForceScene`], the same primitives, intersection routines and
-//!   emitter sampling behind plain linear loops: the independent reference
-//!   the BVH is tested against.
+//! * [`BvhScene`] ([`Bvh`]), the fast one: one compressed 8-wide BVH (obvhs'
+//!   CWBVH) over all triangles and spheres, the spheres entering the builder
+//!   through their bounding boxes;
+//! * [`BruteForceScene`] ([`Linear`]), the same primitives, intersection
+//!   routines and emitter sampling behind plain linear loops: the
+//!   independent reference the BVH is tested against.
 //!
 //! Primitive ids ([`Hit::primitive`], [`EmitterSample::primitive`]) are the
 //! triangles' indices in `desc.triangles`, then `T + j` for sphere `j`.
@@ -36,15 +37,94 @@ mod bvh;
 mod emitters;
 mod shape;
 
-pub use brute::BruteForceScene;
-pub use bvh::BvhScene;
+pub use brute::Linear;
+pub use bvh::Bvh;
 
 use crate::scene::SceneDescription;
 use emitters::{EmitterShape, Emitters};
 use glam::{DVec3, Vec3, Vec3A};
 use shape::Shape;
 use tempera_kernel::math::is_finite3;
-use tempera_kernel::{Camera, Hit, Material, Ray};
+use tempera_kernel::{Camera, EmitterSample, Hit, Material, Ray, SceneQuery};
+
+/// The accelerated scene: one compressed 8-wide BVH over every triangle and
+/// sphere. `Send + Sync`; build once, query from every thread.
+pub type BvhScene = Accelerated<Bvh>;
+
+/// The same primitives, intersection routines, emitter sampling and epsilon
+/// as [`BvhScene`], searched by testing every primitive: slow, and
+/// independent of the BVH, which is what the tests compare against.
+pub type BruteForceScene = Accelerated<Linear>;
+
+/// A scene description behind a primitive search `S`. Everything but the
+/// search (the scaled space, hit records, emitters, camera, epsilon) is
+/// shared, so the BVH and its brute-force reference can only differ in
+/// which primitive they find.
+#[derive(Clone, Debug)]
+pub struct Accelerated<S> {
+    geometry: Geometry,
+    search: S,
+}
+
+/// How an [`Accelerated`] scene finds primitives along a ray in scaled space.
+pub(crate) trait PrimitiveSearch: Sized {
+    fn build(geometry: &Geometry) -> Self;
+    /// The nearest valid primitive hit before `ray.tmax`: (id, scaled t).
+    fn closest(&self, geometry: &Geometry, ray: obvhs::ray::Ray) -> Option<(u32, f32)>;
+    /// Whether no primitive is hit before `ray.tmax`.
+    fn unblocked(&self, geometry: &Geometry, ray: obvhs::ray::Ray) -> bool;
+}
+
+// The searches are this module's two; keeping the trait crate-private keeps
+// `Geometry` out of the public API.
+#[allow(private_bounds)]
+impl<S: PrimitiveSearch> Accelerated<S> {
+    /// Never fails: invalid primitives are left out (see the module docs).
+    pub fn build(desc: &SceneDescription) -> Self {
+        let geometry = Geometry::new(desc);
+        let search = S::build(&geometry);
+        Accelerated { geometry, search }
+    }
+}
+
+impl<S: PrimitiveSearch + Sync> SceneQuery for Accelerated<S> {
+    #[inline]
+    fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        let r = self.geometry.scaled_ray(ray.origin, ray.direction, t_max)?;
+        let (id, t) = self.search.closest(&self.geometry, r)?;
+        self.geometry.hit(ray, id, t)
+    }
+
+    #[inline]
+    fn visible(&self, a: Vec3, b: Vec3) -> bool {
+        match self.geometry.segment_ray(a, b) {
+            Ok(Some(r)) => self.search.unblocked(&self.geometry, r),
+            Ok(None) => true,
+            Err(()) => false,
+        }
+    }
+
+    fn sample_emitter(&self, u: [f32; 3]) -> Option<EmitterSample> {
+        self.geometry.emitters.sample(u)
+    }
+
+    #[inline]
+    fn emitter_pdf(&self, primitive: u32, _position: Vec3) -> f32 {
+        self.geometry.emitters.pdf(primitive)
+    }
+
+    fn camera(&self) -> &Camera {
+        &self.geometry.camera
+    }
+
+    fn ray_epsilon(&self) -> f32 {
+        self.geometry.epsilon
+    }
+
+    fn length_unit(&self) -> f32 {
+        self.geometry.length_unit
+    }
+}
 
 /// Coordinates beyond this (in scene units) make a primitive invalid: the
 /// builder's surface-area arithmetic must stay far from f32 overflow.
@@ -72,7 +152,7 @@ struct PrimitiveInfo {
     material: u32,
 }
 
-/// Everything both scenes share: primitive data, emitters, camera, the
+/// Everything both searches share: primitive data, emitters, camera, the
 /// scaled space and the ray epsilon.
 #[derive(Clone, Debug)]
 pub(crate) struct Geometry {
