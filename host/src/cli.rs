@@ -1,8 +1,16 @@
-//! Command-line argument types and their validation. Every bad value gets a
-//! message naming the option and what is wrong, before any rendering starts.
+//! The command's arguments, their validation, and the settings they stand
+//! for. Every bad value gets a message naming the option and what is wrong,
+//! before any rendering starts. Only `main.rs` uses this module: the
+//! library below it takes settings, not arguments.
 
+use clap::builder::PossibleValue;
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+use tempera::bench::convergence::BenchSettings;
+use tempera::bench::reference::ReferenceSettings;
+use tempera::render::{Budget, Levels, Method, MetropolisOptions, RenderSettings};
+use tempera::{Error, Result};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -29,26 +37,27 @@ pub enum Command {
     Convergence(ConvergenceArgs),
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Method {
-    /// Replica-exchange MLT over relaxed glossiness levels (the paper's method).
-    Remlt,
-    /// Path tracing with next-event estimation and MIS (the unbiased reference).
-    Pt,
-    /// Path-space Metropolis light transport (the paper's baseline).
-    Mlt,
-    /// Primary-sample-space MLT (Kelemen et al. 2002).
-    Pssmlt,
+/// `--method`: a [`Method`] by its name (clap's traits cannot be given to
+/// the library's type from here).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MethodArg(pub Method);
+
+impl MethodArg {
+    const ALL: [MethodArg; 4] = [
+        MethodArg(Method::ALL[0]),
+        MethodArg(Method::ALL[1]),
+        MethodArg(Method::ALL[2]),
+        MethodArg(Method::ALL[3]),
+    ];
 }
 
-impl Method {
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Remlt => "remlt",
-            Method::Pt => "pt",
-            Method::Mlt => "mlt",
-            Method::Pssmlt => "pssmlt",
-        }
+impl ValueEnum for MethodArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Self::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        Some(PossibleValue::new(self.0.name()).help(self.0.description()))
     }
 }
 
@@ -57,8 +66,8 @@ pub struct RenderArgs {
     /// Scene: a file (TOML) or a built-in name (paper, cornell, cornell-sphere,
     /// paper-small-light, paper-mirror). Without it, the built-in paper's scene.
     pub scene: Option<String>,
-    #[arg(long, value_enum, default_value_t = Method::Remlt)]
-    pub method: Method,
+    #[arg(long, value_enum, default_value_t = MethodArg(Method::Remlt))]
+    pub method: MethodArg,
     /// Samples per pixel, for --method pt (default 64 when --time is not given).
     #[arg(long, conflicts_with_all = ["time", "mutations_per_pixel"], allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
     pub spp: Option<u32>,
@@ -72,7 +81,7 @@ pub struct RenderArgs {
     /// start states (default: grow until b's relative standard error is under 1%).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1 << 32))]
     pub bootstrap: Option<u64>,
-    /// Largest perturbation angle in radians at level 0 (default: 2√(ln 2)/n_M, METHOD.md §4).
+    /// Largest perturbation angle in radians at level 0 (default: 2√(ln 2)/n_M, docs/method.md §4).
     #[arg(long, value_parser = parse_angle)]
     pub max_angle: Option<f32>,
     /// Probability of an independent proposal (large step) per mutation, for
@@ -141,25 +150,6 @@ pub struct Crop {
     pub height: u32,
 }
 
-pub fn parse_crop(s: &str) -> Result<Crop, String> {
-    let v: Vec<u32> = s
-        .split(',')
-        .map(|p| p.trim().parse::<u32>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| format!("{s:?} is not X,Y,WIDTH,HEIGHT in whole pixels"))?;
-    match v[..] {
-        [x, y, width, height] if width > 0 && height > 0 => Ok(Crop {
-            x,
-            y,
-            width,
-            height,
-        }),
-        _ => Err(format!(
-            "{s:?} is not X,Y,WIDTH,HEIGHT with a positive width and height"
-        )),
-    }
-}
-
 #[derive(Args, Debug)]
 pub struct ReferenceArgs {
     /// Scene: a file or a built-in name (paper, cornell, cornell-sphere, paper-small-light, paper-mirror).
@@ -197,7 +187,7 @@ pub struct ConvergenceArgs {
         value_enum,
         default_value = "pt,pssmlt,mlt,remlt"
     )]
-    pub methods: Vec<Method>,
+    pub methods: Vec<MethodArg>,
     /// Wall-time budgets in seconds (bootstrap included), comma separated.
     #[arg(long, value_delimiter = ',', value_parser = parse_seconds, default_value = "2.5,5,10,20")]
     pub budgets: Vec<f64>,
@@ -242,73 +232,252 @@ pub struct BenchArgs {
     pub threads: Vec<u32>,
 }
 
-pub fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
+/// A value clap's parser refused, as [`Error::InvalidValue`].
+fn invalid(message: String) -> Error {
+    Error::InvalidValue(message)
+}
+
+pub fn parse_crop(s: &str) -> Result<Crop> {
+    let v: Vec<u32> = s
+        .split(',')
+        .map(|p| p.trim().parse::<u32>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| invalid(format!("{s:?} is not X,Y,WIDTH,HEIGHT in whole pixels")))?;
+    match v[..] {
+        [x, y, width, height] if width > 0 && height > 0 => Ok(Crop {
+            x,
+            y,
+            width,
+            height,
+        }),
+        _ => Err(invalid(format!(
+            "{s:?} is not X,Y,WIDTH,HEIGHT with a positive width and height"
+        ))),
+    }
+}
+
+pub fn parse_resolution(s: &str) -> Result<(u32, u32)> {
     let (w, h) = s
         .split_once(['x', 'X'])
-        .ok_or_else(|| format!("{s:?} is not WIDTHxHEIGHT (e.g. 512x512)"))?;
-    let parse = |v: &str, what: &str| -> Result<u32, String> {
+        .ok_or_else(|| invalid(format!("{s:?} is not WIDTHxHEIGHT (e.g. 512x512)")))?;
+    let parse = |v: &str, what: &str| -> Result<u32> {
         let n: u32 = v
             .trim()
             .parse()
-            .map_err(|_| format!("{what} {v:?} in {s:?} is not a whole number"))?;
+            .map_err(|_| invalid(format!("{what} {v:?} in {s:?} is not a whole number")))?;
         if n == 0 || n > 16384 {
-            return Err(format!("{what} {n} in {s:?} must be between 1 and 16384"));
+            return Err(invalid(format!(
+                "{what} {n} in {s:?} must be between 1 and 16384"
+            )));
         }
         Ok(n)
     };
     Ok((parse(w, "width")?, parse(h, "height")?))
 }
 
-/// `--levels`: the paper's rule, or an explicit count.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Levels {
-    Auto,
-    Count(usize),
-}
-
-pub fn parse_levels(s: &str) -> Result<Levels, String> {
+pub fn parse_levels(s: &str) -> Result<Levels> {
     if s == "auto" {
         return Ok(Levels::Auto);
     }
     let max = tempera_kernel::replica::DEFAULT_MAX_LEVELS;
     match s.parse::<usize>() {
         Ok(n) if (1..=max).contains(&n) => Ok(Levels::Count(n)),
-        _ => Err(format!(
+        _ => Err(invalid(format!(
             "{s:?} must be `auto` or a number of levels from 1 to {max}"
-        )),
+        ))),
     }
 }
 
-pub fn parse_probability(s: &str) -> Result<f32, String> {
-    let p: f32 = s
+/// `s` as a number that `ok` accepts; the messages say that it "is not
+/// {noun}" or "must be {range}".
+fn parse_number<T: std::str::FromStr + Copy>(
+    s: &str,
+    noun: &str,
+    ok: impl Fn(T) -> bool,
+    range: &str,
+) -> Result<T> {
+    let v: T = s
         .parse()
-        .map_err(|_| format!("{s:?} is not a probability"))?;
-    if !(0.0..=1.0).contains(&p) {
-        return Err(format!("{s:?} must be a probability in [0, 1]"));
+        .map_err(|_| invalid(format!("{s:?} is not {noun}")))?;
+    if !ok(v) {
+        return Err(invalid(format!("{s:?} must be {range}")));
     }
-    Ok(p)
+    Ok(v)
 }
 
-pub fn parse_angle(s: &str) -> Result<f32, String> {
-    let a: f32 = s
-        .parse()
-        .map_err(|_| format!("{s:?} is not an angle in radians"))?;
-    if !(a.is_finite() && a > 0.0 && a <= std::f32::consts::PI) {
-        return Err(format!("{s:?} must be an angle in (0, π] radians"));
-    }
-    Ok(a)
+pub fn parse_probability(s: &str) -> Result<f32> {
+    parse_number(
+        s,
+        "a probability",
+        |p: f32| (0.0..=1.0).contains(&p),
+        "a probability in [0, 1]",
+    )
 }
 
-pub fn parse_seconds(s: &str) -> Result<f64, String> {
-    let t: f64 = s
-        .parse()
-        .map_err(|_| format!("{s:?} is not a number of seconds"))?;
-    if !(t.is_finite() && t > 0.0 && t < 1e7) {
-        return Err(format!(
-            "{s:?} must be a positive, finite number of seconds"
-        ));
+pub fn parse_angle(s: &str) -> Result<f32> {
+    parse_number(
+        s,
+        "an angle in radians",
+        |a: f32| a.is_finite() && a > 0.0 && a <= std::f32::consts::PI,
+        "an angle in (0, π] radians",
+    )
+}
+
+pub fn parse_seconds(s: &str) -> Result<f64> {
+    parse_number(
+        s,
+        "a number of seconds",
+        |t: f64| t.is_finite() && t > 0.0 && t < 1e7,
+        "a positive, finite number of seconds",
+    )
+}
+
+/// The available parallelism, or the thread count given.
+pub fn threads(given: Option<u32>) -> usize {
+    given.map_or_else(
+        || std::thread::available_parallelism().map_or(1, |n| n.get()),
+        |t| t as usize,
+    )
+}
+
+/// Refuses outputs that could not be written before spending time rendering.
+pub fn check_output(path: &Path, extension: &'static str, option: &'static str) -> Result<()> {
+    let ok = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case(extension));
+    if !ok {
+        return Err(Error::OutputExtension {
+            option,
+            path: path.to_path_buf(),
+            extension,
+        });
     }
-    Ok(t)
+    let directory = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !directory.is_dir() {
+        return Err(Error::OutputDirectory {
+            option,
+            path: path.to_path_buf(),
+            directory: directory.to_path_buf(),
+        });
+    }
+    Ok(())
+}
+
+impl RenderArgs {
+    /// The render these arguments ask for, or the option that does not go
+    /// with the method.
+    pub fn settings(&self) -> Result<RenderSettings> {
+        let method = self.method.0;
+        if method.is_metropolis() && self.spp.is_some() {
+            return Err(Error::PathTracingOption {
+                option: "--spp",
+                instead: "--mutations-per-pixel",
+            });
+        }
+        if !method.is_metropolis() {
+            for (given, option) in [
+                (self.mutations_per_pixel.is_some(), "--mutations-per-pixel"),
+                (self.chains.is_some(), "--chains"),
+                (self.bootstrap.is_some(), "--bootstrap"),
+                (self.max_angle.is_some(), "--max-angle"),
+                (
+                    self.large_step_probability.is_some(),
+                    "--large-step-probability",
+                ),
+                (self.stats_json.is_some(), "--stats-json"),
+                (self.levels != Levels::Auto, "--levels"),
+            ] {
+                if given {
+                    return Err(Error::MetropolisOption { option });
+                }
+            }
+        }
+        let budget = match self.time {
+            Some(t) => Budget::Time(Duration::from_secs_f64(t)),
+            None => Budget::PerPixel(self.spp.or(self.mutations_per_pixel).unwrap_or(64)),
+        };
+        Ok(RenderSettings {
+            method,
+            budget,
+            threads: threads(self.threads),
+            seed: self.seed,
+            max_length: self.max_length,
+            metropolis: MetropolisOptions {
+                chains: self.chains.map(|c| c as usize),
+                bootstrap: self.bootstrap,
+                max_angle: self.max_angle,
+                large_step_probability: self.large_step_probability,
+                levels: self.levels,
+            },
+        })
+    }
+}
+
+impl ReferenceArgs {
+    pub fn settings(&self) -> ReferenceSettings {
+        ReferenceSettings {
+            budget: Budget::Time(Duration::from_secs_f64(self.time)),
+            threads: threads(self.threads),
+            seed: self.seed,
+            max_length: self.max_length,
+        }
+    }
+}
+
+impl ConvergenceArgs {
+    /// The benchmark asked for; `--quick` replaces the sizes and budgets
+    /// with a smoke test's.
+    pub fn settings(&self) -> BenchSettings {
+        let methods = self.methods.iter().map(|m| m.0).collect();
+        let threads = threads(self.threads);
+        if self.quick {
+            return BenchSettings {
+                scenes: self.scenes.clone(),
+                methods,
+                budgets: vec![0.3, 0.6],
+                seeds: 1,
+                resolution: (24, 24),
+                threads,
+                reference_dir: self.references.join("quick"),
+                reference_seconds: 1.0,
+                reference_max_seconds: 2.0,
+                out_dir: self.out.clone(),
+                require_converged_reference: false,
+            };
+        }
+        let mut budgets = self.budgets.clone();
+        budgets.sort_by(f64::total_cmp);
+        budgets.dedup();
+        BenchSettings {
+            scenes: self.scenes.clone(),
+            methods,
+            budgets,
+            seeds: self.seeds,
+            resolution: self.resolution,
+            threads,
+            reference_dir: self.references.clone(),
+            reference_seconds: self.reference_time,
+            reference_max_seconds: self.reference_max_time,
+            out_dir: self.out.clone(),
+            require_converged_reference: true,
+        }
+    }
+}
+
+impl BenchArgs {
+    /// The thread counts to measure: those given, else 1 and the available
+    /// parallelism.
+    pub fn thread_counts(&self) -> Vec<usize> {
+        if !self.threads.is_empty() {
+            return self.threads.iter().map(|&t| t as usize).collect();
+        }
+        let all = threads(None);
+        if all > 1 { vec![1, all] } else { vec![1] }
+    }
 }
 
 #[cfg(test)]
@@ -317,11 +486,11 @@ mod tests {
 
     #[test]
     fn resolution_and_seconds_are_validated() {
-        assert_eq!(parse_resolution("256x128"), Ok((256, 128)));
+        assert_eq!(parse_resolution("256x128").unwrap(), (256, 128));
         for bad in ["256", "0x10", "10x", "axb", "20000x10", "-1x5"] {
             assert!(parse_resolution(bad).is_err(), "{bad}");
         }
-        assert_eq!(parse_seconds("2.5"), Ok(2.5));
+        assert_eq!(parse_seconds("2.5").unwrap(), 2.5);
         for bad in ["0", "-1", "nan", "inf", "x"] {
             assert!(parse_seconds(bad).is_err(), "{bad}");
         }

@@ -119,7 +119,7 @@ fn metropolis_methods_render_and_report() {
         if method == "remlt" {
             assert!(e.contains("0<->1") && e.contains("round trips"), "{e}");
         }
-        let image = tempera::image_io::read_image(&exr).unwrap();
+        let image = tempera::image::io::read_image(&exr).unwrap();
         assert!(image.channel_means()[1] > 0.0);
     }
     std::fs::remove_dir_all(&dir).unwrap();
@@ -160,7 +160,7 @@ fn interrupt_writes_the_image_so_far() {
         std::thread::sleep(Duration::from_millis(50));
     };
     assert_eq!(status.code(), Some(130));
-    let image = tempera::image_io::read_image(&exr).unwrap();
+    let image = tempera::image::io::read_image(&exr).unwrap();
     assert_eq!((image.width, image.height), (32, 32));
     assert!(
         image.channel_means()[0] > 0.0,
@@ -227,10 +227,10 @@ fn reference_resumes_and_refuses_another_scene() {
         ])
     };
     assert!(run("cornell").status.success());
-    let first = tempera::reference::read_info(&exr).unwrap();
+    let first = tempera::bench::reference::read_info(&exr).unwrap();
     assert!(first.min_samples_per_pixel > 0);
     assert!(run("cornell").status.success());
-    let second = tempera::reference::read_info(&exr).unwrap();
+    let second = tempera::bench::reference::read_info(&exr).unwrap();
     assert!(second.min_samples_per_pixel > first.min_samples_per_pixel);
     assert!(second.next_pass > first.next_pass);
     assert!(second.estimated_rel_mse < first.estimated_rel_mse);

@@ -8,9 +8,8 @@ mod convergence;
 use convergence::assert_converges;
 use std::sync::atomic::AtomicBool;
 use tempera::accel::BvhScene;
-use tempera::metropolis::MetropolisBudget;
-use tempera::mlt_render::{MetropolisSettings, render_mlt, render_pssmlt};
-use tempera::render::{Budget, RenderSettings, render_path_traced};
+use tempera::render::metropolis::{MetropolisSettings, render_mlt, render_pssmlt};
+use tempera::render::{Budget, Controls, PathTracedSettings, render_path_traced};
 use tempera::scene::load::builtin_scene;
 use tempera_kernel::generator::{generate, path_pdf};
 use tempera_kernel::mh::NormalizationEstimate;
@@ -50,14 +49,14 @@ fn generator_density_matches_the_path_tracer() {
             b.add(w);
         }
         let stop = AtomicBool::new(false);
-        let settings = RenderSettings {
-            budget: Budget::SamplesPerPixel(1500),
+        let settings = PathTracedSettings {
+            budget: Budget::PerPixel(1500),
             threads: 2,
             seed: 3,
             first_pass: 0,
             tracer: PathTracer::default(),
         };
-        let (film, _) = render_path_traced(&scene, &settings, &stop, &|_| {}, None);
+        let (film, _) = render_path_traced(&scene, &settings, Controls::new(&stop));
         let image = film.resolve();
         let var = film.variance_of_mean();
         let n = image.pixels.len() as f64;
@@ -167,23 +166,16 @@ fn mlt_converges_to_the_path_tracer() {
         let (scene, config) = scene(name, 32, 32);
         assert_converges(name, &scene, |seed| {
             let settings = MetropolisSettings {
-                budget: MetropolisBudget::MutationsPerPixel(128),
+                budget: Budget::PerPixel(128),
                 threads: 2,
                 seed,
                 chains: 8,
                 bootstrap: None,
             };
-            render_mlt(
-                &scene,
-                &config,
-                &settings,
-                &AtomicBool::new(false),
-                &|_| {},
-                None,
-            )
-            .unwrap()
-            .0
-            .image
+            render_mlt(&scene, &config, &settings, Controls::default())
+                .unwrap()
+                .0
+                .image
         });
     }
 }
@@ -196,7 +188,7 @@ fn pssmlt_converges_to_the_path_tracer() {
         let (scene, _) = scene(name, 32, 32);
         assert_converges(name, &scene, |seed| {
             let settings = MetropolisSettings {
-                budget: MetropolisBudget::MutationsPerPixel(128),
+                budget: Budget::PerPixel(128),
                 threads: 2,
                 seed,
                 chains: 8,
@@ -208,9 +200,7 @@ fn pssmlt_converges_to_the_path_tracer() {
                 &tracer,
                 &PssmltConfig::default(),
                 &settings,
-                &AtomicBool::new(false),
-                &|_| {},
-                None,
+                Controls::default(),
             )
             .unwrap()
             .0
@@ -227,13 +217,13 @@ fn mlt_is_reproducible() {
     let stop = AtomicBool::new(false);
     let run = |seed| {
         let settings = MetropolisSettings {
-            budget: MetropolisBudget::MutationsPerPixel(64),
+            budget: Budget::PerPixel(64),
             threads: 2,
             seed,
             chains: 6,
             bootstrap: Some(6000),
         };
-        render_mlt(&scene, &config, &settings, &stop, &|_| {}, None)
+        render_mlt(&scene, &config, &settings, Controls::new(&stop))
             .unwrap()
             .0
     };
@@ -262,13 +252,13 @@ fn no_light_carrying_path_is_a_clear_error() {
     let scene = BvhScene::build(&desc);
     let config = MltConfig::for_scene(desc.max_glossiness());
     let settings = MetropolisSettings {
-        budget: MetropolisBudget::MutationsPerPixel(1),
+        budget: Budget::PerPixel(1),
         threads: 2,
         seed: 1,
         chains: 2,
         bootstrap: Some(20_000),
     };
     let stop = AtomicBool::new(false);
-    let err = render_mlt(&scene, &config, &settings, &stop, &|_| {}, None).unwrap_err();
-    assert!(err.contains("no light-carrying path"), "{err}");
+    let err = render_mlt(&scene, &config, &settings, Controls::new(&stop)).unwrap_err();
+    assert!(err.to_string().contains("no light-carrying path"), "{err}");
 }

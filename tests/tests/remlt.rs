@@ -6,8 +6,8 @@ mod convergence;
 
 use convergence::{assert_converges, scene};
 use std::sync::atomic::AtomicBool;
-use tempera::metropolis::MetropolisBudget;
-use tempera::mlt_render::{MetropolisSettings, render_mlt, render_remlt};
+use tempera::render::metropolis::{MetropolisSettings, render_mlt, render_remlt};
+use tempera::render::{Budget, Controls};
 use tempera_kernel::mh::{NoSplat, NormalizationEstimate};
 use tempera_kernel::mlt::MltConfig;
 use tempera_kernel::path::measurement_contribution;
@@ -29,23 +29,16 @@ fn remlt_converges_to_the_path_tracer() {
         assert!(configs.len() >= 2, "{name} should have a ladder");
         assert_converges(name, &scene, |seed| {
             let settings = MetropolisSettings {
-                budget: MetropolisBudget::MutationsPerPixel(48),
+                budget: Budget::PerPixel(48),
                 threads: 2,
                 seed,
                 chains: 8,
                 bootstrap: None,
             };
-            render_remlt(
-                &scene,
-                &configs,
-                &settings,
-                &AtomicBool::new(false),
-                &|_| {},
-                None,
-            )
-            .unwrap()
-            .0
-            .image
+            render_remlt(&scene, &configs, &settings, Controls::default())
+                .unwrap()
+                .0
+                .image
         });
     }
 }
@@ -56,15 +49,15 @@ fn remlt_converges_to_the_path_tracer() {
 fn one_level_is_exactly_mlt() {
     let (scene, config, _) = scene("paper", 16, 16);
     let settings = MetropolisSettings {
-        budget: MetropolisBudget::MutationsPerPixel(32),
+        budget: Budget::PerPixel(32),
         threads: 2,
         seed: 12,
         chains: 4,
         bootstrap: None,
     };
     let stop = AtomicBool::new(false);
-    let (mlt, _) = render_mlt(&scene, &config, &settings, &stop, &|_| {}, None).unwrap();
-    let (remlt, _) = render_remlt(&scene, &[config], &settings, &stop, &|_| {}, None).unwrap();
+    let (mlt, _) = render_mlt(&scene, &config, &settings, Controls::new(&stop)).unwrap();
+    let (remlt, _) = render_remlt(&scene, &[config], &settings, Controls::new(&stop)).unwrap();
     assert_eq!(mlt.image, remlt.image);
     assert_eq!(mlt.normalization, remlt.normalization);
     assert_eq!(mlt.stats, remlt.stats.levels[0]);

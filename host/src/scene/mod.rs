@@ -42,7 +42,7 @@ pub struct SceneDescription {
 
 impl SceneDescription {
     /// The largest Beckmann glossiness over materials that have a glossy
-    /// lobe and are used by some shape (n_M of METHOD.md §4), or `None` for a
+    /// lobe and are used by some shape (n_M of docs/method.md §4), or `None` for a
     /// scene without glossy surfaces.
     pub fn max_glossiness(&self) -> Option<f32> {
         let used = |i: usize| {

@@ -1,10 +1,9 @@
 //! The shared convergence check of the Metropolis methods against the path
 //! tracer (used by the mlt, pssmlt and remlt tests).
 
-use std::sync::atomic::AtomicBool;
 use tempera::accel::BvhScene;
-use tempera::film::Image;
-use tempera::render::{Budget, RenderSettings, render_path_traced};
+use tempera::image::Image;
+use tempera::render::{Budget, Controls, PathTracedSettings, render_path_traced};
 use tempera::scene::load::builtin_scene;
 use tempera_kernel::PathTracer;
 use tempera_kernel::mlt::MltConfig;
@@ -53,14 +52,14 @@ pub fn block_luminance(image: &Image, block: u32) -> Vec<f64> {
 pub fn assert_converges(name: &str, scene: &BvhScene, render: impl Fn(u64) -> Image) {
     let seeds = 16;
     let runs: Vec<Vec<f64>> = (0..seeds).map(|s| block_luminance(&render(s), 8)).collect();
-    let settings = RenderSettings {
-        budget: Budget::SamplesPerPixel(2048),
+    let settings = PathTracedSettings {
+        budget: Budget::PerPixel(2048),
         threads: 2,
         seed: 99,
         first_pass: 0,
         tracer: PathTracer::default(),
     };
-    let (film, _) = render_path_traced(scene, &settings, &AtomicBool::new(false), &|_| {}, None);
+    let (film, _) = render_path_traced(scene, &settings, Controls::default());
     let pt = block_luminance(&film.resolve(), 8);
     // The path tracer's block variance, without the (positive) channel
     // covariances: small against the method's anyway.

@@ -4,7 +4,7 @@
 //! Writes go to a temporary file that is renamed over the target, so an
 //! interrupted write (Ctrl-C during a checkpoint) never leaves a torn image.
 
-use crate::film::Image;
+use super::Image;
 use std::fmt;
 use std::io::{BufWriter, Read};
 use std::path::{Path, PathBuf};
@@ -31,14 +31,15 @@ fn error(path: &Path, message: impl fmt::Display) -> ImageError {
 }
 
 /// Writes via `path.tmp` then renames, so readers never see half a file.
+/// `write` names `path`, not the temporary, in its errors.
 fn write_atomically(
     path: &Path,
-    write: impl FnOnce(&Path) -> Result<(), String>,
+    write: impl FnOnce(&Path) -> Result<(), ImageError>,
 ) -> Result<(), ImageError> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = PathBuf::from(tmp);
-    write(&tmp).map_err(|m| error(path, m))?;
+    write(&tmp)?;
     std::fs::rename(&tmp, path)
         .map_err(|e| error(path, format!("cannot rename {}: {e}", tmp.display())))
 }
@@ -56,8 +57,8 @@ pub fn write_exr(path: &Path, image: &Image) -> Result<(), ImageError> {
                 (p[0], p[1], p[2])
             },
         )
-        .map_err(|e| format!("cannot write OpenEXR: {e}"))?;
-        std::fs::rename(&tmp_exr, tmp).map_err(|e| e.to_string())
+        .map_err(|e| error(path, format!("cannot write OpenEXR: {e}")))?;
+        std::fs::rename(&tmp_exr, tmp).map_err(|e| error(path, e))
     })
 }
 
@@ -98,12 +99,13 @@ pub fn read_pfm(path: &Path) -> Result<Image, ImageError> {
     std::fs::File::open(path)
         .and_then(|mut f| f.read_to_end(&mut bytes))
         .map_err(|e| error(path, format!("cannot read: {e}")))?;
-    parse_pfm(&bytes).map_err(|m| error(path, format!("not a valid PFM: {m}")))
+    parse_pfm(path, &bytes)
 }
 
-fn parse_pfm(bytes: &[u8]) -> Result<Image, String> {
+fn parse_pfm(path: &Path, bytes: &[u8]) -> Result<Image, ImageError> {
+    let invalid = |why: &dyn fmt::Display| error(path, format!("not a valid PFM: {why}"));
     let mut pos = 0;
-    let mut token = || -> Result<String, String> {
+    let mut token = || -> Result<String, ImageError> {
         while pos < bytes.len() && bytes[pos].is_ascii_whitespace() {
             pos += 1;
         }
@@ -112,7 +114,7 @@ fn parse_pfm(bytes: &[u8]) -> Result<Image, String> {
             pos += 1;
         }
         if start == pos {
-            return Err("header ends early".into());
+            return Err(invalid(&"header ends early"));
         }
         let t = String::from_utf8_lossy(&bytes[start..pos]).into_owned();
         pos += 1; // the single whitespace byte that ends each header field
@@ -121,18 +123,21 @@ fn parse_pfm(bytes: &[u8]) -> Result<Image, String> {
     let channels = match token()?.as_str() {
         "PF" => 3,
         "Pf" => 1,
-        other => return Err(format!("magic is {other:?}, expected PF or Pf")),
+        other => return Err(invalid(&format!("magic is {other:?}, expected PF or Pf"))),
     };
-    let width: u32 = token()?.parse().map_err(|_| "bad width")?;
-    let height: u32 = token()?.parse().map_err(|_| "bad height")?;
-    let scale: f32 = token()?.parse().map_err(|_| "bad scale")?;
+    let width: u32 = token()?.parse().map_err(|_| invalid(&"bad width"))?;
+    let height: u32 = token()?.parse().map_err(|_| invalid(&"bad height"))?;
+    let scale: f32 = token()?.parse().map_err(|_| invalid(&"bad scale"))?;
     if width == 0 || height == 0 || width as u64 * height as u64 > 1 << 28 {
-        return Err(format!("unsupported size {width}x{height}"));
+        return Err(invalid(&format!("unsupported size {width}x{height}")));
     }
     let data = &bytes[pos.min(bytes.len())..];
     let needed = width as usize * height as usize * channels * 4;
     if data.len() < needed {
-        return Err(format!("{} bytes of pixels, expected {needed}", data.len()));
+        return Err(invalid(&format!(
+            "{} bytes of pixels, expected {needed}",
+            data.len()
+        )));
     }
     let little = scale < 0.0;
     let mut image = Image::new(width, height);
@@ -185,14 +190,15 @@ pub fn write_png(path: &Path, image: &Image, exposure: f32) -> Result<(), ImageE
 /// Writes 8-bit sRGB pixels (row-major RGB triples) as a PNG.
 pub fn write_png_rgb8(path: &Path, width: u32, height: u32, data: &[u8]) -> Result<(), ImageError> {
     write_atomically(path, |tmp| {
-        let file = std::fs::File::create(tmp).map_err(|e| format!("cannot create: {e}"))?;
+        let file =
+            std::fs::File::create(tmp).map_err(|e| error(path, format!("cannot create: {e}")))?;
         let mut encoder = png::Encoder::new(BufWriter::new(file), width, height);
         encoder.set_color(png::ColorType::Rgb);
         encoder.set_depth(png::BitDepth::Eight);
         encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-        let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
-        writer.write_image_data(data).map_err(|e| e.to_string())?;
-        writer.finish().map_err(|e| e.to_string())
+        let mut writer = encoder.write_header().map_err(|e| error(path, e))?;
+        writer.write_image_data(data).map_err(|e| error(path, e))?;
+        writer.finish().map_err(|e| error(path, e))
     })
 }
 
@@ -207,10 +213,15 @@ mod tests {
         for v in [1.0f32, 2.0, 3.0, 4.0, 5.0, 6.0] {
             bytes.extend_from_slice(&v.to_le_bytes());
         }
-        let image = parse_pfm(&bytes).unwrap();
+        let path = Path::new("x.pfm");
+        let image = parse_pfm(path, &bytes).unwrap();
         assert_eq!(image.pixels, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
-        assert!(parse_pfm(b"PF\n2 1\n-1.0\n\0\0").is_err());
-        assert!(parse_pfm(b"P6\n").is_err());
+        let short = parse_pfm(path, b"PF\n2 1\n-1.0\n\0\0").unwrap_err();
+        assert_eq!(
+            short.to_string(),
+            "x.pfm: not a valid PFM: 2 bytes of pixels, expected 24"
+        );
+        assert!(parse_pfm(path, b"P6\n").is_err());
     }
 
     #[test]

@@ -1,11 +1,100 @@
-//! What a Metropolis render tells its user: the summary table on the
-//! terminal and the same numbers as JSON (`--stats-json`) for scripts.
+//! What a render tells its user: the summary on the terminal and, for the
+//! Metropolis methods, the same numbers as JSON (`--stats-json`) for
+//! scripts.
 
 use std::fmt::Write;
 use std::time::Duration;
 use tempera_kernel::mh::{NormalizationEstimate, ProposalStats};
 
-/// One level of a render (MLT and PSSMLT have one).
+/// A finished render's account of itself.
+#[derive(Clone, Debug)]
+pub enum Report {
+    PathTraced(PathTracedReport),
+    Metropolis(MetropolisReport),
+}
+
+impl Report {
+    /// The terminal summary, one line or table row per `\n`.
+    pub fn summary(&self) -> String {
+        match self {
+            Report::PathTraced(r) => r.summary(),
+            Report::Metropolis(r) => r.summary(),
+        }
+    }
+
+    /// The statistics as a JSON document (Metropolis methods only).
+    pub fn json(&self) -> Option<String> {
+        match self {
+            Report::PathTraced(_) => None,
+            Report::Metropolis(r) => Some(r.json()),
+        }
+    }
+
+    /// Wall time, a Metropolis method's bootstrap included.
+    pub fn elapsed(&self) -> Duration {
+        match self {
+            Report::PathTraced(r) => r.elapsed,
+            Report::Metropolis(r) => r.elapsed,
+        }
+    }
+
+    /// Paths traced (path tracing) or mutations made (sweeps, for REMLT).
+    pub fn work(&self) -> u64 {
+        match self {
+            Report::PathTraced(r) => r.paths,
+            Report::Metropolis(r) => r.mutations,
+        }
+    }
+}
+
+/// Contributions dropped for being NaN or infinite: a scene or kernel bug
+/// worth a line of its own.
+fn dropped_warning(s: &mut String, dropped: u64) {
+    if dropped > 0 {
+        let _ = writeln!(
+            s,
+            "warning: {dropped} NaN or infinite contributions were dropped"
+        );
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct PathTracedReport {
+    pub elapsed: Duration,
+    /// Camera paths traced (one per pixel sample).
+    pub paths: u64,
+    pub pixels: u64,
+    /// The fewest samples any pixel got.
+    pub min_samples: u64,
+    pub threads: usize,
+    pub dropped_non_finite: u64,
+    pub interrupted: bool,
+}
+
+impl PathTracedReport {
+    pub fn paths_per_second(&self) -> f64 {
+        self.paths as f64 / self.elapsed.as_secs_f64().max(1e-9)
+    }
+
+    fn summary(&self) -> String {
+        let mut s = format!(
+            "done in {:.2} s: {} paths ({:.1} per pixel, min {}), {:.0} paths/s ({:.0} per thread)\n",
+            self.elapsed.as_secs_f64(),
+            self.paths,
+            self.paths as f64 / self.pixels as f64,
+            self.min_samples,
+            self.paths_per_second(),
+            self.paths_per_second() / self.threads as f64,
+        );
+        dropped_warning(&mut s, self.dropped_non_finite);
+        if self.interrupted && self.min_samples == 0 {
+            s += "note: the render was interrupted before every pixel had a sample; those pixels are black\n";
+        }
+        s
+    }
+}
+
+/// One level of a Metropolis render (MLT and PSSMLT have one).
 #[derive(Clone, Debug)]
 pub struct LevelReport {
     /// n_k, `None` for a scene without glossy material (or PSSMLT).
@@ -17,7 +106,7 @@ pub struct LevelReport {
 }
 
 #[derive(Clone, Debug)]
-pub struct RenderReport {
+pub struct MetropolisReport {
     pub method: &'static str,
     pub elapsed: Duration,
     pub mutations: u64,
@@ -29,15 +118,16 @@ pub struct RenderReport {
     /// Between levels k and k + 1 (replica exchange only).
     pub swaps: Vec<ProposalStats>,
     pub round_trips: Option<u64>,
+    /// Summarized, not in the JSON (whose fields scripts already read).
+    pub dropped_non_finite: u64,
 }
 
 fn rate(p: &ProposalStats) -> String {
     format!("{:.2}%", 100.0 * p.acceptance_rate())
 }
 
-impl RenderReport {
-    /// The terminal summary.
-    pub fn summary(&self) -> String {
+impl MetropolisReport {
+    fn summary(&self) -> String {
         let secs = self.elapsed.as_secs_f64().max(1e-9);
         let mut s = String::new();
         let per_s = self.mutations as f64 / secs;
@@ -116,6 +206,7 @@ impl RenderReport {
         if let Some(r) = self.round_trips {
             let _ = writeln!(s, "round trips (top level down to level 0): {r}");
         }
+        dropped_warning(&mut s, self.dropped_non_finite);
         s
     }
 
@@ -195,7 +286,7 @@ mod tests {
             accepted: 3,
             rejected_zero: 1,
         };
-        let r = RenderReport {
+        let r = MetropolisReport {
             method: "remlt",
             elapsed: Duration::from_millis(1500),
             mutations: 10,
@@ -214,6 +305,7 @@ mod tests {
                 .collect(),
             swaps: vec![p],
             round_trips: Some(2),
+            dropped_non_finite: 0,
         };
         let j = r.json();
         assert!(j.contains("\"standard_error\": null"), "{j}");

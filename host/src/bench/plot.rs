@@ -3,6 +3,7 @@
 //! over seeds as error bars. SVG always; PNG when a system font is found
 //! (the bitmap backend needs glyphs; SVG leaves text to the viewer).
 
+use crate::{Error, Result};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -41,11 +42,11 @@ fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
     series: &[Series],
-) -> Result<(), String>
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| Error::Plot(e.to_string());
     root.fill(&WHITE).map_err(err)?;
     let all: Vec<(f64, f64)> = series
         .iter()
@@ -57,7 +58,7 @@ where
         .filter(|(t, e)| *t > 0.0 && *e > 0.0)
         .collect();
     if all.is_empty() {
-        return Err("no positive points to plot".into());
+        return Err(Error::Plot("no positive points to plot".into()));
     }
     let (t0, t1) = all.iter().fold((f64::MAX, f64::MIN), |(a, b), (t, _)| {
         (a.min(*t), b.max(*t))
@@ -150,11 +151,7 @@ fn ensure_font() -> bool {
 
 /// Writes `stem.svg` and `stem.png`. Returns false (and writes nothing) when
 /// no font is available for the labels.
-pub fn plot_error_against_time(
-    stem: &Path,
-    title: &str,
-    series: &[Series],
-) -> Result<bool, String> {
+pub fn plot_error_against_time(stem: &Path, title: &str, series: &[Series]) -> Result<bool> {
     if !ensure_font() {
         return Ok(false);
     }
@@ -171,7 +168,6 @@ pub fn plot_error_against_time(
         title,
         series,
     )?;
-    crate::image_io::write_png_rgb8(&stem.with_extension("png"), w, h, &buffer)
-        .map_err(|e| e.to_string())?;
+    crate::image::io::write_png_rgb8(&stem.with_extension("png"), w, h, &buffer)?;
     Ok(true)
 }

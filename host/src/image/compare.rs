@@ -1,7 +1,8 @@
 //! Error metrics between a test image and a reference, used by every
 //! comparison in the project (`tempera compare`, the benchmarks, the tests).
 
-use crate::film::Image;
+use super::Image;
+use crate::Error;
 
 /// ε of relMSE's denominator: keeps near-black reference pixels from
 /// dominating (the convention of the rendering literature's relMSE).
@@ -27,12 +28,12 @@ pub struct Comparison {
 }
 
 /// Compares `test` with `reference`; the images must have equal size.
-pub fn compare(reference: &Image, test: &Image) -> Result<Comparison, String> {
+pub fn compare(reference: &Image, test: &Image) -> Result<Comparison, Error> {
     if (reference.width, reference.height) != (test.width, test.height) {
-        return Err(format!(
-            "image sizes differ: reference {}x{}, test {}x{}",
-            reference.width, reference.height, test.width, test.height
-        ));
+        return Err(Error::ImageSizes {
+            reference: (reference.width, reference.height),
+            test: (test.width, test.height),
+        });
     }
     #[derive(Default, Clone, Copy)]
     struct Sums {

@@ -9,28 +9,19 @@
 //! ratio to the best), `relmse-SCENE.svg`/`.png` (log–log, spread over
 //! seeds) and crops of the hard region per method at the largest budget.
 
+use super::plot::{Series, plot_error_against_time};
+use super::reference::{ReferenceInfo, ReferenceSettings, load_reference, render_reference};
 use crate::accel::BvhScene;
-use crate::cli::Method;
-use crate::compare::compare;
-use crate::film::Image;
-use crate::image_io;
-use crate::metropolis::{MetropolisBudget, SplatFilm};
-use crate::mlt_render::{
-    MetropolisSettings, ladder_configs, render_mlt, render_pssmlt, render_remlt,
-};
-use crate::plot::{Series, plot_error_against_time};
-use crate::reference::{ReferenceInfo, load_reference, render_reference};
-use crate::render::{Budget, RenderSettings, render_path_traced};
+use crate::image::compare::compare;
+use crate::image::{Image, io};
+use crate::render::{Budget, Controls, Method, RenderSettings, render};
 use crate::scene::SceneDescription;
+use crate::{Error, Result};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::time::Duration;
-use tempera_kernel::PathTracer;
-use tempera_kernel::mlt::{MltChain, MltConfig};
-use tempera_kernel::pssmlt::{PssmltChain, PssmltConfig};
-use tempera_kernel::replica::Ensemble;
 
 #[derive(Clone, Debug)]
 pub struct BenchSettings {
@@ -71,12 +62,15 @@ pub struct Run {
     image: Image,
 }
 
-fn load_scene(name: &str, resolution: (u32, u32)) -> Result<SceneDescription, String> {
-    let mut desc = crate::scene::load::load_scene(name).map_err(|e| e.to_string())?;
+fn load_scene(name: &str, resolution: (u32, u32)) -> Result<SceneDescription> {
+    let mut desc = crate::scene::load::load_scene(name)?;
     desc.camera = desc
         .camera
         .with_resolution(resolution.0, resolution.1)
-        .map_err(|e| format!("{name}: resolution: {e:?}"))?;
+        .map_err(|error| Error::Resolution {
+            context: format!("{name}: resolution"),
+            error,
+        })?;
     Ok(desc)
 }
 
@@ -91,73 +85,6 @@ pub fn scene_stem(name: &str) -> String {
 /// left sphere, where it and its reflection in the right sphere are
 /// reflected (the paper's red frame), as fractions of the image.
 const HARD_REGION: [f32; 4] = [0.12, 0.30, 0.45, 0.40];
-
-/// Renders `method` for `seconds` of wall time (bootstrap included).
-pub fn render_method(
-    method: Method,
-    scene: &BvhScene,
-    desc: &SceneDescription,
-    seconds: f64,
-    threads: usize,
-    seed: u64,
-    stop: &AtomicBool,
-) -> Result<(Image, u64, f64, usize), String> {
-    let time = Duration::from_secs_f64(seconds);
-    let (w, h) = (desc.camera.width() as usize, desc.camera.height() as usize);
-    let splat_films = threads * std::mem::size_of::<SplatFilm>() + threads * w * h * 24;
-    let settings = MetropolisSettings {
-        budget: MetropolisBudget::Time(time),
-        threads,
-        seed,
-        chains: (4 * threads).max(64),
-        bootstrap: None,
-    };
-    let base = MltConfig::for_scene(desc.max_glossiness());
-    let none = &|_: f64| {};
-    Ok(match method {
-        Method::Pt => {
-            let settings = RenderSettings {
-                budget: Budget::Time(time),
-                threads,
-                seed,
-                first_pass: 0,
-                tracer: PathTracer::default(),
-            };
-            let (film, stats) = render_path_traced(scene, &settings, stop, none, None);
-            (
-                film.resolve(),
-                stats.paths,
-                stats.elapsed.as_secs_f64(),
-                threads * w * h * 56,
-            )
-        }
-        Method::Mlt => {
-            let (r, _) = render_mlt(scene, &base, &settings, stop, none, None)?;
-            let bytes = settings.chains * std::mem::size_of::<MltChain>() + splat_films;
-            (r.image, r.mutations, r.elapsed.as_secs_f64(), bytes)
-        }
-        Method::Pssmlt => {
-            let tracer = PathTracer::default();
-            let (r, _) = render_pssmlt(
-                scene,
-                &tracer,
-                &PssmltConfig::default(),
-                &settings,
-                stop,
-                none,
-                None,
-            )?;
-            let bytes = settings.chains * std::mem::size_of::<PssmltChain>() + splat_films;
-            (r.image, r.mutations, r.elapsed.as_secs_f64(), bytes)
-        }
-        Method::Remlt => {
-            let configs = ladder_configs(desc.max_glossiness(), &base, crate::cli::Levels::Auto);
-            let (r, _) = render_remlt(scene, &configs, &settings, stop, none, None)?;
-            let bytes = settings.chains * std::mem::size_of::<Ensemble>() + splat_films;
-            (r.image, r.mutations, r.elapsed.as_secs_f64(), bytes)
-        }
-    })
-}
 
 fn csv_header() -> &'static str {
     "scene,method,budget_s,seed,seconds,rel_mse,rmse,mean_ratio,work,work_per_s,state_bytes,reference_rel_mse\n"
@@ -186,16 +113,13 @@ pub fn run_bench(
     settings: &BenchSettings,
     stop: &AtomicBool,
     log: &dyn Fn(&str),
-) -> Result<Vec<Run>, String> {
-    std::fs::create_dir_all(&settings.out_dir)
-        .map_err(|e| format!("{}: {e}", settings.out_dir.display()))?;
-    std::fs::create_dir_all(&settings.reference_dir)
-        .map_err(|e| format!("{}: {e}", settings.reference_dir.display()))?;
+) -> Result<Vec<Run>> {
+    std::fs::create_dir_all(&settings.out_dir).map_err(Error::io(&settings.out_dir))?;
+    std::fs::create_dir_all(&settings.reference_dir).map_err(Error::io(&settings.reference_dir))?;
     let csv_path = settings.out_dir.join("runs.csv");
-    let mut csv =
-        std::fs::File::create(&csv_path).map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    let mut csv = std::fs::File::create(&csv_path).map_err(Error::io(&csv_path))?;
     csv.write_all(csv_header().as_bytes())
-        .map_err(|e| e.to_string())?;
+        .map_err(Error::io(&csv_path))?;
     let mut all = Vec::new();
     let mut table = String::new();
     let (w, h) = settings.resolution;
@@ -204,7 +128,14 @@ pub fn run_bench(
         let scene = BvhScene::build(&desc);
         let stem = scene_stem(name);
         let ref_path = settings.reference_dir.join(format!("{stem}-{w}x{h}.exr"));
-        let reference_budget = |secs: f64| Budget::Time(Duration::from_secs_f64(secs));
+        // References are path traced at the method table's defaults, so
+        // that they converge to what the methods render.
+        let reference_settings = |secs: f64| ReferenceSettings {
+            budget: Budget::Time(Duration::from_secs_f64(secs)),
+            threads: settings.threads,
+            seed: 1,
+            max_length: 16,
+        };
         if load_reference(&ref_path).is_err() {
             log(&format!(
                 "{stem}: rendering a reference ({:.0} s) into {}",
@@ -215,30 +146,25 @@ pub fn run_bench(
                 &scene,
                 name,
                 &ref_path,
-                reference_budget(settings.reference_seconds),
-                settings.threads,
-                1,
-                16,
-                stop,
-                &|_| {},
+                &reference_settings(settings.reference_seconds),
+                Controls::new(stop),
             )?;
         }
         let mut runs: Vec<Run> = Vec::new();
         for &budget in &settings.budgets {
             for seed in 0..settings.seeds as u64 {
                 for &method in &settings.methods {
-                    if stop.load(Ordering::Relaxed) {
-                        return Err("interrupted".into());
+                    let controls = Controls::new(stop);
+                    if controls.stopped() {
+                        return Err(Error::Interrupted);
                     }
-                    let (image, work, seconds, state_bytes) = render_method(
-                        method,
-                        &scene,
-                        &desc,
-                        budget,
-                        settings.threads,
-                        1000 + seed,
-                        stop,
-                    )?;
+                    let run = RenderSettings {
+                        budget: Budget::Time(Duration::from_secs_f64(budget)),
+                        seed: 1000 + seed,
+                        ..RenderSettings::new(method, settings.threads)
+                    };
+                    let rendered = render(&scene, desc.max_glossiness(), &run, controls)?;
+                    let seconds = rendered.report.elapsed().as_secs_f64();
                     log(&format!(
                         "{stem}: {} {budget} s seed {seed}: {seconds:.2} s",
                         method.name()
@@ -252,9 +178,9 @@ pub fn run_bench(
                         rel_mse: 0.0,
                         rmse: 0.0,
                         mean_ratio: 0.0,
-                        work,
-                        state_bytes,
-                        image,
+                        work: rendered.report.work(),
+                        state_bytes: rendered.state_bytes,
+                        image: rendered.image,
                     });
                 }
             }
@@ -284,7 +210,7 @@ pub fn run_bench(
                     ref_path.display(),
                 );
                 if settings.require_converged_reference {
-                    return Err(msg);
+                    return Err(Error::Reference(msg));
                 }
                 log(&format!("warning: {msg}"));
                 break (reference, info);
@@ -300,23 +226,19 @@ pub fn run_bench(
                 &scene,
                 name,
                 &ref_path,
-                reference_budget(more),
-                settings.threads,
-                1,
-                16,
-                stop,
-                &|_| {},
+                &reference_settings(more),
+                Controls::new(stop),
             )?;
         };
         for r in &runs {
             csv.write_all(csv_line(r, &info).as_bytes())
-                .map_err(|e| e.to_string())?;
+                .map_err(Error::io(&csv_path))?;
         }
         write_scene_outputs(settings, &stem, &runs, &reference, &info, &mut table)?;
         all.extend(runs);
     }
     let table_path = settings.out_dir.join("table.md");
-    std::fs::write(&table_path, &table).map_err(|e| format!("{}: {e}", table_path.display()))?;
+    std::fs::write(&table_path, &table).map_err(Error::io(&table_path))?;
     Ok(all)
 }
 
@@ -336,7 +258,7 @@ fn write_scene_outputs(
     reference: &Image,
     info: &ReferenceInfo,
     table: &mut String,
-) -> Result<(), String> {
+) -> Result<()> {
     let series: Vec<Series> = settings
         .methods
         .iter()
@@ -414,10 +336,10 @@ fn write_scene_outputs(
     let (w, h) = (reference.width as f32, reference.height as f32);
     let (cx, cy) = ((fx * w) as u32, (fy * h) as u32);
     let (cw, ch) = (((fw * w) as u32).max(1), ((fh * h) as u32).max(1));
-    let save = |image: &Image, label: &str| -> Result<(), String> {
+    let save = |image: &Image, label: &str| -> Result<()> {
         if let Some(crop) = image.crop(cx, cy, cw, ch) {
             let path = settings.out_dir.join(format!("crop-{stem}-{label}.png"));
-            image_io::write_png(&path, &crop.upscale(3), 0.0).map_err(|e| e.to_string())?;
+            io::write_png(&path, &crop.upscale(3), 0.0)?;
         }
         Ok(())
     };

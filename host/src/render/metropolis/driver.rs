@@ -1,5 +1,4 @@
-//! The multithreaded driver of the Metropolis methods (path-space MLT,
-//! PSSMLT; the replica ensembles reuse it).
+//! Running bootstrapped chains on threads until the budget is spent.
 //!
 //! A render runs `chains` independent chains. Chain i draws from PCG stream
 //! i of the seed and lives on thread i mod T; each thread splats into its own
@@ -7,62 +6,15 @@
 //! same image for the same seed and thread count. Every chain starts from its
 //! own share of the bootstrap (resampled, so without start-up bias); b =
 //! ∫ f* dμ pools every chain's bootstrap and large-step estimates. The image
-//! is N_pixels · b / M · Σ splats (METHOD.md §6).
+//! is N_pixels · b / M · Σ splats (docs/method.md §6).
 
-use crate::film::Image;
-use glam::{Vec2, Vec3};
+use crate::image::Image;
+use crate::render::film::SplatFilm;
+use crate::render::{Budget, Controls};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
-use tempera_kernel::mh::{NormalizationEstimate, Splat};
-
-/// A per-thread accumulation buffer of splats (f64, box filter).
-#[derive(Clone, Debug, PartialEq)]
-pub struct SplatFilm {
-    width: u32,
-    height: u32,
-    sum: Vec<[f64; 3]>,
-}
-
-impl SplatFilm {
-    pub fn new(width: u32, height: u32) -> SplatFilm {
-        SplatFilm {
-            width,
-            height,
-            sum: vec![[0.0; 3]; width as usize * height as usize],
-        }
-    }
-
-    pub fn merge(&mut self, other: &SplatFilm) {
-        for (a, b) in self.sum.iter_mut().zip(&other.sum) {
-            for c in 0..3 {
-                a[c] += b[c];
-            }
-        }
-    }
-
-    /// The image: each pixel's splats times `scale` (= N_pixels · b / M).
-    pub fn resolve(&self, scale: f64) -> Image {
-        let mut image = Image::new(self.width, self.height);
-        for (p, s) in image.pixels.iter_mut().zip(&self.sum) {
-            *p = s.map(|v| (v * scale) as f32);
-        }
-        image
-    }
-}
-
-impl Splat for SplatFilm {
-    fn splat(&mut self, film: Vec2, value: Vec3) {
-        // Film positions come from Camera::film_position, inside the image;
-        // clamp anyway so a rounding at the border cannot index outside.
-        let x = (film.x.max(0.0) as u32).min(self.width - 1);
-        let y = (film.y.max(0.0) as u32).min(self.height - 1);
-        let s = &mut self.sum[(y * self.width + x) as usize];
-        s[0] += value.x as f64;
-        s[1] += value.y as f64;
-        s[2] += value.z as f64;
-    }
-}
+use tempera_kernel::mh::NormalizationEstimate;
 
 /// One chain as the driver sees it.
 pub trait Chain: Send {
@@ -75,13 +27,6 @@ pub trait Chain: Send {
     fn refine_normalization(&mut self, n: u32, b: &mut NormalizationEstimate);
     fn stats(&self) -> Self::Stats;
     fn merge_stats(into: &mut Self::Stats, from: &Self::Stats);
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum MetropolisBudget {
-    /// Total mutations = this × the number of pixels, split over chains.
-    MutationsPerPixel(u32),
-    Time(Duration),
 }
 
 #[derive(Clone, Debug)]
@@ -108,13 +53,6 @@ struct ThreadTally {
     mutations: u64,
     /// Level-0 steps splatted (M of the normalization).
     steps: u64,
-}
-
-/// Periodic output during a render: every `interval`, `write` gets the
-/// image as it would be if the render stopped now.
-pub struct Checkpoint<'a> {
-    pub interval: Duration,
-    pub write: &'a (dyn Fn(&Image) + Sync),
 }
 
 fn normalized_image(
@@ -144,39 +82,29 @@ fn normalized_image(
     (film.resolve(scale), film, b, mutations)
 }
 
-/// How a run is driven: threads, budget, and the caller's controls.
-pub struct RunControl<'a> {
-    pub threads: usize,
-    pub budget: MetropolisBudget,
-    /// Ends the run early (Ctrl-C).
-    pub stop: &'a AtomicBool,
-    /// Gets the fraction done several times a second.
-    pub progress: &'a (dyn Fn(f64) + Sync),
-    pub checkpoint: Option<Checkpoint<'a>>,
-}
-
 /// Runs `chains` (already bootstrapped, with `bootstrap_b` their pooled
-/// normalization estimate) on a `width × height` film.
+/// normalization estimate) on a `width × height` film on `threads` threads;
+/// a per-pixel budget counts mutations.
 pub fn run_chains<C: Chain>(
     mut chains: Vec<C>,
     bootstrap_b: NormalizationEstimate,
     (width, height): (u32, u32),
-    control: RunControl<'_>,
+    threads: usize,
+    budget: Budget,
+    controls: Controls<'_>,
 ) -> MetropolisResult<C::Stats> {
-    let RunControl {
-        threads,
-        budget,
+    let Controls {
         stop,
         progress,
         checkpoint,
-    } = control;
+    } = controls;
     let threads = threads.max(1).min(chains.len().max(1));
     let start = Instant::now();
     let pixels = width as u64 * height as u64;
     let n_chains = chains.len() as u64;
     let (quota, deadline) = match budget {
-        MetropolisBudget::MutationsPerPixel(m) => (Some(m as u64 * pixels), None),
-        MetropolisBudget::Time(t) => (None, Some(start + t)),
+        Budget::PerPixel(m) => (Some(m as u64 * pixels), None),
+        Budget::Time(t) => (None, Some(start + t)),
     };
     let done = AtomicU64::new(0);
     // Chain i's share of a mutation budget: an even split, the remainder to
@@ -277,9 +205,9 @@ pub fn run_chains<C: Chain>(
     }
 }
 
-fn budget_seconds(budget: MetropolisBudget) -> f64 {
+fn budget_seconds(budget: Budget) -> f64 {
     match budget {
-        MetropolisBudget::Time(t) => t.as_secs_f64().max(1e-9),
-        MetropolisBudget::MutationsPerPixel(_) => 1.0,
+        Budget::Time(t) => t.as_secs_f64().max(1e-9),
+        Budget::PerPixel(_) => 1.0,
     }
 }

@@ -8,22 +8,17 @@
 //! boundary; pixels then hold different sample counts, which the film's
 //! per-pixel means handle exactly.
 
-use crate::film::Film;
-use crate::metropolis::Checkpoint;
+use super::film::Film;
+use super::{Budget, Controls};
 use glam::Vec2;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 use tempera_kernel::{PathTracer, PcgSampler, Sampler, SceneQuery};
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Budget {
-    SamplesPerPixel(u32),
-    Time(Duration),
-}
-
 #[derive(Clone, Copy, Debug)]
-pub struct RenderSettings {
+pub struct PathTracedSettings {
+    /// Per pixel: samples.
     pub budget: Budget,
     pub threads: usize,
     pub seed: u64,
@@ -34,7 +29,7 @@ pub struct RenderSettings {
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct RenderStats {
+pub struct PathTracedStats {
     pub elapsed: Duration,
     /// Camera paths traced (one per pixel sample).
     pub paths: u64,
@@ -47,29 +42,30 @@ pub struct RenderStats {
     pub passes_started: u64,
 }
 
-impl RenderStats {
+impl PathTracedStats {
     pub fn paths_per_second(&self) -> f64 {
         self.paths as f64 / self.elapsed.as_secs_f64().max(1e-9)
     }
 }
 
-/// Path traces `scene` under `settings`. `stop` ends the render early (it is
-/// what Ctrl-C sets); the film then holds what was rendered so far.
-/// `progress` gets the fraction done several times a second; `checkpoint`
-/// gets the image so far at its interval.
-pub fn render_path_traced<S: SceneQuery + Sync>(
+/// Path traces `scene` under `settings`; after a stop the film holds what was
+/// rendered so far.
+pub fn render_path_traced<S: SceneQuery + Sync + ?Sized>(
     scene: &S,
-    settings: &RenderSettings,
-    stop: &AtomicBool,
-    progress: &(dyn Fn(f64) + Sync),
-    checkpoint: Option<Checkpoint<'_>>,
-) -> (Film, RenderStats) {
+    settings: &PathTracedSettings,
+    controls: Controls<'_>,
+) -> (Film, PathTracedStats) {
+    let Controls {
+        stop,
+        progress,
+        checkpoint,
+    } = controls;
     let camera = *scene.camera();
     let (width, height) = (camera.width(), camera.height());
     let threads = settings.threads.max(1);
     let start = Instant::now();
     let (passes, deadline) = match settings.budget {
-        Budget::SamplesPerPixel(n) => (n as u64, None),
+        Budget::PerPixel(n) => (n as u64, None),
         Budget::Time(t) => (u64::MAX, Some(start + t)),
     };
     let rows_done = AtomicU64::new(0);
@@ -120,11 +116,11 @@ pub fn render_path_traced<S: SceneQuery + Sync>(
         let handles: Vec<_> = (0..threads).map(|t| s.spawn(move || worker(t))).collect();
         let mut last_checkpoint = Instant::now();
         while !handles.iter().all(|h| h.is_finished()) {
-            let fraction = match (settings.budget, deadline) {
-                (Budget::SamplesPerPixel(n), _) => {
+            let fraction = match settings.budget {
+                Budget::PerPixel(n) => {
                     rows_done.load(Ordering::Relaxed) as f64 / (n as f64 * height as f64).max(1.0)
                 }
-                (Budget::Time(t), _) => start.elapsed().as_secs_f64() / t.as_secs_f64().max(1e-9),
+                Budget::Time(t) => start.elapsed().as_secs_f64() / t.as_secs_f64().max(1e-9),
             };
             progress(fraction.min(1.0));
             if let Some(c) = &checkpoint
@@ -141,7 +137,7 @@ pub fn render_path_traced<S: SceneQuery + Sync>(
     });
 
     let film = merged();
-    let stats = RenderStats {
+    let stats = PathTracedStats {
         elapsed: start.elapsed(),
         paths: film.total_samples(),
         dropped_non_finite: dropped.load(Ordering::Relaxed),

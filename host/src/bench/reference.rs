@@ -8,13 +8,23 @@
 //! squares, counts: [`Film::to_bytes`]) and `ref.exr.toml`
 //! ([`ReferenceInfo`]).
 
-use crate::film::{Film, Image};
-use crate::image_io;
-use crate::render::{Budget, RenderSettings, render_path_traced};
+use crate::image::{Image, io};
+use crate::render::film::Film;
+use crate::render::{Budget, Controls, PathTracedSettings, render_path_traced};
+use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
 use tempera_kernel::{PathTracer, SceneQuery};
+
+/// How much to add to a reference, and what it is of: a reference is only
+/// ever extended with the seed and path length it was started with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReferenceSettings {
+    pub budget: Budget,
+    pub threads: usize,
+    pub seed: u64,
+    pub max_length: u32,
+}
 
 /// What a reference knows about itself.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -42,19 +52,18 @@ fn side_file(exr: &Path, extension: &str) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Renders a reference into `exr`, or extends the one already there.
-#[allow(clippy::too_many_arguments)]
-pub fn render_reference<S: SceneQuery + Sync>(
+/// Renders a reference of `scene` (named `scene_name`) into `exr`, or
+/// extends the one already there. It is path traced through the driver, not
+/// the method table: resuming needs the film itself and the next unused
+/// stream, which no other method has.
+pub fn render_reference<S: SceneQuery + Sync + ?Sized>(
     scene: &S,
     scene_name: &str,
     exr: &Path,
-    budget: Budget,
-    threads: usize,
-    seed: u64,
-    max_segments: u32,
-    stop: &AtomicBool,
-    progress: &(dyn Fn(f64) + Sync),
-) -> Result<ReferenceInfo, String> {
+    settings: &ReferenceSettings,
+    controls: Controls<'_>,
+) -> Result<ReferenceInfo> {
+    let (seed, max_segments) = (settings.seed, settings.max_length);
     let camera = scene.camera();
     let (width, height) = (camera.width(), camera.height());
     let previous = match read_info(exr) {
@@ -67,7 +76,7 @@ pub fn render_reference<S: SceneQuery + Sync>(
                 info.seed,
             ) != (scene_name, width, height, max_segments, seed)
             {
-                return Err(format!(
+                return Err(Error::Reference(format!(
                     "{} is a reference of {} at {}x{} (max length {}, seed {}); refusing to extend it with {scene_name} at {width}x{height} (max length {max_segments}, seed {seed})",
                     exr.display(),
                     info.scene,
@@ -75,40 +84,40 @@ pub fn render_reference<S: SceneQuery + Sync>(
                     info.height,
                     info.max_segments,
                     info.seed
-                ));
+                )));
             }
-            let bytes = std::fs::read(side_file(exr, ".film"))
-                .map_err(|e| format!("{}: {e}", side_file(exr, ".film").display()))?;
+            let film_path = side_file(exr, ".film");
+            let bytes = std::fs::read(&film_path).map_err(Error::io(&film_path))?;
             let film = Film::from_bytes(&bytes)
                 .filter(|f| (f.width(), f.height()) == (width, height))
                 .ok_or_else(|| {
-                    format!(
+                    Error::Reference(format!(
                         "{} is not a film of this reference",
-                        side_file(exr, ".film").display()
-                    )
+                        film_path.display()
+                    ))
                 })?;
             Some((info, film))
         }
         Err(_) if !exr.exists() => None,
         Err(e) => {
-            return Err(format!(
+            return Err(Error::Reference(format!(
                 "{e} (delete {} to start the reference anew)",
                 exr.display()
-            ));
+            )));
         }
     };
     let (first_pass, mut film, seconds) = match previous {
         Some((info, film)) => (info.next_pass, film, info.seconds),
         None => (0, Film::new(width, height), 0.0),
     };
-    let settings = RenderSettings {
-        budget,
-        threads,
+    let driver = PathTracedSettings {
+        budget: settings.budget,
+        threads: settings.threads,
         seed,
         first_pass,
         tracer: PathTracer::with_max_segments(max_segments),
     };
-    let (more, stats) = render_path_traced(scene, &settings, stop, progress, None);
+    let (more, stats) = render_path_traced(scene, &driver, controls);
     film.merge(&more);
     let pixels = (width as u64 * height as u64) as f64;
     let info = ReferenceInfo {
@@ -123,36 +132,43 @@ pub fn render_reference<S: SceneQuery + Sync>(
         estimated_rel_mse: film.estimated_rel_mse(),
         seconds: seconds + stats.elapsed.as_secs_f64(),
     };
-    image_io::write_exr(exr, &film.resolve()).map_err(|e| e.to_string())?;
+    io::write_exr(exr, &film.resolve())?;
     write_atomically(&side_file(exr, ".film"), &film.to_bytes())?;
-    let toml = toml::to_string(&info).map_err(|e| e.to_string())?;
-    write_atomically(&side_file(exr, ".toml"), toml.as_bytes())?;
+    let toml_path = side_file(exr, ".toml");
+    let toml = toml::to_string(&info).map_err(|e| Error::Toml {
+        path: toml_path.clone(),
+        message: e.to_string(),
+    })?;
+    write_atomically(&toml_path, toml.as_bytes())?;
     Ok(info)
 }
 
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
+fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = side_file(path, ".tmp");
-    std::fs::write(&tmp, bytes).map_err(|e| format!("{}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+    std::fs::write(&tmp, bytes).map_err(Error::io(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(Error::io(path))
 }
 
 /// The information stored beside a reference.
-pub fn read_info(exr: &Path) -> Result<ReferenceInfo, String> {
+pub fn read_info(exr: &Path) -> Result<ReferenceInfo> {
     let path = side_file(exr, ".toml");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+    let text = std::fs::read_to_string(&path).map_err(Error::io(&path))?;
+    toml::from_str(&text).map_err(|e| Error::Toml {
+        path,
+        message: e.to_string(),
+    })
 }
 
 /// A reference image with its information.
-pub fn load_reference(exr: &Path) -> Result<(Image, ReferenceInfo), String> {
+pub fn load_reference(exr: &Path) -> Result<(Image, ReferenceInfo)> {
     let info = read_info(exr)?;
-    let image = image_io::read_image(exr).map_err(|e| e.to_string())?;
+    let image = io::read_image(exr)?;
     if (image.width, image.height) != (info.width, info.height) {
-        return Err(format!(
+        return Err(Error::Reference(format!(
             "{}: image size does not match its {}",
             exr.display(),
             side_file(exr, ".toml").display()
-        ));
+        )));
     }
     Ok((image, info))
 }

@@ -1,12 +1,18 @@
-//! The film: per-pixel accumulation of RGB estimates in f64, one film per
-//! render thread, merged in a fixed order so that a render is bit-for-bit
-//! reproducible for a given seed and thread count.
+//! The films: per-pixel accumulation in f64, one film per render thread,
+//! merged in a fixed order so that a render is bit-for-bit reproducible for
+//! a given seed and thread count.
 //!
 //! Pixels use a box filter: a sample counts toward the pixel its film
-//! position falls in, so the pixel value is the mean of its samples.
+//! position falls in. A pixel of the path tracer's [`Film`] is the mean of
+//! its samples; one of the Metropolis methods' [`SplatFilm`] is the sum of
+//! its splats, which the normalization scales into an image.
 
-use glam::Vec3;
+use crate::image::Image;
+use crate::image::compare::REL_MSE_EPSILON;
+use glam::{Vec2, Vec3};
+use tempera_kernel::mh::Splat;
 
+/// The path tracer's film: each pixel's sample sum, sum of squares and count.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Film {
     width: u32,
@@ -17,67 +23,6 @@ pub struct Film {
     /// for the per-pixel variance of the mean (references, tests).
     sum_sq: Vec<[f64; 3]>,
     count: Vec<u64>,
-}
-
-/// A finished image: linear RGB, row-major, top row first.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Image {
-    pub width: u32,
-    pub height: u32,
-    pub pixels: Vec<[f32; 3]>,
-}
-
-impl Image {
-    pub fn new(width: u32, height: u32) -> Image {
-        Image {
-            width,
-            height,
-            pixels: vec![[0.0; 3]; width as usize * height as usize],
-        }
-    }
-
-    pub fn get(&self, x: u32, y: u32) -> [f32; 3] {
-        self.pixels[(y * self.width + x) as usize]
-    }
-
-    /// The rectangle `width × height` at (x, y), or `None` when it does not
-    /// lie inside the image.
-    pub fn crop(&self, x: u32, y: u32, width: u32, height: u32) -> Option<Image> {
-        if x.checked_add(width)? > self.width || y.checked_add(height)? > self.height {
-            return None;
-        }
-        let mut out = Image::new(width, height);
-        for j in 0..height {
-            for i in 0..width {
-                out.pixels[(j * width + i) as usize] = self.get(x + i, y + j);
-            }
-        }
-        Some(out)
-    }
-
-    /// Each pixel repeated `k × k` times (for looking at crops).
-    pub fn upscale(&self, k: u32) -> Image {
-        let k = k.max(1);
-        let mut out = Image::new(self.width * k, self.height * k);
-        for y in 0..out.height {
-            for x in 0..out.width {
-                out.pixels[(y * out.width + x) as usize] = self.get(x / k, y / k);
-            }
-        }
-        out
-    }
-
-    /// Mean of each channel over the image.
-    pub fn channel_means(&self) -> [f64; 3] {
-        let mut m = [0.0f64; 3];
-        for p in &self.pixels {
-            for c in 0..3 {
-                m[c] += p[c] as f64;
-            }
-        }
-        let n = self.pixels.len().max(1) as f64;
-        m.map(|v| v / n)
-    }
 }
 
 impl Film {
@@ -149,15 +94,15 @@ impl Film {
 
     /// Estimated relMSE of this film's image against the exact one:
     /// the mean over pixels and channels of Var(mean) / (mean² + ε), the
-    /// same normalization as [`crate::compare`]. What a reference reports of
-    /// its own convergence.
+    /// same normalization as [`crate::image::compare`]. What a reference
+    /// reports of its own convergence.
     pub fn estimated_rel_mse(&self) -> f64 {
         let mean = self.resolve();
         let var = self.variance_of_mean();
         let mut sum = 0.0;
         for (m, v) in mean.pixels.iter().zip(&var.pixels) {
             for c in 0..3 {
-                sum += v[c] as f64 / ((m[c] as f64).powi(2) + crate::compare::REL_MSE_EPSILON);
+                sum += v[c] as f64 / ((m[c] as f64).powi(2) + REL_MSE_EPSILON);
             }
         }
         sum / (3 * mean.pixels.len().max(1)) as f64
@@ -219,6 +164,54 @@ impl Film {
             }
         }
         image
+    }
+}
+
+/// A per-thread accumulation buffer of splats (f64, box filter).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SplatFilm {
+    width: u32,
+    height: u32,
+    sum: Vec<[f64; 3]>,
+}
+
+impl SplatFilm {
+    pub fn new(width: u32, height: u32) -> SplatFilm {
+        SplatFilm {
+            width,
+            height,
+            sum: vec![[0.0; 3]; width as usize * height as usize],
+        }
+    }
+
+    pub fn merge(&mut self, other: &SplatFilm) {
+        for (a, b) in self.sum.iter_mut().zip(&other.sum) {
+            for c in 0..3 {
+                a[c] += b[c];
+            }
+        }
+    }
+
+    /// The image: each pixel's splats times `scale` (= N_pixels · b / M).
+    pub fn resolve(&self, scale: f64) -> Image {
+        let mut image = Image::new(self.width, self.height);
+        for (p, s) in image.pixels.iter_mut().zip(&self.sum) {
+            *p = s.map(|v| (v * scale) as f32);
+        }
+        image
+    }
+}
+
+impl Splat for SplatFilm {
+    fn splat(&mut self, film: Vec2, value: Vec3) {
+        // Film positions come from Camera::film_position, inside the image;
+        // clamp anyway so a rounding at the border cannot index outside.
+        let x = (film.x.max(0.0) as u32).min(self.width - 1);
+        let y = (film.y.max(0.0) as u32).min(self.height - 1);
+        let s = &mut self.sum[(y * self.width + x) as usize];
+        s[0] += value.x as f64;
+        s[1] += value.y as f64;
+        s[2] += value.z as f64;
     }
 }
 

@@ -1,0 +1,247 @@
+//! The method table: the one place where a [`Method`] and its
+//! [`RenderSettings`] become a driver's settings, a render and its report,
+//! for the command line, the benchmarks and the tests alike.
+
+use super::film::SplatFilm;
+use super::metropolis::{
+    BootstrapReport, MetropolisResult, MetropolisSettings, render_mlt, render_pssmlt, render_remlt,
+};
+use super::report::{LevelReport, MetropolisReport, PathTracedReport, Report};
+use super::{Controls, Levels, Method, PathTracedSettings, RenderSettings, render_path_traced};
+use crate::image::Image;
+use crate::{Error, Result};
+use tempera_kernel::mlt::{DEFAULT_MAX_SEGMENTS, MltChain, MltConfig};
+use tempera_kernel::pssmlt::{PssmltChain, PssmltConfig};
+use tempera_kernel::replica::{Ensemble, Ladder};
+use tempera_kernel::{PathTracer, SceneQuery};
+
+/// A finished render.
+#[derive(Clone, Debug)]
+pub struct Rendered {
+    pub image: Image,
+    pub report: Report,
+    /// Stopped by its controls before the budget was spent.
+    pub interrupted: bool,
+    /// Bytes of sampler state and films the method held: what the
+    /// benchmarks weigh a method's memory by.
+    pub state_bytes: usize,
+}
+
+/// Renders `scene` with `settings.method`. `max_glossiness` is the scene's
+/// n_M (docs/method.md §4), which sets the Metropolis methods' perturbation
+/// size and the replica ladder.
+pub fn render<S: SceneQuery + Sync + ?Sized>(
+    scene: &S,
+    max_glossiness: Option<f32>,
+    settings: &RenderSettings,
+    controls: Controls<'_>,
+) -> Result<Rendered> {
+    match settings.method {
+        Method::Pt => Ok(path_traced(scene, settings, controls)),
+        Method::Mlt => mlt(scene, max_glossiness, settings, controls),
+        Method::Remlt => remlt(scene, max_glossiness, settings, controls),
+        Method::Pssmlt => pssmlt(scene, settings, controls),
+    }
+}
+
+fn path_traced<S: SceneQuery + Sync + ?Sized>(
+    scene: &S,
+    settings: &RenderSettings,
+    controls: Controls<'_>,
+) -> Rendered {
+    let driver = PathTracedSettings {
+        budget: settings.budget,
+        threads: settings.threads,
+        seed: settings.seed,
+        first_pass: 0,
+        tracer: PathTracer::with_max_segments(settings.max_length),
+    };
+    let (film, stats) = render_path_traced(scene, &driver, controls);
+    let pixels = film.width() as usize * film.height() as usize;
+    Rendered {
+        image: film.resolve(),
+        report: Report::PathTraced(PathTracedReport {
+            elapsed: stats.elapsed,
+            paths: stats.paths,
+            pixels: pixels as u64,
+            min_samples: film.min_samples(),
+            threads: stats.threads,
+            dropped_non_finite: stats.dropped_non_finite,
+            interrupted: stats.interrupted,
+        }),
+        interrupted: stats.interrupted,
+        // Per thread: a film of sums, squares (3 × f64 each) and a count.
+        state_bytes: settings.threads * pixels * 56,
+    }
+}
+
+fn metropolis_settings(settings: &RenderSettings) -> MetropolisSettings {
+    MetropolisSettings {
+        budget: settings.budget,
+        threads: settings.threads,
+        seed: settings.seed,
+        chains: settings
+            .metropolis
+            .chains
+            .unwrap_or((4 * settings.threads).max(64)),
+        bootstrap: settings.metropolis.bootstrap,
+    }
+}
+
+/// Level 0's path-space chain configuration, or why the settings do not fit
+/// the chains' path capacity.
+fn mlt_config(max_glossiness: Option<f32>, settings: &RenderSettings) -> Result<MltConfig> {
+    let mut config = MltConfig::for_scene(max_glossiness);
+    config.max_segments = settings.max_length as usize;
+    if config.max_segments > DEFAULT_MAX_SEGMENTS {
+        return Err(Error::PathTooLong {
+            max_length: settings.max_length,
+            capacity: DEFAULT_MAX_SEGMENTS,
+        });
+    }
+    if let Some(a) = settings.metropolis.max_angle {
+        config.max_angle = a;
+    }
+    if let Some(p) = settings.metropolis.large_step_probability {
+        config.large_step_probability = p;
+    }
+    Ok(config)
+}
+
+/// The report and image every Metropolis method gives alike; the caller
+/// adds its levels. `C` is the method's chain type, for the state size.
+fn metropolis_rendered<C, St>(
+    method: Method,
+    scene: &(impl SceneQuery + ?Sized),
+    settings: &MetropolisSettings,
+    (result, bootstrap): (MetropolisResult<St>, BootstrapReport),
+    levels: impl FnOnce(&St, &mut MetropolisReport),
+) -> Rendered {
+    let mut report = MetropolisReport {
+        method: method.name(),
+        elapsed: result.elapsed,
+        mutations: result.mutations,
+        threads: settings.threads,
+        chains: settings.chains,
+        normalization: result.normalization,
+        bootstrap: bootstrap.normalization,
+        levels: Vec::new(),
+        swaps: Vec::new(),
+        round_trips: None,
+        dropped_non_finite: 0,
+    };
+    levels(&result.stats, &mut report);
+    let c = scene.camera();
+    let pixels = c.width() as usize * c.height() as usize;
+    // Per thread: a film of RGB sums (3 × f64).
+    let films = settings.threads * (std::mem::size_of::<SplatFilm>() + pixels * 24);
+    Rendered {
+        image: result.image,
+        report: Report::Metropolis(report),
+        interrupted: result.interrupted,
+        state_bytes: settings.chains * std::mem::size_of::<C>() + films,
+    }
+}
+
+fn mlt<S: SceneQuery + Sync + ?Sized>(
+    scene: &S,
+    max_glossiness: Option<f32>,
+    settings: &RenderSettings,
+    controls: Controls<'_>,
+) -> Result<Rendered> {
+    let config = mlt_config(max_glossiness, settings)?;
+    let driver = metropolis_settings(settings);
+    let result = render_mlt(scene, &config, &driver, controls)?;
+    Ok(metropolis_rendered::<MltChain, _>(
+        Method::Mlt,
+        scene,
+        &driver,
+        result,
+        |stats, report| {
+            report.levels.push(LevelReport {
+                glossiness: max_glossiness,
+                glossiness_scale: 1.0,
+                max_angle: Some(config.max_angle),
+                proposals: vec![
+                    ("large step", stats.large_step),
+                    ("perturbation", stats.perturbation),
+                ],
+            });
+        },
+    ))
+}
+
+fn remlt<S: SceneQuery + Sync + ?Sized>(
+    scene: &S,
+    max_glossiness: Option<f32>,
+    settings: &RenderSettings,
+    controls: Controls<'_>,
+) -> Result<Rendered> {
+    let base = mlt_config(max_glossiness, settings)?;
+    let ladder: Ladder = match settings.metropolis.levels {
+        Levels::Auto => Ladder::paper(max_glossiness),
+        Levels::Count(n) => Ladder::with_levels(max_glossiness, n),
+    };
+    let mut configs: Vec<MltConfig> = (0..ladder.levels())
+        .map(|k| ladder.level_config(k, &base))
+        .collect();
+    if let Some(a) = settings.metropolis.max_angle {
+        // The angle given is level 0's; the others keep their ratio to it.
+        let ratio = a / configs[0].max_angle;
+        for c in &mut configs {
+            c.max_angle = (c.max_angle * ratio).min(std::f32::consts::PI);
+        }
+    }
+    let driver = metropolis_settings(settings);
+    let result = render_remlt(scene, &configs, &driver, controls)?;
+    Ok(metropolis_rendered::<Ensemble, _>(
+        Method::Remlt,
+        scene,
+        &driver,
+        result,
+        |stats, report| {
+            for (k, c) in configs.iter().enumerate() {
+                report.levels.push(LevelReport {
+                    glossiness: ladder.max_glossiness.map(|_| ladder.glossiness[k]),
+                    glossiness_scale: c.glossiness_scale,
+                    max_angle: Some(c.max_angle),
+                    proposals: vec![
+                        ("large step", stats.levels[k].large_step),
+                        ("perturbation", stats.levels[k].perturbation),
+                    ],
+                });
+            }
+            report.swaps = stats.swaps[..configs.len().saturating_sub(1)].to_vec();
+            report.round_trips = Some(stats.round_trips);
+        },
+    ))
+}
+
+fn pssmlt<S: SceneQuery + Sync + ?Sized>(
+    scene: &S,
+    settings: &RenderSettings,
+    controls: Controls<'_>,
+) -> Result<Rendered> {
+    let tracer = PathTracer::with_max_segments(settings.max_length);
+    let mut config = PssmltConfig::default();
+    if let Some(p) = settings.metropolis.large_step_probability {
+        config.large_step_probability = p;
+    }
+    let driver = metropolis_settings(settings);
+    let result = render_pssmlt(scene, &tracer, &config, &driver, controls)?;
+    Ok(metropolis_rendered::<PssmltChain, _>(
+        Method::Pssmlt,
+        scene,
+        &driver,
+        result,
+        |stats, report| {
+            report.levels.push(LevelReport {
+                glossiness: None,
+                glossiness_scale: 1.0,
+                max_angle: None,
+                proposals: vec![("large step", stats.large), ("small step", stats.small)],
+            });
+            report.dropped_non_finite = stats.dropped_non_finite;
+        },
+    ))
+}

@@ -1,0 +1,113 @@
+//! What a render is asked to do, independent of where the request came
+//! from (the command line, the benchmarks, a test).
+
+use std::time::Duration;
+
+/// The light-transport methods, in the order the command line lists them
+/// (see [`Method::description`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Method {
+    Remlt,
+    Pt,
+    Mlt,
+    Pssmlt,
+}
+
+impl Method {
+    pub const ALL: [Method; 4] = [Method::Remlt, Method::Pt, Method::Mlt, Method::Pssmlt];
+
+    /// The name on the command line, in file names and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Remlt => "remlt",
+            Method::Pt => "pt",
+            Method::Mlt => "mlt",
+            Method::Pssmlt => "pssmlt",
+        }
+    }
+
+    /// One line for a person choosing a method (the command's help).
+    pub fn description(self) -> &'static str {
+        match self {
+            Method::Remlt => {
+                "Replica-exchange MLT over relaxed glossiness levels (the paper's method)"
+            }
+            Method::Pt => {
+                "Path tracing with next-event estimation and MIS (the unbiased reference)"
+            }
+            Method::Mlt => "Path-space Metropolis light transport (the paper's baseline)",
+            Method::Pssmlt => "Primary-sample-space MLT (Kelemen et al. 2002)",
+        }
+    }
+
+    pub fn is_metropolis(self) -> bool {
+        self != Method::Pt
+    }
+}
+
+/// When a render ends.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Budget {
+    /// This many samples per pixel (path tracing) or mutations per pixel
+    /// (the Metropolis methods; a replica ensemble's mutation is a sweep).
+    /// The image then depends only on the seed and the thread count.
+    PerPixel(u32),
+    /// This much wall time, a Metropolis method's bootstrap included.
+    Time(Duration),
+}
+
+/// The replica ladder's size.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Levels {
+    /// The paper's m = round(log₂ n_M) (docs/method.md §4).
+    #[default]
+    Auto,
+    /// This many levels, spaced geometrically from n_M down to 2.
+    Count(usize),
+}
+
+/// The Metropolis methods' knobs; `None` takes each method's default.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MetropolisOptions {
+    /// Independent chains in all (default: 64, at least 4 per thread).
+    pub chains: Option<usize>,
+    /// Bootstrap candidates in all (default: grow until b's relative
+    /// standard error is under 1%).
+    pub bootstrap: Option<u64>,
+    /// Largest perturbation angle at level 0; the other levels keep their
+    /// ratio to it.
+    pub max_angle: Option<f32>,
+    /// Probability of a large step per mutation, at every level.
+    pub large_step_probability: Option<f32>,
+    pub levels: Levels,
+}
+
+/// One render: a method and everything it needs besides the scene.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub method: Method,
+    pub budget: Budget,
+    pub threads: usize,
+    /// Seed of all random streams: the same seed and thread count give the
+    /// same image under a per-pixel budget.
+    pub seed: u64,
+    /// Longest path, in segments from the camera to the light.
+    pub max_length: u32,
+    /// Ignored by path tracing.
+    pub metropolis: MetropolisOptions,
+}
+
+impl RenderSettings {
+    /// `method` with every default: 64 per pixel, seed 1, paths of up to 16
+    /// segments.
+    pub fn new(method: Method, threads: usize) -> RenderSettings {
+        RenderSettings {
+            method,
+            budget: Budget::PerPixel(64),
+            threads,
+            seed: 1,
+            max_length: 16,
+            metropolis: MetropolisOptions::default(),
+        }
+    }
+}
