@@ -2,6 +2,8 @@
 //! Metropolis methods, the same numbers as JSON (`--stats-json`) for
 //! scripts.
 
+use serde::Serialize;
+use serde::ser::{SerializeMap, Serializer};
 use std::fmt::Write;
 use std::time::Duration;
 use tempera_kernel::mh::{NormalizationEstimate, ProposalStats};
@@ -210,77 +212,133 @@ impl MetropolisReport {
         s
     }
 
-    /// The same numbers as a JSON object.
+    /// The same numbers as a JSON object. serde_json writes a NaN or an
+    /// infinity (b's standard error before two samples, say) as `null` and
+    /// escapes any name, so the document is valid whatever the numbers.
     pub fn json(&self) -> String {
-        let proposal = |p: &ProposalStats| {
-            format!(
-                "{{\"proposed\": {}, \"accepted\": {}, \"rejected_zero\": {}, \"acceptance_rate\": {}}}",
-                p.proposed,
-                p.accepted,
-                p.rejected_zero,
-                json_number(p.acceptance_rate())
-            )
+        let report = JsonReport {
+            method: self.method,
+            seconds: self.elapsed.as_secs_f64(),
+            mutations: self.mutations,
+            threads: self.threads,
+            chains: self.chains,
+            b: (&self.normalization).into(),
+            bootstrap: (&self.bootstrap).into(),
+            levels: (self.levels.iter().enumerate())
+                .map(|(k, l)| JsonLevel {
+                    level: k,
+                    glossiness: l.glossiness.map(f64::from),
+                    glossiness_scale: l.glossiness_scale.into(),
+                    max_angle: l.max_angle.map(f64::from),
+                    proposals: JsonProposals(&l.proposals),
+                })
+                .collect(),
+            swaps: (self.swaps.iter().enumerate())
+                .map(|(k, p)| JsonSwap {
+                    pair: [k, k + 1],
+                    stats: p.into(),
+                })
+                .collect(),
+            round_trips: self.round_trips,
         };
-        let estimate = |b: &NormalizationEstimate| {
-            format!(
-                "{{\"mean\": {}, \"standard_error\": {}, \"samples\": {}}}",
-                json_number(b.mean()),
-                json_number(b.standard_error()),
-                b.count
-            )
-        };
-        let levels: Vec<String> = self
-            .levels
-            .iter()
-            .enumerate()
-            .map(|(k, l)| {
-                let props: Vec<String> = l.proposals.iter().map(|(n, p)| format!("\"{n}\": {}", proposal(p))).collect();
-                format!(
-                    "{{\"level\": {k}, \"glossiness\": {}, \"glossiness_scale\": {}, \"max_angle\": {}, {}}}",
-                    l.glossiness.map_or("null".into(), |n| json_number(n as f64)),
-                    json_number(l.glossiness_scale as f64),
-                    l.max_angle.map_or("null".into(), |a| json_number(a as f64)),
-                    props.join(", ")
-                )
-            })
-            .collect();
-        let swaps: Vec<String> = self
-            .swaps
-            .iter()
-            .enumerate()
-            .map(|(k, p)| format!("{{\"pair\": [{k}, {}], \"stats\": {}}}", k + 1, proposal(p)))
-            .collect();
-        format!(
-            "{{\n  \"method\": \"{}\",\n  \"seconds\": {},\n  \"mutations\": {},\n  \"threads\": {},\n  \"chains\": {},\n  \"b\": {},\n  \"bootstrap\": {},\n  \"levels\": [\n    {}\n  ],\n  \"swaps\": [{}],\n  \"round_trips\": {}\n}}\n",
-            self.method,
-            json_number(self.elapsed.as_secs_f64()),
-            self.mutations,
-            self.threads,
-            self.chains,
-            estimate(&self.normalization),
-            estimate(&self.bootstrap),
-            levels.join(",\n    "),
-            swaps.join(", "),
-            self.round_trips.map_or("null".into(), |r| r.to_string())
-        )
+        let mut json = serde_json::to_string_pretty(&report)
+            .expect("the report holds only numbers, strings and lists");
+        json.push('\n');
+        json
     }
 }
 
-/// JSON has no NaN or infinity: those become null.
-fn json_number(x: f64) -> String {
-    if x.is_finite() {
-        format!("{x}")
-    } else {
-        "null".into()
+// The JSON's shape, as scripts have read it since it was written by hand;
+// the f32 fields are widened to f64 as they were then.
+
+#[derive(Serialize)]
+struct JsonReport<'a> {
+    method: &'a str,
+    seconds: f64,
+    mutations: u64,
+    threads: usize,
+    chains: usize,
+    b: JsonEstimate,
+    bootstrap: JsonEstimate,
+    levels: Vec<JsonLevel<'a>>,
+    swaps: Vec<JsonSwap>,
+    round_trips: Option<u64>,
+}
+
+#[derive(Serialize)]
+struct JsonEstimate {
+    mean: f64,
+    standard_error: f64,
+    samples: u64,
+}
+
+impl From<&NormalizationEstimate> for JsonEstimate {
+    fn from(b: &NormalizationEstimate) -> Self {
+        JsonEstimate {
+            mean: b.mean(),
+            standard_error: b.standard_error(),
+            samples: b.count,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct JsonLevel<'a> {
+    level: usize,
+    glossiness: Option<f64>,
+    glossiness_scale: f64,
+    max_angle: Option<f64>,
+    /// Each proposal under its own name, beside the level's fields.
+    #[serde(flatten)]
+    proposals: JsonProposals<'a>,
+}
+
+/// Proposal statistics by name, in the level's order (a map type would
+/// sort them).
+struct JsonProposals<'a>(&'a [(&'static str, ProposalStats)]);
+
+impl Serialize for JsonProposals<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut map = serializer.serialize_map(Some(self.0.len()))?;
+        for (name, p) in self.0 {
+            map.serialize_entry(name, &JsonProposal::from(p))?;
+        }
+        map.end()
+    }
+}
+
+#[derive(Serialize)]
+struct JsonSwap {
+    pair: [usize; 2],
+    stats: JsonProposal,
+}
+
+#[derive(Serialize)]
+struct JsonProposal {
+    proposed: u64,
+    accepted: u64,
+    rejected_zero: u64,
+    acceptance_rate: f64,
+}
+
+impl From<&ProposalStats> for JsonProposal {
+    fn from(p: &ProposalStats) -> Self {
+        JsonProposal {
+            proposed: p.proposed,
+            accepted: p.accepted,
+            rejected_zero: p.rejected_zero,
+            acceptance_rate: p.acceptance_rate(),
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use serde_json::Value;
 
     #[test]
-    fn json_is_well_formed_for_odd_values() {
+    fn json_is_valid_for_odd_values_and_names() {
         let p = ProposalStats {
             proposed: 10,
             accepted: 3,
@@ -299,19 +357,32 @@ mod tests {
                 .map(|&n| LevelReport {
                     glossiness: Some(n),
                     glossiness_scale: n / 1000.0,
-                    max_angle: None,
-                    proposals: vec![("large_step", p)],
+                    max_angle: Some(f32::INFINITY),
+                    proposals: vec![
+                        ("large step", p),
+                        ("a \"quoted\"\\name", ProposalStats::default()),
+                    ],
                 })
                 .collect(),
             swaps: vec![p],
             round_trips: Some(2),
             dropped_non_finite: 0,
         };
-        let j = r.json();
-        assert!(j.contains("\"standard_error\": null"), "{j}");
-        assert!(j.contains("\"pair\": [0, 1]"));
-        assert_eq!(j.matches('{').count(), j.matches('}').count());
-        assert_eq!(j.matches("\"level\":").count(), 2);
+        let j: Value = serde_json::from_str(&r.json()).expect("valid JSON");
+        assert_eq!(j["method"], "remlt");
+        assert_eq!(j["seconds"], 1.5);
+        assert_eq!(j["b"]["standard_error"], Value::Null);
+        assert_eq!(j["b"]["samples"], 0);
+        assert_eq!(j["swaps"][0]["pair"], serde_json::json!([0, 1]));
+        assert_eq!(j["swaps"][0]["stats"]["accepted"], 3);
+        assert_eq!(j["round_trips"], 2);
+        let levels = j["levels"].as_array().unwrap();
+        assert_eq!(levels.len(), 2);
+        assert_eq!(levels[1]["level"], 1);
+        assert_eq!(levels[1]["glossiness"], 2.0);
+        assert_eq!(levels[0]["max_angle"], Value::Null);
+        assert_eq!(levels[0]["large step"]["proposed"], 10);
+        assert_eq!(levels[0]["a \"quoted\"\\name"]["proposed"], 0);
         assert!(r.summary().contains("0<->1"));
     }
 }
