@@ -551,7 +551,7 @@ pub fn sweep<R: Replicas + ?Sized>(r: &mut R, swaps: SwapSchedule, parity: usize
                 attempt_swap(r, pair);
                 pair += 2;
             }
-            if parity % 2 == 0 { 2 } else { 1 }
+            if parity.is_multiple_of(2) { 2 } else { 1 }
         }
     }
 }

@@ -6,14 +6,12 @@ mod convergence;
 
 use convergence::{assert_converges, scene};
 use std::sync::atomic::AtomicBool;
-use tempera::metropolis::MetropolisBudget;
-use tempera::mlt_render::{MetropolisSettings, render_metropolis};
-use tempera_kernel::MltConfig;
-use tempera_kernel::NoSplat;
-use tempera_kernel::path_space::measurement_contribution;
-use tempera_kernel::path_space::path_pdf;
-use tempera_kernel::{Chain, EnsembleConfig, LevelConfigs, MltChain, SceneQuery};
-use tempera_kernel::{Ensemble, Ladder};
+use tempera::render::metropolis::{MetropolisSettings, render_metropolis};
+use tempera::render::{Budget, Controls};
+use tempera_kernel::path_space::{measurement_contribution, path_pdf};
+use tempera_kernel::{
+    Chain, Ensemble, EnsembleConfig, Ladder, LevelConfigs, MltChain, MltConfig, NoSplat, SceneQuery,
+};
 
 fn ladder_configs(max_glossiness: Option<f32>, base: &MltConfig) -> LevelConfigs {
     Ladder::paper(max_glossiness).level_configs(base, None)
@@ -31,7 +29,7 @@ fn remlt_converges_to_the_path_tracer() {
         assert!(configs.len() >= 2, "{name} should have a ladder");
         assert_converges(name, &scene, |seed| {
             let settings = MetropolisSettings {
-                budget: MetropolisBudget::MutationsPerPixel(48),
+                budget: Budget::PerPixel(48),
                 threads: 2,
                 seed,
                 chains: 8,
@@ -41,9 +39,7 @@ fn remlt_converges_to_the_path_tracer() {
                 &scene,
                 &paper_ensemble(&configs),
                 &settings,
-                &AtomicBool::new(false),
-                &|_| {},
-                None,
+                Controls::default(),
             )
             .unwrap()
             .0
@@ -58,7 +54,7 @@ fn remlt_converges_to_the_path_tracer() {
 fn one_level_is_exactly_mlt() {
     let (scene, config, _) = scene("paper", 16, 16);
     let settings = MetropolisSettings {
-        budget: MetropolisBudget::MutationsPerPixel(32),
+        budget: Budget::PerPixel(32),
         threads: 2,
         seed: 12,
         chains: 4,
@@ -66,17 +62,11 @@ fn one_level_is_exactly_mlt() {
     };
     let stop = AtomicBool::new(false);
     let (mlt, _) =
-        render_metropolis::<_, MltChain>(&scene, &config, &settings, &stop, &|_| {}, None).unwrap();
-    let one_level = LevelConfigs::from_slice(&[config]).unwrap();
-    let (remlt, _) = render_metropolis::<_, Ensemble>(
-        &scene,
-        &paper_ensemble(&one_level),
-        &settings,
-        &stop,
-        &|_| {},
-        None,
-    )
-    .unwrap();
+        render_metropolis::<_, MltChain>(&scene, &config, &settings, Controls::new(&stop)).unwrap();
+    let one_level = paper_ensemble(&LevelConfigs::from_slice(&[config]).unwrap());
+    let (remlt, _) =
+        render_metropolis::<_, Ensemble>(&scene, &one_level, &settings, Controls::new(&stop))
+            .unwrap();
     assert_eq!(mlt.image, remlt.image);
     assert_eq!(mlt.normalization, remlt.normalization);
     assert_eq!(mlt.stats, remlt.stats.levels[0]);

@@ -1,12 +1,11 @@
-//! Setting up the Metropolis renders: bootstrap every chain in parallel,
-//! refine b until its relative standard error is under the target, then hand
-//! the chains to [`crate::metropolis::run_chains`].
+//! Starting the chains: bootstrap every chain in parallel, then refine b
+//! until its relative standard error is under the target.
 
-use crate::metropolis::{
-    Checkpoint, MetropolisBudget, MetropolisResult, RunControl, pooled, run_chains,
-};
-use std::sync::atomic::AtomicBool;
-use tempera_kernel::{Chain, Error, NormalizationEstimate, SceneQuery};
+use super::MetropolisSettings;
+use crate::render::Budget;
+use crate::{Error, Result};
+use std::time::{Duration, Instant};
+use tempera_kernel::{Chain, NormalizationEstimate, SceneQuery};
 
 /// Bootstrap candidates per chain when the user sets none.
 pub const DEFAULT_BOOTSTRAP_PER_CHAIN: u32 = 4096;
@@ -15,34 +14,13 @@ pub const TARGET_RELATIVE_ERROR: f64 = 0.01;
 /// … but draws at most this many candidates in all.
 pub const MAX_BOOTSTRAP: u64 = 1 << 24;
 
-#[derive(Clone, Copy, Debug)]
-pub struct MetropolisSettings {
-    pub budget: MetropolisBudget,
-    pub threads: usize,
-    pub seed: u64,
-    /// Independent chains in all (spread over the threads).
-    pub chains: usize,
-    /// Bootstrap candidates in all; `None` = adaptive (see the constants).
-    pub bootstrap: Option<u64>,
-}
-
 /// What the bootstrap found, for the summary.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BootstrapReport {
     pub candidates: u64,
     pub normalization: NormalizationEstimate,
     /// Wall time of the bootstrap (part of a render's time budget).
-    pub elapsed: std::time::Duration,
-}
-
-pub fn bootstrap_error_message(e: Error) -> String {
-    match e {
-        Error::NoLightCarryingPath { candidates } => format!(
-            "the bootstrap found no light-carrying path in {candidates} independent paths of one chain: \
-             no light reaches the camera (does every emitter face away from the scene?)"
-        ),
-        other => other.to_string(),
-    }
+    pub elapsed: Duration,
 }
 
 /// Bootstraps `settings.chains` chains of type `C` (chain i on stream i),
@@ -52,13 +30,13 @@ pub fn bootstrap_chains<S, C>(
     scene: &S,
     config: &C::Config,
     settings: &MetropolisSettings,
-) -> Result<(Vec<C>, BootstrapReport), String>
+) -> Result<(Vec<C>, BootstrapReport)>
 where
     S: SceneQuery + Sync + ?Sized,
     C: Chain + Send,
     C::Config: Sync,
 {
-    let started_at = std::time::Instant::now();
+    let started_at = Instant::now();
     let chains = settings.chains.max(1);
     let per_chain = match settings.bootstrap {
         Some(total) => total.div_ceil(chains as u64).clamp(1, u32::MAX as u64) as u32,
@@ -70,25 +48,37 @@ where
     });
     let mut out = Vec::with_capacity(chains);
     for r in started {
-        out.push(r.map_err(bootstrap_error_message)?);
+        out.push(r.map_err(|e| match e {
+            tempera_kernel::Error::NoLightCarryingPath { candidates } => {
+                Error::NoLightCarryingPath { candidates }
+            }
+            other => Error::Kernel(other),
+        })?);
     }
-    let mut b = pooled(out.iter().map(|c| c.normalization()));
+    let pooled = |chains: &[C]| {
+        let mut b = NormalizationEstimate::default();
+        for c in chains {
+            b.merge(c.normalization());
+        }
+        b
+    };
+    let mut b = pooled(&out);
     // Under a time budget the refinement may use a fifth of it: the large
     // steps of the render go on refining b anyway.
     let refine_until = match settings.budget {
-        MetropolisBudget::Time(t) => Some(started_at + t / 5),
-        MetropolisBudget::MutationsPerPixel(_) => None,
+        Budget::Time(t) => Some(started_at + t / 5),
+        Budget::PerPixel(_) => None,
     };
     if settings.bootstrap.is_none() {
         while b.relative_standard_error() > TARGET_RELATIVE_ERROR
             && b.count < MAX_BOOTSTRAP
-            && refine_until.is_none_or(|t| std::time::Instant::now() < t)
+            && refine_until.is_none_or(|t| Instant::now() < t)
         {
             let more = (b.count / chains as u64).clamp(1, u32::MAX as u64) as u32;
             parallel_chunks(&mut out, settings.threads, |c| {
                 c.refine_normalization(scene, more)
             });
-            b = pooled(out.iter().map(|c| c.normalization()));
+            b = pooled(&out);
         }
     }
     Ok((
@@ -133,38 +123,4 @@ pub fn parallel_chunks<T: Send, R: Send>(
     });
     results.sort_by_key(|(i, _)| *i);
     results.into_iter().map(|(_, r)| r).collect()
-}
-
-/// A full Metropolis render with chains of type `C` (path-space MLT, a
-/// replica ensemble or PSSMLT) configured by `config`.
-pub fn render_metropolis<S, C>(
-    scene: &S,
-    config: &C::Config,
-    settings: &MetropolisSettings,
-    stop: &AtomicBool,
-    progress: &(dyn Fn(f64) + Sync),
-    checkpoint: Option<Checkpoint<'_>>,
-) -> Result<(MetropolisResult<C::Stats>, BootstrapReport), String>
-where
-    S: SceneQuery + Sync + ?Sized,
-    C: Chain + Send,
-    C::Config: Sync,
-{
-    let (chains, report) = bootstrap_chains::<S, C>(scene, config, settings)?;
-    // A time budget covers the whole render, bootstrap included, so that
-    // methods with costlier bootstraps are not favoured at equal time.
-    let budget = match settings.budget {
-        MetropolisBudget::Time(t) => MetropolisBudget::Time(t.saturating_sub(report.elapsed)),
-        b => b,
-    };
-    let control = RunControl {
-        threads: settings.threads,
-        budget,
-        stop,
-        progress,
-        checkpoint,
-    };
-    let mut result = run_chains(scene, chains, control);
-    result.elapsed += report.elapsed;
-    Ok((result, report))
 }

@@ -1,0 +1,61 @@
+//! The Metropolis methods' driver: bootstrap the chains ([`bootstrap`]),
+//! run them on threads ([`driver`]). Path-space MLT, the replica ensemble
+//! and PSSMLT are all a kernel [`Chain`]; nothing here knows which.
+
+pub mod bootstrap;
+pub mod driver;
+
+pub use bootstrap::BootstrapReport;
+pub use driver::MetropolisResult;
+
+use super::{Budget, Controls};
+use crate::Result;
+use driver::run_chains;
+use tempera_kernel::{Chain, SceneQuery};
+
+/// How a Metropolis render is run, whatever the method.
+#[derive(Clone, Copy, Debug)]
+pub struct MetropolisSettings {
+    /// Per pixel: mutations (sweeps, for a replica ensemble).
+    pub budget: Budget,
+    pub threads: usize,
+    pub seed: u64,
+    /// Independent chains in all (spread over the threads).
+    pub chains: usize,
+    /// Bootstrap candidates in all; `None` = adaptive (see
+    /// [`bootstrap::bootstrap_chains`]).
+    pub bootstrap: Option<u64>,
+}
+
+/// A full Metropolis render with chains of type `C` (path-space MLT, a
+/// replica ensemble or PSSMLT) configured by `config`, on a film the size
+/// of `scene`'s camera.
+pub fn render_metropolis<S, C>(
+    scene: &S,
+    config: &C::Config,
+    settings: &MetropolisSettings,
+    controls: Controls<'_>,
+) -> Result<(MetropolisResult<C::Stats>, BootstrapReport)>
+where
+    S: SceneQuery + Sync + ?Sized,
+    C: Chain + Send,
+    C::Config: Sync,
+{
+    let (chains, report) = bootstrap::bootstrap_chains::<S, C>(scene, config, settings)?;
+    // A time budget covers the whole render, bootstrap included, so that
+    // methods with costlier bootstraps are not favoured at equal time.
+    let budget = match settings.budget {
+        Budget::Time(t) => Budget::Time(t.saturating_sub(report.elapsed)),
+        b => b,
+    };
+    let mut result = run_chains(
+        scene,
+        chains,
+        Default::default(),
+        settings.threads,
+        budget,
+        controls,
+    );
+    result.elapsed += report.elapsed;
+    Ok((result, report))
+}

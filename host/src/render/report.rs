@@ -1,0 +1,388 @@
+//! What a render tells its user: the summary on the terminal and, for the
+//! Metropolis methods, the same numbers as JSON (`--stats-json`) for
+//! scripts.
+
+use serde::Serialize;
+use serde::ser::{SerializeMap, Serializer};
+use std::fmt::Write;
+use std::time::Duration;
+use tempera_kernel::{NormalizationEstimate, ProposalStats};
+
+/// A finished render's account of itself.
+#[derive(Clone, Debug)]
+pub enum Report {
+    PathTraced(PathTracedReport),
+    Metropolis(MetropolisReport),
+}
+
+impl Report {
+    /// The terminal summary, one line or table row per `\n`.
+    pub fn summary(&self) -> String {
+        match self {
+            Report::PathTraced(r) => r.summary(),
+            Report::Metropolis(r) => r.summary(),
+        }
+    }
+
+    /// The statistics as a JSON document (Metropolis methods only).
+    pub fn json(&self) -> Option<String> {
+        match self {
+            Report::PathTraced(_) => None,
+            Report::Metropolis(r) => Some(r.json()),
+        }
+    }
+
+    /// Wall time, a Metropolis method's bootstrap included.
+    pub fn elapsed(&self) -> Duration {
+        match self {
+            Report::PathTraced(r) => r.elapsed,
+            Report::Metropolis(r) => r.elapsed,
+        }
+    }
+
+    /// Paths traced (path tracing) or mutations made (sweeps, for REMLT).
+    pub fn work(&self) -> u64 {
+        match self {
+            Report::PathTraced(r) => r.paths,
+            Report::Metropolis(r) => r.mutations,
+        }
+    }
+}
+
+/// Contributions dropped for being NaN or infinite: a scene or kernel bug
+/// worth a line of its own.
+fn dropped_warning(s: &mut String, dropped: u64) {
+    if dropped > 0 {
+        let _ = writeln!(
+            s,
+            "warning: {dropped} NaN or infinite contributions were dropped"
+        );
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct PathTracedReport {
+    pub elapsed: Duration,
+    /// Camera paths traced (one per pixel sample).
+    pub paths: u64,
+    pub pixels: u64,
+    /// The fewest samples any pixel got.
+    pub min_samples: u64,
+    pub threads: usize,
+    pub dropped_non_finite: u64,
+    pub interrupted: bool,
+}
+
+impl PathTracedReport {
+    pub fn paths_per_second(&self) -> f64 {
+        self.paths as f64 / self.elapsed.as_secs_f64().max(1e-9)
+    }
+
+    fn summary(&self) -> String {
+        let mut s = format!(
+            "done in {:.2} s: {} paths ({:.1} per pixel, min {}), {:.0} paths/s ({:.0} per thread)\n",
+            self.elapsed.as_secs_f64(),
+            self.paths,
+            self.paths as f64 / self.pixels as f64,
+            self.min_samples,
+            self.paths_per_second(),
+            self.paths_per_second() / self.threads as f64,
+        );
+        dropped_warning(&mut s, self.dropped_non_finite);
+        if self.interrupted && self.min_samples == 0 {
+            s += "note: the render was interrupted before every pixel had a sample; those pixels are black\n";
+        }
+        s
+    }
+}
+
+/// One level of a Metropolis render (MLT and PSSMLT have one).
+#[derive(Clone, Debug)]
+pub struct LevelReport {
+    /// n_k, `None` for a scene without glossy material (or PSSMLT).
+    pub glossiness: Option<f32>,
+    pub glossiness_scale: f32,
+    /// Largest perturbation angle, `None` where it does not apply (PSSMLT).
+    pub max_angle: Option<f32>,
+    pub proposals: Vec<(&'static str, ProposalStats)>,
+}
+
+#[derive(Clone, Debug)]
+pub struct MetropolisReport {
+    pub method: &'static str,
+    pub elapsed: Duration,
+    pub mutations: u64,
+    pub threads: usize,
+    pub chains: usize,
+    pub normalization: NormalizationEstimate,
+    pub bootstrap: NormalizationEstimate,
+    pub levels: Vec<LevelReport>,
+    /// Between levels k and k + 1 (replica exchange only).
+    pub swaps: Vec<ProposalStats>,
+    pub round_trips: Option<u64>,
+    /// Summarized, not in the JSON (whose fields scripts already read).
+    pub dropped_non_finite: u64,
+}
+
+fn rate(p: &ProposalStats) -> String {
+    format!("{:.2}%", 100.0 * p.acceptance_rate())
+}
+
+impl MetropolisReport {
+    fn summary(&self) -> String {
+        let secs = self.elapsed.as_secs_f64().max(1e-9);
+        let mut s = String::new();
+        let per_s = self.mutations as f64 / secs;
+        let _ = writeln!(
+            s,
+            "done in {:.2} s: {} mutations, {per_s:.0} mutations/s ({:.0} per thread), {} chains",
+            self.elapsed.as_secs_f64(),
+            self.mutations,
+            per_s / self.threads as f64,
+            self.chains,
+        );
+        let (b, boot) = (&self.normalization, &self.bootstrap);
+        let _ = writeln!(
+            s,
+            "b = {:.6e} ± {:.2e} (relative {:.3}%); bootstrap: {} paths gave {:.6e} ± {:.3}%",
+            b.mean(),
+            b.standard_error(),
+            100.0 * b.relative_standard_error(),
+            boot.count,
+            boot.mean(),
+            100.0 * boot.relative_standard_error(),
+        );
+        let multi = self.levels.len() > 1;
+        let _ = writeln!(
+            s,
+            "{:>5} {:>12} {:>10} {:>11}  {:<13} {:>12} {:>12} {:>8} {:>13}",
+            "level",
+            "glossiness",
+            "scale",
+            "max angle",
+            "proposal",
+            "proposed",
+            "accepted",
+            "rate",
+            "rejected f=0"
+        );
+        for (k, level) in self.levels.iter().enumerate() {
+            for (i, (name, p)) in level.proposals.iter().enumerate() {
+                let head = if i == 0 {
+                    format!(
+                        "{k:>5} {:>12} {:>10} {:>11}",
+                        level.glossiness.map_or("-".into(), |n| format!("{n:.4}")),
+                        format!("{:.3e}", level.glossiness_scale),
+                        level.max_angle.map_or("-".into(), |a| format!("{a:.3e}")),
+                    )
+                } else {
+                    format!("{:>5} {:>12} {:>10} {:>11}", "", "", "", "")
+                };
+                let _ = writeln!(
+                    s,
+                    "{head}  {name:<13} {:>12} {:>12} {:>8} {:>13}",
+                    p.proposed,
+                    p.accepted,
+                    rate(p),
+                    p.rejected_zero
+                );
+            }
+        }
+        if multi {
+            let _ = writeln!(
+                s,
+                "{:>9} {:>12} {:>12} {:>8}",
+                "swap", "proposed", "accepted", "rate"
+            );
+            for (k, p) in self.swaps.iter().enumerate() {
+                let _ = writeln!(
+                    s,
+                    "{:>9} {:>12} {:>12} {:>8}",
+                    format!("{k}<->{}", k + 1),
+                    p.proposed,
+                    p.accepted,
+                    rate(p)
+                );
+            }
+        }
+        if let Some(r) = self.round_trips {
+            let _ = writeln!(s, "round trips (top level down to level 0): {r}");
+        }
+        dropped_warning(&mut s, self.dropped_non_finite);
+        s
+    }
+
+    /// The same numbers as a JSON object. serde_json writes a NaN or an
+    /// infinity (b's standard error before two samples, say) as `null` and
+    /// escapes any name, so the document is valid whatever the numbers.
+    pub fn json(&self) -> String {
+        let report = JsonReport {
+            method: self.method,
+            seconds: self.elapsed.as_secs_f64(),
+            mutations: self.mutations,
+            threads: self.threads,
+            chains: self.chains,
+            b: (&self.normalization).into(),
+            bootstrap: (&self.bootstrap).into(),
+            levels: (self.levels.iter().enumerate())
+                .map(|(k, l)| JsonLevel {
+                    level: k,
+                    glossiness: l.glossiness.map(f64::from),
+                    glossiness_scale: l.glossiness_scale.into(),
+                    max_angle: l.max_angle.map(f64::from),
+                    proposals: JsonProposals(&l.proposals),
+                })
+                .collect(),
+            swaps: (self.swaps.iter().enumerate())
+                .map(|(k, p)| JsonSwap {
+                    pair: [k, k + 1],
+                    stats: p.into(),
+                })
+                .collect(),
+            round_trips: self.round_trips,
+        };
+        let mut json = serde_json::to_string_pretty(&report)
+            .expect("the report holds only numbers, strings and lists");
+        json.push('\n');
+        json
+    }
+}
+
+// The JSON's shape, as scripts have read it since it was written by hand;
+// the f32 fields are widened to f64 as they were then.
+
+#[derive(Serialize)]
+struct JsonReport<'a> {
+    method: &'a str,
+    seconds: f64,
+    mutations: u64,
+    threads: usize,
+    chains: usize,
+    b: JsonEstimate,
+    bootstrap: JsonEstimate,
+    levels: Vec<JsonLevel<'a>>,
+    swaps: Vec<JsonSwap>,
+    round_trips: Option<u64>,
+}
+
+#[derive(Serialize)]
+struct JsonEstimate {
+    mean: f64,
+    standard_error: f64,
+    samples: u64,
+}
+
+impl From<&NormalizationEstimate> for JsonEstimate {
+    fn from(b: &NormalizationEstimate) -> Self {
+        JsonEstimate {
+            mean: b.mean(),
+            standard_error: b.standard_error(),
+            samples: b.count,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct JsonLevel<'a> {
+    level: usize,
+    glossiness: Option<f64>,
+    glossiness_scale: f64,
+    max_angle: Option<f64>,
+    /// Each proposal under its own name, beside the level's fields.
+    #[serde(flatten)]
+    proposals: JsonProposals<'a>,
+}
+
+/// Proposal statistics by name, in the level's order (a map type would
+/// sort them).
+struct JsonProposals<'a>(&'a [(&'static str, ProposalStats)]);
+
+impl Serialize for JsonProposals<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut map = serializer.serialize_map(Some(self.0.len()))?;
+        for (name, p) in self.0 {
+            map.serialize_entry(name, &JsonProposal::from(p))?;
+        }
+        map.end()
+    }
+}
+
+#[derive(Serialize)]
+struct JsonSwap {
+    pair: [usize; 2],
+    stats: JsonProposal,
+}
+
+#[derive(Serialize)]
+struct JsonProposal {
+    proposed: u64,
+    accepted: u64,
+    rejected_zero: u64,
+    acceptance_rate: f64,
+}
+
+impl From<&ProposalStats> for JsonProposal {
+    fn from(p: &ProposalStats) -> Self {
+        JsonProposal {
+            proposed: p.proposed,
+            accepted: p.accepted,
+            rejected_zero: p.rejected_zero,
+            acceptance_rate: p.acceptance_rate(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::Value;
+
+    #[test]
+    fn json_is_valid_for_odd_values_and_names() {
+        let p = ProposalStats {
+            proposed: 10,
+            accepted: 3,
+            rejected_zero: 1,
+        };
+        let r = MetropolisReport {
+            method: "remlt",
+            elapsed: Duration::from_millis(1500),
+            mutations: 10,
+            threads: 2,
+            chains: 4,
+            normalization: NormalizationEstimate::default(),
+            bootstrap: NormalizationEstimate::default(),
+            levels: [1000.0, 2.0]
+                .iter()
+                .map(|&n| LevelReport {
+                    glossiness: Some(n),
+                    glossiness_scale: n / 1000.0,
+                    max_angle: Some(f32::INFINITY),
+                    proposals: vec![
+                        ("large step", p),
+                        ("a \"quoted\"\\name", ProposalStats::default()),
+                    ],
+                })
+                .collect(),
+            swaps: vec![p],
+            round_trips: Some(2),
+            dropped_non_finite: 0,
+        };
+        let j: Value = serde_json::from_str(&r.json()).expect("valid JSON");
+        assert_eq!(j["method"], "remlt");
+        assert_eq!(j["seconds"], 1.5);
+        assert_eq!(j["b"]["standard_error"], Value::Null);
+        assert_eq!(j["b"]["samples"], 0);
+        assert_eq!(j["swaps"][0]["pair"], serde_json::json!([0, 1]));
+        assert_eq!(j["swaps"][0]["stats"]["accepted"], 3);
+        assert_eq!(j["round_trips"], 2);
+        let levels = j["levels"].as_array().unwrap();
+        assert_eq!(levels.len(), 2);
+        assert_eq!(levels[1]["level"], 1);
+        assert_eq!(levels[1]["glossiness"], 2.0);
+        assert_eq!(levels[0]["max_angle"], Value::Null);
+        assert_eq!(levels[0]["large step"]["proposed"], 10);
+        assert_eq!(levels[0]["a \"quoted\"\\name"]["proposed"], 0);
+        assert!(r.summary().contains("0<->1"));
+    }
+}
