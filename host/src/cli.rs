@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 use tempera::bench::convergence::BenchSettings;
 use tempera::bench::reference::ReferenceSettings;
-use tempera::render::{Budget, Levels, Method, MetropolisOptions, RenderSettings};
+use tempera::render::{Budget, Levels, Method, MetropolisOptions, RenderSettings, SwapSchedule};
 use tempera::{Error, Result};
 
 #[derive(Parser, Debug)]
@@ -92,6 +92,12 @@ pub struct RenderArgs {
     /// or a count, spaced geometrically from n_M down to 2.
     #[arg(long, default_value = "auto", value_parser = parse_levels)]
     pub levels: Levels,
+    /// Which neighbouring replica levels a sweep tries to swap (remlt):
+    /// `random` (one pair chosen uniformly, the paper's) or `even-odd` (every
+    /// pair (0,1), (2,3), … on even sweeps and (1,2), (3,4), … on odd ones:
+    /// non-reversible parallel tempering).
+    #[arg(long, default_value = "random", value_parser = parse_swaps)]
+    pub swaps: SwapSchedule,
     /// Write the ladder and the acceptance statistics as JSON (Metropolis methods).
     #[arg(long)]
     pub stats_json: Option<PathBuf>,
@@ -275,6 +281,16 @@ pub fn parse_resolution(s: &str) -> Result<(u32, u32)> {
     Ok((parse(w, "width")?, parse(h, "height")?))
 }
 
+pub fn parse_swaps(s: &str) -> Result<SwapSchedule> {
+    match s {
+        "random" => Ok(SwapSchedule::RandomPair),
+        "even-odd" => Ok(SwapSchedule::EvenOdd),
+        _ => Err(Error::InvalidValue(format!(
+            "{s:?} must be `random` or `even-odd`"
+        ))),
+    }
+}
+
 pub fn parse_levels(s: &str) -> Result<Levels> {
     if s == "auto" {
         return Ok(Levels::Auto);
@@ -390,6 +406,7 @@ impl RenderArgs {
                 ),
                 (self.stats_json.is_some(), "--stats-json"),
                 (self.levels != Levels::Auto, "--levels"),
+                (self.swaps != SwapSchedule::RandomPair, "--swaps"),
             ] {
                 if given {
                     return Err(Error::MetropolisOption { option });
@@ -412,6 +429,7 @@ impl RenderArgs {
                 max_angle: self.max_angle,
                 large_step_probability: self.large_step_probability,
                 levels: self.levels,
+                swaps: self.swaps,
             },
         })
     }

@@ -63,8 +63,8 @@ pub enum Error {
         reference: (u32, u32),
         test: (u32, u32),
     },
-    /// None of a chain's bootstrap candidates carried light.
-    NoLightCarryingPath { candidates: u64 },
+    /// The bootstrap pool could not start the chains.
+    Bootstrap(crate::render::metropolis::pool::PoolError),
     /// Anything else the kernel refused.
     Kernel(KernelError),
     /// A reference that cannot serve as one (another scene's, a damaged
@@ -168,11 +168,7 @@ impl fmt::Display for Error {
                 "image sizes differ: reference {}x{}, test {}x{}",
                 reference.0, reference.1, test.0, test.1
             ),
-            Error::NoLightCarryingPath { candidates } => write!(
-                f,
-                "the bootstrap found no light-carrying path in {candidates} independent paths of one chain: \
-                 no light reaches the camera (does every emitter face away from the scene?)"
-            ),
+            Error::Bootstrap(e) => write!(f, "{e}"),
             Error::InvalidValue(message) | Error::Reference(message) | Error::Plot(message) => {
                 f.write_str(message)
             }

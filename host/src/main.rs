@@ -82,7 +82,7 @@ fn progress_bar() -> indicatif::ProgressBar {
     }
     let bar = indicatif::ProgressBar::new(1000);
     let style = indicatif::ProgressStyle::with_template(
-        "{elapsed_precise} [{wide_bar}] {percent:>3}% eta {eta}",
+        "{msg:9} {elapsed_precise} [{wide_bar}] {percent:>3}% eta {eta}",
     )
     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
     bar.set_style(style);
@@ -117,7 +117,14 @@ fn render_scene(args: RenderArgs) -> Result<ExitCode> {
     );
     install_interrupt_handler();
     let bar = progress_bar();
-    let progress = |f: f64| bar.set_position((f * 1000.0) as u64);
+    let progress = |f: f64| {
+        bar.set_message("rendering");
+        bar.set_position((f * 1000.0) as u64)
+    };
+    let bootstrap_progress = |f: f64| {
+        bar.set_message("bootstrap");
+        bar.set_position((f * 1000.0) as u64)
+    };
     let write_checkpoint = |image: &Image| {
         if let Err(e) = write_outputs(image, &args) {
             eprintln!("warning: checkpoint not written: {e}");
@@ -126,6 +133,7 @@ fn render_scene(args: RenderArgs) -> Result<ExitCode> {
     let controls = Controls {
         stop: &STOP,
         progress: &progress,
+        bootstrap_progress: &bootstrap_progress,
         checkpoint: args.checkpoint.map(|t| Checkpoint {
             interval: Duration::from_secs_f64(t),
             write: &write_checkpoint,

@@ -63,31 +63,34 @@ fn render_hash(scene: &str, method: &str) -> u64 {
     image_hash(&out)
 }
 
-/// (scene, method, hash of the image), recorded before issue 11's
-/// restructuring. Path-space MLT and REMLT agree on `cornell`: without
+/// (scene, method, hash of the image). The path tracer's are as recorded
+/// before issue 11's restructuring, which left every image unchanged; the
+/// Metropolis methods' changed once since, when one bootstrap pool for the
+/// whole render replaced one per chain (issue 12): other start states.
+/// Path-space MLT and REMLT agree on `cornell`: without
 /// glossy material the ladder has one level, and a one-level ensemble is
 /// an MLT chain on the same stream.
 const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper", "pt", 0xe1a40ab6f6514885),
-    ("paper", "mlt", 0xb134e30d6dbe96b0),
-    ("paper", "pssmlt", 0xc8f7b0ac022ea17d),
-    ("paper", "remlt", 0x94e7e36b7c5e118f),
+    ("paper", "mlt", 0xa647db61d649207c),
+    ("paper", "pssmlt", 0x7ca0021155341dc4),
+    ("paper", "remlt", 0xcbf44f316c803f98),
     ("cornell", "pt", 0xe04ef7f5a6ca1091),
-    ("cornell", "mlt", 0x0cdece969b4eb18d),
-    ("cornell", "pssmlt", 0x87541e4f85607ae3),
-    ("cornell", "remlt", 0x0cdece969b4eb18d),
+    ("cornell", "mlt", 0x780940634f09c1ec),
+    ("cornell", "pssmlt", 0xf63be841053dfa10),
+    ("cornell", "remlt", 0x780940634f09c1ec),
     ("cornell-sphere", "pt", 0xad8deb19c9a382f3),
-    ("cornell-sphere", "mlt", 0xda73e8c8a64c7887),
-    ("cornell-sphere", "pssmlt", 0xa94bc99181ea1df3),
-    ("cornell-sphere", "remlt", 0x8adfbdb6f7a4950d),
+    ("cornell-sphere", "mlt", 0x58ec7a62fa85dce0),
+    ("cornell-sphere", "pssmlt", 0xc71703a518f41aff),
+    ("cornell-sphere", "remlt", 0xe9f39d1ace39e75c),
     ("paper-small-light", "pt", 0x86f97a9c1790ac3a),
-    ("paper-small-light", "mlt", 0xe88ce82c7b22b427),
-    ("paper-small-light", "pssmlt", 0x8c8f8e4589f471ea),
-    ("paper-small-light", "remlt", 0x16fdbd22130e46e7),
+    ("paper-small-light", "mlt", 0xfb3b1b8bc812ff6e),
+    ("paper-small-light", "pssmlt", 0x24b9465a6ae5bf2b),
+    ("paper-small-light", "remlt", 0xf191661da657f61a),
     ("paper-mirror", "pt", 0x98b7e10c221328e4),
-    ("paper-mirror", "mlt", 0x9c477f676b569d38),
-    ("paper-mirror", "pssmlt", 0xb50c7435662ddcd1),
-    ("paper-mirror", "remlt", 0xc8a6eed98c10bc7c),
+    ("paper-mirror", "mlt", 0x6e977a0f86559b1e),
+    ("paper-mirror", "pssmlt", 0x8825639902d26295),
+    ("paper-mirror", "remlt", 0xdea3ba541197d947),
 ];
 
 #[test]

@@ -10,7 +10,8 @@ use tempera::render::metropolis::{MetropolisSettings, render_metropolis};
 use tempera::render::{Budget, Controls};
 use tempera_kernel::path_space::{measurement_contribution, path_pdf};
 use tempera_kernel::{
-    Chain, Ensemble, EnsembleConfig, Ladder, LevelConfigs, MltChain, MltConfig, NoSplat, SceneQuery,
+    Chain, Ensemble, EnsembleConfig, Ladder, LevelConfigs, MltChain, MltConfig, NoSplat,
+    SceneQuery, SwapSchedule,
 };
 
 fn ladder_configs(max_glossiness: Option<f32>, base: &MltConfig) -> LevelConfigs {
@@ -46,6 +47,30 @@ fn remlt_converges_to_the_path_tracer() {
             .image
         });
     }
+}
+
+/// The non-reversible even/odd swap schedule converges to the path tracer
+/// too (each swap keeps the joint target; so does their alternation).
+#[test]
+fn remlt_with_even_odd_swaps_converges_to_the_path_tracer() {
+    let (scene, config, n_max) = scene("paper", 32, 32);
+    let ensemble = EnsembleConfig {
+        levels: ladder_configs(n_max, &config),
+        swaps: SwapSchedule::EvenOdd,
+    };
+    assert_converges("paper (even/odd swaps)", &scene, |seed| {
+        let settings = MetropolisSettings {
+            budget: Budget::PerPixel(48),
+            threads: 2,
+            seed,
+            chains: 8,
+            bootstrap: None,
+        };
+        render_metropolis::<_, Ensemble>(&scene, &ensemble, &settings, Controls::default())
+            .unwrap()
+            .0
+            .image
+    });
 }
 
 /// With one level, the ensemble is the MLT chain: same random numbers,

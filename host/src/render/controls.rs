@@ -21,6 +21,8 @@ pub struct Controls<'a> {
     pub stop: &'a AtomicBool,
     /// Gets the fraction done several times a second.
     pub progress: &'a (dyn Fn(f64) + Sync),
+    /// Gets the fraction of the bootstrap pool done (Metropolis methods).
+    pub bootstrap_progress: &'a (dyn Fn(f64) + Sync),
     pub checkpoint: Option<Checkpoint<'a>>,
 }
 
@@ -35,6 +37,7 @@ impl<'a> Controls<'a> {
         Controls {
             stop,
             progress: &ignore_progress,
+            bootstrap_progress: &ignore_progress,
             checkpoint: None,
         }
     }

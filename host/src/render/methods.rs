@@ -123,6 +123,8 @@ fn metropolis_rendered<C, St>(
         chains: settings.chains,
         normalization: result.normalization,
         bootstrap: bootstrap.normalization,
+        bootstrap_light_carrying: bootstrap.light_carrying,
+        bootstrap_elapsed: bootstrap.elapsed,
         levels: Vec::new(),
         swaps: Vec::new(),
         round_trips: None,
@@ -181,7 +183,10 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
         Levels::Count(n) => Ladder::with_levels(max_glossiness, n),
     };
     // The angle given is level 0's; the others keep their ratio to it.
-    let config = EnsembleConfig::new(ladder.level_configs(&base, settings.metropolis.max_angle));
+    let config = EnsembleConfig {
+        levels: ladder.level_configs(&base, settings.metropolis.max_angle),
+        swaps: settings.metropolis.swaps,
+    };
     let configs = &config.levels;
     let driver = metropolis_settings(settings);
     let result = render_metropolis::<_, Ensemble>(scene, &config, &driver, controls)?;

@@ -59,6 +59,7 @@ pub fn render_path_traced<S: SceneQuery + Sync + ?Sized>(
         stop,
         progress,
         checkpoint,
+        ..
     } = controls;
     let camera = *scene.camera();
     let (width, height) = (camera.width(), camera.height());

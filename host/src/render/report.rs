@@ -116,6 +116,10 @@ pub struct MetropolisReport {
     pub chains: usize,
     pub normalization: NormalizationEstimate,
     pub bootstrap: NormalizationEstimate,
+    /// Bootstrap candidates that carried light, and the bootstrap's wall
+    /// time (part of `elapsed`).
+    pub bootstrap_light_carrying: u64,
+    pub bootstrap_elapsed: Duration,
     pub levels: Vec<LevelReport>,
     /// Between levels k and k + 1 (replica exchange only).
     pub swaps: Vec<ProposalStats>,
@@ -144,11 +148,13 @@ impl MetropolisReport {
         let (b, boot) = (&self.normalization, &self.bootstrap);
         let _ = writeln!(
             s,
-            "b = {:.6e} ± {:.2e} (relative {:.3}%); bootstrap: {} paths gave {:.6e} ± {:.3}%",
+            "b = {:.6e} ± {:.2e} (relative {:.3}%); bootstrap: {} paths ({} light-carrying) in {:.2} s gave {:.6e} ± {:.3}%",
             b.mean(),
             b.standard_error(),
             100.0 * b.relative_standard_error(),
             boot.count,
+            self.bootstrap_light_carrying,
+            self.bootstrap_elapsed.as_secs_f64(),
             boot.mean(),
             100.0 * boot.relative_standard_error(),
         );
@@ -223,7 +229,11 @@ impl MetropolisReport {
             threads: self.threads,
             chains: self.chains,
             b: (&self.normalization).into(),
-            bootstrap: (&self.bootstrap).into(),
+            bootstrap: JsonBootstrap {
+                estimate: (&self.bootstrap).into(),
+                light_carrying: self.bootstrap_light_carrying,
+                seconds: self.bootstrap_elapsed.as_secs_f64(),
+            },
             levels: (self.levels.iter().enumerate())
                 .map(|(k, l)| JsonLevel {
                     level: k,
@@ -259,10 +269,18 @@ struct JsonReport<'a> {
     threads: usize,
     chains: usize,
     b: JsonEstimate,
-    bootstrap: JsonEstimate,
+    bootstrap: JsonBootstrap,
     levels: Vec<JsonLevel<'a>>,
     swaps: Vec<JsonSwap>,
     round_trips: Option<u64>,
+}
+
+#[derive(Serialize)]
+struct JsonBootstrap {
+    #[serde(flatten)]
+    estimate: JsonEstimate,
+    light_carrying: u64,
+    seconds: f64,
 }
 
 #[derive(Serialize)]
@@ -352,6 +370,8 @@ mod tests {
             chains: 4,
             normalization: NormalizationEstimate::default(),
             bootstrap: NormalizationEstimate::default(),
+            bootstrap_light_carrying: 0,
+            bootstrap_elapsed: Duration::ZERO,
             levels: [1000.0, 2.0]
                 .iter()
                 .map(|&n| LevelReport {

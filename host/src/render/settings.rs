@@ -57,6 +57,8 @@ pub enum Budget {
 }
 
 /// The replica ladder's size.
+pub use tempera_kernel::SwapSchedule;
+
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Levels {
     /// The paper's m = round(log₂ n_M) (docs/method.md §4).
@@ -79,7 +81,10 @@ pub struct MetropolisOptions {
     pub max_angle: Option<f32>,
     /// Probability of a large step per mutation, at every level.
     pub large_step_probability: Option<f32>,
+    /// The replica ladder's levels.
     pub levels: Levels,
+    /// Which neighbouring levels a sweep tries to swap (remlt).
+    pub swaps: SwapSchedule,
 }
 
 /// One render: a method and everything it needs besides the scene.

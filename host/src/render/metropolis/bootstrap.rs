@@ -1,91 +1,95 @@
-//! Starting the chains: bootstrap every chain in parallel, then refine b
-//! until its relative standard error is under the target.
+//! Starting the chains: one bootstrap pool for the render ([`super::pool`]),
+//! grown until b's relative standard error is under the target, and every
+//! chain started from it.
 
 use super::MetropolisSettings;
-use crate::render::Budget;
+use super::pool::{PoolLimits, build_pool};
+use crate::render::{Budget, Controls};
 use crate::{Error, Result};
 use std::time::{Duration, Instant};
 use tempera_kernel::{Chain, NormalizationEstimate, SceneQuery};
 
-/// Bootstrap candidates per chain when the user sets none.
-pub const DEFAULT_BOOTSTRAP_PER_CHAIN: u32 = 4096;
-/// The default bootstrap grows until b is known this well.
+/// The default bootstrap pool draws at least this many candidates …
+pub const MIN_BOOTSTRAP: u64 = 1 << 16;
+/// … and grows until b is known this well …
 pub const TARGET_RELATIVE_ERROR: f64 = 0.01;
-/// … but draws at most this many candidates in all.
+/// … drawing at most this many candidates in all.
 pub const MAX_BOOTSTRAP: u64 = 1 << 24;
 
 /// What the bootstrap found, for the summary.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BootstrapReport {
+    /// Level-0 candidates drawn.
     pub candidates: u64,
+    /// Of which carried light (f* > 0).
+    pub light_carrying: u64,
+    /// b over the candidates.
     pub normalization: NormalizationEstimate,
     /// Wall time of the bootstrap (part of a render's time budget).
     pub elapsed: Duration,
 }
 
-/// Bootstraps `settings.chains` chains of type `C` (chain i on stream i),
-/// in parallel, then, when the bootstrap size is adaptive, refines b until
-/// its relative standard error is under the target.
+/// Bootstraps `settings.chains` chains of type `C` from one pool: chain i
+/// on stream i, its start state at each level resampled from the pool's
+/// draws at that level. The pool's estimate of b is the render's until the
+/// chains add theirs (the chains' own estimates start empty). Under a time
+/// budget the pool may use a fifth of it (the large steps of the render go
+/// on refining b); a stop request ends it early, with an error if nothing
+/// carried light by then.
 pub fn bootstrap_chains<S, C>(
     scene: &S,
     config: &C::Config,
     settings: &MetropolisSettings,
+    controls: &Controls<'_>,
 ) -> Result<(Vec<C>, BootstrapReport)>
 where
     S: SceneQuery + Sync + ?Sized,
     C: Chain + Send,
     C::Config: Sync,
+    C::Candidate: Send + Sync,
 {
     let started_at = Instant::now();
     let chains = settings.chains.max(1);
-    let per_chain = match settings.bootstrap {
-        Some(total) => total.div_ceil(chains as u64).clamp(1, u32::MAX as u64) as u32,
-        None => DEFAULT_BOOTSTRAP_PER_CHAIN,
+    let limits = PoolLimits {
+        fixed: settings.bootstrap,
+        min: MIN_BOOTSTRAP,
+        max: MAX_BOOTSTRAP,
+        target_relative_error: TARGET_RELATIVE_ERROR,
+        deadline: match settings.budget {
+            Budget::Time(t) => Some(started_at + t / 5),
+            Budget::PerPixel(_) => None,
+        },
     };
-    let mut indices: Vec<u64> = (0..chains as u64).collect();
-    let started = parallel_chunks(&mut indices, settings.threads, |i| {
-        C::bootstrap(scene, config, settings.seed, *i, per_chain)
+    let pool = build_pool::<S, C>(
+        scene,
+        config,
+        settings.seed,
+        chains,
+        settings.threads,
+        limits,
+        controls.stop,
+        controls.bootstrap_progress,
+    )
+    .map_err(Error::Bootstrap)?;
+    let mut starts: Vec<(u64, Vec<C::Candidate>)> = pool
+        .starts
+        .into_iter()
+        .enumerate()
+        .map(|(i, s)| (i as u64, s))
+        .collect();
+    let started = parallel_chunks(&mut starts, settings.threads, |(i, s)| {
+        C::start_from(scene, config, settings.seed, *i, s)
     });
-    let mut out = Vec::with_capacity(chains);
-    for r in started {
-        out.push(r.map_err(|e| match e {
-            tempera_kernel::Error::NoLightCarryingPath { candidates } => {
-                Error::NoLightCarryingPath { candidates }
-            }
-            other => Error::Kernel(other),
-        })?);
-    }
-    let pooled = |chains: &[C]| {
-        let mut b = NormalizationEstimate::default();
-        for c in chains {
-            b.merge(c.normalization());
-        }
-        b
-    };
-    let mut b = pooled(&out);
-    // Under a time budget the refinement may use a fifth of it: the large
-    // steps of the render go on refining b anyway.
-    let refine_until = match settings.budget {
-        Budget::Time(t) => Some(started_at + t / 5),
-        Budget::PerPixel(_) => None,
-    };
-    if settings.bootstrap.is_none() {
-        while b.relative_standard_error() > TARGET_RELATIVE_ERROR
-            && b.count < MAX_BOOTSTRAP
-            && refine_until.is_none_or(|t| Instant::now() < t)
-        {
-            let more = (b.count / chains as u64).clamp(1, u32::MAX as u64) as u32;
-            parallel_chunks(&mut out, settings.threads, |c| {
-                c.refine_normalization(scene, more)
-            });
-            b = pooled(&out);
-        }
-    }
+    let chains = started
+        .into_iter()
+        .collect::<std::result::Result<Vec<C>, _>>()
+        .map_err(Error::Kernel)?;
     Ok((
-        out,
+        chains,
         BootstrapReport {
-            candidates: b.count,
-            normalization: b,
+            candidates: pool.normalization.count,
+            light_carrying: pool.light_carrying,
+            normalization: pool.normalization,
             elapsed: started_at.elapsed(),
         },
     ))

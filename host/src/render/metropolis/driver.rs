@@ -92,6 +92,7 @@ where
         stop,
         progress,
         checkpoint,
+        ..
     } = controls;
     let threads = threads.max(1).min(chains.len().max(1));
     let start = Instant::now();

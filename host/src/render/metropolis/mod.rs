@@ -4,6 +4,7 @@
 
 pub mod bootstrap;
 pub mod driver;
+pub mod pool;
 
 pub use bootstrap::BootstrapReport;
 pub use driver::MetropolisResult;
@@ -22,7 +23,7 @@ pub struct MetropolisSettings {
     pub seed: u64,
     /// Independent chains in all (spread over the threads).
     pub chains: usize,
-    /// Bootstrap candidates in all; `None` = adaptive (see
+    /// Level-0 bootstrap candidates in all; `None` = adaptive (see
     /// [`bootstrap::bootstrap_chains`]).
     pub bootstrap: Option<u64>,
 }
@@ -40,8 +41,9 @@ where
     S: SceneQuery + Sync + ?Sized,
     C: Chain + Send,
     C::Config: Sync,
+    C::Candidate: Send + Sync,
 {
-    let (chains, report) = bootstrap::bootstrap_chains::<S, C>(scene, config, settings)?;
+    let (chains, report) = bootstrap::bootstrap_chains::<S, C>(scene, config, settings, &controls)?;
     // A time budget covers the whole render, bootstrap included, so that
     // methods with costlier bootstraps are not favoured at equal time.
     let budget = match settings.budget {
@@ -51,7 +53,7 @@ where
     let mut result = run_chains(
         scene,
         chains,
-        Default::default(),
+        report.normalization,
         settings.threads,
         budget,
         controls,
