@@ -780,3 +780,83 @@ fn shipped_scenes_match_brute_force() {
         check_emitters(&desc, 20_000);
     }
 }
+
+/// Of `per_primitive` random points on every diffuse surface (k_d > 0)
+/// accepted by `keep`, each paired with `per_point` emitter samples, how
+/// many pairs light sampling connects (the emitter's front face turned to
+/// the point and the segment between their offset end points unoccluded),
+/// and how many pairs were tried.
+fn light_sampling_connections(
+    desc: &SceneDescription,
+    per_primitive: usize,
+    per_point: usize,
+    keep: impl Fn(Vec3) -> bool,
+) -> (usize, usize) {
+    let bvh = BvhScene::build(desc);
+    let eps = bvh.ray_epsilon();
+    let diffuse = |m: u32| desc.materials[m as usize].material.diffuse.max_element() > 0.0;
+    let mut rng = PcgSampler::new(5, 12);
+    let mut points = Vec::new();
+    for t in desc.triangles.iter().filter(|t| diffuse(t.material)) {
+        let [a, b, c] = t.vertices;
+        let n = (b - a).cross(c - a).normalize();
+        for _ in 0..per_primitive {
+            let (u, v) = (rng.next_f32(), rng.next_f32());
+            let (u, v) = if u + v > 1.0 {
+                (1.0 - u, 1.0 - v)
+            } else {
+                (u, v)
+            };
+            points.push((a + u * (b - a) + v * (c - a), n));
+        }
+    }
+    for s in desc.spheres.iter().filter(|s| diffuse(s.material)) {
+        for _ in 0..per_primitive {
+            let n = uniform_direction(&mut rng);
+            points.push((s.center + s.radius * n, n));
+        }
+    }
+    let (mut connected, mut tried) = (0, 0);
+    for (p, n) in points.into_iter().filter(|(p, _)| keep(*p)) {
+        for _ in 0..per_point {
+            let e = bvh.sample_emitter(rng.next_3()).unwrap();
+            let en = e.normal.normalize();
+            tried += 1;
+            if en.dot(p - e.position) <= 0.0 {
+                continue;
+            }
+            let (Some(a), Some(b)) = (
+                tempera_kernel::path_space::ray_origin(p, n, e.position, eps),
+                tempera_kernel::path_space::ray_origin(e.position, en, p, eps),
+            ) else {
+                continue;
+            };
+            connected += usize::from(bvh.visible(a, b));
+        }
+    }
+    (connected, tried)
+}
+
+/// The hard built-in scenes hide their light from light sampling as their
+/// headers claim: in `reflector-room` no diffuse point sees the lamp, in
+/// `door-ajar` almost no diffuse point of the visible room (z > −1) sees it;
+/// `paper`, for contrast, is lit directly almost everywhere.
+#[test]
+fn hard_scenes_hide_their_light_from_diffuse_points() {
+    let scene = |name| tempera::scene::load::builtin_scene(name).unwrap().unwrap();
+    let (connected, tried) = light_sampling_connections(&scene("reflector-room"), 400, 8, |_| true);
+    assert!(tried > 50_000, "{tried}");
+    assert_eq!(
+        connected, 0,
+        "reflector-room: {connected} of {tried} connect"
+    );
+    let (connected, tried) =
+        light_sampling_connections(&scene("door-ajar"), 400, 8, |p| p.z > -1.0 + 1e-3);
+    assert!(tried > 20_000, "{tried}");
+    let door = connected as f64 / tried as f64;
+    let (connected, tried) = light_sampling_connections(&scene("paper"), 200, 8, |_| true);
+    let paper = connected as f64 / tried as f64;
+    println!("light sampling connects: door-ajar {door:.2e}, paper {paper:.2e}");
+    assert!(door < 5e-3, "door-ajar: {door}");
+    assert!(paper > 0.3, "paper: {paper}");
+}

@@ -4,7 +4,9 @@
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 use tempera::scene::SceneDescription;
-use tempera::scene::load::{SceneError, default_scene, load_scene_file, load_scene_str};
+use tempera::scene::load::{
+    BUILTIN_SCENES, SceneError, builtin_scene, default_scene, load_scene_file, load_scene_str,
+};
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -185,6 +187,51 @@ fn cornell_sphere_scene() {
     assert_eq!((sp.center, sp.radius), (Vec3::new(-0.38, 0.42, -0.32), 0.4));
     let m = s.materials[sp.material as usize].material;
     assert_eq!((m.diffuse, m.specular), (Vec3::ZERO, Vec3::ONE));
+}
+
+#[test]
+fn every_shipped_scene_is_built_in_and_loads_cleanly() {
+    let mut files: Vec<String> = std::fs::read_dir(repo().join("scenes"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .map(|p| p.file_stem().unwrap().to_str().unwrap().to_string())
+        .collect();
+    files.sort();
+    let mut built_in: Vec<&str> = BUILTIN_SCENES.iter().map(|(n, _)| *n).collect();
+    built_in.sort();
+    assert_eq!(files, built_in);
+    for name in built_in {
+        let file = load_scene_file(&repo().join(format!("scenes/{name}.toml"))).unwrap();
+        assert!(file.warnings.is_empty(), "{name}: {:?}", file.warnings);
+        assert_eq!(builtin_scene(name).unwrap().unwrap(), file, "{name}");
+    }
+}
+
+#[test]
+fn hard_scenes_have_the_materials_they_claim() {
+    // reflector-room: every surface the lamp sees is the purely glossy metal.
+    let s = builtin_scene("reflector-room").unwrap().unwrap();
+    let metal = material_of(&s, "metal");
+    assert_eq!((metal.diffuse, metal.glossiness), (Vec3::ZERO, 200.0));
+    for t in &s.triangles {
+        if s.materials[t.material as usize].material.is_emissive() {
+            // The lamp faces up, at the ceiling, below the band's lower edge.
+            assert!(triangle_normal(&t.vertices).normalize().dot(Vec3::Y) > 0.9999);
+            assert!(t.vertices.iter().all(|v| (v.y - 1.85).abs() < 1e-6));
+        }
+    }
+    // sphere-caustics: four mirror balls at n = 10^4, no diffuse lobe.
+    let s = builtin_scene("sphere-caustics").unwrap().unwrap();
+    assert_eq!(s.spheres.len(), 4);
+    for sp in &s.spheres {
+        let m = s.materials[sp.material as usize].material;
+        assert_eq!((m.diffuse, m.glossiness), (Vec3::ZERO, 1e4));
+    }
+    // door-ajar: glossy objects in the visible room.
+    let s = builtin_scene("door-ajar").unwrap().unwrap();
+    assert_eq!(s.max_glossiness(), Some(1000.0));
+    assert!(s.spheres.iter().all(|sp| sp.center.z > -1.0));
 }
 
 // ---- OBJ meshes ------------------------------------------------------------
