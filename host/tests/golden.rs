@@ -91,6 +91,18 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper-mirror", "mlt", 0x6e977a0f86559b1e),
     ("paper-mirror", "pssmlt", 0x8825639902d26295),
     ("paper-mirror", "remlt", 0xdea3ba541197d947),
+    ("reflector-room", "pt", 0x2fc667d74d8890bf),
+    ("reflector-room", "mlt", 0xb6b5c3f4f49857d0),
+    ("reflector-room", "pssmlt", 0x124abfa4d6936047),
+    ("reflector-room", "remlt", 0x4964cd6ea493f6eb),
+    ("sphere-caustics", "pt", 0x45eacb82a2b7fca3),
+    ("sphere-caustics", "mlt", 0x6ce60c132e5d9d6c),
+    ("sphere-caustics", "pssmlt", 0xd11ca968295f5c13),
+    ("sphere-caustics", "remlt", 0xc1fbc4fc9226cec0),
+    ("door-ajar", "pt", 0x65ee338c99f72c0c),
+    ("door-ajar", "mlt", 0x5d4f85ec8e342dc3),
+    ("door-ajar", "pssmlt", 0x98082e4024efd404),
+    ("door-ajar", "remlt", 0x1d38b32a30f2a17b),
 ];
 
 #[test]
@@ -102,6 +114,9 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
         "cornell-sphere",
         "paper-small-light",
         "paper-mirror",
+        "reflector-room",
+        "sphere-caustics",
+        "door-ajar",
     ] {
         for method in ["pt", "mlt", "pssmlt", "remlt"] {
             let got = render_hash(scene, method);
