@@ -41,8 +41,8 @@ pub struct Ladder<const L: usize = DEFAULT_MAX_LEVELS> {
 impl<const L: usize> Ladder<L> {
     /// The paper's ladder: m = round(log₂ n_M), at least 1 (and 1 for a
     /// scene without glossy material), n_k = 2 (n_M/2)^((m−1−k)/(m−1)).
-    /// Levels beyond the capacity L are cut (the top levels, which are the
-    /// least glossy, go first).
+    /// When m exceeds the capacity L, L levels are spaced the same way from
+    /// n_M down to 2 (the ladder keeps its ends and gets coarser).
     pub fn paper(max_glossiness: Option<f32>) -> Self {
         let m = match max_glossiness {
             Some(n) if n > 0.0 && n.is_finite() => libm::roundf(libm::log2f(n)).max(1.0) as usize,
