@@ -9,8 +9,9 @@ use cli::{BenchArgs, Cli, Command, CompareArgs, ConvergenceArgs, ReferenceArgs, 
 use std::io::IsTerminal;
 use std::path::Path;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
-use std::time::Duration;
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
 use tempera::accel::BvhScene;
 use tempera::bench::{convergence, reference, throughput};
 use tempera::image::{Image, compare, io};
@@ -20,6 +21,21 @@ use tempera::{Error, Result};
 
 static STOP: AtomicBool = AtomicBool::new(false);
 static INTERRUPTS: AtomicU32 = AtomicU32::new(0);
+/// Milliseconds since `EPOCH` of the first interrupt.
+static FIRST_INTERRUPT_MS: AtomicU64 = AtomicU64::new(0);
+/// Set while the outputs are being written: no signal abandons them then.
+static WRITING: AtomicBool = AtomicBool::new(false);
+static EPOCH: OnceLock<Instant> = OnceLock::new();
+
+/// Exit status of a render that was interrupted (Ctrl-C, SIGTERM, SIGHUP)
+/// and wrote what it had rendered.
+const EXIT_INTERRUPTED: u8 = 130;
+/// Exit status of a render aborted by a second interrupt: nothing written.
+const EXIT_ABORTED: u8 = 131;
+/// A second interrupt this soon after the first is the same request again
+/// (`timeout -s INT` signals the child and then its process group), not a
+/// person insisting.
+const SECOND_INTERRUPT_GRACE: Duration = Duration::from_secs(1);
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -40,16 +56,37 @@ fn main() -> ExitCode {
 }
 
 fn install_interrupt_handler() {
-    // First Ctrl-C: finish the rows in flight and write the image so far.
-    // Second: the user means it.
-    let _ = ctrlc::set_handler(|| {
+    let epoch = *EPOCH.get_or_init(Instant::now);
+    // First Ctrl-C, SIGTERM (what Slurm, Kubernetes and systemd send before
+    // killing a job) or SIGHUP: finish the work in flight and write the
+    // image so far. A second one, a moment later and before the writing
+    // has begun: the user means it.
+    let _ = ctrlc::set_handler(move || {
+        let now = epoch.elapsed().as_millis() as u64;
         if INTERRUPTS.fetch_add(1, Ordering::SeqCst) == 0 {
+            FIRST_INTERRUPT_MS.store(now, Ordering::SeqCst);
             STOP.store(true, Ordering::SeqCst);
-            eprintln!("\ninterrupted: writing the image rendered so far (Ctrl-C again to abort)");
-        } else {
-            std::process::exit(130);
+            eprintln!("\ninterrupted: writing what was rendered so far (interrupt again to abort)");
+            return;
         }
+        let since_first = now.saturating_sub(FIRST_INTERRUPT_MS.load(Ordering::SeqCst));
+        if WRITING.load(Ordering::SeqCst)
+            || Duration::from_millis(since_first) < SECOND_INTERRUPT_GRACE
+        {
+            return;
+        }
+        eprintln!("\naborted: nothing written");
+        std::process::exit(EXIT_ABORTED.into());
     });
+}
+
+/// Runs `write` with interrupts held off, so that an output is never left
+/// half written by an impatient second signal.
+fn without_interrupts<T>(write: impl FnOnce() -> T) -> T {
+    WRITING.store(true, Ordering::SeqCst);
+    let result = write();
+    WRITING.store(false, Ordering::SeqCst);
+    result
 }
 
 /// A scene file or built-in name from the command line (`None`: `default`)
@@ -126,7 +163,7 @@ fn render_scene(args: RenderArgs) -> Result<ExitCode> {
         bar.set_position((f * 1000.0) as u64)
     };
     let write_checkpoint = |image: &Image| {
-        if let Err(e) = write_outputs(image, &args) {
+        if let Err(e) = without_interrupts(|| write_outputs(image, &args)) {
             eprintln!("warning: checkpoint not written: {e}");
         }
     };
@@ -141,15 +178,18 @@ fn render_scene(args: RenderArgs) -> Result<ExitCode> {
     };
     let rendered = render(&scene, desc.max_glossiness(), &settings, controls)?;
     bar.finish_and_clear();
-    write_outputs(&rendered.image, &args)?;
+    without_interrupts(|| {
+        write_outputs(&rendered.image, &args)?;
+        if let (Some(path), Some(json)) = (&args.stats_json, rendered.report.json()) {
+            std::fs::write(path, json).map_err(|error| Error::Io {
+                option: Some("--stats-json"),
+                path: path.clone(),
+                error,
+            })?;
+        }
+        Ok::<(), Error>(())
+    })?;
     eprint!("{}", rendered.report.summary());
-    if let (Some(path), Some(json)) = (&args.stats_json, rendered.report.json()) {
-        std::fs::write(path, json).map_err(|error| Error::Io {
-            option: Some("--stats-json"),
-            path: path.clone(),
-            error,
-        })?;
-    }
     eprintln!(
         "wrote {}{}",
         args.output.display(),
@@ -158,7 +198,7 @@ fn render_scene(args: RenderArgs) -> Result<ExitCode> {
             .map_or(String::new(), |p| format!(" and {}", p.display()))
     );
     if rendered.interrupted {
-        return Ok(ExitCode::from(130));
+        return Ok(ExitCode::from(EXIT_INTERRUPTED));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -125,9 +125,15 @@ fn metropolis_methods_render_and_report() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-#[test]
-fn interrupt_writes_the_image_so_far() {
-    let dir = scratch("interrupt");
+/// Starts a 60 s render, sends `signals` (with `gap` between them) after
+/// 1.5 s, and returns its exit status, its stderr and the image it wrote
+/// (if any).
+fn interrupted_render(
+    name: &str,
+    signals: &[&str],
+    gap: Duration,
+) -> (Option<i32>, String, Option<tempera::image::Image>) {
+    let dir = scratch(name);
     let exr = dir.join("partial.exr");
     let mut child = Command::new(env!("CARGO_BIN_EXE_tempera"))
         .args([
@@ -143,11 +149,16 @@ fn interrupt_writes_the_image_so_far() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(1500));
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    for (i, signal) in signals.iter().enumerate() {
+        if i > 0 {
+            std::thread::sleep(gap);
+        }
+        let status = Command::new("kill")
+            .args([&format!("-{signal}"), &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(status.success());
+    }
     let start = Instant::now();
     let status = loop {
         if let Some(s) = child.try_wait().unwrap() {
@@ -155,18 +166,48 @@ fn interrupt_writes_the_image_so_far() {
         }
         assert!(
             start.elapsed() < Duration::from_secs(20),
-            "did not stop after Ctrl-C"
+            "did not stop after {signals:?}"
         );
         std::thread::sleep(Duration::from_millis(50));
     };
-    assert_eq!(status.code(), Some(130));
-    let image = tempera::image::io::read_image(&exr).unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    let image = tempera::image::io::read_image(&exr).ok();
+    std::fs::remove_dir_all(&dir).unwrap();
+    (status.code(), err, image)
+}
+
+fn assert_partial_image(image: Option<tempera::image::Image>, what: &str) {
+    let image = image.unwrap_or_else(|| panic!("{what}: no image written"));
     assert_eq!((image.width, image.height), (32, 32));
     assert!(
         image.channel_means()[0] > 0.0,
-        "the partial image should not be black"
+        "{what}: the partial image should not be black"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Ctrl-C, and SIGTERM (what Slurm, Kubernetes and systemd send before
+/// they kill a job) alike, write the image rendered so far and exit 130.
+#[test]
+fn interrupt_writes_the_image_so_far() {
+    for signal in ["INT", "TERM"] {
+        let (code, err, image) =
+            interrupted_render(&format!("interrupt-{signal}"), &[signal], Duration::ZERO);
+        assert_eq!(code, Some(130), "SIG{signal}:\n{err}");
+        assert_partial_image(image, &format!("SIG{signal}"));
+    }
+}
+
+/// `timeout -s INT` signals the child and then its process group: two
+/// interrupts at once are one request, and the image is still written (a
+/// second interrupt more than a second after the first, before the writing
+/// starts, aborts with 131).
+#[test]
+fn two_interrupts_at_once_still_write_the_image() {
+    let (code, err, image) =
+        interrupted_render("interrupt-twice", &["INT", "INT"], Duration::from_millis(5));
+    assert_eq!(code, Some(130), "{err}");
+    assert_partial_image(image, "two interrupts at once");
 }
 
 /// `tempera convergence --quick` runs the whole benchmark pipeline on tiny
