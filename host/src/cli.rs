@@ -383,7 +383,69 @@ pub fn check_output(path: &Path, extension: &'static str, option: &'static str) 
     Ok(())
 }
 
+/// Refuses outputs that could not be written, before any time is spent
+/// rendering: an output that is a directory, a directory that does not take
+/// a new file (tried by creating and removing one beside the target), or
+/// two outputs naming the same file.
+pub fn check_writable(outputs: &[(&'static str, &Path)]) -> Result<()> {
+    let identity = |p: &Path| {
+        let dir = p
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let dir = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
+        dir.join(p.file_name().unwrap_or_default())
+    };
+    for (i, (option, path)) in outputs.iter().enumerate() {
+        let not_writable = |reason: String| Error::OutputNotWritable {
+            option,
+            path: path.to_path_buf(),
+            reason,
+        };
+        if path.is_dir() {
+            return Err(not_writable("it is a directory".into()));
+        }
+        let dir = path
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let probe = dir.join(format!(".tempera-write-test-{}-{i}", std::process::id()));
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&probe)
+        {
+            Ok(_) => {
+                let _ = std::fs::remove_file(&probe);
+            }
+            Err(e) => return Err(not_writable(format!("{}: {e}", dir.display()))),
+        }
+        for (other, other_path) in &outputs[..i] {
+            if identity(path) == identity(other_path) {
+                return Err(Error::SameOutput {
+                    first: other,
+                    second: option,
+                    path: path.to_path_buf(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
 impl RenderArgs {
+    /// Every file the render will write, with the option that names it.
+    pub fn outputs(&self) -> Vec<(&'static str, &Path)> {
+        let mut outputs = vec![("-o", self.output.as_path())];
+        if let Some(png) = &self.png {
+            outputs.push(("--png", png.as_path()));
+        }
+        if let Some(json) = &self.stats_json {
+            outputs.push(("--stats-json", json.as_path()));
+        }
+        outputs
+    }
+
     /// The render these arguments ask for, or the option that does not go
     /// with the method.
     pub fn settings(&self) -> Result<RenderSettings> {

@@ -42,6 +42,19 @@ pub enum Error {
         path: PathBuf,
         directory: PathBuf,
     },
+    /// An output that exists as a directory, or whose directory cannot be
+    /// written to (found by creating and removing a file beside it).
+    OutputNotWritable {
+        option: &'static str,
+        path: PathBuf,
+        reason: String,
+    },
+    /// Two outputs that name the same file.
+    SameOutput {
+        first: &'static str,
+        second: &'static str,
+        path: PathBuf,
+    },
     /// An option of the Metropolis methods given with `--method pt`.
     MetropolisOption { option: &'static str },
     /// A path-tracing option given with a Metropolis method; `instead` is
@@ -117,8 +130,6 @@ impl fmt::Display for Error {
                 write!(f, "{}: {error}", path.display())
             }
             Error::Toml { path, message } => write!(f, "{}: {message}", path.display()),
-            // The kernel's camera error has no Display; its variant names
-            // the problem well enough.
             Error::Resolution { context, error } => write!(f, "{context}: {error}"),
             Error::OutputExtension {
                 option,
@@ -138,6 +149,24 @@ impl fmt::Display for Error {
                 "{option} {}: directory {} does not exist",
                 path.display(),
                 directory.display()
+            ),
+            Error::OutputNotWritable {
+                option,
+                path,
+                reason,
+            } => write!(
+                f,
+                "{option} {}: cannot be written ({reason}); nothing was rendered",
+                path.display()
+            ),
+            Error::SameOutput {
+                first,
+                second,
+                path,
+            } => write!(
+                f,
+                "{first} and {second} both name {}: each output needs a file of its own",
+                path.display()
             ),
             Error::MetropolisOption { option } => write!(
                 f,

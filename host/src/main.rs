@@ -132,6 +132,7 @@ fn render_scene(args: RenderArgs) -> Result<ExitCode> {
         cli::check_output(png, "png", "--png")?;
     }
     let settings = args.settings()?;
+    cli::check_writable(&args.outputs())?;
     let desc = load(args.scene.as_deref(), "paper", args.resolution)?;
     let scene = BvhScene::build(&desc);
     let metropolis = settings.method.is_metropolis();

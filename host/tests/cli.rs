@@ -186,6 +186,78 @@ fn assert_partial_image(image: Option<tempera::image::Image>, what: &str) {
     );
 }
 
+/// Outputs that could not be written are refused before anything is
+/// rendered, naming the option: inside an unwritable directory (the render
+/// used to be lost at the end), naming a directory (it used to fail at the
+/// end and leave a stray temporary file), or two outputs naming one file
+/// (`--stats-json` used to overwrite the EXR and say "wrote …exr").
+#[test]
+fn unwritable_or_clashing_outputs_are_refused_up_front() {
+    let dir = scratch("outputs");
+    let existing = dir.join("kept.exr");
+    std::fs::write(&existing, b"an image the user keeps").unwrap();
+    let as_dir = dir.join("folder.exr");
+    std::fs::create_dir_all(&as_dir).unwrap();
+    let png_dir = dir.join("folder.png");
+    std::fs::create_dir_all(&png_dir).unwrap();
+    let (e, k, a, p) = (
+        existing.to_str().unwrap(),
+        dir.join("new.exr"),
+        as_dir.to_str().unwrap(),
+        png_dir.to_str().unwrap(),
+    );
+    let k = k.to_str().unwrap();
+    let same_via_dot = format!("{}/./kept.exr", dir.display());
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["-o", "/proc/tempera-test.exr"],
+            "-o /proc/tempera-test.exr: cannot be written",
+        ),
+        (vec!["-o", a], "it is a directory"),
+        (vec!["-o", k, "--png", p], "--png"),
+        (vec!["-o", e, "--stats-json", e], "--stats-json both name"),
+        (
+            vec!["-o", e, "--stats-json", &same_via_dot],
+            "each output needs a file of its own",
+        ),
+    ];
+    for (outputs, needle) in cases {
+        let mut args = vec![
+            "render",
+            "--mutations-per-pixel",
+            "1",
+            "--resolution",
+            "8x8",
+        ];
+        args.extend(outputs.iter().copied());
+        let start = Instant::now();
+        let o = tempera(&args);
+        assert!(!o.status.success(), "{args:?} should fail");
+        let err = stderr(&o);
+        assert!(
+            err.contains(needle),
+            "{args:?}: expected {needle:?} in:\n{err}"
+        );
+        assert!(
+            !err.contains("rendering"),
+            "{args:?} rendered first:\n{err}"
+        );
+        assert!(start.elapsed() < Duration::from_secs(5));
+    }
+    assert_eq!(
+        std::fs::read(&existing).unwrap(),
+        b"an image the user keeps"
+    );
+    let stray: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("tmp") || n.contains("write-test"))
+        .collect();
+    assert!(stray.is_empty(), "stray files: {stray:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Ctrl-C, and SIGTERM (what Slurm, Kubernetes and systemd send before
 /// they kill a job) alike, write the image rendered so far and exit 130.
 #[test]
