@@ -296,6 +296,7 @@ fn render_reference(args: ReferenceArgs) -> Result<ExitCode> {
     let info = reference::render_reference(
         &scene,
         &args.scene,
+        desc.content_hash(),
         &args.output,
         &args.settings(),
         controls,

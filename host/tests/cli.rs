@@ -350,6 +350,57 @@ fn reference_resumes_and_refuses_another_scene() {
     let o = run("paper");
     assert!(!o.status.success());
     assert!(stderr(&o).contains("refusing to extend"), "{}", stderr(&o));
+    // The same file name with other content (the light made 10× brighter)
+    // is another scene: it used to be mixed into the same reference.
+    let file = dir.join("room.toml");
+    let text = tempera::scene::load::BUILTIN_SCENES
+        .iter()
+        .find(|(n, _)| *n == "cornell")
+        .unwrap()
+        .1;
+    std::fs::write(&file, text).unwrap();
+    let exr2 = dir.join("room.exr");
+    let run_file = || {
+        tempera(&[
+            "reference",
+            file.to_str().unwrap(),
+            "--resolution",
+            "16x16",
+            "--time",
+            "0.3",
+            "-o",
+            exr2.to_str().unwrap(),
+        ])
+    };
+    assert!(run_file().status.success());
+    assert!(run_file().status.success(), "the unchanged file extends");
+    let edited = {
+        let at = text.find("emission").expect("cornell has an emitter");
+        let line_end = at + text[at..].find('\n').unwrap();
+        let line = &text[at..line_end];
+        let values: Vec<f32> = line[line.find('[').unwrap() + 1..line.find(']').unwrap()]
+            .split(',')
+            .map(|v| v.trim().parse().unwrap())
+            .collect();
+        let scaled: Vec<String> = values.iter().map(|v| format!("{}", v * 10.0)).collect();
+        format!(
+            "{}emission = [{}]{}",
+            &text[..at],
+            scaled.join(", "),
+            &text[line_end..]
+        )
+    };
+    std::fs::write(&file, edited).unwrap();
+    let o = run_file();
+    assert!(
+        !o.status.success(),
+        "an edited scene extended the reference"
+    );
+    assert!(
+        stderr(&o).contains("its content is now different"),
+        "{}",
+        stderr(&o)
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

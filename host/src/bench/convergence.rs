@@ -145,6 +145,7 @@ pub fn run_bench(
             render_reference(
                 &scene,
                 name,
+                desc.content_hash(),
                 &ref_path,
                 &reference_settings(settings.reference_seconds),
                 Controls::new(stop),
@@ -225,6 +226,7 @@ pub fn run_bench(
             render_reference(
                 &scene,
                 name,
+                desc.content_hash(),
                 &ref_path,
                 &reference_settings(more),
                 Controls::new(stop),

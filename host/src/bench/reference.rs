@@ -32,6 +32,11 @@ pub struct ReferenceInfo {
     /// What was rendered (a scene name or path), to refuse resuming it with
     /// another scene.
     pub scene: String,
+    /// [`crate::scene::SceneDescription::content_hash`] of what was
+    /// rendered, in hex: an edited scene file (or mesh) is another scene.
+    /// Absent in references made before it was stored.
+    #[serde(default)]
+    pub scene_hash: Option<String>,
     pub width: u32,
     pub height: u32,
     pub max_segments: u32,
@@ -52,17 +57,20 @@ fn side_file(exr: &Path, extension: &str) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Renders a reference of `scene` (named `scene_name`) into `exr`, or
+/// Renders a reference of `scene` (named `scene_name`, with content hash
+/// `scene_hash`) into `exr`, or
 /// extends the one already there. It is path traced through the driver, not
 /// the method table: resuming needs the film itself and the next unused
 /// stream, which no other method has.
 pub fn render_reference<S: SceneQuery + Sync + ?Sized>(
     scene: &S,
     scene_name: &str,
+    scene_hash: u64,
     exr: &Path,
     settings: &ReferenceSettings,
     controls: Controls<'_>,
 ) -> Result<ReferenceInfo> {
+    let hash = format!("{scene_hash:016x}");
     let (seed, max_segments) = (settings.seed, settings.max_length);
     let camera = scene.camera();
     let (width, height) = (camera.width(), camera.height());
@@ -84,6 +92,19 @@ pub fn render_reference<S: SceneQuery + Sync + ?Sized>(
                     info.height,
                     info.max_segments,
                     info.seed
+                )));
+            }
+            if info.scene_hash.as_deref() != Some(hash.as_str()) {
+                return Err(Error::Reference(format!(
+                    "{} is a reference of {} as it was {}; its content is now different (scene hash {hash}), so it is another scene: refusing to extend it (delete {} to start the reference anew)",
+                    exr.display(),
+                    info.scene,
+                    info.scene_hash
+                        .as_deref()
+                        .map_or("before scene hashes were stored".to_string(), |h| format!(
+                            "with scene hash {h}"
+                        )),
+                    exr.display(),
                 )));
             }
             let film_path = side_file(exr, ".film");
@@ -122,6 +143,7 @@ pub fn render_reference<S: SceneQuery + Sync + ?Sized>(
     let pixels = (width as u64 * height as u64) as f64;
     let info = ReferenceInfo {
         scene: scene_name.to_string(),
+        scene_hash: Some(hash),
         width,
         height,
         max_segments,

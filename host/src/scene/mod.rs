@@ -41,6 +41,34 @@ pub struct SceneDescription {
 }
 
 impl SceneDescription {
+    /// A digest of everything that decides the image: camera, materials,
+    /// spheres and triangles (OBJ meshes included, as loaded), not the
+    /// warnings. A reference stores it to refuse being extended with an
+    /// edited scene. FNV-1a over the `Debug` text, which prints every float
+    /// exactly (shortest round-trip form), streamed so a big mesh costs no
+    /// copy.
+    pub fn content_hash(&self) -> u64 {
+        struct Fnv(u64);
+        impl std::fmt::Write for Fnv {
+            fn write_str(&mut self, s: &str) -> std::fmt::Result {
+                for b in s.bytes() {
+                    self.0 ^= b as u64;
+                    self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+                }
+                Ok(())
+            }
+        }
+        let mut h = Fnv(0xcbf2_9ce4_8422_2325);
+        let _ = std::fmt::write(
+            &mut h,
+            format_args!(
+                "{:?}{:?}{:?}{:?}",
+                self.camera, self.materials, self.spheres, self.triangles
+            ),
+        );
+        h.0
+    }
+
     /// The largest Beckmann glossiness over materials that have a glossy
     /// lobe and are used by some shape (n_M of docs/method.md §4), or `None` for a
     /// scene without glossy surfaces.
