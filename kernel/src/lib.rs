@@ -14,7 +14,10 @@
 // wherever it appears, and `partial_cmp` would only obscure it.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod analytic;
 pub mod camera;
+#[cfg(target_has_atomic = "32")]
+pub mod checked;
 pub mod generator;
 pub mod material;
 pub mod math;
@@ -28,7 +31,10 @@ pub mod replica;
 pub mod sampler;
 pub mod scene;
 
+pub use analytic::{AnalyticScene, Parallelogram, Sphere};
 pub use camera::{Camera, CameraError};
+#[cfg(target_has_atomic = "32")]
+pub use checked::CheckedScene;
 pub use glam::{Vec2, Vec3};
 pub use material::{Material, MaterialSample};
 pub use math::{Ray, luminance};

@@ -7,9 +7,10 @@
 //! density of a given emitter point, and the camera. Units are the scene's own
 //! (any consistent length unit); densities are per unit area of that unit.
 //!
-//! A complete, allocation-free implementation over a few analytic spheres and
-//! quads is `kernel/examples/analytic.rs` (`cargo run -p tempera-kernel
-//! --example analytic --release`).
+//! A complete, allocation-free implementation over spheres and
+//! parallelograms ships in [`crate::analytic`];
+//! [`crate::checked::CheckedScene`] wraps any implementation to check the
+//! contracts documented here on every call.
 
 use crate::camera::Camera;
 use crate::material::Material;
@@ -37,6 +38,7 @@ pub struct Hit {
 /// A point drawn on the emitters by [`SceneQuery::sample_emitter`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EmitterSample {
+    /// The point, on an emitter.
     pub position: Vec3,
     /// Front-facing geometric normal at `position` (need not be unit).
     pub normal: Vec3,
@@ -53,30 +55,103 @@ pub struct EmitterSample {
 /// return finite values; the kernel tolerates degenerate answers (zero-length
 /// segments, back faces, non-unit normals, `t = 0`) by ending the path that met
 /// them, so a bad hit costs a sample, never a crash.
+///
+/// A whole scene, a square lamp seen head-on, in a few lines (wrapped in
+/// [`CheckedScene`](crate::checked::CheckedScene), which checks every answer
+/// against the contracts below):
+///
+/// ```
+/// use tempera_kernel::{Camera, CheckedScene, EmitterSample, Hit, Material, PathTracer};
+/// use tempera_kernel::{PcgSampler, Ray, SceneQuery, Vec3};
+///
+/// const LAMP: Material = Material::emitter(Vec3::new(2.0, 1.0, 0.5));
+///
+/// /// The square |x|, |y| ≤ 1 of the plane z = 0, emitting toward +z.
+/// struct Lamp {
+///     camera: Camera,
+/// }
+///
+/// impl SceneQuery for Lamp {
+///     fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+///         // NaN or infinite for a ray parallel to the plane: rejected below.
+///         let t = -ray.origin.z / ray.direction.z;
+///         let position = ray.at(t);
+///         let inside = position.x.abs() <= 1.0 && position.y.abs() <= 1.0;
+///         (t > 0.0 && t < t_max && inside).then_some(Hit {
+///             distance: t,
+///             position,
+///             normal: Vec3::Z,
+///             material: LAMP,
+///             primitive: 0,
+///         })
+///     }
+///
+///     // A plane occludes nothing between two points on one side of it.
+///     fn visible(&self, _a: Vec3, _b: Vec3) -> bool {
+///         true
+///     }
+///
+///     // Uniform on the square (area 4), the only emitter.
+///     fn sample_emitter(&self, u: [f32; 3]) -> Option<EmitterSample> {
+///         Some(EmitterSample {
+///             position: Vec3::new(2.0 * u[1] - 1.0, 2.0 * u[2] - 1.0, 0.0),
+///             normal: Vec3::Z,
+///             radiance: LAMP.emission,
+///             pdf_area: 0.25,
+///             primitive: 0,
+///         })
+///     }
+///
+///     fn emitter_pdf(&self, primitive: u32, _position: Vec3) -> f32 {
+///         if primitive == 0 { 0.25 } else { 0.0 }
+///     }
+///
+///     fn camera(&self) -> &Camera {
+///         &self.camera
+///     }
+/// }
+///
+/// let camera = Camera::look_at(Vec3::new(0.0, 0.0, 2.0), Vec3::ZERO, Vec3::Y, 40.0, 4, 3)?;
+/// let scene = CheckedScene::new(Lamp { camera });
+/// let mut sampler = PcgSampler::new(1, 0);
+/// // The lamp fills the view and reflects nothing: every pixel is its L_e.
+/// PathTracer::default().render_pixels(&scene, &mut sampler, 8, 0..12, |_, rgb| {
+///     assert!((rgb - LAMP.emission).abs().max_element() < 1e-6);
+/// });
+/// scene.assert_clean();
+/// # Ok::<(), tempera_kernel::CameraError>(())
+/// ```
 pub trait SceneQuery {
     /// Closest hit of `ray` with `0 < distance < t_max` (`t_max` may be
     /// `f32::INFINITY`), or `None` for a miss (the scene has no environment
-    /// light: a miss carries no radiance). `ray.direction` is unit. The kernel
-    /// already offsets ray origins off the surface they leave by
-    /// [`SceneQuery::ray_epsilon`], so no further self-intersection test is
-    /// needed.
+    /// light: a miss carries no radiance). `ray.origin` is finite and
+    /// `ray.direction` unit. The hit's position is the ray's point at its
+    /// distance, up to rounding; position and normal are finite, the
+    /// material's values finite and non-negative (with a positive
+    /// glossiness where it has a glossy lobe). The kernel already offsets ray
+    /// origins off the surface they leave by [`SceneQuery::ray_epsilon`], so
+    /// no further self-intersection test is needed.
     fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit>;
 
-    /// True when the open segment between `a` and `b` is unoccluded. The
-    /// kernel offsets both end points off their surfaces beforehand.
+    /// True when the open segment between `a` and `b` (finite points) is
+    /// unoccluded, the same answer for `(b, a)`. The kernel offsets both end
+    /// points off their surfaces beforehand.
     fn visible(&self, a: Vec3, b: Vec3) -> bool;
 
     /// A point on the emitters from three uniforms in [0, 1), with its density
-    /// in area measure. `None` when the scene has no emitter.
+    /// in area measure. `None` when the scene has no emitter, and then for
+    /// every `u`.
     fn sample_emitter(&self, u: [f32; 3]) -> Option<EmitterSample>;
 
     /// The area density with which [`SceneQuery::sample_emitter`] would have
-    /// produced `position` on `primitive` (0 when that primitive is never
-    /// sampled). Needed to weight emitters found by tracing (multiple
-    /// importance sampling) and by the Metropolis methods' path pdfs.
+    /// produced `position` (finite) on `primitive`: finite and non-negative,
+    /// 0 when that primitive is never sampled (so everywhere in a scene
+    /// without emitters), and at a sample the sample's `pdf_area`. Needed to
+    /// weight emitters found by tracing (multiple importance sampling) and by
+    /// the Metropolis methods' path pdfs.
     fn emitter_pdf(&self, primitive: u32, position: Vec3) -> f32;
 
-    /// The camera the image is made with.
+    /// The camera the image is made with, the same on every call.
     fn camera(&self) -> &Camera;
 
     /// Distance by which the kernel moves a point off its surface along the
@@ -86,7 +161,8 @@ pub trait SceneQuery {
     /// measures a segment from this offset origin (tracing, f, densities and
     /// MIS weights alike), so they agree for any epsilon, also where it is
     /// wider than a near-mirror lobe: the picture is the scene's with each
-    /// reflection leaving from ε off its surface.
+    /// reflection leaving from ε off its surface. Finite, non-negative and
+    /// the same on every call.
     fn ray_epsilon(&self) -> f32 {
         1e-4
     }
@@ -106,6 +182,32 @@ pub trait SceneQuery {
     /// non-positive or non-finite value counts as 1.
     fn length_unit(&self) -> f32 {
         self.ray_epsilon() * 1e4
+    }
+}
+
+/// A shared reference to a scene is the scene: `CheckedScene::new(&scene)`
+/// checks a scene the caller keeps.
+impl<S: SceneQuery + ?Sized> SceneQuery for &S {
+    fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        (**self).intersect(ray, t_max)
+    }
+    fn visible(&self, a: Vec3, b: Vec3) -> bool {
+        (**self).visible(a, b)
+    }
+    fn sample_emitter(&self, u: [f32; 3]) -> Option<EmitterSample> {
+        (**self).sample_emitter(u)
+    }
+    fn emitter_pdf(&self, primitive: u32, position: Vec3) -> f32 {
+        (**self).emitter_pdf(primitive, position)
+    }
+    fn camera(&self) -> &Camera {
+        (**self).camera()
+    }
+    fn ray_epsilon(&self) -> f32 {
+        (**self).ray_epsilon()
+    }
+    fn length_unit(&self) -> f32 {
+        (**self).length_unit()
     }
 }
 
