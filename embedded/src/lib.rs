@@ -2,8 +2,8 @@
 //! and the host build of the same binary both run, so that their outputs can
 //! be compared number for number.
 //!
-//! `#![no_std]` and allocation-free: an analytic scene (spheres and quads in
-//! `static` arrays, after `kernel/examples/analytic.rs`), the paper's
+//! `#![no_std]` and allocation-free: the kernel's shipped analytic scene
+//! ([`glossy_box`]: spheres and quads in `static` arrays, in flash), the paper's
 //! replica-exchange renderer ([`Ensemble`] on the [`Ladder`] of METHOD.md §4,
 //! `bootstrap` then a fixed number of `sweep`s), a fixed-size f32 RGB film,
 //! and a plain-text report of the normalized image written to any
@@ -19,11 +19,11 @@
 
 use core::fmt::{self, Write};
 
-use tempera_kernel::math::try_normalize;
+use tempera_kernel::analytic::{AnalyticScene, glossy_box};
 use tempera_kernel::mh::{NormalizationEstimate, Splat};
 use tempera_kernel::mlt::{BootstrapError, MltConfig, State};
 use tempera_kernel::replica::{Ensemble, EnsembleStats, Ladder};
-use tempera_kernel::{Camera, EmitterSample, Hit, Material, Ray, SceneQuery, Vec2, Vec3};
+use tempera_kernel::{CameraError, Vec2, Vec3};
 
 // ---------------------------------------------------------------------------
 // Capacities and settings.
@@ -47,7 +47,7 @@ pub const LEVELS: usize = 8;
 pub type RenderEnsemble = Ensemble<SEGMENTS, LEVELS>;
 
 /// The scene's largest glossiness n_M (the glossy sphere).
-pub const MAX_GLOSSINESS: f32 = 200.0;
+pub const MAX_GLOSSINESS: f32 = glossy_box::MAX_GLOSSINESS;
 
 /// What to render. [`Settings::CI`] is what `.ci/embedded.sh` runs on both
 /// targets.
@@ -66,264 +66,6 @@ impl Settings {
         bootstrap: 1024,
         sweeps: 100_000,
     };
-}
-
-// ---------------------------------------------------------------------------
-// The scene: a Cornell-box-like room with a glossy back wall, a glossy
-// sphere (n = 200, the ladder's n_M) and a diffuse sphere, one quad light.
-
-#[derive(Clone, Copy)]
-struct Sphere {
-    center: Vec3,
-    radius: f32,
-    material: Material,
-}
-
-/// `corner + u·edge1 + v·edge2`, u, v ∈ [0, 1]; front face along
-/// `edge1 × edge2`.
-#[derive(Clone, Copy)]
-struct Quad {
-    corner: Vec3,
-    edge1: Vec3,
-    edge2: Vec3,
-    material: Material,
-}
-
-const WHITE: Material = Material::diffuse(Vec3::new(0.73, 0.73, 0.73));
-const RED: Material = Material::diffuse(Vec3::new(0.65, 0.05, 0.05));
-const GREEN: Material = Material::diffuse(Vec3::new(0.12, 0.45, 0.15));
-const GLOSSY_WALL: Material =
-    Material::glossy(Vec3::new(0.3, 0.3, 0.3), Vec3::new(0.5, 0.5, 0.5), 30.0);
-const GLOSSY_SPHERE: Material = Material::glossy(
-    Vec3::new(0.05, 0.05, 0.05),
-    Vec3::new(0.9, 0.9, 0.9),
-    MAX_GLOSSINESS,
-);
-const LAMP: Material = Material::emitter(Vec3::new(17.0, 12.0, 4.0));
-
-/// x ∈ [−1, 1], y ∈ [0, 2] (up), z ∈ [−1, 1], open toward +z.
-static QUADS: [Quad; 6] = [
-    // Floor.
-    Quad {
-        corner: Vec3::new(-1.0, 0.0, 1.0),
-        edge1: Vec3::new(2.0, 0.0, 0.0),
-        edge2: Vec3::new(0.0, 0.0, -2.0),
-        material: WHITE,
-    },
-    // Ceiling.
-    Quad {
-        corner: Vec3::new(-1.0, 2.0, 1.0),
-        edge1: Vec3::new(0.0, 0.0, -2.0),
-        edge2: Vec3::new(2.0, 0.0, 0.0),
-        material: WHITE,
-    },
-    // Back wall, glossy.
-    Quad {
-        corner: Vec3::new(-1.0, 0.0, -1.0),
-        edge1: Vec3::new(2.0, 0.0, 0.0),
-        edge2: Vec3::new(0.0, 2.0, 0.0),
-        material: GLOSSY_WALL,
-    },
-    // Left wall.
-    Quad {
-        corner: Vec3::new(-1.0, 0.0, 1.0),
-        edge1: Vec3::new(0.0, 0.0, -2.0),
-        edge2: Vec3::new(0.0, 2.0, 0.0),
-        material: RED,
-    },
-    // Right wall.
-    Quad {
-        corner: Vec3::new(1.0, 0.0, 1.0),
-        edge1: Vec3::new(0.0, 2.0, 0.0),
-        edge2: Vec3::new(0.0, 0.0, -2.0),
-        material: GREEN,
-    },
-    // The light, just below the ceiling, emitting downward.
-    Quad {
-        corner: Vec3::new(-0.25, 1.98, 0.25),
-        edge1: Vec3::new(0.0, 0.0, -0.5),
-        edge2: Vec3::new(0.5, 0.0, 0.0),
-        material: LAMP,
-    },
-];
-
-static SPHERES: [Sphere; 2] = [
-    Sphere {
-        center: Vec3::new(-0.45, 0.4, -0.3),
-        radius: 0.4,
-        material: GLOSSY_SPHERE,
-    },
-    Sphere {
-        center: Vec3::new(0.5, 0.3, 0.35),
-        radius: 0.3,
-        material: WHITE,
-    },
-];
-
-/// Primitive ids: spheres first, then quads.
-const QUAD_ID_BASE: u32 = SPHERES.len() as u32;
-
-fn intersect_sphere(s: &Sphere, ray: &Ray, t_max: f32) -> Option<(f32, Vec3)> {
-    let oc = ray.origin - s.center;
-    let b = ray.direction.dot(oc);
-    let len = oc.length();
-    let c = (len - s.radius) * (len + s.radius);
-    let disc = b * b - c;
-    if !(disc >= 0.0) {
-        return None;
-    }
-    let q = -(b + libm::copysignf(libm::sqrtf(disc), b));
-    let (r0, r1) = (q, if q != 0.0 { c / q } else { 0.0 });
-    let (t0, t1) = (r0.min(r1), r0.max(r1));
-    let t = if t0 > 0.0 { t0 } else { t1 };
-    (t > 0.0 && t < t_max).then(|| (t, ray.at(t) - s.center))
-}
-
-fn intersect_quad(q: &Quad, ray: &Ray, t_max: f32) -> Option<(f32, Vec3)> {
-    let p = ray.direction.cross(q.edge2);
-    let det = q.edge1.dot(p);
-    if !(det.abs() > 1e-12) {
-        return None;
-    }
-    let inv = 1.0 / det;
-    let s = ray.origin - q.corner;
-    let u = s.dot(p) * inv;
-    if !(0.0..=1.0).contains(&u) {
-        return None;
-    }
-    let qv = s.cross(q.edge1);
-    let v = ray.direction.dot(qv) * inv;
-    if !(0.0..=1.0).contains(&v) {
-        return None;
-    }
-    let t = q.edge2.dot(qv) * inv;
-    (t > 0.0 && t < t_max).then(|| (t, q.edge1.cross(q.edge2)))
-}
-
-/// The scene: the camera and the emitters' total area; the geometry stays
-/// in the static arrays (flash on the microcontroller).
-pub struct GlossyBox {
-    camera: Camera,
-    emitter_area: f32,
-}
-
-impl GlossyBox {
-    pub fn new() -> Option<GlossyBox> {
-        let camera = Camera::look_at(
-            Vec3::new(0.0, 1.0, 3.6),
-            Vec3::new(0.0, 1.0, 0.0),
-            Vec3::Y,
-            38.0,
-            WIDTH,
-            HEIGHT,
-        )
-        .ok()?;
-        let mut emitter_area = 0.0;
-        for q in QUADS.iter().filter(|q| q.material.is_emissive()) {
-            emitter_area += q.edge1.cross(q.edge2).length();
-        }
-        Some(GlossyBox {
-            camera,
-            emitter_area,
-        })
-    }
-}
-
-impl SceneQuery for GlossyBox {
-    fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        let mut best = None;
-        let mut t_max = t_max;
-        for (i, s) in SPHERES.iter().enumerate() {
-            if let Some((t, normal)) = intersect_sphere(s, ray, t_max) {
-                t_max = t;
-                best = Some(Hit {
-                    distance: t,
-                    position: ray.at(t),
-                    normal,
-                    material: s.material,
-                    primitive: i as u32,
-                });
-            }
-        }
-        for (i, q) in QUADS.iter().enumerate() {
-            if let Some((t, normal)) = intersect_quad(q, ray, t_max) {
-                t_max = t;
-                best = Some(Hit {
-                    distance: t,
-                    position: ray.at(t),
-                    normal,
-                    material: q.material,
-                    primitive: QUAD_ID_BASE + i as u32,
-                });
-            }
-        }
-        best
-    }
-
-    fn visible(&self, a: Vec3, b: Vec3) -> bool {
-        let d = b - a;
-        let Some(direction) = try_normalize(d) else {
-            return true;
-        };
-        let ray = Ray::new(a, direction);
-        let dist = d.length();
-        !SPHERES
-            .iter()
-            .any(|s| intersect_sphere(s, &ray, dist).is_some())
-            && !QUADS
-                .iter()
-                .any(|q| intersect_quad(q, &ray, dist).is_some())
-    }
-
-    /// Emitter chosen with probability area / total, point uniform on it:
-    /// density 1 / total area everywhere on the emitters.
-    fn sample_emitter(&self, u: [f32; 3]) -> Option<EmitterSample> {
-        if !(self.emitter_area > 0.0) {
-            return None;
-        }
-        let mut pick = u[0] * self.emitter_area;
-        let mut chosen = None;
-        for (i, q) in QUADS
-            .iter()
-            .enumerate()
-            .filter(|(_, q)| q.material.is_emissive())
-        {
-            chosen = Some((i, q));
-            let area = q.edge1.cross(q.edge2).length();
-            if pick < area {
-                break;
-            }
-            pick -= area;
-        }
-        let (i, q) = chosen?;
-        Some(EmitterSample {
-            position: q.corner + q.edge1 * u[1] + q.edge2 * u[2],
-            normal: q.edge1.cross(q.edge2),
-            radiance: q.material.emission,
-            pdf_area: 1.0 / self.emitter_area,
-            primitive: QUAD_ID_BASE + i as u32,
-        })
-    }
-
-    fn emitter_pdf(&self, primitive: u32, _position: Vec3) -> f32 {
-        let emissive = primitive
-            .checked_sub(QUAD_ID_BASE)
-            .and_then(|i| QUADS.get(i as usize))
-            .is_some_and(|q| q.material.is_emissive());
-        if emissive {
-            1.0 / self.emitter_area
-        } else {
-            0.0
-        }
-    }
-
-    fn camera(&self) -> &Camera {
-        &self.camera
-    }
-
-    fn ray_epsilon(&self) -> f32 {
-        1e-4
-    }
 }
 
 // ---------------------------------------------------------------------------
@@ -392,6 +134,11 @@ impl Summary {
     }
 }
 
+/// The scene: the kernel's shipped room at the film's resolution.
+pub fn scene() -> Result<AnalyticScene<'static>, CameraError> {
+    glossy_box::scene(WIDTH, HEIGHT)
+}
+
 /// The level configurations of the paper's ladder for this scene, and how
 /// many are in use.
 pub fn level_configs() -> ([MltConfig; LEVELS], usize) {
@@ -426,7 +173,7 @@ pub fn render_observed<O: FnMut(Phase)>(
     observe: &mut O,
 ) -> Result<Summary, BootstrapError> {
     let no_candidates = BootstrapError::NoLightCarryingPath { candidates: 0 };
-    let scene = GlossyBox::new().ok_or(no_candidates)?;
+    let scene = scene().map_err(|_| no_candidates)?;
     let (configs, m) = level_configs();
     let configs = &configs[..m];
     // Bootstrapped where it lives: `Ensemble::bootstrap` returns the
@@ -540,12 +287,12 @@ pub fn write_sizes<W: Write>(w: &mut W) -> fmt::Result {
     writeln!(
         w,
         "size_of: RenderEnsemble = Ensemble<{SEGMENTS}, {LEVELS}> {} B, State<{SEGMENTS}> {} B, \
-         EnsembleStats<{LEVELS}> {} B, Film {} B, GlossyBox {} B, [MltConfig; {LEVELS}] {} B",
+         EnsembleStats<{LEVELS}> {} B, Film {} B, AnalyticScene {} B, [MltConfig; {LEVELS}] {} B",
         size_of::<RenderEnsemble>(),
         size_of::<State<SEGMENTS>>(),
         size_of::<EnsembleStats<LEVELS>>(),
         size_of::<Film>(),
-        size_of::<GlossyBox>(),
+        size_of::<AnalyticScene>(),
         size_of::<[MltConfig; LEVELS]>(),
     )?;
     writeln!(

@@ -222,7 +222,7 @@ mod host {
             _ => return Err("usage: reference REPORT [SPP]".into()),
         };
         let r = read_report(report)?;
-        let scene = tempera_embedded::GlossyBox::new().ok_or("camera")?;
+        let scene = tempera_embedded::scene().map_err(|e| format!("camera: {e:?}"))?;
         let tracer =
             tempera_kernel::PathTracer::with_max_segments(tempera_embedded::SEGMENTS as u32);
         let mut sampler = tempera_kernel::PcgSampler::new(1, 0);
