@@ -28,6 +28,7 @@ use crate::camera::Camera;
 use crate::material::Material;
 use crate::math::{Ray, is_finite3};
 use crate::scene::{EmitterSample, Hit, SceneQuery};
+use Value::{F32 as F, Vec3 as V};
 use core::fmt;
 use core::sync::atomic::AtomicU32;
 use core::sync::atomic::Ordering::{Acquire, Relaxed, Release};
@@ -70,7 +71,10 @@ pub enum Contract {
     /// glossiness where it has a glossy lobe.
     HitMaterial,
     /// `visible(a, b) == visible(b, a)`: the open segment is the same
-    /// either way.
+    /// either way. Rounding decides segments that graze a surface, so this
+    /// counts as broken only when more than one in 10⁴ checked `visible`
+    /// calls is asymmetric ([`CheckReport::asymmetric_visible`] has them
+    /// all; [`CheckedScene::checking_symmetry_every`] checks fewer).
     VisibleSymmetric,
     /// An emitter sample has a finite position and normal, a finite
     /// non-negative radiance and a positive finite `pdf_area`.
@@ -99,9 +103,10 @@ pub enum Contract {
 enum Kind {
     F32,
     U32,
+    V3,
 }
 
-use Kind::{F32, U32};
+use Kind::{F32, U32, V3};
 
 impl Contract {
     /// Every contract, in declaration order.
@@ -149,7 +154,9 @@ impl Contract {
             Contract::HitMaterial => {
                 "the hit material is finite and non-negative, glossy lobes with positive n"
             }
-            Contract::VisibleSymmetric => "visible(a, b) == visible(b, a)",
+            Contract::VisibleSymmetric => {
+                "visible(a, b) == visible(b, a) but in a rounding share of the calls"
+            }
             Contract::EmitterSample => {
                 "the emitter sample is finite, its radiance non-negative, its pdf positive"
             }
@@ -167,82 +174,31 @@ impl Contract {
     /// The names and kinds of the values recorded with a violation.
     fn fields(self) -> &'static [(&'static str, Kind)] {
         match self {
-            Contract::RayValid => &[
-                ("origin.x", F32),
-                ("origin.y", F32),
-                ("origin.z", F32),
-                ("direction.x", F32),
-                ("direction.y", F32),
-                ("direction.z", F32),
-            ],
-            Contract::SegmentFinite => &[
-                ("a.x", F32),
-                ("a.y", F32),
-                ("a.z", F32),
-                ("b.x", F32),
-                ("b.y", F32),
-                ("b.z", F32),
-            ],
-            Contract::UniformsInRange => &[("u0", F32), ("u1", F32), ("u2", F32)],
-            Contract::PdfPositionFinite => &[
-                ("primitive", U32),
-                ("position.x", F32),
-                ("position.y", F32),
-                ("position.z", F32),
-            ],
+            Contract::RayValid => &[("origin", V3), ("direction", V3)],
+            Contract::SegmentFinite => &[("a", V3), ("b", V3)],
+            Contract::UniformsInRange => &[("u", V3)],
+            Contract::PdfPositionFinite => &[("primitive", U32), ("position", V3)],
             Contract::HitDistance => &[("primitive", U32), ("distance", F32), ("t_max", F32)],
-            Contract::HitFinite => &[
-                ("primitive", U32),
-                ("position.x", F32),
-                ("position.y", F32),
-                ("position.z", F32),
-                ("normal.x", F32),
-                ("normal.y", F32),
-                ("normal.z", F32),
-            ],
+            Contract::HitFinite => &[("primitive", U32), ("position", V3), ("normal", V3)],
             Contract::HitOnRay => &[
                 ("primitive", U32),
                 ("distance", F32),
-                ("position.x", F32),
-                ("position.y", F32),
-                ("position.z", F32),
-                ("on_ray.x", F32),
-                ("on_ray.y", F32),
-                ("on_ray.z", F32),
+                ("position", V3),
+                ("on_ray", V3),
             ],
             Contract::HitMaterial => &[
                 ("primitive", U32),
-                ("diffuse.r", F32),
-                ("diffuse.g", F32),
-                ("diffuse.b", F32),
-                ("specular.r", F32),
-                ("specular.g", F32),
-                ("specular.b", F32),
+                ("diffuse", V3),
+                ("specular", V3),
                 ("glossiness", F32),
-                ("emission.r", F32),
-                ("emission.g", F32),
-                ("emission.b", F32),
+                ("emission", V3),
             ],
-            Contract::VisibleSymmetric => &[
-                ("a.x", F32),
-                ("a.y", F32),
-                ("a.z", F32),
-                ("b.x", F32),
-                ("b.y", F32),
-                ("b.z", F32),
-                ("visible(a, b)", U32),
-            ],
+            Contract::VisibleSymmetric => &[("a", V3), ("b", V3), ("visible(a, b)", U32)],
             Contract::EmitterSample => &[
                 ("primitive", U32),
-                ("position.x", F32),
-                ("position.y", F32),
-                ("position.z", F32),
-                ("normal.x", F32),
-                ("normal.y", F32),
-                ("normal.z", F32),
-                ("radiance.r", F32),
-                ("radiance.g", F32),
-                ("radiance.b", F32),
+                ("position", V3),
+                ("normal", V3),
+                ("radiance", V3),
                 ("pdf_area", F32),
             ],
             Contract::EmitterPdfAgrees => {
@@ -256,12 +212,8 @@ impl Contract {
                 ("width", U32),
                 ("height", U32),
                 ("film_area", F32),
-                ("position.x", F32),
-                ("position.y", F32),
-                ("position.z", F32),
-                ("forward.x", F32),
-                ("forward.y", F32),
-                ("forward.z", F32),
+                ("position", V3),
+                ("forward", V3),
             ],
             Contract::RayEpsilon => &[("ray_epsilon", F32), ("first ray_epsilon", F32)],
         }
@@ -274,10 +226,23 @@ const WORDS: usize = 11;
 /// One value recorded with a [`Violation`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Value {
-    /// A float (a coordinate, a distance, a density).
+    /// A float (a distance, a density).
     F32(f32),
     /// An integer (a primitive id, a resolution, a flag).
     U32(u32),
+    /// A point, a direction or a colour.
+    Vec3(Vec3),
+}
+
+impl Value {
+    /// The value as the words it is recorded in.
+    fn words(self) -> ([u32; 3], usize) {
+        match self {
+            Value::F32(x) => ([x.to_bits(), 0, 0], 1),
+            Value::U32(x) => ([x, 0, 0], 1),
+            Value::Vec3(v) => (v.to_array().map(f32::to_bits), 3),
+        }
+    }
 }
 
 impl fmt::Display for Value {
@@ -285,6 +250,7 @@ impl fmt::Display for Value {
         match self {
             Value::F32(x) => write!(f, "{x:e}"),
             Value::U32(x) => write!(f, "{x}"),
+            Value::Vec3(v) => write!(f, "({:e}, {:e}, {:e})", v.x, v.y, v.z),
         }
     }
 }
@@ -305,17 +271,18 @@ impl Violation {
     /// The offending values by name (e.g. `("distance", F32(-1.0))`), as
     /// listed for the contract.
     pub fn values(&self) -> impl Iterator<Item = (&'static str, Value)> + '_ {
-        self.contract
-            .fields()
-            .iter()
-            .zip(self.words)
-            .map(|(&(name, kind), w)| {
-                let value = match kind {
-                    F32 => Value::F32(f32::from_bits(w)),
-                    U32 => Value::U32(w),
-                };
-                (name, value)
-            })
+        let mut at = 0;
+        self.contract.fields().iter().map(move |&(name, kind)| {
+            let w = |i: usize| self.words.get(at + i).copied().unwrap_or(0);
+            let f = |i: usize| f32::from_bits(w(i));
+            let (value, len) = match kind {
+                F32 => (Value::F32(f(0)), 1),
+                U32 => (Value::U32(w(0)), 1),
+                V3 => (Value::Vec3(Vec3::new(f(0), f(1), f(2))), 3),
+            };
+            at += len;
+            (name, value)
+        })
     }
 
     /// The value named `name`, if the contract records one.
@@ -371,6 +338,9 @@ pub struct CheckReport {
     /// Violations per contract, in the order of [`Contract::ALL`]
     /// (saturating, so a count never wraps back to 0).
     pub violations: [u32; Contract::ALL.len()],
+    /// Asymmetric `visible` answers, counted as violations of
+    /// [`Contract::VisibleSymmetric`] only beyond a rounding share.
+    pub asymmetric_visible: u32,
     /// The first violation seen (`None` also while a concurrent first
     /// violation is still being written).
     pub first: Option<Violation>,
@@ -409,6 +379,9 @@ impl fmt::Display for CheckReport {
             c.emitter_pdf,
             c.camera
         )?;
+        if self.asymmetric_visible > 0 {
+            write!(f, ", {} asymmetric visible", self.asymmetric_visible)?;
+        }
         for contract in Contract::ALL {
             let n = self.count(contract);
             if n > 0 {
@@ -437,14 +410,72 @@ enum Query {
 const QUERIES: usize = 7;
 
 /// What `sample_emitter` has said about the scene's emitters.
-const PRESENCE_UNKNOWN: u32 = 0;
-const PRESENCE_SOME: u32 = 1;
-const PRESENCE_NONE: u32 = 2;
+#[derive(Clone, Copy)]
+enum Presence {
+    Unknown,
+    Some,
+    None,
+}
 
-/// `first_state`: nothing recorded, being written, written.
-const FIRST_EMPTY: u32 = 0;
-const FIRST_WRITING: u32 = 1;
-const FIRST_WRITTEN: u32 = 2;
+/// Where a [`Record`] is.
+#[derive(Clone, Copy)]
+enum RecordState {
+    Empty,
+    Writing,
+    Written,
+}
+
+/// One violation with its values, written once, by the first thread to
+/// claim it.
+struct Record {
+    state: AtomicU32,
+    contract: AtomicU32,
+    words: [AtomicU32; WORDS],
+}
+
+impl Record {
+    const fn new() -> Record {
+        Record {
+            state: AtomicU32::new(RecordState::Empty as u32),
+            contract: AtomicU32::new(0),
+            words: [const { AtomicU32::new(0) }; WORDS],
+        }
+    }
+
+    /// Keeps the violation unless one is kept already.
+    fn keep(&self, contract: Contract, values: &[Value]) {
+        let (empty, writing) = (RecordState::Empty as u32, RecordState::Writing as u32);
+        let claimed = self
+            .state
+            .compare_exchange(empty, writing, Relaxed, Relaxed);
+        if claimed.is_ok() {
+            self.contract.store(contract as u32, Relaxed);
+            let words = values.iter().flat_map(|v| {
+                let (words, len) = v.words();
+                words.into_iter().take(len)
+            });
+            for (slot, word) in self.words.iter().zip(words) {
+                slot.store(word, Relaxed);
+            }
+            self.state.store(RecordState::Written as u32, Release);
+        }
+    }
+
+    /// The violation kept, once completely written.
+    fn get(&self) -> Option<Violation> {
+        (self.state.load(Acquire) == RecordState::Written as u32).then(|| Violation {
+            contract: Contract::ALL[self.contract.load(Relaxed) as usize],
+            words: core::array::from_fn(|i| self.words[i].load(Relaxed)),
+        })
+    }
+}
+
+/// Visible calls per asymmetric answer that are still rounding: a
+/// segment that grazes a sphere or passes along an edge within f32's
+/// rounding (one in 3.8 million segments of the near-mirror room grazed a
+/// sphere 5·10⁻⁷ off its surface) crosses it one way and not the other.
+/// More often than this, the scene's `visible` is not symmetric.
+const VISIBLE_CALLS_PER_ASYMMETRY: u64 = 10_000;
 
 /// Bits no valid `ray_epsilon` has (a NaN): none seen yet.
 const EPSILON_UNSET: u32 = u32::MAX;
@@ -456,12 +487,12 @@ pub struct CheckedScene<S> {
     inner: S,
     calls: [AtomicU32; QUERIES],
     violations: [AtomicU32; Contract::ALL.len()],
-    first_state: AtomicU32,
-    first_contract: AtomicU32,
-    first_words: [AtomicU32; WORDS],
+    first: Record,
+    first_asymmetry: Record,
     presence: AtomicU32,
     camera: AtomicU32,
     epsilon: AtomicU32,
+    symmetry_period: u32,
 }
 
 impl<S> CheckedScene<S> {
@@ -471,13 +502,24 @@ impl<S> CheckedScene<S> {
             inner,
             calls: [const { AtomicU32::new(0) }; QUERIES],
             violations: [const { AtomicU32::new(0) }; Contract::ALL.len()],
-            first_state: AtomicU32::new(FIRST_EMPTY),
-            first_contract: AtomicU32::new(0),
-            first_words: [const { AtomicU32::new(0) }; WORDS],
-            presence: AtomicU32::new(PRESENCE_UNKNOWN),
+            first: Record::new(),
+            first_asymmetry: Record::new(),
+            presence: AtomicU32::new(Presence::Unknown as u32),
             camera: AtomicU32::new(0),
             epsilon: AtomicU32::new(EPSILON_UNSET),
+            symmetry_period: 1,
         }
+    }
+
+    /// The same wrapper checking [`Contract::VisibleSymmetric`] on every
+    /// `period`-th `visible` call only (the first included; 0 counts as 1).
+    /// Asking the other way round doubles the cost of shadow rays, a third
+    /// of a path tracer's time; long multi-pass renders, which ask the same
+    /// scene the same kind of questions millions of times, lose little by
+    /// sampling them.
+    pub const fn checking_symmetry_every(mut self, period: u32) -> CheckedScene<S> {
+        self.symmetry_period = if period == 0 { 1 } else { period };
+        self
     }
 
     /// The wrapped scene.
@@ -493,9 +535,18 @@ impl<S> CheckedScene<S> {
     /// What has been seen so far.
     pub fn report(&self) -> CheckReport {
         let c = |q: Query| self.calls[q as usize].load(Relaxed);
-        let first = (self.first_state.load(Acquire) == FIRST_WRITTEN).then(|| Violation {
-            contract: Contract::ALL[self.first_contract.load(Relaxed) as usize],
-            words: core::array::from_fn(|i| self.first_words[i].load(Relaxed)),
+        let mut violations: [u32; Contract::ALL.len()] =
+            core::array::from_fn(|i| self.violations[i].load(Relaxed));
+        let asymmetric = violations[Contract::VisibleSymmetric as usize];
+        let period = self.symmetry_period as u64;
+        let checked = (c(Query::Visible) as u64).div_ceil(period);
+        let rounding = asymmetric as u64 * VISIBLE_CALLS_PER_ASYMMETRY <= checked;
+        if rounding {
+            violations[Contract::VisibleSymmetric as usize] = 0;
+        }
+        let first = self.first.get().or_else(|| {
+            let asymmetry = self.first_asymmetry.get();
+            asymmetry.filter(|_| !rounding)
         });
         CheckReport {
             calls: Calls {
@@ -507,14 +558,15 @@ impl<S> CheckedScene<S> {
                 emitter_pdf: c(Query::EmitterPdf),
                 camera: c(Query::Camera),
             },
-            violations: core::array::from_fn(|i| self.violations[i].load(Relaxed)),
+            violations,
+            asymmetric_visible: asymmetric,
             first,
         }
     }
 
     /// True when no contract has been broken.
     pub fn is_clean(&self) -> bool {
-        self.violations.iter().all(|v| v.load(Relaxed) == 0)
+        self.report().is_clean()
     }
 
     /// Panics with the report when a contract has been broken: the one
@@ -525,29 +577,25 @@ impl<S> CheckedScene<S> {
         assert!(report.is_clean(), "scene contracts broken: {report}");
     }
 
-    fn count(&self, query: Query) {
-        self.calls[query as usize].fetch_add(1, Relaxed);
+    /// Counts a call; returns how many came before it. A load and a store,
+    /// not an atomic increment: threads sharing the wrapper may lose a few
+    /// counts, but do not wait on each other for every query (that cost
+    /// two threads a third of their speed).
+    fn count(&self, query: Query) -> u32 {
+        let counter = &self.calls[query as usize];
+        let before = counter.load(Relaxed);
+        counter.store(before.wrapping_add(1), Relaxed);
+        before
     }
 
     fn violate(&self, contract: Contract, values: &[Value]) {
         let count = &self.violations[contract as usize];
         // Saturating, so that a count never wraps back to "clean".
         let _ = count.fetch_update(Relaxed, Relaxed, |n| n.checked_add(1));
-        let claimed =
-            self.first_state
-                .compare_exchange(FIRST_EMPTY, FIRST_WRITING, Relaxed, Relaxed);
-        if claimed.is_ok() {
-            self.first_contract.store(contract as u32, Relaxed);
-            for (slot, value) in self.first_words.iter().zip(values) {
-                slot.store(
-                    match *value {
-                        Value::F32(x) => x.to_bits(),
-                        Value::U32(x) => x,
-                    },
-                    Relaxed,
-                );
-            }
-            self.first_state.store(FIRST_WRITTEN, Release);
+        if contract == Contract::VisibleSymmetric {
+            self.first_asymmetry.keep(contract, values);
+        } else {
+            self.first.keep(contract, values);
         }
     }
 
@@ -569,46 +617,32 @@ impl<S> CheckedScene<S> {
         self.check(
             hit.distance > 0.0 && hit.distance < t_max,
             Contract::HitDistance,
-            || [id, Value::F32(hit.distance), Value::F32(t_max)],
+            || [id, F(hit.distance), F(t_max)],
         );
         let finite = is_finite3(hit.position) && is_finite3(hit.normal);
         self.check(finite, Contract::HitFinite, || {
-            let [p, n] = [hit.position, hit.normal].map(xyz);
-            [id, p[0], p[1], p[2], n[0], n[1], n[2]]
+            [id, V(hit.position), V(hit.normal)]
         });
         if finite && hit.distance.is_finite() && is_finite3(ray.origin) {
             let on_ray = ray.at(hit.distance);
             let scale = ray.origin.abs().max_element() + hit.distance.abs();
             let off = (hit.position - on_ray).abs().max_element();
             self.check(off <= ON_RAY_TOLERANCE * scale, Contract::HitOnRay, || {
-                let [p, q] = [hit.position, on_ray].map(xyz);
-                [
-                    id,
-                    Value::F32(hit.distance),
-                    p[0],
-                    p[1],
-                    p[2],
-                    q[0],
-                    q[1],
-                    q[2],
-                ]
+                [id, F(hit.distance), V(hit.position), V(on_ray)]
             });
         }
         let m = &hit.material;
         self.check(material_is_valid(m), Contract::HitMaterial, || {
-            let [d, s, e] = [m.diffuse, m.specular, m.emission].map(xyz);
-            let n = Value::F32(m.glossiness);
-            [id, d[0], d[1], d[2], s[0], s[1], s[2], n, e[0], e[1], e[2]]
+            let n = F(m.glossiness);
+            [id, V(m.diffuse), V(m.specular), n, V(m.emission)]
         });
     }
 
     fn check_presence(&self, some: bool) {
-        let seen = if some { PRESENCE_SOME } else { PRESENCE_NONE };
-        let before = self
-            .presence
-            .compare_exchange(PRESENCE_UNKNOWN, seen, Relaxed, Relaxed);
+        let seen = if some { Presence::Some } else { Presence::None } as u32;
+        let unknown = Presence::Unknown as u32;
         self.check(
-            before.is_ok() || before == Err(seen),
+            first_stored(&self.presence, unknown, seen) == seen,
             Contract::EmitterPresence,
             || [Value::U32(some as u32)],
         );
@@ -622,32 +656,37 @@ impl<S> CheckedScene<S> {
             && camera.film_area() > 0.0
             && camera.film_area().is_finite();
         let print = fingerprint(camera);
-        let first = self.camera.compare_exchange(0, print, Relaxed, Relaxed);
-        let same = first.is_ok() || first == Err(print);
+        let same = first_stored(&self.camera, 0, print) == print;
         self.check(valid && same, Contract::Camera, || {
-            let [p, d] = [camera.position, camera.forward()].map(xyz);
+            let size = [camera.width(), camera.height()].map(Value::U32);
+            let area = F(camera.film_area());
             [
-                Value::U32(camera.width()),
-                Value::U32(camera.height()),
-                Value::F32(camera.film_area()),
-                p[0],
-                p[1],
-                p[2],
-                d[0],
-                d[1],
-                d[2],
+                size[0],
+                size[1],
+                area,
+                V(camera.position),
+                V(camera.forward()),
             ]
         });
+    }
+}
+
+/// The value `cell` holds, storing `value` first if it holds `unset`. Reads
+/// before it writes: threads that share the wrapper then share the cache
+/// line, where a compare-and-swap on every call would bounce it.
+fn first_stored(cell: &AtomicU32, unset: u32, value: u32) -> u32 {
+    match cell.load(Relaxed) {
+        held if held != unset => held,
+        _ => match cell.compare_exchange(unset, value, Relaxed, Relaxed) {
+            Ok(_) => value,
+            Err(held) => held,
+        },
     }
 }
 
 /// Unit length within [`UNIT_TOLERANCE`] (false for NaN).
 fn is_unit(v: Vec3) -> bool {
     (v.length() - 1.0).abs() <= UNIT_TOLERANCE
-}
-
-fn xyz(v: Vec3) -> [Value; 3] {
-    v.to_array().map(Value::F32)
 }
 
 /// The kernel needs materials finite and non-negative (`Material`), and
@@ -687,10 +726,7 @@ impl<S: SceneQuery> SceneQuery for CheckedScene<S> {
         self.check(
             is_finite3(ray.origin) && is_unit(ray.direction),
             Contract::RayValid,
-            || {
-                let [o, d] = [ray.origin, ray.direction].map(xyz);
-                [o[0], o[1], o[2], d[0], d[1], d[2]]
-            },
+            || [V(ray.origin), V(ray.direction)],
         );
         let hit = self.inner.intersect(ray, t_max);
         if let Some(hit) = &hit {
@@ -700,31 +736,23 @@ impl<S: SceneQuery> SceneQuery for CheckedScene<S> {
         hit
     }
 
+    // `x % n == 0` rather than `is_multiple_of` (Rust 1.87) for the
+    // workspace's rust-version 1.85.
+    #[allow(clippy::manual_is_multiple_of)]
     fn visible(&self, a: Vec3, b: Vec3) -> bool {
-        self.count(Query::Visible);
-        let ends = || {
-            let [a, b] = [a, b].map(xyz);
-            [a[0], a[1], a[2], b[0], b[1], b[2]]
-        };
+        let before = self.count(Query::Visible);
         self.check(
             is_finite3(a) && is_finite3(b),
             Contract::SegmentFinite,
-            ends,
+            || [V(a), V(b)],
         );
         let forward = self.inner.visible(a, b);
-        let backward = self.inner.visible(b, a);
-        self.check(forward == backward, Contract::VisibleSymmetric, || {
-            let e = ends();
-            [
-                e[0],
-                e[1],
-                e[2],
-                e[3],
-                e[4],
-                e[5],
-                Value::U32(forward as u32),
-            ]
-        });
+        if before % self.symmetry_period == 0 {
+            let backward = self.inner.visible(b, a);
+            self.check(forward == backward, Contract::VisibleSymmetric, || {
+                [V(a), V(b), Value::U32(forward as u32)]
+            });
+        }
         forward
     }
 
@@ -733,7 +761,7 @@ impl<S: SceneQuery> SceneQuery for CheckedScene<S> {
         self.check(
             u.iter().all(|x| (0.0..1.0).contains(x)),
             Contract::UniformsInRange,
-            || u.map(Value::F32),
+            || [V(Vec3::from_array(u))],
         );
         let sample = self.inner.sample_emitter(u);
         self.check_presence(sample.is_some());
@@ -746,31 +774,14 @@ impl<S: SceneQuery> SceneQuery for CheckedScene<S> {
                 && s.pdf_area > 0.0
                 && s.pdf_area.is_finite();
             self.check(valid, Contract::EmitterSample, || {
-                let [p, n, r] = [s.position, s.normal, s.radiance].map(xyz);
                 let id = Value::U32(s.primitive);
-                [
-                    id,
-                    p[0],
-                    p[1],
-                    p[2],
-                    n[0],
-                    n[1],
-                    n[2],
-                    r[0],
-                    r[1],
-                    r[2],
-                    Value::F32(s.pdf_area),
-                ]
+                [id, V(s.position), V(s.normal), V(s.radiance), F(s.pdf_area)]
             });
             if valid {
                 let pdf = self.inner.emitter_pdf(s.primitive, s.position);
                 let agree = (pdf - s.pdf_area).abs() <= PDF_TOLERANCE * s.pdf_area;
                 self.check(agree, Contract::EmitterPdfAgrees, || {
-                    [
-                        Value::U32(s.primitive),
-                        Value::F32(s.pdf_area),
-                        Value::F32(pdf),
-                    ]
+                    [Value::U32(s.primitive), F(s.pdf_area), F(pdf)]
                 });
             }
         }
@@ -781,19 +792,18 @@ impl<S: SceneQuery> SceneQuery for CheckedScene<S> {
         self.count(Query::EmitterPdf);
         let id = Value::U32(primitive);
         self.check(is_finite3(position), Contract::PdfPositionFinite, || {
-            let p = xyz(position);
-            [id, p[0], p[1], p[2]]
+            [id, V(position)]
         });
         let pdf = self.inner.emitter_pdf(primitive, position);
         self.check(
             pdf >= 0.0 && pdf.is_finite(),
             Contract::EmitterPdfValue,
-            || [id, Value::F32(pdf)],
+            || [id, F(pdf)],
         );
         self.check(
-            !(pdf > 0.0 && self.presence.load(Relaxed) == PRESENCE_NONE),
+            !(pdf > 0.0 && self.presence.load(Relaxed) == Presence::None as u32),
             Contract::EmitterPdfWithoutEmitters,
-            || [id, Value::F32(pdf)],
+            || [id, F(pdf)],
         );
         pdf
     }
@@ -809,20 +819,14 @@ impl<S: SceneQuery> SceneQuery for CheckedScene<S> {
         let epsilon = self.inner.ray_epsilon();
         let valid = epsilon >= 0.0 && epsilon.is_finite();
         let first = if valid {
-            match self
-                .epsilon
-                .compare_exchange(EPSILON_UNSET, epsilon.to_bits(), Relaxed, Relaxed)
-            {
-                Ok(_) => epsilon.to_bits(),
-                Err(bits) => bits,
-            }
+            first_stored(&self.epsilon, EPSILON_UNSET, epsilon.to_bits())
         } else {
             self.epsilon.load(Relaxed)
         };
         self.check(
             valid && first == epsilon.to_bits(),
             Contract::RayEpsilon,
-            || [Value::F32(epsilon), Value::F32(f32::from_bits(first))],
+            || [F(epsilon), F(f32::from_bits(first))],
         );
         epsilon
     }

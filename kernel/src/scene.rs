@@ -134,8 +134,9 @@ pub trait SceneQuery {
     fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit>;
 
     /// True when the open segment between `a` and `b` (finite points) is
-    /// unoccluded, the same answer for `(b, a)`. The kernel offsets both end
-    /// points off their surfaces beforehand.
+    /// unoccluded: the same answer for `(b, a)`, but where rounding decides
+    /// a segment that grazes a surface. The kernel offsets both end points
+    /// off their surfaces beforehand.
     fn visible(&self, a: Vec3, b: Vec3) -> bool;
 
     /// A point on the emitters from three uniforms in [0, 1), with its density

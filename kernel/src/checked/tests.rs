@@ -9,11 +9,12 @@ use std::string::ToString;
 use std::vec::Vec;
 
 /// The glossy box, answering wrongly in the way `flaw` names (one of the
-/// scene's contracts), every third call of the query concerned.
+/// scene's contracts), once every `period` calls.
 struct Liar {
     scene: AnalyticScene<'static>,
     other_camera: Camera,
     flaw: Contract,
+    period: u32,
     calls: Cell<u32>,
 }
 
@@ -23,15 +24,16 @@ impl Liar {
             scene: glossy_box::scene(8, 6).unwrap(),
             other_camera: glossy_box::camera(8, 7).unwrap(),
             flaw,
+            period: 3,
             calls: Cell::new(0),
         }
     }
 
-    /// True on every third call when the flaw is `contract`.
+    /// True once every `period` calls when the flaw is `contract`.
     fn lies(&self, contract: Contract) -> bool {
         let k = self.calls.get();
         self.calls.set(k + 1);
-        self.flaw == contract && k % 3 == 2
+        self.flaw == contract && k % self.period == self.period - 1
     }
 }
 
@@ -236,7 +238,8 @@ fn the_callers_side_is_checked_too() {
     assert_eq!(report.total(), 5, "{report}");
     let first = report.first.unwrap();
     assert_eq!(first.contract(), Contract::RayValid);
-    assert_eq!(first.value("direction.z"), Some(Value::F32(-2.0)));
+    let direction = Vec3::new(0.0, 0.0, -2.0);
+    assert_eq!(first.value("direction"), Some(Value::Vec3(direction)));
     assert!(first.to_string().contains("(caller: "));
 }
 
@@ -274,6 +277,61 @@ fn counts_saturate_and_the_first_stays() {
     let report = scene.report();
     assert_eq!(report.count(Contract::HitOnRay), u32::MAX);
     assert_eq!(report.first.unwrap().contract(), Contract::UniformsInRange);
-    assert_eq!(report.first.unwrap().value("u0"), Some(Value::F32(2.0)));
+    let u = Vec3::new(2.0, 0.0, 0.0);
+    assert_eq!(report.first.unwrap().value("u"), Some(Value::Vec3(u)));
     assert!(!report.is_clean());
+}
+
+/// Asymmetric `visible` answers as rare as rounding makes them are counted
+/// but tolerated; more than one in 10⁴ calls are a violation.
+#[test]
+fn rare_asymmetries_are_rounding() {
+    let mut liar = Liar::new(Contract::VisibleSymmetric);
+    liar.period = 20_000;
+    let scene = CheckedScene::new(liar);
+    let (a, b) = (Vec3::new(0.1, 0.2, 0.3), Vec3::new(-0.2, 1.5, 0.1));
+    for _ in 0..30_000 {
+        scene.visible(a, b);
+    }
+    let report = scene.report();
+    assert_eq!(report.asymmetric_visible, 1, "{report}");
+    assert!(report.is_clean() && report.first.is_none(), "{report}");
+    assert!(report.to_string().contains("1 asymmetric visible"));
+    // One in 5000: a violation, reported with the first of them.
+    let mut often = Liar::new(Contract::VisibleSymmetric);
+    often.period = 5000;
+    let scene = CheckedScene::new(often);
+    for _ in 0..50_000 {
+        scene.visible(a, b);
+    }
+    let report = scene.report();
+    assert_eq!(report.asymmetric_visible, 10);
+    assert!(!report.is_clean());
+    assert_eq!(report.count(Contract::VisibleSymmetric), 10);
+    let first = report.first.unwrap();
+    assert_eq!(first.contract(), Contract::VisibleSymmetric);
+    assert_eq!(first.value("a"), Some(Value::Vec3(a)));
+    assert!(
+        first.to_string().contains("b = (-2e-1, 1.5e0, 1e-1)"),
+        "{first}"
+    );
+}
+
+/// Checking every n-th call only: the lies between go unseen.
+#[test]
+fn symmetry_checks_can_be_sampled() {
+    let (a, b) = (Vec3::new(0.1, 0.2, 0.3), Vec3::new(-0.2, 1.5, 0.1));
+    // The liar's calls 2, 5, 8, … lie; checking calls 0, 3, 6, … sees none.
+    let scene = CheckedScene::new(Liar::new(Contract::VisibleSymmetric)).checking_symmetry_every(3);
+    for _ in 0..300 {
+        scene.visible(a, b);
+    }
+    let report = scene.report();
+    assert_eq!(report.asymmetric_visible, 0, "{report}");
+    assert_eq!(report.calls.visible, 300);
+    let every = CheckedScene::new(Liar::new(Contract::VisibleSymmetric)).checking_symmetry_every(0);
+    for _ in 0..300 {
+        every.visible(a, b);
+    }
+    assert_eq!(every.report().asymmetric_visible, 100);
 }
