@@ -13,27 +13,31 @@ const HEIGHT: u32 = 9;
 /// light's bright face in the upper part of the image, the lit floor with
 /// fall-off below, the wall with a highlight, black sky at the sides
 /// (paths that escape).
-fn room() -> [Parallelogram; 3] {
-    let floor = Parallelogram::new(
+static ROOM: [Parallelogram; 3] = [
+    Parallelogram::new(
         Vec3::new(-2.0, -1.0, -4.0),
         Vec3::new(0.0, 0.0, 5.0),
         Vec3::new(4.0, 0.0, 0.0),
         Material::diffuse(Vec3::new(0.7, 0.5, 0.3)),
-    );
-    let wall = Parallelogram::new(
+    ),
+    Parallelogram::new(
         Vec3::new(-2.0, -1.0, -4.0),
         Vec3::new(4.0, 0.0, 0.0),
         Vec3::new(0.0, 3.0, 0.0),
         Material::glossy(Vec3::new(0.2, 0.4, 0.3), Vec3::splat(0.4), 30.0),
-    );
-    let light = Parallelogram::new(
+    ),
+    // Facing down: (1.2, 0, 0) × (0, 0, 1) = (0, −1.2, 0).
+    Parallelogram::new(
         Vec3::new(-0.6, 0.6, -2.5),
         Vec3::new(1.2, 0.0, 0.0),
         Vec3::new(0.0, 0.0, 1.0),
         Material::emitter(Vec3::new(6.0, 5.0, 4.0)),
-    );
-    assert!(light.normal().normalize().y < -0.99);
-    [floor, wall, light]
+    ),
+];
+
+/// [`ROOM`], every answer checked.
+fn room() -> CheckedScene<AnalyticScene<'static>> {
+    seen(&ROOM)
 }
 
 /// `quads` seen as [`room`] is, every answer checked.
@@ -402,8 +406,7 @@ impl Splat for BlockFilm {
 /// small step always moves up, or a rejected proposal is kept.
 #[test]
 fn chain_matches_path_tracing() {
-    let quads = room();
-    let scene = seen(&quads);
+    let scene = room();
     let tracer = PathTracer::default();
     let config = PssmltConfig::default();
     let n_pixels = (WIDTH * HEIGHT) as f64;
@@ -519,8 +522,7 @@ fn chain_matches_path_tracing() {
 /// light, a clear error.
 #[test]
 fn bootstrap_is_deterministic_and_reports_darkness() {
-    let quads = room();
-    let scene = seen(&quads);
+    let scene = room();
     let tracer = PathTracer::default();
     let config = PssmltConfig::default();
     let run = |stream: u64| {
@@ -552,7 +554,7 @@ fn bootstrap_is_deterministic_and_reports_darkness() {
     assert_eq!(err, BootstrapError::NoCandidates);
     // The light turned to face the sky and the wall cut below it:
     // nothing it lights is seen, and the camera sees its black back.
-    let mut quads = room();
+    let mut quads = ROOM;
     let light = &mut quads[2];
     core::mem::swap(&mut light.edge1, &mut light.edge2);
     quads[1].edge2 = Vec3::new(0.0, 1.5, 0.0);
@@ -570,8 +572,7 @@ fn bootstrap_is_deterministic_and_reports_darkness() {
 /// than D numbers) runs.
 #[test]
 fn zero_proposals_are_rejected_and_small_d_works() {
-    let quads = room();
-    let scene = seen(&quads);
+    let scene = room();
     let tracer = PathTracer::default();
     let config = PssmltConfig::default();
     let (mut chain, mut b) =
@@ -609,8 +610,7 @@ fn subnormal_targets_splat_finite_values() {
             self.0 += 1;
         }
     }
-    let quads = room();
-    let scene = seen(&quads);
+    let scene = room();
     let tracer = PathTracer::default();
     let config = PssmltConfig::default();
     let (mut chain, mut b) =
