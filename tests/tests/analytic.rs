@@ -23,13 +23,8 @@ fn f32_slack(expected: [f64; 3], segments: u32) -> [f64; 3] {
 // Furnace: the camera at the centre of a closed sphere that faces inward,
 // emits L_e and reflects everywhere.
 
-fn furnace(material: Material) -> Scene {
-    let sphere = Sphere {
-        center: Vec3::new(0.3, -0.2, 0.1),
-        radius: 1.5,
-        inward: true,
-        material,
-    };
+fn furnace(material: Material) -> Shapes {
+    let sphere = Sphere::new(Vec3::new(0.3, -0.2, 0.1), 1.5, material).facing_inward();
     let camera = Camera::look_at(
         sphere.center,
         sphere.center + Vec3::new(1.0, 0.2, -0.1),
@@ -39,7 +34,7 @@ fn furnace(material: Material) -> Scene {
         4,
     )
     .unwrap();
-    Scene::new(vec![Shape::Sphere(sphere)], camera)
+    Shapes::new(vec![sphere], vec![], camera)
 }
 
 /// Diffuse furnace: radiance L_e Σ_{k<D} ρ^k = L_e (1 − ρ^D)/(1 − ρ) with
@@ -58,10 +53,11 @@ fn diffuse_furnace() {
     ];
     let mut seed = 100;
     for rho in albedos {
-        let scene = furnace(Material {
+        let shapes = furnace(Material {
             diffuse: rho,
             ..Material::emitter(le)
         });
+        let scene = shapes.scene();
         let runs: Vec<(u32, u32)> = [1, 2, 3, 5, 10]
             .iter()
             .map(|&d| (d, u32::MAX))
@@ -87,6 +83,7 @@ fn diffuse_furnace() {
                 f32_slack(expected, d),
             );
         }
+        scene.assert_clean();
     }
 }
 
@@ -97,10 +94,11 @@ fn diffuse_furnace() {
 #[test]
 fn furnace_through_render_pixels() {
     let (le, rho, d) = (Vec3::new(1.0, 0.5, 2.0), Vec3::new(0.6, 0.3, 0.8), 6);
-    let scene = furnace(Material {
+    let shapes = furnace(Material {
         diffuse: rho,
         ..Material::emitter(le)
     });
+    let scene = shapes.scene();
     let pt = PathTracer::with_max_segments(d);
     let expected: [f64; 3] = std::array::from_fn(|c| {
         le[c] as f64 * (1.0 - (rho[c] as f64).powi(d as i32)) / (1.0 - rho[c] as f64)
@@ -129,6 +127,7 @@ fn furnace_through_render_pixels() {
             );
         }
     }
+    scene.assert_clean();
 }
 
 /// Glossy furnace. From the centre every camera ray meets the sphere at
@@ -161,7 +160,8 @@ fn glossy_furnace() {
             emission: Vec3::splat(le as f32),
             ..Material::glossy(Vec3::splat(kd as f32), Vec3::splat(ks as f32), n as f32)
         };
-        let scene = furnace(material);
+        let shapes = furnace(material);
+        let scene = shapes.scene();
         let albedo = |theta: f64, q: usize, m: usize| kd + ks * glossy_albedo(n, theta, q, m);
         let expected_at = |d: u32, q: usize, m: usize| -> f64 {
             let a0 = kd + ks * glossy_albedo_normal(n);
@@ -201,6 +201,7 @@ fn glossy_furnace() {
                 slack,
             );
         }
+        scene.assert_clean();
     }
 }
 
@@ -262,21 +263,16 @@ fn lit_floor(
     le: Vec3,
     light: Light,
     sphere: Option<Sphere>,
-) -> (Scene, [Vec3; 4]) {
+) -> (Shapes, [Vec3; 4]) {
     let (corner, e1, e2) = light;
     assert!(e1.cross(e2).z < 0.0);
-    let light = Quad {
-        corner,
-        edge1: e1,
-        edge2: e2,
-        material: Material::emitter(le),
-    };
-    let floor = Quad {
-        corner: Vec3::new(-5.0, -5.0, 0.0),
-        edge1: Vec3::new(10.0, 0.0, 0.0),
-        edge2: Vec3::new(0.0, 10.0, 0.0),
-        material: floor,
-    };
+    let light = Parallelogram::new(corner, e1, e2, Material::emitter(le));
+    let floor = Parallelogram::new(
+        Vec3::new(-5.0, -5.0, 0.0),
+        Vec3::new(10.0, 0.0, 0.0),
+        Vec3::new(0.0, 10.0, 0.0),
+        floor,
+    );
     let camera = Camera::look_at(
         Vec3::new(0.0, 0.0, CAMERA_Z),
         Vec3::ZERO,
@@ -286,10 +282,8 @@ fn lit_floor(
         H,
     )
     .unwrap();
-    let mut shapes = vec![Shape::Quad(floor), Shape::Quad(light)];
-    shapes.extend(sphere.map(Shape::Sphere));
     (
-        Scene::new(shapes, camera),
+        Shapes::new(sphere.into_iter().collect(), vec![floor, light], camera),
         [corner, corner + e1, corner + e1 + e2, corner + e2],
     )
 }
@@ -360,7 +354,8 @@ fn direct_illumination_matches_lambert() {
     let pt = PathTracer::with_max_segments(2);
     let mut seed = 300;
     for (light, pixels) in [(HIGH_LIGHT, &PIXELS[..]), (LOW_LIGHT, &PIXELS_LOW[..])] {
-        let (scene, vertices) = lit_floor(Material::diffuse(rho), le, light, None);
+        let (shapes, vertices) = lit_floor(Material::diffuse(rho), le, light, None);
+        let scene = shapes.scene();
         for &(i, j) in pixels {
             let e = lambert_pixel(i, j, &vertices, 16);
             let e8 = lambert_pixel(i, j, &vertices, 8);
@@ -379,7 +374,9 @@ fn direct_illumination_matches_lambert() {
                 f32_slack(expected, 2),
             );
         }
-        assert!(scene.emitter_samples.get() > 0 && scene.emitter_pdf_queries.get() > 0);
+        let calls = scene.report().calls;
+        assert!(calls.emitter_samples > 0 && calls.emitter_pdf > 0);
+        scene.assert_clean();
     }
 }
 
@@ -400,10 +397,9 @@ fn mis_agrees_with_material_sampling_alone() {
     let pt = PathTracer::with_max_segments(2);
     let mut seed = 400;
     for (light, pixels) in [(HIGH_LIGHT, &PIXELS[..4]), (LOW_LIGHT, &PIXELS_LOW[..3])] {
-        let (scene, vertices) = lit_floor(Material::diffuse(rho), le, light, None);
-        let bsdf_only = lit_floor(Material::diffuse(rho), le, light, None)
-            .0
-            .without_nee();
+        let (shapes, vertices) = lit_floor(Material::diffuse(rho), le, light, None);
+        let scene = shapes.scene();
+        let bsdf_only = shapes.scene_without_nee();
         for &(i, j) in pixels {
             let e = lambert_pixel(i, j, &vertices, 16);
             let expected: [f64; 3] = std::array::from_fn(|c| rho[c] as f64 * le[c] as f64 * e);
@@ -421,18 +417,21 @@ fn mis_agrees_with_material_sampling_alone() {
                 );
             }
         }
-        let (samples, queries) = (scene.emitter_samples.get(), scene.emitter_pdf_queries.get());
+        let calls = scene.report().calls;
+        let (samples, queries) = (calls.emitter_samples, calls.emitter_pdf);
         assert!(
             samples > 100_000 && queries > 1_000,
             "NEE {samples}, traced hits {queries}"
         );
-        assert_eq!(bsdf_only.emitter_samples.get(), 0);
+        assert_eq!(bsdf_only.report().calls.emitter_samples, 0);
+        scene.assert_clean();
+        bsdf_only.assert_clean();
     }
 
     let floor = Material::glossy(Vec3::splat(0.1), Vec3::splat(0.8), 30.0);
     for (light, pixels) in [(HIGH_LIGHT, &PIXELS[..]), (LOW_LIGHT, &PIXELS_LOW[..])] {
-        let glossy = lit_floor(floor, le, light, None).0;
-        let glossy_bsdf = lit_floor(floor, le, light, None).0.without_nee();
+        let shapes = lit_floor(floor, le, light, None).0;
+        let (glossy, glossy_bsdf) = (shapes.scene(), shapes.scene_without_nee());
         for &(i, j) in pixels {
             seed += 2;
             let a = pixel_estimate(&pt, &glossy, i, j, 40_000, seed);
@@ -444,6 +443,8 @@ fn mis_agrees_with_material_sampling_alone() {
                 4.0,
             );
         }
+        glossy.assert_clean();
+        glossy_bsdf.assert_clean();
     }
 }
 
@@ -461,15 +462,15 @@ fn glossiness_scale_matches_scaled_materials() {
     let le = Vec3::new(4.0, 8.0, 2.0);
     let scene_with = |n: f32| {
         let floor = Material::glossy(Vec3::splat(0.1), Vec3::new(0.8, 0.7, 0.6), n);
-        let sphere = Sphere {
-            center: Vec3::new(-0.15, 0.05, 0.08),
-            radius: 0.08,
-            inward: false,
-            material: Material::glossy(Vec3::splat(0.05), Vec3::splat(0.9), 2.0 * n),
-        };
+        let sphere = Sphere::new(
+            Vec3::new(-0.15, 0.05, 0.08),
+            0.08,
+            Material::glossy(Vec3::splat(0.05), Vec3::splat(0.9), 2.0 * n),
+        );
         lit_floor(floor, le, HIGH_LIGHT, Some(sphere)).0
     };
-    let (base, scaled) = (scene_with(200.0), scene_with(20.0));
+    let (base_shapes, scaled_shapes) = (scene_with(200.0), scene_with(20.0));
+    let (base, scaled) = (base_shapes.scene(), scaled_shapes.scene());
     let pt_scaled = PathTracer {
         glossiness_scale: 0.1,
         ..PathTracer::with_max_segments(4)
@@ -487,4 +488,6 @@ fn glossiness_scale_matches_scaled_materials() {
         max_z_unscaled > 8.0,
         "n = 200 and n = 20 are indistinguishable here (z = {max_z_unscaled})"
     );
+    base.assert_clean();
+    scaled.assert_clean();
 }

@@ -23,7 +23,7 @@
 
 mod common;
 
-use common::{Quad, Scene, Shape, Sphere, film_estimate};
+use common::{CheckedScene, Parallelogram, Shapes, Sphere, film_estimate};
 use std::f64::consts::PI;
 use tempera::accel::BvhScene;
 use tempera::scene::load::builtin_scene;
@@ -525,8 +525,9 @@ fn zero_length_segments_are_rejected() {
 // Scaled scenes
 
 /// The paper's scene with every length multiplied by `s` (a uniform scale
-/// about the origin, camera included: directions are unchanged), at 16×16.
-fn scaled_paper(s: f32) -> BvhScene {
+/// about the origin, camera included: directions are unchanged), at 16×16,
+/// every query checked.
+fn scaled_paper(s: f32) -> CheckedScene<BvhScene> {
     let mut desc = builtin_scene("paper").unwrap().unwrap();
     desc.camera = desc.camera.with_resolution(16, 16).unwrap();
     desc.camera.position *= s;
@@ -539,7 +540,7 @@ fn scaled_paper(s: f32) -> BvhScene {
         sp.center *= s;
         sp.radius *= s;
     }
-    BvhScene::build(&desc)
+    CheckedScene::new(BvhScene::build(&desc))
 }
 
 /// The path-space weight f*/p of a path (whose mean over the generator is
@@ -620,7 +621,7 @@ fn scaled_scenes_keep_the_normalization() {
         // and were lost (over 100 of these paths). With f* and p in f64
         // (crate::path) the length unit only matters for the f32 colour:
         // every path must survive and keep its f*/p in scene units too.
-        let unit_one = UnitOne(&scene);
+        let unit_one = UnitOne(scene.inner());
         let mut lost = 0;
         for (vertices, w1) in &paths {
             let moved = scaled_vertices(vertices, s);
@@ -635,7 +636,9 @@ fn scaled_scenes_keep_the_normalization() {
             assert!(rel <= 5e-2, "scale {s}, unit 1: f*/p = {} vs {w1}", f / p);
         }
         assert_eq!(lost, 0, "scale {s}: {lost} paths lost in scene units");
+        scene.assert_clean();
     }
+    base.assert_clean();
 }
 
 /// The vertices with their positions scaled by `s` about the origin.
@@ -722,6 +725,7 @@ fn scaled_scenes_mlt_matches_the_path_tracer() {
             "scale {s}: MLT mean luminance {} vs PT {pt_mean} (σ {sigma})",
             b.mean()
         );
+        scene.assert_clean();
     }
 }
 
@@ -801,14 +805,15 @@ fn extreme_targets_give_exact_probabilities() {
     }
 }
 
-/// The paper's scene with its light's emission multiplied by `k`.
-fn paper_with_emission(k: f32) -> BvhScene {
+/// The paper's scene with its light's emission multiplied by `k`, every
+/// query checked.
+fn paper_with_emission(k: f32) -> CheckedScene<BvhScene> {
     let mut desc = builtin_scene("paper").unwrap().unwrap();
     desc.camera = desc.camera.with_resolution(16, 16).unwrap();
     for m in &mut desc.materials {
         m.material.emission *= k;
     }
-    BvhScene::build(&desc)
+    CheckedScene::new(BvhScene::build(&desc))
 }
 
 /// States of tiny and huge contribution: the paper's scene with its light
@@ -860,11 +865,13 @@ fn tiny_and_huge_contributions_scale_exactly() {
         let t = chain.current.path.target;
         assert!(t > 0.0 && t.is_finite(), "{t}");
         assert!(b.mean().is_finite() && b.mean() > 0.0);
+        scene.assert_clean();
     }
+    base.assert_clean();
 }
 
 /// A near-mirror floor (n = 10⁵) under a big light, seen from above.
-fn mirror_floor_scene(n: f32) -> Scene {
+fn mirror_floor_scene(n: f32) -> Shapes {
     let mirror = Material::glossy(Vec3::ZERO, Vec3::splat(0.9), n);
     let camera = Camera::look_at(
         Vec3::new(0.0, -1.0, 1.0),
@@ -875,21 +882,22 @@ fn mirror_floor_scene(n: f32) -> Scene {
         8,
     )
     .unwrap();
-    Scene::new(
+    Shapes::new(
+        vec![],
         vec![
-            Shape::Quad(Quad {
-                corner: Vec3::new(-2.0, -2.0, 0.0),
-                edge1: Vec3::new(4.0, 0.0, 0.0),
-                edge2: Vec3::new(0.0, 4.0, 0.0),
-                material: mirror,
-            }),
+            Parallelogram::new(
+                Vec3::new(-2.0, -2.0, 0.0),
+                Vec3::new(4.0, 0.0, 0.0),
+                Vec3::new(0.0, 4.0, 0.0),
+                mirror,
+            ),
             // The light, z = 1.5, facing down, in view of the camera too.
-            Shape::Quad(Quad {
-                corner: Vec3::new(-1.5, -0.5, 1.5),
-                edge1: Vec3::new(0.0, 3.0, 0.0),
-                edge2: Vec3::new(3.0, 0.0, 0.0),
-                material: Material::emitter(Vec3::splat(2.0)),
-            }),
+            Parallelogram::new(
+                Vec3::new(-1.5, -0.5, 1.5),
+                Vec3::new(0.0, 3.0, 0.0),
+                Vec3::new(3.0, 0.0, 0.0),
+                Material::emitter(Vec3::splat(2.0)),
+            ),
         ],
         camera,
     )
@@ -898,7 +906,7 @@ fn mirror_floor_scene(n: f32) -> Scene {
 /// A 2-vertex path camera → floor point P → light, where the light point is
 /// the mirror reflection of the camera ray turned by `extra` rad (0: exactly
 /// at the peak of the lobe).
-fn mirror_path(scene: &Scene, film: Vec2, extra: f64) -> State<4> {
+fn mirror_path<S: SceneQuery>(scene: &S, film: Vec2, extra: f64) -> State<4> {
     let camera = scene.camera();
     let ray = camera.ray(film);
     let t = -ray.origin.z / ray.direction.z;
@@ -933,7 +941,8 @@ fn mirror_path(scene: &Scene, film: Vec2, extra: f64) -> State<4> {
 #[test]
 fn swaps_across_thirty_orders_of_magnitude() {
     let n = 1e5f32;
-    let scene = mirror_floor_scene(n);
+    let shapes = mirror_floor_scene(n);
+    let scene = shapes.scene();
     let base = MltConfig::for_scene(Some(n));
     let ladder = Ladder::<24>::with_levels(Some(n), 2);
     let configs: Vec<MltConfig> = (0..2).map(|k| ladder.level_config(k, &base)).collect();
@@ -1012,6 +1021,7 @@ fn swaps_across_thirty_orders_of_magnitude() {
         a > 0.0 && ((a as f64) / back - 1.0).abs() < 1e-6,
         "{a} vs {back}"
     );
+    scene.assert_clean();
 }
 
 fn exact_ratio(a0: f64, a1: f64, b0: f64, b1: f64) -> f64 {
@@ -1023,23 +1033,23 @@ fn exact_ratio(a0: f64, a1: f64, b0: f64, b1: f64) -> f64 {
 
 /// The paper's room with both spheres and the back wall near-mirrors
 /// (n = 10⁵), in the test's analytic scene.
-fn near_mirror_room() -> Scene {
+fn near_mirror_room() -> Shapes {
     near_mirror_room_at(1e5)
 }
 
 /// [`near_mirror_room`] with glossiness `n`.
-fn near_mirror_room_at(n: f32) -> Scene {
+fn near_mirror_room_at(n: f32) -> Shapes {
     let white = Material::diffuse(Vec3::new(0.725, 0.71, 0.68));
     let red = Material::diffuse(Vec3::new(0.63, 0.065, 0.05));
     let green = Material::diffuse(Vec3::new(0.14, 0.45, 0.091));
     let mirror = Material::glossy(Vec3::splat(0.05), Vec3::splat(0.9), n);
     let quad = |c: [f32; 3], e1: [f32; 3], e2: [f32; 3], material| {
-        Shape::Quad(Quad {
-            corner: Vec3::from_array(c),
-            edge1: Vec3::from_array(e1),
-            edge2: Vec3::from_array(e2),
+        Parallelogram::new(
+            Vec3::from_array(c),
+            Vec3::from_array(e1),
+            Vec3::from_array(e2),
             material,
-        })
+        )
     };
     let camera = Camera::look_at(
         Vec3::new(0.0, 1.0, 6.8),
@@ -1050,7 +1060,11 @@ fn near_mirror_room_at(n: f32) -> Scene {
         16,
     )
     .unwrap();
-    Scene::new(
+    Shapes::new(
+        vec![
+            Sphere::new(Vec3::new(-0.45, 0.45, -0.35), 0.45, mirror),
+            Sphere::new(Vec3::new(0.5, 0.45, 0.1), 0.45, mirror),
+        ],
         vec![
             quad([-1.0, 0.0, -1.0], [0.0, 0.0, 2.0], [2.0, 0.0, 0.0], white),
             quad([-1.0, 2.0, -1.0], [2.0, 0.0, 0.0], [0.0, 0.0, 2.0], white),
@@ -1063,18 +1077,6 @@ fn near_mirror_room_at(n: f32) -> Scene {
                 [0.0, 0.0, 0.38],
                 Material::emitter(Vec3::new(17.0, 12.0, 4.0)),
             ),
-            Shape::Sphere(Sphere {
-                center: Vec3::new(-0.45, 0.45, -0.35),
-                radius: 0.45,
-                inward: false,
-                material: mirror,
-            }),
-            Shape::Sphere(Sphere {
-                center: Vec3::new(0.5, 0.45, 0.1),
-                radius: 0.45,
-                inward: false,
-                material: mirror,
-            }),
         ],
         camera,
     )
@@ -1088,7 +1090,8 @@ fn near_mirror_room_at(n: f32) -> Scene {
 /// (3.3 s with both cores busy).
 #[test]
 fn near_mirror_ensemble_runs_a_million_steps() {
-    let scene = near_mirror_room();
+    let shapes = near_mirror_room();
+    let scene = shapes.scene();
     let n = Some(1e5f32);
     let base = MltConfig::for_scene(n);
     let ladder = Ladder::<24>::paper(n);
@@ -1136,6 +1139,7 @@ fn near_mirror_ensemble_runs_a_million_steps() {
         sweeps * m,
         e.stats.round_trips
     );
+    scene.assert_clean();
 }
 
 /// The normalization b = E[f*/p] of the generator on the near-mirror room
@@ -1161,7 +1165,8 @@ fn near_mirror_paths_keep_their_contribution() {
 }
 
 fn check_near_mirror_normalization(n: f32) {
-    let scene = near_mirror_room_at(n);
+    let shapes = near_mirror_room_at(n);
+    let scene = shapes.scene();
     let mut b = NormalizationEstimate::default();
     let mut rng = PcgSampler::new(11, 0);
     let mut path = Path::<16>::new();
@@ -1205,4 +1210,5 @@ fn check_near_mirror_normalization(n: f32) {
         b.mean(),
         b.standard_error()
     );
+    scene.assert_clean();
 }

@@ -5,13 +5,14 @@
 
 mod convergence;
 
-use convergence::assert_converges;
+use convergence::{assert_converges, scene};
 use std::sync::atomic::AtomicBool;
 use tempera::accel::BvhScene;
 use tempera::metropolis::MetropolisBudget;
 use tempera::mlt_render::{MetropolisSettings, render_mlt, render_pssmlt};
 use tempera::render::{Budget, RenderSettings, render_path_traced};
 use tempera::scene::load::builtin_scene;
+use tempera_kernel::CheckedScene;
 use tempera_kernel::generator::{generate, path_pdf};
 use tempera_kernel::mh::NormalizationEstimate;
 use tempera_kernel::mlt::{MltConfig, acceptance_with_ratio};
@@ -19,15 +20,6 @@ use tempera_kernel::path::{Path, measurement_contribution};
 use tempera_kernel::perturb::{propose, transition_density};
 use tempera_kernel::pssmlt::PssmltConfig;
 use tempera_kernel::{PathTracer, PcgSampler, luminance};
-
-fn scene(name: &str, w: u32, h: u32) -> (BvhScene, MltConfig) {
-    let mut desc = builtin_scene(name).unwrap().unwrap();
-    desc.camera = desc.camera.with_resolution(w, h).unwrap();
-    (
-        BvhScene::build(&desc),
-        MltConfig::for_scene(desc.max_glossiness()),
-    )
-}
 
 const SCENES: [&str; 4] = ["cornell", "cornell-sphere", "paper", "paper-mirror"];
 
@@ -37,7 +29,7 @@ const SCENES: [&str; 4] = ["cornell", "cornell-sphere", "paper", "paper-mirror"]
 #[test]
 fn generator_density_matches_the_path_tracer() {
     for name in SCENES {
-        let (scene, config) = scene(name, 16, 16);
+        let (scene, config, _) = scene(name, 16, 16);
         let mut b = NormalizationEstimate::default();
         let mut rng = PcgSampler::new(11, 0);
         let mut path = Path::<16>::new();
@@ -85,6 +77,7 @@ fn generator_density_matches_the_path_tracer() {
             b.mean(),
             b.standard_error()
         );
+        scene.assert_clean();
     }
 }
 
@@ -95,7 +88,7 @@ fn generator_density_matches_the_path_tracer() {
 #[test]
 fn perturbation_satisfies_detailed_balance() {
     for name in SCENES {
-        let (scene, config) = scene(name, 32, 32);
+        let (scene, config, _) = scene(name, 32, 32);
         for angle in [config.max_angle, 0.1, 0.5] {
             let mut rng = PcgSampler::new(5, 1);
             let (mut x, mut y) = (Path::<16>::new(), Path::<16>::new());
@@ -158,13 +151,14 @@ fn perturbation_satisfies_detailed_balance() {
                 "{name}: only {checked} perturbations checked in {tries} tries"
             );
         }
+        scene.assert_clean();
     }
 }
 
 #[test]
 fn mlt_converges_to_the_path_tracer() {
     for name in SCENES {
-        let (scene, config) = scene(name, 32, 32);
+        let (scene, config, _) = scene(name, 32, 32);
         assert_converges(name, &scene, |seed| {
             let settings = MetropolisSettings {
                 budget: MetropolisBudget::MutationsPerPixel(128),
@@ -185,6 +179,7 @@ fn mlt_converges_to_the_path_tracer() {
             .0
             .image
         });
+        scene.assert_clean();
     }
 }
 
@@ -193,7 +188,7 @@ fn mlt_converges_to_the_path_tracer() {
 #[test]
 fn pssmlt_converges_to_the_path_tracer() {
     for name in SCENES {
-        let (scene, _) = scene(name, 32, 32);
+        let (scene, _, _) = scene(name, 32, 32);
         assert_converges(name, &scene, |seed| {
             let settings = MetropolisSettings {
                 budget: MetropolisBudget::MutationsPerPixel(128),
@@ -216,6 +211,7 @@ fn pssmlt_converges_to_the_path_tracer() {
             .0
             .image
         });
+        scene.assert_clean();
     }
 }
 
@@ -223,7 +219,7 @@ fn pssmlt_converges_to_the_path_tracer() {
 /// seed gives another image.
 #[test]
 fn mlt_is_reproducible() {
-    let (scene, config) = scene("paper", 16, 16);
+    let (scene, config, _) = scene("paper", 16, 16);
     let stop = AtomicBool::new(false);
     let run = |seed| {
         let settings = MetropolisSettings {
@@ -242,6 +238,7 @@ fn mlt_is_reproducible() {
     assert_eq!(a.mutations, 64 * 256);
     assert_eq!(a.stats, b.stats);
     assert_ne!(a.image, c.image);
+    scene.assert_clean();
 }
 
 /// A scene whose only light faces away from everything the camera can see
@@ -259,7 +256,7 @@ fn no_light_carrying_path_is_a_clear_error() {
             t.vertices.swap(1, 2);
         }
     }
-    let scene = BvhScene::build(&desc);
+    let scene = CheckedScene::new(BvhScene::build(&desc));
     let config = MltConfig::for_scene(desc.max_glossiness());
     let settings = MetropolisSettings {
         budget: MetropolisBudget::MutationsPerPixel(1),
@@ -271,4 +268,5 @@ fn no_light_carrying_path_is_a_clear_error() {
     let stop = AtomicBool::new(false);
     let err = render_mlt(&scene, &config, &settings, &stop, &|_| {}, None).unwrap_err();
     assert!(err.contains("no light-carrying path"), "{err}");
+    scene.assert_clean();
 }

@@ -47,6 +47,7 @@ fn remlt_converges_to_the_path_tracer() {
             .0
             .image
         });
+        scene.assert_clean();
     }
 }
 
@@ -68,6 +69,7 @@ fn one_level_is_exactly_mlt() {
     assert_eq!(mlt.image, remlt.image);
     assert_eq!(mlt.normalization, remlt.normalization);
     assert_eq!(mlt.stats, remlt.stats.levels[0]);
+    scene.assert_clean();
 }
 
 fn check_levels<S: SceneQuery>(scene: &S, e: &Ensemble, configs: &[MltConfig]) {
@@ -134,6 +136,7 @@ fn swaps_only_permute_and_keep_evaluations_right() {
         accepted > 300,
         "only {accepted} swaps accepted: the test exercised too few"
     );
+    scene.assert_clean();
 }
 
 /// A splat that records everything, to compare two runs exactly.
@@ -193,4 +196,5 @@ fn bootstrap_in_place_starts_a_used_ensemble_afresh() {
         assert!(used.stats.round_trips > 0, "no round trip to compare");
         assert_eq!(b1, b2);
     }
+    scene.assert_clean();
 }

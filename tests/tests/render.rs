@@ -6,12 +6,14 @@ use std::time::Duration;
 use tempera::accel::BvhScene;
 use tempera::render::{Budget, RenderSettings, render_path_traced};
 use tempera::scene::load::builtin_scene;
-use tempera_kernel::PathTracer;
+use tempera_kernel::{CheckedScene, PathTracer};
 
-fn small_paper_scene() -> BvhScene {
+/// The paper's scene at 24 × 24, every query checked against the
+/// `SceneQuery` contracts.
+fn small_paper_scene() -> CheckedScene<BvhScene> {
     let mut desc = builtin_scene("paper").unwrap().unwrap();
     desc.camera = desc.camera.with_resolution(24, 24).unwrap();
-    BvhScene::build(&desc)
+    CheckedScene::new(BvhScene::build(&desc))
 }
 
 fn settings(spp: u32, threads: usize, seed: u64) -> RenderSettings {
@@ -39,6 +41,7 @@ fn same_seed_and_threads_give_the_same_image() {
         c.resolve(),
         "another seed must give other samples"
     );
+    scene.assert_clean();
 }
 
 #[test]
@@ -58,6 +61,7 @@ fn passes_do_not_depend_on_the_thread_count() {
             );
         }
     }
+    scene.assert_clean();
 }
 
 #[test]
@@ -76,4 +80,5 @@ fn stop_flag_and_time_budget_end_the_render() {
     assert!(!stats.interrupted);
     assert!(film.total_samples() > 0);
     assert!(stats.elapsed < Duration::from_secs(5));
+    scene.assert_clean();
 }

@@ -1,247 +1,51 @@
-//! Shared helpers of the analytic integration tests: a small analytic scene
-//! (spheres and parallelograms) implementing `SceneQuery`, estimators that
+//! Shared helpers of the analytic integration tests: owned shapes for the
+//! kernel's `AnalyticScene`, checked by `CheckedScene`, estimators that
 //! report a standard error with their mean, and f64 references (Lambert's
-//! polygon irradiance, the Cook–Torrance directional albedo of METHOD.md
-//! eq. 9–11).
+//! polygon irradiance, the Cook–Torrance directional albedo of
+//! docs/method.md eq. 9–11).
 #![allow(dead_code)] // each test binary uses a different subset
-// `!(x >= 0.0)` rejects NaN too, on purpose.
-#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use std::cell::Cell;
 use std::f64::consts::PI;
 
-use tempera_kernel::math::try_normalize;
+pub use tempera_kernel::analytic::{AnalyticScene, Parallelogram, Sphere};
+pub use tempera_kernel::checked::CheckedScene;
 use tempera_kernel::sampler::Sampler;
-use tempera_kernel::{
-    Camera, EmitterSample, Hit, Material, PathTracer, PcgSampler, Ray, SceneQuery, Vec2, Vec3,
-};
+use tempera_kernel::{Camera, PathTracer, PcgSampler, SceneQuery, Vec2, Vec3};
 
 // -------------------------------------------------------------------------
 // Geometry
 
-/// A sphere; `inward` makes the inside its front face (normal toward the
-/// centre), for scenes seen from inside.
-#[derive(Clone, Copy, Debug)]
-pub struct Sphere {
-    pub center: Vec3,
-    pub radius: f32,
-    pub inward: bool,
-    pub material: Material,
-}
-
-/// A parallelogram `corner + u·edge1 + v·edge2`, u, v ∈ [0, 1], front face
-/// along `edge1 × edge2`.
-#[derive(Clone, Copy, Debug)]
-pub struct Quad {
-    pub corner: Vec3,
-    pub edge1: Vec3,
-    pub edge2: Vec3,
-    pub material: Material,
-}
-
-#[derive(Clone, Copy, Debug)]
-pub enum Shape {
-    Sphere(Sphere),
-    Quad(Quad),
-}
-
-impl Shape {
-    fn material(&self) -> Material {
-        match self {
-            Shape::Sphere(s) => s.material,
-            Shape::Quad(q) => q.material,
-        }
-    }
-
-    fn area(&self) -> f32 {
-        match self {
-            Shape::Sphere(s) => 4.0 * std::f32::consts::PI * s.radius * s.radius,
-            Shape::Quad(q) => q.edge1.cross(q.edge2).length(),
-        }
-    }
-
-    /// Smallest t in (0, t_max) and the front-facing normal there.
-    fn intersect(&self, ray: &Ray, t_max: f32) -> Option<(f32, Vec3)> {
-        match self {
-            Shape::Sphere(s) => {
-                // Stable quadratic: t² + 2bt + c = 0 with b = d·(o − c).
-                let oc = ray.origin - s.center;
-                let b = ray.direction.dot(oc);
-                let len = oc.length();
-                let c = (len - s.radius) * (len + s.radius);
-                let disc = b * b - c;
-                if !(disc >= 0.0) {
-                    return None;
-                }
-                let q = -(b + disc.sqrt().copysign(b));
-                let (t0, t1) = {
-                    let (a, z) = (q, if q != 0.0 { c / q } else { 0.0 });
-                    (a.min(z), a.max(z))
-                };
-                let t = if t0 > 0.0 { t0 } else { t1 };
-                if !(t > 0.0 && t < t_max) {
-                    return None;
-                }
-                let outward = (ray.at(t) - s.center) / s.radius;
-                Some((t, if s.inward { -outward } else { outward }))
-            }
-            Shape::Quad(q) => {
-                // Möller–Trumbore for a parallelogram.
-                let p = ray.direction.cross(q.edge2);
-                let det = q.edge1.dot(p);
-                if det.abs() < 1e-12 {
-                    return None;
-                }
-                let inv = 1.0 / det;
-                let s = ray.origin - q.corner;
-                let u = s.dot(p) * inv;
-                if !(0.0..=1.0).contains(&u) {
-                    return None;
-                }
-                let qv = s.cross(q.edge1);
-                let v = ray.direction.dot(qv) * inv;
-                if !(0.0..=1.0).contains(&v) {
-                    return None;
-                }
-                let t = q.edge2.dot(qv) * inv;
-                (t > 0.0 && t < t_max).then(|| (t, q.edge1.cross(q.edge2)))
-            }
-        }
-    }
-
-    /// A uniform point on the shape and its front normal.
-    fn sample(&self, u1: f32, u2: f32) -> (Vec3, Vec3) {
-        match self {
-            Shape::Sphere(s) => {
-                let z = 1.0 - 2.0 * u1;
-                let r = (1.0 - z * z).max(0.0).sqrt();
-                let phi = 2.0 * std::f32::consts::PI * u2;
-                let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
-                (s.center + d * s.radius, if s.inward { -d } else { d })
-            }
-            Shape::Quad(q) => (
-                q.corner + q.edge1 * u1 + q.edge2 * u2,
-                q.edge1.cross(q.edge2),
-            ),
-        }
-    }
-}
-
-/// An analytic scene. Emitters are sampled with probability proportional to
-/// their area and uniformly on each, so every emitter point has area density
-/// 1 / (total emitter area). With `nee` false the scene offers no emitter
-/// sampling (sample_emitter = None, emitter_pdf = 0): the path tracer then
-/// finds emission by material sampling alone, an independent unbiased
-/// estimator. The counters record which techniques were used.
-pub struct Scene {
-    pub shapes: Vec<Shape>,
+/// The shapes of an [`AnalyticScene`] (which borrows them) and its camera.
+pub struct Shapes {
+    pub spheres: Vec<Sphere>,
+    pub parallelograms: Vec<Parallelogram>,
     pub camera: Camera,
-    pub nee: bool,
-    emitters: Vec<(u32, f32)>,
-    emitter_area: f32,
-    pub emitter_samples: Cell<u64>,
-    pub emitter_pdf_queries: Cell<u64>,
 }
 
-impl Scene {
-    pub fn new(shapes: Vec<Shape>, camera: Camera) -> Scene {
-        let emitters: Vec<(u32, f32)> = shapes
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| s.material().is_emissive())
-            .map(|(i, s)| (i as u32, s.area()))
-            .collect();
-        let emitter_area = emitters.iter().map(|e| e.1).sum();
-        Scene {
-            shapes,
+impl Shapes {
+    pub fn new(spheres: Vec<Sphere>, parallelograms: Vec<Parallelogram>, camera: Camera) -> Shapes {
+        Shapes {
+            spheres,
+            parallelograms,
             camera,
-            nee: true,
-            emitters,
-            emitter_area,
-            emitter_samples: Cell::new(0),
-            emitter_pdf_queries: Cell::new(0),
         }
     }
 
-    pub fn without_nee(mut self) -> Scene {
-        self.nee = false;
-        self
-    }
-}
-
-impl SceneQuery for Scene {
-    fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
-        let mut t_max = t_max;
-        for (i, shape) in self.shapes.iter().enumerate() {
-            if let Some((t, normal)) = shape.intersect(ray, t_max) {
-                t_max = t;
-                best = Some(Hit {
-                    distance: t,
-                    position: ray.at(t),
-                    normal,
-                    material: shape.material(),
-                    primitive: i as u32,
-                });
-            }
-        }
-        best
+    /// The scene, every query checked against the `SceneQuery` contracts
+    /// (`assert_clean` it at the end of a test).
+    pub fn scene(&self) -> CheckedScene<AnalyticScene<'_>> {
+        CheckedScene::new(self.analytic())
     }
 
-    fn visible(&self, a: Vec3, b: Vec3) -> bool {
-        let d = b - a;
-        let dist = d.length();
-        let Some(dir) = try_normalize(d) else {
-            return true;
-        };
-        let ray = Ray::new(a, dir);
-        !self
-            .shapes
-            .iter()
-            .any(|s| s.intersect(&ray, dist).is_some())
+    /// The scene without emitter sampling: the path tracer then finds
+    /// emission by material sampling alone, an independent unbiased
+    /// estimator.
+    pub fn scene_without_nee(&self) -> CheckedScene<AnalyticScene<'_>> {
+        CheckedScene::new(self.analytic().without_emitter_sampling())
     }
 
-    fn sample_emitter(&self, u: [f32; 3]) -> Option<EmitterSample> {
-        if !self.nee || self.emitters.is_empty() {
-            return None;
-        }
-        self.emitter_samples.set(self.emitter_samples.get() + 1);
-        let mut pick = u[0] * self.emitter_area;
-        let mut chosen = self.emitters[self.emitters.len() - 1].0;
-        for &(i, area) in &self.emitters {
-            if pick < area {
-                chosen = i;
-                break;
-            }
-            pick -= area;
-        }
-        let shape = &self.shapes[chosen as usize];
-        let (position, normal) = shape.sample(u[1], u[2]);
-        Some(EmitterSample {
-            position,
-            normal,
-            radiance: shape.material().emission,
-            pdf_area: 1.0 / self.emitter_area,
-            primitive: chosen,
-        })
-    }
-
-    fn emitter_pdf(&self, primitive: u32, _position: Vec3) -> f32 {
-        self.emitter_pdf_queries
-            .set(self.emitter_pdf_queries.get() + 1);
-        let emissive = self
-            .shapes
-            .get(primitive as usize)
-            .is_some_and(|s| s.material().is_emissive());
-        if self.nee && emissive {
-            1.0 / self.emitter_area
-        } else {
-            0.0
-        }
-    }
-
-    fn camera(&self) -> &Camera {
-        &self.camera
+    fn analytic(&self) -> AnalyticScene<'_> {
+        AnalyticScene::new(&self.spheres, &self.parallelograms, self.camera)
     }
 }
 

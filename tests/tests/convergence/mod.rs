@@ -6,16 +6,22 @@ use tempera::accel::BvhScene;
 use tempera::film::Image;
 use tempera::render::{Budget, RenderSettings, render_path_traced};
 use tempera::scene::load::builtin_scene;
-use tempera_kernel::PathTracer;
 use tempera_kernel::mlt::MltConfig;
+use tempera_kernel::{CheckedScene, PathTracer, SceneQuery};
 
-/// A built-in scene at `w × h`, its level-0 MLT configuration and n_M.
+/// A built-in scene at `w × h`, every query checked against the
+/// `SceneQuery` contracts (`assert_clean` it at the end of a test), its
+/// level-0 MLT configuration and n_M.
 #[allow(dead_code)]
-pub fn scene(name: &str, w: u32, h: u32) -> (BvhScene, MltConfig, Option<f32>) {
+pub fn scene(name: &str, w: u32, h: u32) -> (CheckedScene<BvhScene>, MltConfig, Option<f32>) {
     let mut desc = builtin_scene(name).unwrap().unwrap();
     desc.camera = desc.camera.with_resolution(w, h).unwrap();
     let n = desc.max_glossiness();
-    (BvhScene::build(&desc), MltConfig::for_scene(n), n)
+    // The other-way-round shadow ray on every 8th call: the convergence
+    // renders ask the same scene millions of times, and checking all of
+    // them made the tests a third slower.
+    let scene = CheckedScene::new(BvhScene::build(&desc)).checking_symmetry_every(8);
+    (scene, MltConfig::for_scene(n), n)
 }
 
 pub fn block_means(image: &Image, block: u32) -> Vec<[f64; 3]> {
@@ -50,7 +56,11 @@ pub fn block_luminance(image: &Image, block: u32) -> Vec<f64> {
 /// and the overall mean luminance within 1%. With 16 seeds the error
 /// estimate has 15 degrees of freedom: a 4σ excursion has probability
 /// ≈ 10⁻³ per block.
-pub fn assert_converges(name: &str, scene: &BvhScene, render: impl Fn(u64) -> Image) {
+pub fn assert_converges<S: SceneQuery + Sync>(
+    name: &str,
+    scene: &S,
+    render: impl Fn(u64) -> Image,
+) {
     let seeds = 16;
     let runs: Vec<Vec<f64>> = (0..seeds).map(|s| block_luminance(&render(s), 8)).collect();
     let settings = RenderSettings {
