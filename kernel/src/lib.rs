@@ -22,8 +22,11 @@
 // wherever it appears, and `partial_cmp` would only obscure it.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod analytic;
 mod camera;
 mod chain;
+#[cfg(target_has_atomic = "32")]
+mod checked;
 mod error;
 mod generator;
 mod material;
@@ -38,8 +41,11 @@ mod replica;
 mod sampler;
 mod scene;
 
+pub use analytic::{AnalyticScene, Parallelogram, Sphere};
 pub use camera::Camera;
 pub use chain::{Chain, ChainStats};
+#[cfg(target_has_atomic = "32")]
+pub use checked::CheckedScene;
 pub use error::Error;
 pub use glam::{Vec2, Vec3};
 pub use material::{Material, MaterialSample, Relaxation};

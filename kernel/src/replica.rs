@@ -678,7 +678,9 @@ mod size {
             "Ensemble<16, 24>: {ensemble} B, MltChain<16>: {chain} B, State<16>: {state} B"
         );
         let stats = core::mem::size_of::<super::EnsembleStats>();
-        assert!(ensemble <= 25 * state + stats + 256, "{ensemble}");
+        // The ensemble owns its level configurations.
+        let configs = core::mem::size_of::<super::LevelConfigs>();
+        assert!(ensemble <= 25 * state + stats + configs + 256, "{ensemble}");
         assert!(chain <= 2 * state + 256, "{chain}");
     }
 }

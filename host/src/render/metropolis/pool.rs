@@ -74,7 +74,7 @@ impl<T: Clone> SlotReservoirs<T> {
         while i < slots.len() {
             let u = 1.0 - uniform(rng);
             let run = (u.ln() / log_q).floor();
-            if !(run < (slots.len() - i) as f64) {
+            if run.is_nan() || run >= (slots.len() - i) as f64 {
                 return;
             }
             i += run as usize;
@@ -87,7 +87,7 @@ impl<T: Clone> SlotReservoirs<T> {
     /// it had seen this one's candidates, then `later`'s.
     pub fn merge(&mut self, later: SlotReservoirs<T>, rng: &mut PcgSampler) {
         for (level, &w_later) in later.totals.iter().enumerate() {
-            if !(w_later > 0.0) {
+            if w_later <= 0.0 {
                 continue;
             }
             let total = self.totals[level] + w_later;
