@@ -4,7 +4,7 @@
 //!
 //! `#![no_std]` and allocation-free: the kernel's shipped analytic scene
 //! ([`glossy_box`]: spheres and quads in `static` arrays, in flash), the paper's
-//! replica-exchange renderer ([`Ensemble`] on the [`Ladder`] of METHOD.md §4,
+//! replica-exchange renderer ([`Ensemble`] on the [`Ladder`] of docs/method.md §4,
 //! `bootstrap` then a fixed number of `sweep`s), a fixed-size f32 RGB film,
 //! and a plain-text report of the normalized image written to any
 //! [`core::fmt::Write`].
@@ -20,11 +20,9 @@
 use core::fmt::{self, Write};
 
 use tempera_kernel::analytic::{AnalyticScene, glossy_box};
-use tempera_kernel::{NormalizationEstimate, Splat};
-use tempera_kernel::{BootstrapError, MltConfig};
 use tempera_kernel::path_space::State;
-use tempera_kernel::{Ensemble, EnsembleStats, Ladder};
-use tempera_kernel::{CameraError, Vec2, Vec3};
+use tempera_kernel::{Chain, Ensemble, EnsembleStats, Error, Ladder, LevelConfigs, MltConfig};
+use tempera_kernel::{NormalizationEstimate, Splat, Vec2, Vec3};
 
 // ---------------------------------------------------------------------------
 // Capacities and settings.
@@ -128,27 +126,21 @@ impl Summary {
     /// values (docs/method.md §6). f64 (soft-float on the Cortex-M4, which has a
     /// single-precision FPU only; IEEE either way).
     pub fn scale(&self) -> f64 {
-        if self.level0_steps == 0 {
-            return 0.0;
-        }
-        PIXELS as f64 * self.normalization.mean() / self.level0_steps as f64
+        self.normalization
+            .image_scale(PIXELS as u64, self.level0_steps)
     }
 }
 
 /// The scene: the kernel's shipped room at the film's resolution.
-pub fn scene() -> Result<AnalyticScene<'static>, CameraError> {
+pub fn scene() -> Result<AnalyticScene<'static>, Error> {
     glossy_box::scene(WIDTH, HEIGHT)
 }
 
-/// The level configurations of the paper's ladder for this scene, and how
-/// many are in use.
-pub fn level_configs() -> ([MltConfig; LEVELS], usize) {
-    let ladder: Ladder<LEVELS> = Ladder::paper(Some(MAX_GLOSSINESS));
+/// The level configurations of the paper's ladder for this scene.
+pub fn level_configs() -> LevelConfigs<LEVELS> {
     let mut base = MltConfig::for_scene(Some(MAX_GLOSSINESS));
     base.max_segments = SEGMENTS;
-    let m = ladder.levels();
-    let configs = core::array::from_fn(|k| ladder.level_config(k.min(m - 1), &base));
-    (configs, m)
+    Ladder::<LEVELS>::paper(Some(MAX_GLOSSINESS)).level_configs(&base, None)
 }
 
 /// Where [`render_observed`] is.
@@ -162,7 +154,7 @@ pub enum Phase {
 
 /// Bootstraps the ensemble and runs `settings.sweeps` sweeps into `film`
 /// (which should be zero). The ensemble lives in this function's frame.
-pub fn render(film: &mut Film, settings: &Settings) -> Result<Summary, BootstrapError> {
+pub fn render(film: &mut Film, settings: &Settings) -> Result<Summary, Error> {
     render_observed(film, settings, &mut |_| {})
 }
 
@@ -172,30 +164,25 @@ pub fn render_observed<O: FnMut(Phase)>(
     film: &mut Film,
     settings: &Settings,
     observe: &mut O,
-) -> Result<Summary, BootstrapError> {
-    let no_candidates = BootstrapError::NoLightCarryingPath { candidates: 0 };
-    let scene = scene().map_err(|_| no_candidates)?;
-    let (configs, m) = level_configs();
-    let configs = &configs[..m];
-    // Bootstrapped where it lives: `Ensemble::bootstrap` returns the
-    // ~10 KiB ensemble by value, which held it twice on the stack.
+) -> Result<Summary, Error> {
+    let scene = scene()?;
+    let configs = level_configs();
+    // Bootstrapped where it lives: `Chain::bootstrap` returns the ~10 KiB
+    // ensemble by value, which held it twice on the stack.
     let mut ensemble = RenderEnsemble::new(settings.seed, 0);
-    let mut b =
-        ensemble.bootstrap_in_place(&scene, configs, settings.bootstrap, settings.bootstrap)?;
+    ensemble.bootstrap_in_place(&scene, &configs, settings.bootstrap, settings.bootstrap)?;
     observe(Phase::Bootstrapped);
-    let mut swept = NormalizationEstimate::default();
     let mut steps = 0u64;
     for _ in 0..settings.sweeps {
-        steps += ensemble.sweep(&scene, configs, film, &mut swept) as u64;
+        steps += ensemble.step(&scene, film) as u64;
     }
     observe(Phase::Swept);
-    b.merge(&swept);
     Ok(Summary {
         settings: *settings,
         levels: ensemble.levels(),
         level0_steps: steps,
-        normalization: b,
-        stats: ensemble.stats,
+        normalization: *ensemble.normalization(),
+        stats: *ensemble.stats(),
     })
 }
 
