@@ -5,7 +5,7 @@
 
 mod convergence;
 
-use convergence::{assert_converges, scene};
+use convergence::{assert_converges, metropolis_image, scene};
 use std::sync::atomic::AtomicBool;
 use tempera::accel::BvhScene;
 use tempera::render::metropolis::{MetropolisSettings, render_metropolis};
@@ -177,17 +177,7 @@ fn mlt_converges_to_the_path_tracer() {
     for name in SCENES {
         let (scene, config, _) = scene(name, 32, 32);
         assert_converges(name, &scene, |seed| {
-            let settings = MetropolisSettings {
-                budget: Budget::PerPixel(128),
-                threads: 2,
-                seed,
-                chains: 8,
-                bootstrap: None,
-            };
-            render_metropolis::<_, MltChain>(&scene, &config, &settings, Controls::default())
-                .unwrap()
-                .0
-                .image
+            metropolis_image::<_, MltChain>(&scene, &config, seed, 128)
         });
         scene.assert_clean();
     }
@@ -200,22 +190,7 @@ fn pssmlt_converges_to_the_path_tracer() {
     for name in SCENES {
         let (scene, _, _) = scene(name, 32, 32);
         assert_converges(name, &scene, |seed| {
-            let settings = MetropolisSettings {
-                budget: Budget::PerPixel(128),
-                threads: 2,
-                seed,
-                chains: 8,
-                bootstrap: None,
-            };
-            render_metropolis::<_, PssmltChain>(
-                &scene,
-                &PssmltConfig::default(),
-                &settings,
-                Controls::default(),
-            )
-            .unwrap()
-            .0
-            .image
+            metropolis_image::<_, PssmltChain>(&scene, &PssmltConfig::default(), seed, 128)
         });
         scene.assert_clean();
     }

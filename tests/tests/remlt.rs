@@ -4,7 +4,7 @@
 
 mod convergence;
 
-use convergence::{assert_converges, scene};
+use convergence::{assert_converges, metropolis_image, scene};
 use std::sync::atomic::AtomicBool;
 use tempera::render::metropolis::{MetropolisSettings, render_metropolis};
 use tempera::render::{Budget, Controls};
@@ -28,23 +28,9 @@ fn remlt_converges_to_the_path_tracer() {
         let (scene, config, n_max) = scene(name, 32, 32);
         let configs = ladder_configs(n_max, &config);
         assert!(configs.len() >= 2, "{name} should have a ladder");
+        let ensemble = paper_ensemble(&configs);
         assert_converges(name, &scene, |seed| {
-            let settings = MetropolisSettings {
-                budget: Budget::PerPixel(48),
-                threads: 2,
-                seed,
-                chains: 8,
-                bootstrap: None,
-            };
-            render_metropolis::<_, Ensemble>(
-                &scene,
-                &paper_ensemble(&configs),
-                &settings,
-                Controls::default(),
-            )
-            .unwrap()
-            .0
-            .image
+            metropolis_image::<_, Ensemble>(&scene, &ensemble, seed, 48)
         });
         scene.assert_clean();
     }
@@ -60,17 +46,7 @@ fn remlt_with_even_odd_swaps_converges_to_the_path_tracer() {
         swaps: SwapSchedule::EvenOdd,
     };
     assert_converges("paper (even/odd swaps)", &scene, |seed| {
-        let settings = MetropolisSettings {
-            budget: Budget::PerPixel(48),
-            threads: 2,
-            seed,
-            chains: 8,
-            bootstrap: None,
-        };
-        render_metropolis::<_, Ensemble>(&scene, &ensemble, &settings, Controls::default())
-            .unwrap()
-            .0
-            .image
+        metropolis_image::<_, Ensemble>(&scene, &ensemble, seed, 48)
     });
 }
 

@@ -3,10 +3,11 @@
 
 use tempera::accel::BvhScene;
 use tempera::image::Image;
+use tempera::render::metropolis::{MetropolisSettings, render_metropolis};
 use tempera::render::{Budget, Controls, PathTracedSettings, render_path_traced};
 use tempera::scene::load::builtin_scene;
 use tempera_kernel::MltConfig;
-use tempera_kernel::{CheckedScene, PathTracer, SceneQuery};
+use tempera_kernel::{Chain, CheckedScene, PathTracer, SceneQuery};
 
 /// A built-in scene at `w × h`, every query checked against the
 /// `SceneQuery` contracts (`assert_clean` it at the end of a test), its
@@ -21,6 +22,30 @@ pub fn scene(name: &str, w: u32, h: u32) -> (CheckedScene<BvhScene>, MltConfig, 
     // them made the tests a third slower.
     let scene = CheckedScene::new(BvhScene::build(&desc)).checking_symmetry_every(8);
     (scene, MltConfig::for_scene(n), n)
+}
+
+/// A Metropolis render as the convergence tests run it: chains of type
+/// `C` configured by `config`, 8 chains on 2 threads, `per_pixel`
+/// mutations per pixel, the adaptive bootstrap.
+#[allow(dead_code)]
+pub fn metropolis_image<S, C>(scene: &S, config: &C::Config, seed: u64, per_pixel: u32) -> Image
+where
+    S: SceneQuery + Sync + ?Sized,
+    C: Chain + Send,
+    C::Config: Sync,
+    C::Candidate: Send + Sync,
+{
+    let settings = MetropolisSettings {
+        budget: Budget::PerPixel(per_pixel),
+        threads: 2,
+        seed,
+        chains: 8,
+        bootstrap: None,
+    };
+    render_metropolis::<S, C>(scene, config, &settings, Controls::default())
+        .unwrap()
+        .0
+        .image
 }
 
 pub fn block_means(image: &Image, block: u32) -> Vec<[f64; 3]> {
