@@ -26,7 +26,7 @@
 
 use crate::camera::Camera;
 use crate::material::Material;
-use crate::math::{Ray, is_finite3};
+use crate::math::{Frame, Ray, is_finite3, try_normalize};
 use crate::scene::{EmitterSample, Hit, SceneQuery};
 use Value::{F32 as F, Vec3 as V};
 use core::fmt;
@@ -71,10 +71,14 @@ pub enum Contract {
     /// glossiness where it has a glossy lobe.
     HitMaterial,
     /// `visible(a, b) == visible(b, a)`: the open segment is the same
-    /// either way. Rounding decides segments that graze a surface, so this
-    /// counts as broken only when more than one in 10⁴ checked `visible`
-    /// calls is asymmetric ([`CheckReport::asymmetric_visible`] has them
-    /// all; [`CheckedScene::checking_symmetry_every`] checks fewer).
+    /// either way. Rounding decides a segment that grazes a surface, ends
+    /// on one (a ray epsilon too small to leave it) or is only a few ulps
+    /// long, so an asymmetric answer breaks the contract only when the
+    /// segment moved by 10⁻⁴ of its length (at least 10⁻⁵ of its
+    /// coordinates), inward at both ends and aside to any of four sides, is
+    /// asymmetric too; the others are counted in
+    /// [`CheckReport::asymmetric_visible`].
+    /// [`CheckedScene::checking_symmetry_every`] checks fewer calls.
     VisibleSymmetric,
     /// An emitter sample has a finite position and normal, a finite
     /// non-negative radiance and a positive finite `pdf_area`.
@@ -155,7 +159,7 @@ impl Contract {
                 "the hit material is finite and non-negative, glossy lobes with positive n"
             }
             Contract::VisibleSymmetric => {
-                "visible(a, b) == visible(b, a) but in a rounding share of the calls"
+                "visible(a, b) == visible(b, a), here and next to the segment"
             }
             Contract::EmitterSample => {
                 "the emitter sample is finite, its radiance non-negative, its pdf positive"
@@ -338,8 +342,8 @@ pub struct CheckReport {
     /// Violations per contract, in the order of [`Contract::ALL`]
     /// (saturating, so a count never wraps back to 0).
     pub violations: [u32; Contract::ALL.len()],
-    /// Asymmetric `visible` answers, counted as violations of
-    /// [`Contract::VisibleSymmetric`] only beyond a rounding share.
+    /// Asymmetric `visible` answers that rounding decided (symmetric on
+    /// the segment next to theirs), not violations.
     pub asymmetric_visible: u32,
     /// The first violation seen (`None` also while a concurrent first
     /// violation is still being written).
@@ -470,12 +474,16 @@ impl Record {
     }
 }
 
-/// Visible calls per asymmetric answer that are still rounding: a
-/// segment that grazes a sphere or passes along an edge within f32's
-/// rounding (one in 3.8 million segments of the near-mirror room grazed a
-/// sphere 5·10⁻⁷ off its surface) crosses it one way and not the other.
-/// More often than this, the scene's `visible` is not symmetric.
-const VISIBLE_CALLS_PER_ASYMMETRY: u64 = 10_000;
+/// How far the segment next to an asymmetric one lies, relative to the
+/// segment's length and to its end points' coordinates: far beyond f32
+/// rounding (~10⁻⁷ relative), near enough to ask about the same occluders.
+/// One segment in 3.8 million of the near-mirror room's shadow rays grazed
+/// a sphere 5·10⁻⁷ off its surface and was asymmetric; the fuzz scenes'
+/// ray epsilon of 0 leaves shadow rays ending on surfaces, and the fuzzer
+/// found segments 20 ulps long, and segments at 10⁴ whose 10⁻⁴ of their
+/// length was 1 ulp of their coordinates.
+const NEARBY: f32 = 1e-4;
+const NEARBY_COORDINATES: f32 = 1e-5;
 
 /// Bits no valid `ray_epsilon` has (a NaN): none seen yet.
 const EPSILON_UNSET: u32 = u32::MAX;
@@ -488,7 +496,7 @@ pub struct CheckedScene<S> {
     calls: [AtomicU32; QUERIES],
     violations: [AtomicU32; Contract::ALL.len()],
     first: Record,
-    first_asymmetry: Record,
+    asymmetries: AtomicU32,
     presence: AtomicU32,
     camera: AtomicU32,
     epsilon: AtomicU32,
@@ -503,7 +511,7 @@ impl<S> CheckedScene<S> {
             calls: [const { AtomicU32::new(0) }; QUERIES],
             violations: [const { AtomicU32::new(0) }; Contract::ALL.len()],
             first: Record::new(),
-            first_asymmetry: Record::new(),
+            asymmetries: AtomicU32::new(0),
             presence: AtomicU32::new(Presence::Unknown as u32),
             camera: AtomicU32::new(0),
             epsilon: AtomicU32::new(EPSILON_UNSET),
@@ -535,19 +543,6 @@ impl<S> CheckedScene<S> {
     /// What has been seen so far.
     pub fn report(&self) -> CheckReport {
         let c = |q: Query| self.calls[q as usize].load(Relaxed);
-        let mut violations: [u32; Contract::ALL.len()] =
-            core::array::from_fn(|i| self.violations[i].load(Relaxed));
-        let asymmetric = violations[Contract::VisibleSymmetric as usize];
-        let period = self.symmetry_period as u64;
-        let checked = (c(Query::Visible) as u64).div_ceil(period);
-        let rounding = asymmetric as u64 * VISIBLE_CALLS_PER_ASYMMETRY <= checked;
-        if rounding {
-            violations[Contract::VisibleSymmetric as usize] = 0;
-        }
-        let first = self.first.get().or_else(|| {
-            let asymmetry = self.first_asymmetry.get();
-            asymmetry.filter(|_| !rounding)
-        });
         CheckReport {
             calls: Calls {
                 intersect: c(Query::Intersect),
@@ -558,15 +553,15 @@ impl<S> CheckedScene<S> {
                 emitter_pdf: c(Query::EmitterPdf),
                 camera: c(Query::Camera),
             },
-            violations,
-            asymmetric_visible: asymmetric,
-            first,
+            violations: core::array::from_fn(|i| self.violations[i].load(Relaxed)),
+            asymmetric_visible: self.asymmetries.load(Relaxed),
+            first: self.first.get(),
         }
     }
 
     /// True when no contract has been broken.
     pub fn is_clean(&self) -> bool {
-        self.report().is_clean()
+        self.violations.iter().all(|v| v.load(Relaxed) == 0)
     }
 
     /// Panics with the report when a contract has been broken: the one
@@ -592,11 +587,7 @@ impl<S> CheckedScene<S> {
         let count = &self.violations[contract as usize];
         // Saturating, so that a count never wraps back to "clean".
         let _ = count.fetch_update(Relaxed, Relaxed, |n| n.checked_add(1));
-        if contract == Contract::VisibleSymmetric {
-            self.first_asymmetry.keep(contract, values);
-        } else {
-            self.first.keep(contract, values);
-        }
+        self.first.keep(contract, values);
     }
 
     /// Records `contract` broken unless `ok`, with `values()` (only built
@@ -720,6 +711,36 @@ fn fingerprint(camera: &Camera) -> u32 {
     hash | 1
 }
 
+impl<S: SceneQuery> CheckedScene<S> {
+    /// Whether `visible` is symmetric on a segment next to [a, b]: moved
+    /// inward at both ends by [`NEARBY`] of its length or
+    /// [`NEARBY_COORDINATES`] of its coordinates, whichever is more, and
+    /// aside by half that, toward one of four sides (an end on a surface,
+    /// a segment in a surface's plane or grazing a sphere leaves it on at
+    /// least one). A segment too short for that is rounding's, as is one
+    /// with no length or no finite end (the caller's violation, if any, is
+    /// recorded).
+    fn symmetric_nearby(&self, a: Vec3, b: Vec3) -> bool {
+        let d = b - a;
+        let Some(direction) = try_normalize(d) else {
+            return true;
+        };
+        let length = d.length();
+        let coordinates = a.abs().max_element().max(b.abs().max_element());
+        let step = (NEARBY * length).max(NEARBY_COORDINATES * coordinates);
+        if !(2.0 * step < length) {
+            return true;
+        }
+        let frame = Frame::from_normal(direction);
+        let inward = direction * step;
+        [frame.s, -frame.s, frame.t, -frame.t].iter().any(|&side| {
+            let aside = side * (0.5 * step);
+            let (a, b) = (a + inward + aside, b - inward + aside);
+            self.inner.visible(a, b) == self.inner.visible(b, a)
+        })
+    }
+}
+
 impl<S: SceneQuery> SceneQuery for CheckedScene<S> {
     fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         self.count(Query::Intersect);
@@ -747,11 +768,15 @@ impl<S: SceneQuery> SceneQuery for CheckedScene<S> {
             || [V(a), V(b)],
         );
         let forward = self.inner.visible(a, b);
-        if before % self.symmetry_period == 0 {
-            let backward = self.inner.visible(b, a);
-            self.check(forward == backward, Contract::VisibleSymmetric, || {
-                [V(a), V(b), Value::U32(forward as u32)]
-            });
+        if before % self.symmetry_period == 0 && forward != self.inner.visible(b, a) {
+            if self.symmetric_nearby(a, b) {
+                self.asymmetries.fetch_add(1, Relaxed);
+            } else {
+                self.violate(
+                    Contract::VisibleSymmetric,
+                    &[V(a), V(b), Value::U32(forward as u32)],
+                );
+            }
         }
         forward
     }

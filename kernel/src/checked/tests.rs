@@ -1,5 +1,6 @@
 use super::*;
-use crate::analytic::{AnalyticScene, glossy_box};
+use crate::analytic::{AnalyticScene, Sphere, glossy_box};
+use crate::material::Material;
 use crate::pt::PathTracer;
 use crate::sampler::{PcgSampler, Sampler};
 use core::cell::Cell;
@@ -9,12 +10,11 @@ use std::string::ToString;
 use std::vec::Vec;
 
 /// The glossy box, answering wrongly in the way `flaw` names (one of the
-/// scene's contracts), once every `period` calls.
+/// scene's contracts), every third call (`visible`: always, upward).
 struct Liar {
     scene: AnalyticScene<'static>,
     other_camera: Camera,
     flaw: Contract,
-    period: u32,
     calls: Cell<u32>,
 }
 
@@ -24,16 +24,15 @@ impl Liar {
             scene: glossy_box::scene(8, 6).unwrap(),
             other_camera: glossy_box::camera(8, 7).unwrap(),
             flaw,
-            period: 3,
             calls: Cell::new(0),
         }
     }
 
-    /// True once every `period` calls when the flaw is `contract`.
+    /// True every third call when the flaw is `contract`.
     fn lies(&self, contract: Contract) -> bool {
         let k = self.calls.get();
         self.calls.set(k + 1);
-        self.flaw == contract && k % self.period == self.period - 1
+        self.flaw == contract && k % 3 == 2
     }
 }
 
@@ -58,8 +57,9 @@ impl SceneQuery for Liar {
         Some(hit)
     }
     fn visible(&self, a: Vec3, b: Vec3) -> bool {
-        // Asymmetric: lies only in one direction.
-        let lie = a.y < b.y && self.lies(Contract::VisibleSymmetric);
+        // Asymmetric: lies upward, always (a flaw of the geometry, not of
+        // rounding, which the segment next to it would not share).
+        let lie = a.y < b.y && self.flaw == Contract::VisibleSymmetric;
         self.scene.visible(a, b) != lie
     }
     fn sample_emitter(&self, u: [f32; 3]) -> Option<EmitterSample> {
@@ -282,56 +282,46 @@ fn counts_saturate_and_the_first_stays() {
     assert!(!report.is_clean());
 }
 
-/// Asymmetric `visible` answers as rare as rounding makes them are counted
-/// but tolerated; more than one in 10⁴ calls are a violation.
+/// An asymmetric answer that rounding decided (a shadow ray grazing a
+/// sphere 5·10⁻⁷ off its surface, found in the near-mirror room) is counted
+/// but is no violation: the segment next to it is symmetric.
 #[test]
-fn rare_asymmetries_are_rounding() {
-    let mut liar = Liar::new(Contract::VisibleSymmetric);
-    liar.period = 20_000;
-    let scene = CheckedScene::new(liar);
-    let (a, b) = (Vec3::new(0.1, 0.2, 0.3), Vec3::new(-0.2, 1.5, 0.1));
-    for _ in 0..30_000 {
-        scene.visible(a, b);
-    }
-    let report = scene.report();
-    assert_eq!(report.asymmetric_visible, 1, "{report}");
-    assert!(report.is_clean() && report.first.is_none(), "{report}");
-    assert!(report.to_string().contains("1 asymmetric visible"));
-    // One in 5000: a violation, reported with the first of them.
-    let mut often = Liar::new(Contract::VisibleSymmetric);
-    often.period = 5000;
-    let scene = CheckedScene::new(often);
-    for _ in 0..50_000 {
-        scene.visible(a, b);
-    }
-    let report = scene.report();
-    assert_eq!(report.asymmetric_visible, 10);
-    assert!(!report.is_clean());
-    assert_eq!(report.count(Contract::VisibleSymmetric), 10);
-    let first = report.first.unwrap();
-    assert_eq!(first.contract(), Contract::VisibleSymmetric);
-    assert_eq!(first.value("a"), Some(Value::Vec3(a)));
+fn rounding_asymmetries_are_counted_not_violations() {
+    let mirror = Material::glossy(Vec3::splat(0.05), Vec3::splat(0.9), 1e5);
+    let sphere = [Sphere::new(Vec3::new(-0.45, 0.45, -0.35), 0.45, mirror)];
+    let scene = AnalyticScene::new(&sphere, &[], glossy_box::camera(8, 6).unwrap());
+    let a = Vec3::new(-2.9467762e-2, 1e-4, -2.832912e-1);
+    let b = Vec3::new(5.132915e-2, 1.9799, -1.2483411e-1);
+    assert_ne!(scene.visible(a, b), scene.visible(b, a));
+    let checked = CheckedScene::new(scene);
+    checked.visible(a, b);
+    let report = checked.report();
+    assert_eq!(report.asymmetric_visible, 1);
     assert!(
-        first.to_string().contains("b = (-2e-1, 1.5e0, 1e-1)"),
-        "{first}"
+        report.to_string().contains("1 asymmetric visible"),
+        "{report}"
     );
+    checked.assert_clean();
 }
 
-/// Checking every n-th call only: the lies between go unseen.
+/// Checking every n-th call only: the calls between go unchecked.
 #[test]
 fn symmetry_checks_can_be_sampled() {
     let (a, b) = (Vec3::new(0.1, 0.2, 0.3), Vec3::new(-0.2, 1.5, 0.1));
-    // The liar's calls 2, 5, 8, … lie; checking calls 0, 3, 6, … sees none.
-    let scene = CheckedScene::new(Liar::new(Contract::VisibleSymmetric)).checking_symmetry_every(3);
-    for _ in 0..300 {
-        scene.visible(a, b);
+    for (every, caught) in [(3, 100), (0, 300), (1, 300)] {
+        let liar = Liar::new(Contract::VisibleSymmetric);
+        let scene = CheckedScene::new(liar).checking_symmetry_every(every);
+        for _ in 0..300 {
+            scene.visible(a, b);
+        }
+        let report = scene.report();
+        assert_eq!(report.count(Contract::VisibleSymmetric), caught, "{report}");
+        assert_eq!((report.calls.visible, report.asymmetric_visible), (300, 0));
+        let first = report.first.unwrap();
+        assert_eq!(first.value("a"), Some(Value::Vec3(a)));
+        assert!(
+            first.to_string().contains("b = (-2e-1, 1.5e0, 1e-1)"),
+            "{first}"
+        );
     }
-    let report = scene.report();
-    assert_eq!(report.asymmetric_visible, 0, "{report}");
-    assert_eq!(report.calls.visible, 300);
-    let every = CheckedScene::new(Liar::new(Contract::VisibleSymmetric)).checking_symmetry_every(0);
-    for _ in 0..300 {
-        every.visible(a, b);
-    }
-    assert_eq!(every.report().asymmetric_visible, 100);
 }
