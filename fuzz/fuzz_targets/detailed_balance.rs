@@ -16,7 +16,8 @@
 //! * f(x) T(x→x') a(x→x') = f(x') T(x'→x) a(x'→x) with
 //!   `mlt::acceptance_with_ratio`;
 //!
-//! each to a relative tolerance of 10⁻⁴ (see `TOLERANCE`).
+//! each to a relative tolerance of 10⁻⁴ (see `TOLERANCE`); and every query
+//! of the scene keeps the `SceneQuery` contracts (`CheckedScene`).
 #![no_main]
 // `!(x > 0.0)` rejects NaN too, on purpose.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -47,7 +48,7 @@ const TOLERANCE: f64 = 1e-4;
 const U: f32 = 5.960_464_5e-8;
 
 /// Position of vertex `i`, −1 the camera (as the kernel's perturbation).
-fn position(scene: &FuzzScene, p: &Path<N>, i: isize) -> Vec3 {
+fn position(scene: &impl SceneQuery, p: &Path<N>, i: isize) -> Vec3 {
     if i < 0 {
         scene.camera().position
     } else {
@@ -57,7 +58,7 @@ fn position(scene: &FuzzScene, p: &Path<N>, i: isize) -> Vec3 {
 
 /// The traced segment from vertex `i` to `i + 1`, as `perturb` measures
 /// it: from the offset origin. Returns (direction, origin, end).
-fn traced(scene: &FuzzScene, p: &Path<N>, i: isize) -> Option<(Vec3, Vec3, Vec3)> {
+fn traced(scene: &impl SceneQuery, p: &Path<N>, i: isize) -> Option<(Vec3, Vec3, Vec3)> {
     let next = p.vertices.get((i + 1) as usize)?.position;
     let origin = if i < 0 {
         scene.camera().position
@@ -83,7 +84,7 @@ fn traced(scene: &FuzzScene, p: &Path<N>, i: isize) -> Option<(Vec3, Vec3, Vec3)
 /// them on the other path: 16 such terms over the segments involved bound
 /// the difference between the drawn, the forward and the reverse angle.
 fn angle_and_error(
-    scene: &FuzzScene,
+    scene: &impl SceneQuery,
     from: &Path<N>,
     to: &Path<N>,
     s: isize,
@@ -130,8 +131,9 @@ struct Input {
 }
 
 fuzz_target!(|input: Input| {
-    let scene = FuzzScene::new(&input.scene);
-    let angle = (max_angle_for_glossiness(scene.max_glossiness())
+    let shapes = FuzzScene::new(&input.scene);
+    let scene = shapes.query();
+    let angle = (max_angle_for_glossiness(shapes.max_glossiness())
         * libm::exp2f((input.angle % 13) as f32 - 6.0))
     .min(core::f32::consts::PI);
     let gscale = libm::exp2f(-((input.scale % 20) as f32));
@@ -217,4 +219,5 @@ fuzz_target!(|input: Input| {
             assert_eq!(a_fwd.max(a_rev), 1.0, "{}", context());
         }
     }
+    scene.assert_clean();
 });

@@ -13,7 +13,10 @@
 //! * a swap only permutes the states: the two levels' vertex lists are
 //!   exchanged or unchanged, every other level is untouched;
 //! * every splat is finite and non-negative, on the film (`CheckingSplat`);
-//! * b's sums stay finite and non-negative; nothing panics.
+//! * b's sums stay finite and non-negative;
+//! * every query of the scene keeps the `SceneQuery` contracts, the
+//!   kernel's questions and the scene's answers (`CheckedScene`);
+//! * nothing panics.
 #![no_main]
 
 use arbitrary::Arbitrary;
@@ -89,7 +92,7 @@ fn fresh_target<S: SceneQuery>(scene: &S, s: &State<N>, config: &MltConfig) -> f
         .map_or(0.0, |e| e.target)
 }
 
-fn check_ensemble(scene: &FuzzScene, e: &Ensemble<N, L>, configs: &[MltConfig]) {
+fn check_ensemble(scene: &impl SceneQuery, e: &Ensemble<N, L>, configs: &[MltConfig]) {
     assert!(e.levels() >= 1 && e.levels() <= configs.len());
     for (k, s) in e.states.iter().enumerate() {
         check::state(&format!("level {k}"), scene, s, &configs[k]);
@@ -97,8 +100,9 @@ fn check_ensemble(scene: &FuzzScene, e: &Ensemble<N, L>, configs: &[MltConfig]) 
 }
 
 fuzz_target!(|input: Input| {
-    let scene = FuzzScene::new(&input.scene);
-    let n_max = scene.max_glossiness();
+    let shapes = FuzzScene::new(&input.scene);
+    let scene = shapes.query();
+    let n_max = shapes.max_glossiness();
     let mut base = MltConfig::for_scene(n_max);
     base.max_segments = 1 + input.max_segments as usize % N;
     base.large_step_probability = input.large_step as f32 / 255.0;
@@ -332,5 +336,6 @@ fuzz_target!(|input: Input| {
         if let Some(e) = ensemble.as_ref() {
             check_ensemble(&scene, e, &configs);
         }
+        scene.assert_clean();
     }
 });

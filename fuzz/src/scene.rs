@@ -7,15 +7,18 @@
 //! of zero (rays then start exactly on the surface they leave and may hit it
 //! again at t ≈ 0).
 //!
-//! The scene itself is careful to honour the `SceneQuery` contract (finite
-//! answers, `sample_emitter` and `emitter_pdf` consistent), so that whatever
-//! goes wrong downstream is the kernel's. Nothing here allocates after
-//! construction.
+//! The shapes go into the kernel's `AnalyticScene`, which honours the
+//! `SceneQuery` contract for any shapes, and the targets query it through
+//! `CheckedScene`, so that a broken contract on either side (the scene's
+//! answers, the kernel's questions) is a finding, and whatever else goes
+//! wrong downstream is the kernel's. Nothing here allocates.
 
 use arbitrary::Arbitrary;
 use glam::Vec3;
-use tempera_kernel::math::try_normalize;
-use tempera_kernel::{Camera, EmitterSample, Hit, Material, Ray, SceneQuery};
+use tempera_kernel::{
+    AnalyticScene, Camera, CheckedScene, EmitterSample, Hit, Material, Parallelogram, Ray,
+    SceneQuery, Sphere,
+};
 
 /// Most extra shapes besides the room.
 pub const MAX_EXTRA: usize = 4;
@@ -125,131 +128,23 @@ pub struct SceneSpec {
     pub quirks: u8,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Shape {
-    Sphere {
-        center: Vec3,
-        radius: f32,
-        inward: bool,
-    },
-    Quad {
-        corner: Vec3,
-        edge1: Vec3,
-        edge2: Vec3,
-    },
-}
+/// A placeholder for the unused slots of the shape arrays.
+const NO_SPHERE: Sphere = Sphere::new(Vec3::ZERO, 0.0, Material::BLACK);
+const NO_PARALLELOGRAM: Parallelogram =
+    Parallelogram::new(Vec3::ZERO, Vec3::ZERO, Vec3::ZERO, Material::BLACK);
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Primitive {
-    pub shape: Shape,
-    pub material: Material,
-    /// Multiplies the reported normal (quirk).
-    pub normal_scale: f32,
-}
-
-impl Primitive {
-    fn area(&self) -> f32 {
-        match self.shape {
-            Shape::Sphere { radius, .. } => 4.0 * core::f32::consts::PI * radius * radius,
-            Shape::Quad { edge1, edge2, .. } => edge1.cross(edge2).length(),
-        }
-    }
-
-    /// Smallest t in (0, t_max) and the front-facing normal there (any
-    /// length, possibly zero).
-    fn intersect(&self, ray: &Ray, t_max: f32) -> Option<(f32, Vec3)> {
-        match self.shape {
-            Shape::Sphere {
-                center,
-                radius,
-                inward,
-            } => {
-                let oc = ray.origin - center;
-                let b = ray.direction.dot(oc);
-                let len = oc.length();
-                let c = (len - radius) * (len + radius);
-                let disc = b * b - c;
-                if !(disc >= 0.0) {
-                    return None;
-                }
-                let q = -(b + libm::copysignf(libm::sqrtf(disc), b));
-                let (r0, r1) = (q, if q != 0.0 { c / q } else { 0.0 });
-                let (t0, t1) = (r0.min(r1), r0.max(r1));
-                let t = if t0 > 0.0 { t0 } else { t1 };
-                if !(t > 0.0 && t < t_max) {
-                    return None;
-                }
-                let outward = (ray.at(t) - center) / radius;
-                let n = if inward { -outward } else { outward };
-                Some((t, n * self.normal_scale))
-            }
-            Shape::Quad {
-                corner,
-                edge1,
-                edge2,
-            } => {
-                let p = ray.direction.cross(edge2);
-                let det = edge1.dot(p);
-                if !(det.abs() > 1e-30) {
-                    return None;
-                }
-                let inv = 1.0 / det;
-                let s = ray.origin - corner;
-                let u = s.dot(p) * inv;
-                if !(0.0..=1.0).contains(&u) {
-                    return None;
-                }
-                let qv = s.cross(edge1);
-                let v = ray.direction.dot(qv) * inv;
-                if !(0.0..=1.0).contains(&v) {
-                    return None;
-                }
-                let t = edge2.dot(qv) * inv;
-                if !(t > 0.0 && t < t_max && t.is_finite()) {
-                    return None;
-                }
-                Some((t, edge1.cross(edge2) * self.normal_scale))
-            }
-        }
-    }
-
-    /// A uniform point on the shape and its front normal.
-    fn sample(&self, u1: f32, u2: f32) -> (Vec3, Vec3) {
-        match self.shape {
-            Shape::Sphere {
-                center,
-                radius,
-                inward,
-            } => {
-                let z = 1.0 - 2.0 * u1;
-                let r = libm::sqrtf((1.0 - z * z).max(0.0));
-                let phi = 2.0 * core::f32::consts::PI * u2;
-                let d = Vec3::new(r * libm::cosf(phi), r * libm::sinf(phi), z);
-                (
-                    center + d * radius,
-                    if inward { -d } else { d } * self.normal_scale,
-                )
-            }
-            Shape::Quad {
-                corner,
-                edge1,
-                edge2,
-            } => (
-                corner + edge1 * u1 + edge2 * u2,
-                edge1.cross(edge2) * self.normal_scale,
-            ),
-        }
-    }
-}
-
-/// The scene: fixed-capacity arrays, no allocation.
+/// The shapes a [`SceneSpec`] describes, in fixed-capacity arrays (no
+/// allocation), for the kernel's [`AnalyticScene`] to borrow.
 #[derive(Clone, Debug)]
 pub struct FuzzScene {
-    pub primitives: [Option<Primitive>; MAX_SHAPES],
+    spheres: [Sphere; MAX_EXTRA],
+    sphere_count: usize,
+    parallelograms: [Parallelogram; MAX_SHAPES],
+    parallelogram_count: usize,
     pub camera: Camera,
     pub epsilon: f32,
-    /// Total area of the emissive primitives (> 0 iff there is one).
-    pub emitter_area: f32,
+    /// Multiplies every reported normal (quirk).
+    pub normal_scale: f32,
     pub scale: f32,
 }
 
@@ -263,50 +158,33 @@ impl FuzzScene {
         let normal_scale = [1.0, 1e3, 1e-3, 1e-20][(spec.quirks & 3) as usize];
         let epsilon = [1e-4, 0.0, 1e-7, 1e-2][((spec.quirks >> 3) & 3) as usize] * scale;
         let flip = spec.quirks & 4 != 0;
-        let mut primitives = [None; MAX_SHAPES];
-        let quad = |corner: Vec3, edge1: Vec3, edge2: Vec3| Shape::Quad {
-            corner: corner * scale,
-            edge1: edge1 * scale,
-            edge2: edge2 * scale,
+        let mut spheres = [NO_SPHERE; MAX_EXTRA];
+        let mut sphere_count = 0;
+        let mut parallelograms = [NO_PARALLELOGRAM; MAX_SHAPES];
+        let mut parallelogram_count = 0;
+        let mut add = |q: Parallelogram| {
+            parallelograms[parallelogram_count] = q;
+            parallelogram_count += 1;
+        };
+        let quad = |corner: Vec3, edge1: Vec3, edge2: Vec3, material| {
+            Parallelogram::new(corner * scale, edge1 * scale, edge2 * scale, material)
         };
         // The paper's room: x ∈ [−1, 1], y ∈ [0, 2], z ∈ [−1, 1], fronts
-        // facing in, open toward +z.
+        // facing in, open toward +z. Corner and edges of the floor,
+        // ceiling, back, left and right wall.
         let walls = [
-            quad(
-                Vec3::new(-1.0, 0.0, -1.0),
-                Vec3::new(0.0, 0.0, 2.0),
-                Vec3::new(2.0, 0.0, 0.0),
-            ),
-            quad(
-                Vec3::new(-1.0, 2.0, -1.0),
-                Vec3::new(2.0, 0.0, 0.0),
-                Vec3::new(0.0, 0.0, 2.0),
-            ),
-            quad(
-                Vec3::new(-1.0, 0.0, -1.0),
-                Vec3::new(2.0, 0.0, 0.0),
-                Vec3::new(0.0, 2.0, 0.0),
-            ),
-            quad(
-                Vec3::new(-1.0, 0.0, -1.0),
-                Vec3::new(0.0, 2.0, 0.0),
-                Vec3::new(0.0, 0.0, 2.0),
-            ),
-            quad(
-                Vec3::new(1.0, 0.0, -1.0),
-                Vec3::new(0.0, 0.0, 2.0),
-                Vec3::new(0.0, 2.0, 0.0),
-            ),
+            ([-1.0, 0.0, -1.0], [0.0, 0.0, 2.0], [2.0, 0.0, 0.0]),
+            ([-1.0, 2.0, -1.0], [2.0, 0.0, 0.0], [0.0, 0.0, 2.0]),
+            ([-1.0, 0.0, -1.0], [2.0, 0.0, 0.0], [0.0, 2.0, 0.0]),
+            ([-1.0, 0.0, -1.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]),
+            ([1.0, 0.0, -1.0], [0.0, 0.0, 2.0], [0.0, 2.0, 0.0]),
         ];
-        for (k, shape) in walls.into_iter().enumerate() {
+        for (k, (c, e1, e2)) in walls.into_iter().enumerate() {
             if spec.open_walls & (1 << k) == 0 {
                 let mut material = spec.walls[k].material();
                 material.emission = Vec3::ZERO;
-                primitives[k] = Some(Primitive {
-                    shape,
-                    material,
-                    normal_scale,
-                });
+                let v = Vec3::from_array;
+                add(quad(v(c), v(e1), v(e2), material));
             }
         }
         let half = (spec.light_size as f32 + 1.0) / 256.0;
@@ -326,53 +204,39 @@ impl FuzzScene {
             spec.light_emission[1] as f32,
             spec.light_emission[2] as f32,
         ) / 8.0;
-        primitives[5] = Some(Primitive {
-            shape: quad(Vec3::new(-half, 1.98, -half), e1, e2),
-            material: Material::emitter(emission),
-            normal_scale,
-        });
+        let light = Material::emitter(emission);
+        add(quad(Vec3::new(-half, 1.98, -half), e1, e2, light));
         for (i, extra) in spec.extra.iter().enumerate() {
-            let Some(extra) = extra else { continue };
-            let (shape, material) = match *extra {
-                ShapeSpec::Sphere {
+            match *extra {
+                Some(ShapeSpec::Sphere {
                     center,
                     radius,
                     inward,
                     material,
-                } => (
-                    Shape::Sphere {
-                        center: (room_point(center) + Vec3::Y) * scale,
-                        radius: (radius as f32 + 1.0) / 128.0 * scale,
-                        inward: inward ^ (flip && i % 2 == 0),
-                    },
-                    material.material(),
-                ),
-                ShapeSpec::Quad {
+                }) => {
+                    let mut sphere = Sphere::new(
+                        (room_point(center) + Vec3::Y) * scale,
+                        (radius as f32 + 1.0) / 128.0 * scale,
+                        material.material(),
+                    );
+                    sphere.inward = inward ^ (flip && i % 2 == 0);
+                    spheres[sphere_count] = sphere;
+                    sphere_count += 1;
+                }
+                Some(ShapeSpec::Quad {
                     corner,
                     edge1,
                     edge2,
                     material,
-                } => (
-                    quad(
-                        room_point(corner) + Vec3::Y,
-                        room_point(edge1),
-                        room_point(edge2),
-                    ),
+                }) => add(quad(
+                    room_point(corner) + Vec3::Y,
+                    room_point(edge1),
+                    room_point(edge2),
                     material.material(),
-                ),
-            };
-            primitives[6 + i] = Some(Primitive {
-                shape,
-                material,
-                normal_scale,
-            });
+                )),
+                None => {}
+            }
         }
-        let emitter_area = primitives
-            .iter()
-            .flatten()
-            .filter(|p| p.material.is_emissive())
-            .map(|p| p.area())
-            .sum();
         let c = &spec.camera;
         let position = (Vec3::new(0.0, 1.0, 3.4) + room_point(c.position)) * scale;
         let look_at = (Vec3::Y + room_point(c.look_at)) * scale;
@@ -393,106 +257,79 @@ impl FuzzScene {
             .expect("the default camera is valid")
         });
         FuzzScene {
-            primitives,
+            spheres,
+            sphere_count,
+            parallelograms,
+            parallelogram_count,
             camera,
             epsilon,
-            emitter_area,
+            normal_scale,
             scale,
         }
     }
 
-    /// The largest glossiness over the glossy materials present (n_M).
-    pub fn max_glossiness(&self) -> Option<f32> {
-        self.primitives
-            .iter()
-            .flatten()
-            .filter(|p| p.material.has_glossy_lobe())
-            .map(|p| p.material.glossiness)
-            .reduce(f32::max)
-    }
-}
-
-impl SceneQuery for FuzzScene {
-    fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        let mut best = None;
-        let mut t_max = t_max;
-        for (i, p) in self.primitives.iter().enumerate() {
-            let Some(p) = p else { continue };
-            if let Some((t, normal)) = p.intersect(ray, t_max) {
-                t_max = t;
-                best = Some(Hit {
-                    distance: t,
-                    position: ray.at(t),
-                    normal,
-                    material: p.material,
-                    primitive: i as u32,
-                });
-            }
-        }
-        best
-    }
-
-    fn visible(&self, a: Vec3, b: Vec3) -> bool {
-        let d = b - a;
-        let Some(direction) = try_normalize(d) else {
-            return true;
-        };
-        let ray = Ray::new(a, direction);
-        let dist = d.length();
-        !self
-            .primitives
-            .iter()
-            .flatten()
-            .any(|p| p.intersect(&ray, dist).is_some())
-    }
-
-    fn sample_emitter(&self, u: [f32; 3]) -> Option<EmitterSample> {
-        if !(self.emitter_area > 0.0) {
-            return None;
-        }
-        let mut pick = u[0] * self.emitter_area;
-        let mut chosen = None;
-        for (i, p) in self.primitives.iter().enumerate() {
-            let Some(p) = p else { continue };
-            if !p.material.is_emissive() {
-                continue;
-            }
-            chosen = Some((i, p));
-            let area = p.area();
-            if pick < area {
-                break;
-            }
-            pick -= area;
-        }
-        let (i, p) = chosen?;
-        let (position, normal) = p.sample(u[1], u[2]);
-        Some(EmitterSample {
-            position,
-            normal,
-            radiance: p.material.emission,
-            pdf_area: 1.0 / self.emitter_area,
-            primitive: i as u32,
+    /// The scene the kernel renders: the shapes in an [`AnalyticScene`]
+    /// with the normal quirk, every query checked against the
+    /// `SceneQuery` contracts (a broken one is a crash: `assert_clean`).
+    pub fn query(&self) -> CheckedScene<ScaledNormals<'_>> {
+        CheckedScene::new(ScaledNormals {
+            scene: self.analytic(),
+            normal_scale: self.normal_scale,
         })
     }
 
-    fn emitter_pdf(&self, primitive: u32, _position: Vec3) -> f32 {
-        let emissive = self
-            .primitives
-            .get(primitive as usize)
-            .and_then(|p| p.as_ref())
-            .is_some_and(|p| p.material.is_emissive());
-        if emissive {
-            1.0 / self.emitter_area
-        } else {
-            0.0
-        }
+    /// The largest glossiness over the glossy materials present (n_M).
+    pub fn max_glossiness(&self) -> Option<f32> {
+        self.analytic().max_glossiness()
+    }
+
+    fn analytic(&self) -> AnalyticScene<'_> {
+        AnalyticScene::new(
+            &self.spheres[..self.sphere_count],
+            &self.parallelograms[..self.parallelogram_count],
+            self.camera,
+        )
+        .with_ray_epsilon(self.epsilon)
+    }
+}
+
+/// An [`AnalyticScene`] whose normals (of hits and of emitter samples) are
+/// multiplied by `normal_scale`: non-unit, tiny or vanishing normals the
+/// kernel must tolerate.
+pub struct ScaledNormals<'a> {
+    scene: AnalyticScene<'a>,
+    normal_scale: f32,
+}
+
+
+impl SceneQuery for ScaledNormals<'_> {
+    fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        let hit = self.scene.intersect(ray, t_max)?;
+        let normal = hit.normal * self.normal_scale;
+        Some(Hit { normal, ..hit })
+    }
+
+    fn sample_emitter(&self, u: [f32; 3]) -> Option<EmitterSample> {
+        let sample = self.scene.sample_emitter(u)?;
+        let normal = sample.normal * self.normal_scale;
+        Some(EmitterSample { normal, ..sample })
+    }
+
+    // The rest is the scene's own.
+
+    fn visible(&self, a: Vec3, b: Vec3) -> bool {
+        self.scene.visible(a, b)
+    }
+
+    fn emitter_pdf(&self, primitive: u32, position: Vec3) -> f32 {
+        self.scene.emitter_pdf(primitive, position)
     }
 
     fn camera(&self) -> &Camera {
-        &self.camera
+        self.scene.camera()
     }
 
     fn ray_epsilon(&self) -> f32 {
-        self.epsilon
+        self.scene.ray_epsilon()
     }
 }
