@@ -30,8 +30,8 @@ use arbitrary::Arbitrary;
 use glam::Vec3;
 use libfuzzer_sys::fuzz_target;
 use tempera_kernel::Relaxation;
-use tempera_kernel::path_space::{is_finite3, try_normalize};
 use tempera_kernel::path_space::Vertex;
+use tempera_kernel::path_space::{is_finite3, try_normalize};
 use tempera_kernel::{Hit, Material};
 
 #[derive(Arbitrary, Debug, Clone, Copy)]
@@ -350,7 +350,9 @@ fuzz_target!(|input: Input| {
             );
             assert_eq!(
                 s.pdf.to_bits(),
-                material.pdf(nrm, wo, s.wi, Relaxation::with_glossiness_scale(gscale)).to_bits(),
+                material
+                    .pdf(nrm, wo, s.wi, Relaxation::with_glossiness_scale(gscale))
+                    .to_bits(),
                 "sampled pdf is not pdf() at the sampled direction"
             );
             let value = material.eval(nrm, wo, s.wi, Relaxation::with_glossiness_scale(gscale));

@@ -14,9 +14,10 @@
 //!   evaluates T: it uses the closed-form ratio, which has no cut-off;
 //! * the closed-form ratio `reverse_over_forward` equals T(x'→x)/T(x→x');
 //! * f(x) T(x→x') a(x→x') = f(x') T(x'→x) a(x'→x) with
-//!   `mlt::acceptance_with_ratio`;
+//!   `acceptance` (a perturbation passes its ratio as the reverse density);
 //!
-//! each to a relative tolerance of 10⁻⁴ (see `TOLERANCE`).
+//! each to a relative tolerance of 10⁻⁴ (see `TOLERANCE`); and every query
+//! of the scene keeps the `SceneQuery` contracts (`CheckedScene`).
 #![no_main]
 // `!(x > 0.0)` rejects NaN too, on purpose.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -25,13 +26,13 @@ use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
 use tempera_fuzz::scene::{FuzzScene, SceneSpec};
 use tempera_kernel::Relaxation;
-use tempera_kernel::path_space::generate;
-use tempera_kernel::{acceptance_with_ratio, max_angle_for_glossiness};
 use tempera_kernel::path_space::Path;
+use tempera_kernel::path_space::generate;
+use tempera_kernel::path_space::offset_point;
 use tempera_kernel::path_space::segment;
 use tempera_kernel::path_space::{angle_between, propose, rotate_like, transition_density};
-use tempera_kernel::path_space::offset_point;
 use tempera_kernel::{PcgSampler, SceneQuery, Vec3};
+use tempera_kernel::{acceptance, max_angle_for_glossiness};
 
 const N: usize = 8;
 
@@ -48,7 +49,7 @@ const TOLERANCE: f64 = 1e-4;
 const U: f32 = 5.960_464_5e-8;
 
 /// Position of vertex `i`, −1 the camera (as the kernel's perturbation).
-fn position(scene: &FuzzScene, p: &Path<N>, i: isize) -> Vec3 {
+fn position(scene: &impl SceneQuery, p: &Path<N>, i: isize) -> Vec3 {
     if i < 0 {
         scene.camera().position
     } else {
@@ -58,7 +59,7 @@ fn position(scene: &FuzzScene, p: &Path<N>, i: isize) -> Vec3 {
 
 /// The traced segment from vertex `i` to `i + 1`, as `perturb` measures
 /// it: from the offset origin. Returns (direction, origin, end).
-fn traced(scene: &FuzzScene, p: &Path<N>, i: isize) -> Option<(Vec3, Vec3, Vec3)> {
+fn traced(scene: &impl SceneQuery, p: &Path<N>, i: isize) -> Option<(Vec3, Vec3, Vec3)> {
     let next = p.vertices.get((i + 1) as usize)?.position;
     let origin = if i < 0 {
         scene.camera().position
@@ -84,7 +85,7 @@ fn traced(scene: &FuzzScene, p: &Path<N>, i: isize) -> Option<(Vec3, Vec3, Vec3)
 /// them on the other path: 16 such terms over the segments involved bound
 /// the difference between the drawn, the forward and the reverse angle.
 fn angle_and_error(
-    scene: &FuzzScene,
+    scene: &impl SceneQuery,
     from: &Path<N>,
     to: &Path<N>,
     s: isize,
@@ -131,8 +132,9 @@ struct Input {
 }
 
 fuzz_target!(|input: Input| {
-    let scene = FuzzScene::new(&input.scene);
-    let angle = (max_angle_for_glossiness(scene.max_glossiness())
+    let shapes = FuzzScene::new(&input.scene);
+    let scene = shapes.query();
+    let angle = (max_angle_for_glossiness(shapes.max_glossiness())
         * libm::exp2f((input.angle % 13) as f32 - 6.0))
     .min(core::f32::consts::PI);
     let gscale = libm::exp2f(-((input.scale % 20) as f32));
@@ -140,10 +142,23 @@ fuzz_target!(|input: Input| {
     let mut rng = PcgSampler::new(input.seed, 0);
     let (mut x, mut y) = (Path::<N>::new(), Path::<N>::new());
     for _ in 0..1 + input.attempts % 32 {
-        if !generate(&scene, &mut rng, max_segments, Relaxation::with_glossiness_scale(gscale), &mut x) {
+        if !generate(
+            &scene,
+            &mut rng,
+            max_segments,
+            Relaxation::with_glossiness_scale(gscale),
+            &mut x,
+        ) {
             continue;
         }
-        let Some(p) = propose(&scene, &mut rng, &x, Relaxation::with_glossiness_scale(gscale), angle, &mut y) else {
+        let Some(p) = propose(
+            &scene,
+            &mut rng,
+            &x,
+            Relaxation::with_glossiness_scale(gscale),
+            angle,
+            &mut y,
+        ) else {
             continue;
         };
         if !(y.target > 0.0) {
@@ -196,8 +211,8 @@ fuzz_target!(|input: Input| {
             "closed-form ratio off by {ratio_rel:e}: {}",
             context()
         );
-        let a_fwd = acceptance_with_ratio(x.target, y.target, r) as f64;
-        let a_rev = acceptance_with_ratio(y.target, x.target, 1.0 / r) as f64;
+        let a_fwd = acceptance(x.target, 1.0, y.target, r) as f64;
+        let a_rev = acceptance(y.target, 1.0, x.target, 1.0 / r) as f64;
         assert!((0.0..=1.0).contains(&a_fwd) && (0.0..=1.0).contains(&a_rev));
         // The MH ratio of the forward move, exact in f64. When it or its
         // inverse is below f32's smallest positive value, the f32
@@ -218,4 +233,5 @@ fuzz_target!(|input: Input| {
             assert_eq!(a_fwd.max(a_rev), 1.0, "{}", context());
         }
     }
+    scene.assert_clean();
 });

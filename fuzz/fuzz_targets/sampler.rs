@@ -13,20 +13,21 @@
 //! * a swap only permutes the states: the two levels' vertex lists are
 //!   exchanged or unchanged, every other level is untouched;
 //! * every splat is finite and non-negative, on the film (`CheckingSplat`);
-//! * b's sums stay finite and non-negative; nothing panics.
+//! * b's sums stay finite and non-negative;
+//! * every query of the scene keeps the `SceneQuery` contracts, the
+//!   kernel's questions and the scene's answers (`CheckedScene`);
+//! * nothing panics.
 #![no_main]
 
 use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
 use tempera_fuzz::check::{self, CheckingSplat, vertex_key};
 use tempera_fuzz::scene::{FuzzScene, SceneSpec};
-use tempera_kernel::NormalizationEstimate;
-use tempera_kernel::{MltChain, MltConfig, MltStats};
-use tempera_kernel::path_space::State;
-use tempera_kernel::path_space::measurement_contribution;
-use tempera_kernel::{PssmltChain, PssmltConfig, SmallStep};
-use tempera_kernel::{Ensemble, Ladder, swap_acceptance};
+use tempera_kernel::path_space::{State, level_step, measurement_contribution};
+use tempera_kernel::{Chain, Ensemble, EnsembleConfig, Ladder, LevelConfigs, acceptance};
+use tempera_kernel::{MltChain, MltConfig, MltStats, NormalizationEstimate};
 use tempera_kernel::{PathTracer, PcgSampler, SceneQuery, luminance};
+use tempera_kernel::{PssmltChain, PssmltConfig, SmallStep};
 
 /// Path capacity and ladder capacity used here (small keeps runs fast; the
 /// kernel is generic over both).
@@ -41,6 +42,14 @@ enum Op {
         seed: u8,
         candidates: u8,
     },
+    /// A new ensemble started as the render-wide bootstrap pool starts one:
+    /// a light-carrying candidate drawn at each level
+    /// (`Chain::draw_candidate`), then `Chain::start_from`, which must
+    /// accept them.
+    Start {
+        seed: u8,
+        candidates: u8,
+    },
     /// `Ensemble::move_level`.
     Move {
         level: u8,
@@ -50,7 +59,7 @@ enum Op {
         level: u8,
     },
     Sweep,
-    /// `mlt::level_step` on a level's state directly, to see its `a`.
+    /// `path_space::level_step` on a level's state directly, to see its `a`.
     Step {
         level: u8,
         count: u8,
@@ -90,16 +99,18 @@ fn fresh_target<S: SceneQuery>(scene: &S, s: &State<N>, config: &MltConfig) -> f
         .map_or(0.0, |e| e.target)
 }
 
-fn check_ensemble(scene: &FuzzScene, e: &Ensemble<N, L>, configs: &[MltConfig]) {
+fn check_ensemble(scene: &impl SceneQuery, e: &Ensemble<N, L>, configs: &[MltConfig]) {
     assert!(e.levels() >= 1 && e.levels() <= configs.len());
-    for (k, s) in e.states.iter().enumerate() {
+    for (k, s) in e.states().iter().enumerate() {
         check::state(&format!("level {k}"), scene, s, &configs[k]);
     }
+    check::normalization(e.normalization());
 }
 
 fuzz_target!(|input: Input| {
-    let scene = FuzzScene::new(&input.scene);
-    let n_max = scene.max_glossiness();
+    let shapes = FuzzScene::new(&input.scene);
+    let scene = shapes.query();
+    let n_max = shapes.max_glossiness();
     let mut base = MltConfig::for_scene(n_max);
     base.max_segments = 1 + input.max_segments as usize % N;
     base.large_step_probability = input.large_step as f32 / 255.0;
@@ -125,6 +136,7 @@ fuzz_target!(|input: Input| {
     let mut step_rng = PcgSampler::new(input.seed as u64, 99);
     let tracer = PathTracer::with_max_segments(base.max_segments as u32);
     let pss_config = PssmltConfig {
+        tracer,
         large_step_probability: base.large_step_probability,
         small_step: SmallStep::default(),
     };
@@ -139,10 +151,10 @@ fuzz_target!(|input: Input| {
                     let levels = 1 + seed as usize / 2 % configs.len();
                     let upper = 1 + candidates / 4;
                     match e.bootstrap_in_place(&scene, &configs[..levels], candidates, upper) {
-                        Ok(est) => {
-                            check::normalization(&est);
+                        Ok(()) => {
+                            check::normalization(e.normalization());
                             assert_eq!(e.levels(), levels.min(L));
-                            assert_eq!(e.stats, Default::default(), "statistics not reset");
+                            assert_eq!(*e.stats(), Default::default(), "statistics not reset");
                         }
                         Err(_) => {
                             assert_eq!(e.levels(), 0, "a failed bootstrap left levels");
@@ -150,10 +162,17 @@ fuzz_target!(|input: Input| {
                         }
                     }
                 } else {
-                    match Ensemble::<N, L>::bootstrap(&scene, &configs, seed as u64, 0, candidates)
-                    {
-                        Ok((e, est)) => {
-                            check::normalization(&est);
+                    let bootstrapped = Ensemble::<N, L>::bootstrap_with(
+                        &scene,
+                        &configs,
+                        seed as u64,
+                        0,
+                        candidates,
+                        candidates,
+                    );
+                    match bootstrapped {
+                        Ok(e) => {
+                            check::normalization(e.normalization());
                             assert_eq!(e.levels(), configs.len().min(L));
                             ensemble = Some(e);
                         }
@@ -161,10 +180,53 @@ fuzz_target!(|input: Input| {
                     }
                 }
             }
+            Op::Start { seed, candidates } => {
+                let config = EnsembleConfig::new(
+                    LevelConfigs::from_slice(&configs[..configs.len().min(L)])
+                        .expect("at most L levels"),
+                );
+                let mut rng = PcgSampler::new(seed as u64, 7);
+                let mut starts: Vec<State<N>> = Vec::new();
+                for level in 0..config.levels.len() {
+                    let mut found = None;
+                    for _ in 0..1 + candidates as u32 % 64 {
+                        let mut c = State::<N>::default();
+                        let w = Ensemble::<N, L>::draw_candidate(
+                            &scene, &config, level, &mut rng, &mut c,
+                        );
+                        assert!(w >= 0.0 && !w.is_nan(), "candidate weight {w}");
+                        if w > 0.0 && w.is_finite() {
+                            check::state(
+                                &format!("level {level} candidate"),
+                                &scene,
+                                &c,
+                                &configs[level],
+                            );
+                            found = Some(c);
+                        }
+                    }
+                    match found {
+                        Some(c) => starts.push(c),
+                        None => break,
+                    }
+                }
+                if starts.len() == config.levels.len() {
+                    let e = Ensemble::<N, L>::start_from(&scene, &config, seed as u64, 0, &starts)
+                        .expect("light-carrying candidates of every level start an ensemble");
+                    assert_eq!(e.levels(), starts.len());
+                    assert_eq!(
+                        e.normalization().count,
+                        0,
+                        "a started chain's b starts empty"
+                    );
+                    ensemble = Some(e);
+                }
+            }
             Op::Move { level } => {
                 if let Some(e) = ensemble.as_mut() {
                     let k = level as usize % e.levels();
-                    e.move_level(&scene, &configs, k, &mut splat, &mut b);
+                    let a = e.move_level(&scene, k, &mut splat);
+                    check::probability("within-level move", a.expect("level k exists"));
                 }
             }
             Op::Swap { level } => {
@@ -172,19 +234,21 @@ fuzz_target!(|input: Input| {
                     let m = e.levels();
                     let k = level as usize % m.max(2);
                     let before: Vec<_> = e
-                        .states
+                        .states()
                         .iter()
                         .map(|s| vertex_key(&s.path.vertices))
                         .collect();
                     let expected = (k + 1 < m).then(|| {
-                        swap_acceptance(
-                            fresh_target(&scene, &e.states[k], &configs[k]),
-                            fresh_target(&scene, &e.states[k + 1], &configs[k + 1]),
-                            fresh_target(&scene, &e.states[k + 1], &configs[k]),
-                            fresh_target(&scene, &e.states[k], &configs[k + 1]),
+                        // Eq. (4) through the one acceptance.
+                        let states = e.states();
+                        acceptance(
+                            fresh_target(&scene, &states[k], &configs[k]),
+                            fresh_target(&scene, &states[k + 1], &configs[k + 1]),
+                            fresh_target(&scene, &states[k + 1], &configs[k]),
+                            fresh_target(&scene, &states[k], &configs[k + 1]),
                         )
                     });
-                    let result = e.swap_levels(&scene, &configs, k, &mut splat);
+                    let result = e.swap_levels(&scene, k, &mut splat);
                     assert_eq!(
                         result.is_some(),
                         k + 1 < m,
@@ -199,7 +263,7 @@ fuzz_target!(|input: Input| {
                         );
                         assert!(!accepted || a > 0.0, "swap accepted with a = 0");
                         let after: Vec<_> = e
-                            .states
+                            .states()
                             .iter()
                             .map(|s| vertex_key(&s.path.vertices))
                             .collect();
@@ -224,7 +288,7 @@ fuzz_target!(|input: Input| {
             }
             Op::Sweep => {
                 if let Some(e) = ensemble.as_mut() {
-                    let steps = e.sweep(&scene, &configs, &mut splat, &mut b);
+                    let steps = e.step(&scene, &mut splat);
                     assert!(steps == 1 || steps == 2, "sweep made {steps} level-0 steps");
                 }
             }
@@ -233,19 +297,19 @@ fuzz_target!(|input: Input| {
                     let k = level as usize % e.levels();
                     let mut stats = MltStats::default();
                     for _ in 0..1 + count % 8 {
-                        let before = e.states[k].clone();
+                        let before = e.states()[k].clone();
                         let output = (k == 0).then_some((&mut splat, &mut b));
-                        let a = mlt::level_step(
+                        let a = level_step(
                             &scene,
                             &configs[k],
                             &mut step_rng,
-                            &mut e.states[k],
+                            &mut e.states_mut()[k],
                             &mut scratch,
                             &mut stats,
                             output,
                         );
                         check::probability("within-level step", a);
-                        let moved = e.states[k].path != before.path;
+                        let moved = e.states()[k].path != before.path;
                         assert!(!moved || a > 0.0, "a proposal with a = 0 was accepted");
                         let proposal_f = scratch.path.target;
                         let valid = proposal_f.is_finite() && proposal_f > 0.0;
@@ -260,7 +324,7 @@ fuzz_target!(|input: Input| {
                         check::state(
                             &format!("level {k} after a step"),
                             &scene,
-                            &e.states[k],
+                            &e.states()[k],
                             &configs[k],
                         );
                     }
@@ -270,45 +334,32 @@ fuzz_target!(|input: Input| {
             }
             Op::Refine { count } => {
                 if let Some(e) = ensemble.as_mut() {
-                    e.refine_normalization(&scene, &configs[0], count as u32 % 32, &mut b);
+                    e.refine_normalization(&scene, count as u32 % 32);
                 }
             }
             Op::Mlt { count } => {
                 if chain.is_none() {
                     chain = MltChain::<N>::bootstrap(&scene, &configs[0], input.seed as u64, 1, 32)
-                        .ok()
-                        .map(|(c, est)| {
-                            check::normalization(&est);
-                            c
-                        });
+                        .ok();
                 }
                 if let Some(c) = chain.as_mut() {
                     for _ in 0..1 + count % 16 {
-                        let a = c.step(&scene, &configs[0], &mut splat, &mut b);
+                        let a = c.mutate(&scene, &mut splat);
                         check::probability("MLT step", a);
                     }
-                    check::state("MLT chain", &scene, &c.current, &configs[0]);
+                    check::state("MLT chain", &scene, c.current(), &configs[0]);
+                    check::normalization(c.normalization());
                 }
             }
             Op::Pssmlt { count } => {
                 if pss.is_none() {
-                    pss = PssmltChain::bootstrap(
-                        &scene,
-                        &tracer,
-                        &pss_config,
-                        input.seed as u64,
-                        2,
-                        32,
-                    )
-                    .ok()
-                    .map(|(c, est)| {
-                        check::normalization(&est);
-                        c
-                    });
+                    pss =
+                        PssmltChain::bootstrap(&scene, &pss_config, input.seed as u64, 2, 32).ok();
                 }
                 if let Some(c) = pss.as_mut() {
+                    check::normalization(c.normalization());
                     for _ in 0..1 + count % 16 {
-                        let out = c.step(&scene, &tracer, &pss_config, &mut splat, &mut b);
+                        let out = c.mutate(&scene, &mut splat);
                         check::probability("PSSMLT step", out.acceptance);
                         assert!(
                             !out.accepted || out.acceptance > 0.0,
@@ -333,5 +384,6 @@ fuzz_target!(|input: Input| {
         if let Some(e) = ensemble.as_ref() {
             check_ensemble(&scene, e, &configs);
         }
+        scene.assert_clean();
     }
 });

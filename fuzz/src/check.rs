@@ -3,14 +3,14 @@
 //! crash.
 
 use glam::{Vec2, Vec3};
-use tempera_kernel::path_space::path_pdf;
-use tempera_kernel::luminance;
-use tempera_kernel::path_space::is_finite3;
-use tempera_kernel::{NormalizationEstimate, Splat};
 use tempera_kernel::MltConfig;
+use tempera_kernel::luminance;
 use tempera_kernel::path_space::State;
+use tempera_kernel::path_space::is_finite3;
+use tempera_kernel::path_space::path_pdf;
 use tempera_kernel::path_space::{Vertex, measurement_contribution};
 use tempera_kernel::{Camera, SceneQuery};
+use tempera_kernel::{NormalizationEstimate, Splat};
 
 /// A `Splat` that checks every splat: finite, non-negative value, position
 /// on the film.
@@ -107,14 +107,15 @@ pub fn state<S: SceneQuery + ?Sized, const N: usize>(
     let Some(fresh) = fresh else {
         panic!(
             "{what}: cached f* = {} but a fresh evaluation is 0 (scale {})",
-            path.target, config.relaxation
+            path.target,
+            config.relaxation.glossiness_scale()
         );
     };
     assert_eq!(
         (fresh.color, fresh.target.to_bits()),
         (path.color, path.target.to_bits()),
         "{what}: cached f differs from a fresh evaluation at scale {}",
-        config.relaxation
+        config.relaxation.glossiness_scale()
     );
     assert_eq!(
         fresh.film, path.film,
