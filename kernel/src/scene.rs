@@ -119,7 +119,7 @@ pub struct EmitterSample {
 ///     assert!((rgb - LAMP.emission).abs().max_element() < 1e-6);
 /// });
 /// scene.assert_clean();
-/// # Ok::<(), tempera_kernel::CameraError>(())
+/// # Ok::<(), tempera_kernel::Error>(())
 /// ```
 pub trait SceneQuery {
     /// Closest hit of `ray` with `0 < distance < t_max` (`t_max` may be
