@@ -77,8 +77,9 @@ pub struct RenderArgs {
     /// Independent Metropolis chains in all (default: 64, at least 4 per thread).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub chains: Option<u32>,
-    /// Bootstrap paths in all, for the Metropolis methods' normalization and
-    /// start states (default: grow until b's relative standard error is under 1%).
+    /// Level-0 paths of the Metropolis methods' one bootstrap pool, which
+    /// estimates b and starts every chain (default: grow until b's relative
+    /// standard error is under 1%, within a fifth of --time).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1 << 32))]
     pub bootstrap: Option<u64>,
     /// Largest perturbation angle in radians at level 0 (default: 2√(ln 2)/n_M, docs/method.md §4).

@@ -73,8 +73,8 @@ pub enum Levels {
 pub struct MetropolisOptions {
     /// Independent chains in all (default: 64, at least 4 per thread).
     pub chains: Option<usize>,
-    /// Bootstrap candidates in all (default: grow until b's relative
-    /// standard error is under 1%).
+    /// Level-0 candidates of the bootstrap pool (default: grow until b's
+    /// relative standard error is under 1%).
     pub bootstrap: Option<u64>,
     /// Largest perturbation angle at level 0; the other levels keep their
     /// ratio to it.
