@@ -96,7 +96,12 @@ fn load(
     default: &str,
     resolution: Option<(u32, u32)>,
 ) -> Result<SceneDescription> {
-    let mut desc = scene::load::load_scene(arg.unwrap_or(default))?;
+    // Only a scene the user named may be a file: the default is always the
+    // built-in one, whatever the working directory holds.
+    let mut desc = match arg {
+        Some(arg) => scene::load::load_scene(arg)?,
+        None => scene::load::builtin_scene(default).expect("the default scene is built in")?,
+    };
     for w in &desc.warnings {
         eprintln!("warning: {w}");
     }

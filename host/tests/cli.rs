@@ -404,6 +404,47 @@ fn reference_resumes_and_refuses_another_scene() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Without a scene argument the built-in default is rendered, even when the
+/// working directory holds a file or directory of that name (`mkdir paper;
+/// tempera render -o paper/x.exr` used to fail on the directory).
+#[test]
+fn the_default_scene_is_never_a_file() {
+    let dir = scratch("default-scene");
+    std::fs::create_dir_all(dir.join("paper")).unwrap();
+    std::fs::create_dir_all(dir.join("cornell-sphere")).unwrap();
+    for args in [
+        &[
+            "render",
+            "--method",
+            "pt",
+            "--spp",
+            "1",
+            "--resolution",
+            "8x8",
+            "-o",
+            "paper/x.exr",
+        ][..],
+        &[
+            "bench",
+            "--seconds",
+            "0.2",
+            "--threads",
+            "1",
+            "--resolution",
+            "8x8",
+        ][..],
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_tempera"))
+            .args(args)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{args:?}:\n{}", stderr(&o));
+    }
+    assert!(dir.join("paper/x.exr").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn scenes_are_files_or_built_in_names() {
     let dir = scratch("names");
