@@ -127,7 +127,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub png: Option<PathBuf>,
     /// Exposure of the PNG preview in stops.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_exposure)]
     pub exposure: f32,
 }
 
@@ -144,7 +144,7 @@ pub struct CompareArgs {
     #[arg(long)]
     pub png: Option<PathBuf>,
     /// Exposure of that PNG in stops.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_exposure)]
     pub exposure: f32,
 }
 
@@ -340,6 +340,17 @@ pub fn parse_angle(s: &str) -> Result<f32> {
     )
 }
 
+/// Stops of exposure: finite (NaN gave a black preview), within what an
+/// f32 image can show at all.
+pub fn parse_exposure(s: &str) -> Result<f32> {
+    parse_number(
+        s,
+        "a number of stops",
+        |e: f32| e.is_finite() && e.abs() <= 100.0,
+        "a finite number of stops between -100 and 100",
+    )
+}
+
 pub fn parse_seconds(s: &str) -> Result<f64> {
     parse_number(
         s,
@@ -455,6 +466,29 @@ impl RenderArgs {
             return Err(Error::PathTracingOption {
                 option: "--spp",
                 instead: "--mutations-per-pixel",
+            });
+        }
+        // Options that only one Metropolis method reads are refused by the
+        // others, as the path tracer refuses them all: an option silently
+        // ignored looks like a result.
+        let remlt_only = [
+            (self.levels != Levels::Auto, "--levels"),
+            (self.swaps != SwapSchedule::RandomPair, "--swaps"),
+        ];
+        if method.is_metropolis() && method != Method::Remlt {
+            for (given, option) in remlt_only {
+                if given {
+                    return Err(Error::MethodOption {
+                        option,
+                        methods: "--method remlt",
+                    });
+                }
+            }
+        }
+        if method == Method::Pssmlt && self.max_angle.is_some() {
+            return Err(Error::MethodOption {
+                option: "--max-angle",
+                methods: "the path-space methods (--method remlt or mlt); PSSMLT perturbs primary samples",
             });
         }
         if !method.is_metropolis() {

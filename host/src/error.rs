@@ -55,6 +55,11 @@ pub enum Error {
         second: &'static str,
         path: PathBuf,
     },
+    /// An option given to a method that does not read it.
+    MethodOption {
+        option: &'static str,
+        methods: &'static str,
+    },
     /// An option of the Metropolis methods given with `--method pt`.
     MetropolisOption { option: &'static str },
     /// A path-tracing option given with a Metropolis method; `instead` is
@@ -168,6 +173,9 @@ impl fmt::Display for Error {
                 "{first} and {second} both name {}: each output needs a file of its own",
                 path.display()
             ),
+            Error::MethodOption { option, methods } => {
+                write!(f, "{option} is only for {methods}")
+            }
             Error::MetropolisOption { option } => write!(
                 f,
                 "{option} is for the Metropolis methods (--method remlt, mlt or pssmlt), not --method pt"

@@ -31,6 +31,27 @@ fn bad_arguments_are_refused_with_the_option_named() {
         (&["render", "--method", "pt", "--spp", "0"], "--spp"),
         (&["render", "--spp", "4"], "--mutations-per-pixel"),
         (&["render", "--method", "pt", "--chains", "4"], "--chains"),
+        // Options of one Metropolis method given to another (were ignored).
+        (
+            &["render", "--method", "mlt", "--levels", "3"],
+            "--levels is only for --method remlt",
+        ),
+        (
+            &["render", "--method", "pssmlt", "--swaps", "even-odd"],
+            "--swaps is only for",
+        ),
+        (
+            &["render", "--method", "pssmlt", "--max-angle", "0.1"],
+            "--max-angle is only for",
+        ),
+        (&["render", "--swaps", "sometimes"], "--swaps"),
+        // A NaN exposure gave a black preview; -inf was read as a flag.
+        (&["render", "--exposure", "nan"], "--exposure"),
+        (&["render", "--exposure", "-inf"], "finite number of stops"),
+        (
+            &["compare", "a.exr", "b.exr", "--exposure", "inf"],
+            "--exposure",
+        ),
         (&["render", "--levels", "0"], "--levels"),
         (&["render", "--levels", "many"], "--levels"),
         (&["render", "--max-angle", "4"], "--max-angle"),
