@@ -76,6 +76,9 @@ pub enum Error {
         path: PathBuf,
         size: (u32, u32),
     },
+    /// A reference image no comparison can use (NaN or infinite pixels, or
+    /// black everywhere); the message says which.
+    UnusableReference(String),
     /// Two images to compare have different sizes.
     ImageSizes {
         reference: (u32, u32),
@@ -173,6 +176,7 @@ impl fmt::Display for Error {
                 "{first} and {second} both name {}: each output needs a file of its own",
                 path.display()
             ),
+            Error::UnusableReference(message) => f.write_str(message),
             Error::MethodOption { option, methods } => {
                 write!(f, "{option} is only for {methods}")
             }

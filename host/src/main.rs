@@ -48,11 +48,31 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(code) => code,
+        // A reader that went away (`tempera bench | head`) wants no more:
+        // stop quietly, as command-line tools do.
+        Err(Error::Io { error, .. }) if error.kind() == std::io::ErrorKind::BrokenPipe => {
+            ExitCode::SUCCESS
+        }
         Err(error) => {
             eprintln!("error: {error}");
             ExitCode::FAILURE
         }
     }
+}
+
+/// Results go to standard output through this, not `print!`, which panics
+/// when the output is a closed pipe or a full disk.
+fn out(text: std::fmt::Arguments<'_>) -> Result<()> {
+    use std::io::Write;
+    let mut stdout = std::io::stdout().lock();
+    stdout
+        .write_fmt(text)
+        .and_then(|()| stdout.flush())
+        .map_err(|error| Error::Io {
+            option: None,
+            path: "standard output".into(),
+            error,
+        })
 }
 
 fn install_interrupt_handler() {
@@ -240,7 +260,7 @@ fn compare_images(args: CompareArgs) -> Result<ExitCode> {
             args.test.display()
         ))
     })?;
-    print!("{c}");
+    out(format_args!("{c}"))?;
     if let Some(png) = &args.png {
         cli::check_output(png, "png", "--png")?;
         io::write_png(png, &t, args.exposure)?;
@@ -255,19 +275,20 @@ fn bench(args: BenchArgs) -> Result<ExitCode> {
         Some(args.resolution),
     )?;
     let scene = BvhScene::build(&desc);
-    println!(
-        "path tracing {} at {}x{}, max length {}, {:.0} s per row",
+    out(format_args!(
+        "path tracing {} at {}x{}, max length {}, {:.0} s per row\n{:>8} {:>12} {:>14} {:>18}\n",
         args.scene.as_deref().unwrap_or("built-in cornell-sphere"),
         args.resolution.0,
         args.resolution.1,
         args.max_length,
-        args.seconds
-    );
-    println!(
-        "{:>8} {:>12} {:>14} {:>18}",
-        "threads", "paths", "paths/s", "paths/s/thread"
-    );
+        args.seconds,
+        "threads",
+        "paths",
+        "paths/s",
+        "paths/s/thread"
+    ))?;
     install_interrupt_handler();
+    let mut written = Ok(());
     throughput::measure(
         &scene,
         &args.thread_counts(),
@@ -275,15 +296,21 @@ fn bench(args: BenchArgs) -> Result<ExitCode> {
         args.max_length,
         &STOP,
         &mut |row| {
-            println!(
-                "{:>8} {:>12} {:>14.0} {:>18.0}",
-                row.threads,
-                row.paths,
-                row.paths_per_second,
-                row.paths_per_second / row.threads as f64
-            );
+            if written.is_ok() {
+                written = out(format_args!(
+                    "{:>8} {:>12} {:>14.0} {:>18.0}\n",
+                    row.threads,
+                    row.paths,
+                    row.paths_per_second,
+                    row.paths_per_second / row.threads as f64
+                ));
+                if written.is_err() {
+                    STOP.store(true, Ordering::SeqCst);
+                }
+            }
         },
     )?;
+    written?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -323,7 +350,7 @@ fn run_convergence(args: ConvergenceArgs) -> Result<ExitCode> {
     install_interrupt_handler();
     let runs = convergence::run_bench(&settings, &STOP, &|line| eprintln!("{line}"))?;
     let table = std::fs::read_to_string(settings.out_dir.join("table.md")).unwrap_or_default();
-    print!("{table}");
+    out(format_args!("{table}"))?;
     eprintln!(
         "{} runs; outputs in {}",
         runs.len(),

@@ -279,6 +279,76 @@ fn unwritable_or_clashing_outputs_are_refused_up_front() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Results on a closed pipe (`tempera compare … | head -0`) end quietly;
+/// on a full device they are an error; neither panics (both used to: exit
+/// 101). A reference with a NaN pixel or black everywhere is refused
+/// instead of printing NaN and exiting 0.
+#[test]
+fn output_failures_and_unusable_references_are_handled() {
+    use tempera::image::{Image, io};
+    let dir = scratch("stdout");
+    let (good, nan, black) = (
+        dir.join("good.exr"),
+        dir.join("nan.exr"),
+        dir.join("black.exr"),
+    );
+    let mut image = Image::new(4, 4);
+    image
+        .pixels
+        .iter_mut()
+        .for_each(|p| *p = [0.5, 0.25, 0.125]);
+    io::write_exr(&good, &image).unwrap();
+    image.pixels[5] = [f32::NAN, 0.0, 0.0];
+    io::write_exr(&nan, &image).unwrap();
+    io::write_exr(&black, &Image::new(4, 4)).unwrap();
+    let compare =
+        |r: &PathBuf, t: &PathBuf| tempera(&["compare", r.to_str().unwrap(), t.to_str().unwrap()]);
+    let o = compare(&nan, &good);
+    assert!(
+        !o.status.success() && stderr(&o).contains("not finite"),
+        "{}",
+        stderr(&o)
+    );
+    let o = compare(&black, &good);
+    assert!(
+        !o.status.success() && stderr(&o).contains("black everywhere"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(
+        compare(&good, &nan).status.success(),
+        "a NaN in the test image is counted, not fatal"
+    );
+    // A closed pipe: the reader exits before the table is written.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tempera"))
+        .args(["compare", good.to_str().unwrap(), good.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert!(
+        o.status.success(),
+        "broken pipe: {:?}\n{}",
+        o.status,
+        stderr(&o)
+    );
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+    if std::path::Path::new("/dev/full").exists() {
+        let full = std::fs::File::create("/dev/full").unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_tempera"))
+            .args(["compare", good.to_str().unwrap(), good.to_str().unwrap()])
+            .stdout(full)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        assert!(stderr(&o).contains("standard output"), "{}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Ctrl-C, and SIGTERM (what Slurm, Kubernetes and systemd send before
 /// they kill a job) alike, write the image rendered so far and exit 130.
 #[test]

@@ -42,6 +42,18 @@ pub fn compare(reference: &Image, test: &Image) -> Result<Comparison, Error> {
         sq: f64,
         rel: f64,
     }
+    if let Some(i) = reference
+        .pixels
+        .iter()
+        .position(|p| p.iter().any(|c| !c.is_finite()))
+    {
+        return Err(Error::UnusableReference(format!(
+            "the reference's pixel ({}, {}) is not finite: {:?}",
+            i as u32 % reference.width.max(1),
+            i as u32 / reference.width.max(1),
+            reference.pixels[i]
+        )));
+    }
     let mut sums = [Sums::default(); 3];
     let mut non_finite = 0;
     for (r, t) in reference.pixels.iter().zip(&test.pixels) {
@@ -74,6 +86,11 @@ pub fn compare(reference: &Image, test: &Image) -> Result<Comparison, Error> {
         sq: a.sq + s.sq,
         rel: a.rel + s.rel,
     });
+    if total.reference == 0.0 {
+        return Err(Error::UnusableReference(
+            "the reference is black everywhere: there is nothing to compare against".into(),
+        ));
+    }
     Ok(Comparison {
         channels: sums.map(|s| finish(s, n)),
         overall: finish(total, 3.0 * n),
@@ -95,10 +112,16 @@ impl std::fmt::Display for Comparison {
             ("overall", &self.overall),
         ];
         for (name, e) in rows {
+            // A channel the reference lacks altogether has no ratio.
+            let ratio = if e.mean_ratio.is_finite() {
+                format!("{:.6}", e.mean_ratio)
+            } else {
+                "-".to_string()
+            };
             writeln!(
                 f,
-                "{name:<8} {:>12.6} {:>12.6e} {:>12.6e}",
-                e.mean_ratio, e.rmse, e.rel_mse
+                "{name:<8} {ratio:>12} {:>12.6e} {:>12.6e}",
+                e.rmse, e.rel_mse
             )?;
         }
         if self.non_finite > 0 {
