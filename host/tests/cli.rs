@@ -279,6 +279,30 @@ fn unwritable_or_clashing_outputs_are_refused_up_front() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The bootstrap counts toward --time: a 1 s budget with 3000 chains on an
+/// 8×8 image used to run 8.7 s (every chain bootstrapped 4096 paths first).
+#[test]
+fn the_bootstrap_keeps_to_the_time_budget() {
+    let dir = scratch("budget");
+    let out = dir.join("x.exr");
+    let start = Instant::now();
+    let o = tempera(&[
+        "render",
+        "--time",
+        "1",
+        "--chains",
+        "3000",
+        "--resolution",
+        "8x8",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let took = start.elapsed();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(took < Duration::from_secs(4), "a 1 s render took {took:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Results on a closed pipe (`tempera compare … | head -0`) end quietly;
 /// on a full device they are an error; neither panics (both used to: exit
 /// 101). A reference with a NaN pixel or black everywhere is refused
