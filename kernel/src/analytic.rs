@@ -370,23 +370,26 @@ impl SceneQuery for AnalyticScene<'_> {
         for (i, s) in (0u32..).zip(self.spheres) {
             if let Some((t, normal)) = s.hit(ray, t_max) {
                 t_max = t;
-                best = Some((t, normal, &s.material, i));
+                best = Some((t, normal, s.material, i));
             }
         }
         let base = self.spheres.len() as u32;
         for (i, q) in (base..).zip(self.parallelograms) {
             if let Some((t, normal)) = q.hit(ray, t_max) {
                 t_max = t;
-                best = Some((t, normal, &q.material, i));
+                best = Some((t, normal, q.material, i));
             }
         }
         let (distance, normal, material, primitive) = best?;
         let position = ray.at(distance);
-        is_finite3(position).then_some(Hit {
+        if !is_finite3(position) {
+            return None;
+        }
+        Some(Hit {
             distance,
             position,
             normal,
-            material: *material,
+            material,
             primitive,
         })
     }
