@@ -286,7 +286,8 @@ impl<'a> AnalyticScene<'a> {
             .map(|(_, s)| s.emitter_area())
             .fold(0.0, |a, b| a + b);
         let density = 1.0 / scene.emitter_area;
-        if scene.emitter_area > 0.0 && density > 0.0 {
+        // A subnormal total area has no finite density.
+        if density > 0.0 && density.is_finite() {
             scene.emitter_density = density;
         }
         scene
@@ -340,7 +341,9 @@ impl<'a> AnalyticScene<'a> {
     fn shapes(&self) -> impl Iterator<Item = (u32, Shape<'a>)> + use<'a> {
         let spheres = self.spheres.iter().map(Shape::Sphere);
         let parallelograms = self.parallelograms.iter().map(Shape::Parallelogram);
-        (0u32..).zip(spheres.chain(parallelograms))
+        // Ids wrap rather than panic past 2³² shapes.
+        let ids = spheres.chain(parallelograms).enumerate();
+        ids.map(|(i, shape)| (i as u32, shape))
     }
 
     /// The primitive with id `primitive`.
@@ -367,17 +370,17 @@ impl SceneQuery for AnalyticScene<'_> {
     fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         let mut t_max = t_max;
         let mut best = None;
-        for (i, s) in (0u32..).zip(self.spheres) {
+        for (i, s) in self.spheres.iter().enumerate() {
             if let Some((t, normal)) = s.hit(ray, t_max) {
                 t_max = t;
-                best = Some((t, normal, s.material, i));
+                best = Some((t, normal, s.material, i as u32));
             }
         }
         let base = self.spheres.len() as u32;
-        for (i, q) in (base..).zip(self.parallelograms) {
+        for (i, q) in self.parallelograms.iter().enumerate() {
             if let Some((t, normal)) = q.hit(ray, t_max) {
                 t_max = t;
-                best = Some((t, normal, q.material, i));
+                best = Some((t, normal, q.material, base.wrapping_add(i as u32)));
             }
         }
         let (distance, normal, material, primitive) = best?;

@@ -262,6 +262,12 @@ fn switches() {
     assert!(empty.visible(Vec3::ZERO, Vec3::ONE));
     assert_eq!(empty.sample_emitter([0.5; 3]), None);
     assert_eq!(empty.max_glossiness(), None);
+    // An emitter of subnormal area has no finite density: not sampled.
+    let tiny = [Sphere::new(Vec3::ZERO, 1e-22, LAMP)];
+    let speck = AnalyticScene::new(&tiny, &[], camera());
+    assert!(speck.emitter_area() > 0.0 && speck.emitter_area() < f32::MIN_POSITIVE);
+    assert_eq!(speck.sample_emitter([0.5; 3]), None);
+    assert_eq!(speck.emitter_pdf(0, Vec3::ZERO), 0.0);
     let ids: Vec<u32> = scene.shapes().map(|(i, _)| i).collect();
     assert_eq!(ids, (0..8).collect::<Vec<_>>());
 }
