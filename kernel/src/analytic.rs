@@ -259,8 +259,8 @@ pub struct AnalyticScene<'a> {
     ray_epsilon: f32,
     /// Total area of the emitters.
     emitter_area: f32,
-    /// 1 / `emitter_area`, or 0 when no point is sampled (no emitter, an
-    /// area too large for f32, or sampling switched off).
+    /// 1 / `emitter_area`, or 0 when no point is sampled (no emitter, a
+    /// total area whose inverse f32 cannot hold, or sampling switched off).
     emitter_density: f32,
 }
 

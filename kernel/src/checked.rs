@@ -18,11 +18,13 @@
 //!
 //! The wrapper answers exactly what the wrapped scene answers, so a render
 //! through it is the render without it, bit for bit; it only asks the
-//! wrapped scene a few more questions (`visible` the other way round, the
-//! `emitter_pdf` of each emitter sample), which a scene without interior
-//! state cannot tell from the kernel's. It never allocates and never
-//! panics except in [`CheckedScene::assert_clean`], and it is `Sync`
-//! (atomic counters) so a multi-threaded renderer can share it.
+//! wrapped scene a few more questions (`visible` the other way round and,
+//! where that differs, next to the segment; the `emitter_pdf` of each
+//! emitter sample), which a scene without interior state cannot tell from
+//! the kernel's. It never allocates and never panics except in
+//! [`CheckedScene::assert_clean`], and it is `Sync` (atomics), so a
+//! multi-threaded renderer can share it; its call counts are then
+//! approximate, its violation counts exact.
 
 use crate::camera::Camera;
 use crate::material::Material;
@@ -315,7 +317,8 @@ impl fmt::Display for Violation {
     }
 }
 
-/// How often each query was asked (each count wraps at 2³²).
+/// How often each query was asked (each count wraps at 2³², and may miss a
+/// few calls when threads share the wrapper).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Calls {
     /// `intersect` calls.
