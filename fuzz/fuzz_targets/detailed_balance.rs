@@ -205,10 +205,33 @@ fuzz_target!(|input: Input| {
             );
             continue;
         }
+        // The closed form is exact where both angles are equal; the full
+        // densities see the angles through f32 rounding (`angle_and_error`),
+        // and a direction density ∝ α / sin α amplifies an angle error δ by
+        // |1/α − cot α| — without bound as α → π, where a largest angle of π
+        // lets a perturbation go.
+        let conditioning: f64 = (p.s..p.e)
+            .filter_map(|j| {
+                [(&x, &y), (&y, &x)]
+                    .iter()
+                    .filter_map(|(a, b)| angle_and_error(&scene, a, b, p.s, j))
+                    .map(|(alpha, err)| {
+                        let alpha = alpha as f64;
+                        let k = if alpha < 1e-3 {
+                            alpha / 3.0
+                        } else {
+                            (1.0 / alpha - 1.0 / alpha.tan()).abs()
+                        };
+                        k * err as f64
+                    })
+                    .reduce(f64::max)
+            })
+            .map(|e| 2.0 * e)
+            .sum();
         let ratio_rel = (t_rev / t_fwd / r - 1.0).abs();
         assert!(
-            ratio_rel <= TOLERANCE,
-            "closed-form ratio off by {ratio_rel:e}: {}",
+            ratio_rel <= TOLERANCE + conditioning,
+            "closed-form ratio off by {ratio_rel:e} (bound {TOLERANCE:e} + {conditioning:e} from the angles' rounding): {}",
             context()
         );
         let a_fwd = acceptance(x.target, 1.0, y.target, r) as f64;
@@ -224,7 +247,8 @@ fuzz_target!(|input: Input| {
             let lhs = x.target * t_fwd * a_fwd;
             let rhs = y.target * t_rev * a_rev;
             assert!(
-                (lhs - rhs).abs() <= TOLERANCE * lhs.max(rhs),
+                // The full densities carry the same rounding as above.
+                (lhs - rhs).abs() <= (TOLERANCE + conditioning) * lhs.max(rhs),
                 "detailed balance: {lhs:e} vs {rhs:e}: {}",
                 context()
             );
