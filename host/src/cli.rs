@@ -64,7 +64,8 @@ impl ValueEnum for MethodArg {
 #[derive(Args, Debug)]
 pub struct RenderArgs {
     /// Scene: a file (TOML) or a built-in name (paper, cornell, cornell-sphere,
-    /// paper-small-light, paper-mirror). Without it, the built-in paper's scene.
+    /// paper-small-light, paper-mirror, reflector-room, sphere-caustics,
+    /// door-ajar). Without it, the built-in paper's scene.
     pub scene: Option<String>,
     #[arg(long, value_enum, default_value_t = MethodArg(Method::Remlt))]
     pub method: MethodArg,
@@ -159,7 +160,7 @@ pub struct Crop {
 
 #[derive(Args, Debug)]
 pub struct ReferenceArgs {
-    /// Scene: a file or a built-in name (paper, cornell, cornell-sphere, paper-small-light, paper-mirror).
+    /// Scene: a file or a built-in name (see `tempera render --help`).
     #[arg(default_value = "paper")]
     pub scene: String,
     #[arg(long, default_value = "128x128", value_parser = parse_resolution)]

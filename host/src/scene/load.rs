@@ -158,7 +158,7 @@ pub const BUILTIN_SCENES: [(&str, &str); 8] = [
     ("door-ajar", include_str!("../../../scenes/door-ajar.toml")),
 ];
 
-/// A built-in scene by name (`paper`, `cornell`, `cornell-sphere`), or
+/// A built-in scene by name (any of [`BUILTIN_SCENES`]), or
 /// `None` for an unknown name.
 pub fn builtin_scene(name: &str) -> Option<Result<SceneDescription, SceneError>> {
     let (name, text) = BUILTIN_SCENES.iter().find(|(n, _)| *n == name)?;
