@@ -1,7 +1,6 @@
 use super::*;
 use crate::checked::{CheckedScene, Contract};
 use crate::sampler::{PcgSampler, Sampler};
-use std::vec::Vec;
 
 const LAMP: Material = Material::emitter(Vec3::new(1.0, 2.0, 3.0));
 

@@ -5,9 +5,6 @@ use crate::pt::PathTracer;
 use crate::sampler::{PcgSampler, Sampler};
 use core::cell::Cell;
 use glam::Vec2;
-use std::format;
-use std::string::ToString;
-use std::vec::Vec;
 
 /// The glossy box, answering wrongly in the way `flaw` names (one of the
 /// scene's contracts), every third call (`visible`: always, upward).
