@@ -452,7 +452,7 @@ fn mis_agrees_with_material_sampling_alone() {
 // -------------------------------------------------------------------------
 // Glossiness scale.
 
-/// Path tracing with glossiness_scale s on materials of glossiness n equals
+/// Path tracing at a relaxation with glossiness scale s on materials of glossiness n equals
 /// path tracing of the same scene with glossiness n·s and scale 1: a glossy
 /// floor and a glossy sphere under the quad light, max_segments 4 (so
 /// glossy–glossy paths between sphere and floor count), independent seeds,
