@@ -103,6 +103,25 @@ pub enum Error {
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
+    /// True for a mistake in the command line itself, found without
+    /// reading or writing anything: the program exits with status 2 for
+    /// these, as for the argument parser's own, and 1 for failures at run
+    /// time.
+    pub fn is_usage(&self) -> bool {
+        match self {
+            Error::InvalidValue(_)
+            | Error::OutputExtension { .. }
+            | Error::MetropolisOption { .. }
+            | Error::PathTracingOption { .. }
+            | Error::MethodOption { .. }
+            | Error::PathTooLong { .. }
+            | Error::SameOutput { .. } => true,
+            Error::Resolution { context, .. } => context.starts_with("--resolution"),
+            Error::Context { error, .. } => error.is_usage(),
+            _ => false,
+        }
+    }
+
     /// An I/O error on `path`, as `map_err` wants it.
     pub fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Error {
         let path = path.into();

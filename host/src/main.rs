@@ -55,7 +55,7 @@ fn main() -> ExitCode {
         }
         Err(error) => {
             eprintln!("error: {error}");
-            ExitCode::FAILURE
+            ExitCode::from(if error.is_usage() { 2 } else { 1 })
         }
     }
 }
@@ -167,14 +167,14 @@ fn render_scene(args: RenderArgs) -> Result<ExitCode> {
         (None, n) => format!("{} samples per pixel", n.unwrap_or(64)),
     };
     eprintln!(
-        "rendering {} at {}x{}: method {}, {budget_text}, {} threads, seed {}, max length {}",
+        "rendering {} at {}x{}: method {}, {budget_text}, {}, seed {}, max length {}",
         args.scene
             .as_deref()
             .unwrap_or("the built-in paper's scene"),
         desc.camera.width(),
         desc.camera.height(),
         settings.method.name(),
-        settings.threads,
+        tempera::render::report::count(settings.threads as u64, "thread"),
         settings.seed,
         settings.max_length,
     );

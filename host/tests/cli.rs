@@ -207,6 +207,28 @@ fn assert_partial_image(image: Option<tempera::image::Image>, what: &str) {
     );
 }
 
+/// A mistake in the command line exits with status 2, the argument
+/// parser's and the program's own alike (`--spp` with a Metropolis method, a
+/// wrong `-o` extension used to exit 1); a failure at run time exits 1.
+#[test]
+fn usage_errors_exit_2_and_runtime_failures_1() {
+    let cases: &[(&[&str], i32)] = &[
+        (&["render", "--resolution", "12"], 2),
+        (&["render", "--spp", "4"], 2),
+        (&["render", "-o", "out.png"], 2),
+        (&["render", "--method", "mlt", "--levels", "3"], 2),
+        (&["render", "--max-length", "40"], 2),
+        (&["render", "--method", "pt", "--chains", "4"], 2),
+        (&["render", "-o", "x.exr", "--stats-json", "x.exr"], 2),
+        (&["render", "no-such-scene.toml"], 1),
+        (&["compare", "missing-ref.exr", "missing-test.exr"], 1),
+    ];
+    for (args, code) in cases {
+        let o = tempera(args);
+        assert_eq!(o.status.code(), Some(*code), "{args:?}:\n{}", stderr(&o));
+    }
+}
+
 /// Outputs that could not be written are refused before anything is
 /// rendered, naming the option: inside an unwritable directory (the render
 /// used to be lost at the end), naming a directory (it used to fail at the

@@ -203,7 +203,7 @@ pub fn run_bench(
             if info.seconds * 2.0 > settings.reference_max_seconds {
                 let msg = format!(
                     "{stem}: the reference {} has relMSE {:.2e}, only {:.1}× below the best run's {best:.2e} (10× needed); \
-                     extend it with `tempera reference {name} --resolution {w}x{h} --time {:.0} -o {}` or raise --reference-max-seconds",
+                     extend it with `tempera reference {name} --resolution {w}x{h} --time {:.0} -o {}` or raise --reference-max-time",
                     ref_path.display(),
                     info.estimated_rel_mse,
                     best / info.estimated_rel_mse,

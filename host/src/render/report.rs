@@ -128,6 +128,15 @@ pub struct MetropolisReport {
     pub dropped_non_finite: u64,
 }
 
+/// `n` and `noun`, plural unless n is 1 ("1 thread", "64 chains").
+pub fn count(n: u64, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
 fn rate(p: &ProposalStats) -> String {
     format!("{:.2}%", 100.0 * p.acceptance_rate())
 }
@@ -139,11 +148,11 @@ impl MetropolisReport {
         let per_s = self.mutations as f64 / secs;
         let _ = writeln!(
             s,
-            "done in {:.2} s: {} mutations, {per_s:.0} mutations/s ({:.0} per thread), {} chains",
+            "done in {:.2} s: {}, {per_s:.0} mutations/s ({:.0} per thread), {}",
             self.elapsed.as_secs_f64(),
-            self.mutations,
+            count(self.mutations, "mutation"),
             per_s / self.threads as f64,
-            self.chains,
+            count(self.chains as u64, "chain"),
         );
         let (b, boot) = (&self.normalization, &self.bootstrap);
         let _ = writeln!(
