@@ -80,7 +80,9 @@ pub trait Chain {
 
     /// How many start states a chain takes (its levels; 1 but for an
     /// ensemble).
-    fn start_levels(config: &Self::Config) -> usize;
+    fn start_levels(_config: &Self::Config) -> usize {
+        1
+    }
 
     /// A chain on PCG stream `stream` of `seed` whose level k starts at
     /// `starts[k]` (a level-k candidate resampled by its weight). Its

@@ -216,10 +216,6 @@ impl<const N: usize> Chain for MltChain<N> {
         draw_independent(scene, config, sampler, out)
     }
 
-    fn start_levels(_config: &MltConfig) -> usize {
-        1
-    }
-
     fn start_from<S: SceneQuery + ?Sized>(
         _scene: &S,
         config: &MltConfig,

@@ -615,10 +615,6 @@ impl<const D: usize> Chain for PssmltChain<D> {
         target_of(radiance.value).map_or(0.0, |f| f as f64)
     }
 
-    fn start_levels(_config: &PssmltConfig) -> usize {
-        1
-    }
-
     fn start_from<S: SceneQuery + ?Sized>(
         _scene: &S,
         config: &PssmltConfig,
