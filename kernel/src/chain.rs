@@ -97,6 +97,32 @@ pub trait Chain {
     ) -> Result<Self, Error>
     where
         Self: Sized;
+
+    /// Gives a chain started by [`Chain::start_from`] the pool's estimates
+    /// of every level's b_k (`levels[k]`, from the candidates drawn at
+    /// level k), for estimators that weigh levels by them (an ensemble's
+    /// mixture estimator); the others ignore it. Level 0's b for the image
+    /// stays the driver's.
+    fn seed_level_normalizations(&mut self, levels: &[NormalizationEstimate]) {
+        let _ = levels;
+    }
+
+    /// For chains that estimate every level's b_k from the independent
+    /// paths of all levels pooled (an ensemble's mixture estimator): what
+    /// `candidate`, drawn at one of the levels with `shares[i]` of the draws
+    /// made at level i, adds to level k's estimate, in `out[k]`. `false`
+    /// (the default) when each level's estimate takes only its own draws,
+    /// f*_k/p_k.
+    fn pooled_level_weights<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &Self::Config,
+        candidate: &Self::Candidate,
+        shares: &[f64],
+        out: &mut [f64],
+    ) -> bool {
+        let _ = (scene, config, candidate, shares, out);
+        false
+    }
 }
 
 /// Statistics that add up over chains.

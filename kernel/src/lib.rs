@@ -55,13 +55,15 @@ pub use mlt::{
     DEFAULT_MAX_SEGMENTS, DIFFUSE_MAX_ANGLE, MltChain, MltConfig, MltStats,
     max_angle_for_glossiness,
 };
+pub use perturb::{LobeSizes, PerturbationSizes};
 pub use pssmlt::{
     DEFAULT_DIMENSION, PssmltChain, PssmltConfig, PssmltStats, SmallStep, StepOutcome,
     primary_dimension,
 };
 pub use pt::{PathTracer, Radiance};
 pub use replica::{
-    DEFAULT_MAX_LEVELS, Ensemble, EnsembleConfig, EnsembleStats, Ladder, LevelConfigs, SwapSchedule,
+    DEFAULT_MAX_LEVELS, Ensemble, EnsembleConfig, EnsembleStats, Estimator, Ladder, LevelConfigs,
+    LevelValues, SwapSchedule,
 };
 pub use sampler::{PcgSampler, Sampler};
 pub use scene::{EmitterSample, Hit, SceneQuery};
@@ -78,8 +80,9 @@ pub mod path_space {
     };
     pub use crate::path::{Evaluation, Path, Vertex, measurement_contribution, segment};
     pub use crate::perturb::{
-        PerturbationProposal, angle_between, chain_probability, choose_chain, direction_density,
-        perturb_direction, propose, rotate_like, transition_density,
+        Band, PerturbationProposal, Radial, angle_between, base_direction, chain_probability,
+        choose_chain, direction_density, material_at, perturb_direction, propose, rotate_like,
+        trace_origin, traced_segment, transition_density,
     };
     pub use crate::pssmlt::PrimarySamples;
     pub use crate::replica::{Replicas, attempt_swap, sweep};

@@ -4,8 +4,10 @@
 //! An [`Ensemble`] holds one path-space Metropolis state per level. Level k
 //! evaluates every material at glossiness scale n_k / n_M; its chain moves
 //! with the proposals of [`crate::mlt`] at its own largest perturbation
-//! angle; neighbouring levels swap states with acceptance (4). Only level 0,
-//! the real scene, is splatted.
+//! angle; neighbouring levels swap states with acceptance (4). With the
+//! paper's estimator ([`Estimator::Level0`]) only level 0, the real scene,
+//! is splatted; with [`Estimator::Mixture`] every level's moves are
+//! ([`mixture`], docs/method.md §8), and a sweep is one step of M.
 //!
 //! A *sweep* is one within-level move per level, from level 0 up, followed by
 //! one swap attempt between a uniformly chosen neighbouring pair. Level 0 is
@@ -20,11 +22,15 @@ use crate::material::Relaxation;
 use crate::mh::{NormalizationEstimate, ProposalStats, Splat, acceptance};
 use crate::mlt::DEFAULT_MAX_SEGMENTS;
 use crate::mlt::{
-    MltConfig, MltStats, State, bootstrap_state, level_step, max_angle_for_glossiness,
-    splat_expected,
+    MltConfig, MltStats, State, accept_step, bootstrap_state, level_step, max_angle_for_glossiness,
+    propose_step, splat_expected,
 };
+
+mod mixture;
+
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
+pub use mixture::{Estimator, LevelValues};
 
 /// Default capacity of the ladder: n_M up to 2^24 ≈ 1.7·10⁷ fits.
 pub const DEFAULT_MAX_LEVELS: usize = 24;
@@ -134,6 +140,10 @@ pub struct EnsembleStats<const L: usize = DEFAULT_MAX_LEVELS> {
     pub swaps: [ProposalStats; L],
     /// Paths that reached level 0 after last visiting the top level.
     pub round_trips: u64,
+    /// `normalization[k]`: level k's independent proposals (large steps)
+    /// as samples of b_k, with [`Estimator::Mixture`] (the bootstrap's not
+    /// included).
+    pub normalization: [NormalizationEstimate; L],
 }
 
 impl<const L: usize> Default for EnsembleStats<L> {
@@ -142,6 +152,7 @@ impl<const L: usize> Default for EnsembleStats<L> {
             levels: [MltStats::default(); L],
             swaps: [ProposalStats::default(); L],
             round_trips: 0,
+            normalization: [NormalizationEstimate::default(); L],
         }
     }
 }
@@ -151,6 +162,7 @@ impl<const L: usize> ChainStats for EnsembleStats<L> {
         for k in 0..L {
             self.levels[k].merge(&other.levels[k]);
             self.swaps[k].merge(&other.swaps[k]);
+            self.normalization[k].merge(&other.normalization[k]);
         }
         self.round_trips += other.round_trips;
     }
@@ -181,14 +193,17 @@ pub struct EnsembleConfig<const L: usize = DEFAULT_MAX_LEVELS> {
     pub levels: LevelConfigs<L>,
     /// Which pairs a sweep tries to swap.
     pub swaps: SwapSchedule,
+    /// Which samples make the picture.
+    pub estimator: Estimator,
 }
 
 impl<const L: usize> EnsembleConfig<L> {
-    /// `levels` with the paper's swap schedule.
+    /// `levels` with the paper's swap schedule and estimator.
     pub fn new(levels: LevelConfigs<L>) -> Self {
         EnsembleConfig {
             levels,
             swaps: SwapSchedule::RandomPair,
+            estimator: Estimator::Level0,
         }
     }
 }
@@ -216,6 +231,18 @@ pub struct Ensemble<const N: usize = DEFAULT_MAX_SEGMENTS, const L: usize = DEFA
     sampler: PcgSampler,
     normalization: NormalizationEstimate,
     stats: EnsembleStats<L>,
+    estimator: Estimator,
+    /// Mixture estimator: every level's estimate of b_k, its bootstrap's
+    /// samples and its own large steps.
+    level_normalization: [NormalizationEstimate; L],
+    /// Mixture estimator: `values[k]`, the path at level k evaluated at
+    /// every level; `scratch_values`, the proposal's.
+    values: [LevelValues<L>; L],
+    scratch_values: LevelValues<L>,
+    /// False when `values` may not match the states (after `states_mut`).
+    values_fresh: bool,
+    /// Mixture estimator: b_0/b_k, set at the start of each sweep.
+    ratios: [f64; L],
 }
 
 impl<const N: usize, const L: usize> Ensemble<N, L> {
@@ -255,6 +282,12 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
             sampler,
             normalization: NormalizationEstimate::default(),
             stats: EnsembleStats::default(),
+            estimator: Estimator::Level0,
+            level_normalization: [NormalizationEstimate::default(); L],
+            values: [LevelValues::default(); L],
+            scratch_values: LevelValues::default(),
+            values_fresh: false,
+            ratios: [0.0; L],
         }
     }
 
@@ -281,6 +314,8 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         self.from_top = [false; L];
         self.stats = EnsembleStats::default();
         self.normalization = NormalizationEstimate::default();
+        self.level_normalization = [NormalizationEstimate::default(); L];
+        self.values_fresh = false;
         for (k, config) in configs.iter().take(L).enumerate() {
             if self.states.push(State::default()).is_err() || self.configs.push(*config).is_err() {
                 break;
@@ -295,8 +330,12 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
                 state,
                 &mut self.scratch,
             ) {
-                Ok(est) if k == 0 => self.normalization = est,
-                Ok(_) => {}
+                Ok(est) => {
+                    if k == 0 {
+                        self.normalization = est;
+                    }
+                    self.level_normalization[k] = est;
+                }
                 Err(e) => {
                     self.states.clear();
                     self.configs.clear();
@@ -324,6 +363,31 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         &self.configs[..self.states.len()]
     }
 
+    /// The estimator the sweeps splat with (the paper's unless set).
+    pub fn estimator(&self) -> Estimator {
+        self.estimator
+    }
+
+    /// Sets the estimator of the sweeps to come.
+    pub fn set_estimator(&mut self, estimator: Estimator) {
+        self.estimator = estimator;
+    }
+
+    /// Every level's estimate of b_k that the mixture estimator's weights
+    /// use: the bootstrap's samples and every level's large steps since,
+    /// pooled ([`mixture`]).
+    pub fn level_normalizations(&self) -> &[NormalizationEstimate] {
+        &self.level_normalization[..self.states.len()]
+    }
+
+    /// Seeds the levels' estimates of b_k with independent samples drawn
+    /// elsewhere (a render-wide bootstrap pool), replacing the current ones.
+    pub fn set_level_normalizations(&mut self, estimates: &[NormalizationEstimate]) {
+        for (mine, given) in self.level_normalization.iter_mut().zip(estimates) {
+            *mine = *given;
+        }
+    }
+
     /// The swap schedule of the sweeps (the paper's unless set).
     pub fn swap_schedule(&self) -> SwapSchedule {
         self.swaps
@@ -344,7 +408,19 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
     /// f* > 0, or the ensemble's invariants (docs/method.md §7) no longer
     /// hold.
     pub fn states_mut(&mut self) -> &mut [State<N>] {
+        self.values_fresh = false;
         &mut self.states
+    }
+
+    /// Makes the mixture estimator's cached values those of the states.
+    fn refresh_values<S: SceneQuery + ?Sized>(&mut self, scene: &S) {
+        if self.estimator == Estimator::Mixture && !self.values_fresh {
+            let configs = &self.configs[..self.states.len()];
+            for (v, state) in self.values.iter_mut().zip(&self.states) {
+                v.evaluate(scene, &state.path, configs);
+            }
+            self.values_fresh = true;
+        }
     }
 
     /// One within-level move at level `k` alone (the sweep's first part;
@@ -358,6 +434,11 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         splat: &mut F,
     ) -> Option<f32> {
         if k < self.levels() {
+            self.refresh_values(scene);
+            mixture::ratios(
+                &self.level_normalization[..self.states.len()],
+                &mut self.ratios,
+            );
             Some(self.replicas(scene, splat).move_within(k))
         } else {
             None
@@ -376,6 +457,7 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         if k + 1 >= self.levels() {
             return None;
         }
+        self.refresh_values(scene);
         Some(attempt_swap(&mut self.replicas(scene, splat), k))
     }
 
@@ -416,15 +498,26 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
             (candidates / 16).max(64),
         )?;
         e.swaps = config.swaps;
+        e.estimator = config.estimator;
         Ok(e)
     }
 
-    /// One sweep (see the module docs). Returns the number of level-0
-    /// steps splatted (1 or 2).
+    /// One sweep (see the module docs). Returns the steps of M it makes:
+    /// with the paper's estimator the level-0 steps splatted (1 or 2), with
+    /// the mixture estimator 1.
     fn step<S: SceneQuery + ?Sized, F: Splat + ?Sized>(&mut self, scene: &S, splat: &mut F) -> u32 {
         let (swaps, parity) = (self.swaps, self.sweeps % 2);
         self.sweeps += 1;
-        sweep(&mut self.replicas(scene, splat), swaps, parity as usize)
+        self.refresh_values(scene);
+        mixture::ratios(
+            &self.level_normalization[..self.states.len()],
+            &mut self.ratios,
+        );
+        let level0_steps = sweep(&mut self.replicas(scene, splat), swaps, parity as usize);
+        match self.estimator {
+            Estimator::Level0 => level0_steps,
+            Estimator::Mixture => 1,
+        }
     }
 
     /// Adds `n` independent samples of level 0's f*/p to b.
@@ -483,6 +576,7 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
         let configs = &config.levels;
         let mut e = Ensemble::new(seed, stream);
         e.swaps = config.swaps;
+        e.estimator = config.estimator;
         for (config, start) in configs.iter().zip(starts) {
             let mut state = start.clone();
             // Drawn at this level already; evaluating again costs no ray
@@ -501,6 +595,29 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
         let top = e.states.len() - 1;
         e.from_top[top] = top > 0;
         Ok(e)
+    }
+
+    fn seed_level_normalizations(&mut self, levels: &[NormalizationEstimate]) {
+        self.set_level_normalizations(levels);
+    }
+
+    fn pooled_level_weights<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &EnsembleConfig<L>,
+        candidate: &State<N>,
+        shares: &[f64],
+        out: &mut [f64],
+    ) -> bool {
+        if config.estimator != Estimator::Mixture {
+            return false;
+        }
+        out.iter_mut().for_each(|o| *o = 0.0);
+        if candidate.pdf > 0.0 {
+            let mut values = LevelValues::<L>::default();
+            values.evaluate(scene, &candidate.path, &config.levels);
+            mixture::pooled_weights(scene, &candidate.path, &values, &config.levels, shares, out);
+        }
+        true
     }
 }
 
@@ -582,6 +699,80 @@ struct PathReplicas<'a, S: ?Sized, F: ?Sized, const N: usize, const L: usize> {
     splat: &'a mut F,
 }
 
+impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize>
+    PathReplicas<'_, S, F, N, L>
+{
+    /// A within-level move splatted by the mixture estimator: expected
+    /// values (1 − a)·C(x) + a·C(x') with C of [`mixture`], at every level;
+    /// every level's large steps estimate its b_k.
+    fn move_within_mixture(&mut self, k: usize) -> f32 {
+        let e = &mut *self.ensemble;
+        let levels = self.levels;
+        let config = &e.configs[k];
+        let step = propose_step(
+            self.scene,
+            config,
+            &mut e.sampler,
+            &e.states[k],
+            &mut e.scratch,
+        );
+        let evaluated = step.large || step.a > 0.0;
+        if evaluated {
+            e.scratch_values
+                .evaluate(self.scene, &e.scratch.path, &e.configs[..levels]);
+        }
+        if step.large {
+            // Every level makes large steps at the same rate.
+            let shares = [1.0 / levels as f64; L];
+            let mut weights = [0.0; L];
+            if e.scratch.pdf > 0.0 {
+                mixture::pooled_weights(
+                    self.scene,
+                    &e.scratch.path,
+                    &e.scratch_values,
+                    &e.configs[..levels],
+                    &shares[..levels],
+                    &mut weights[..levels],
+                );
+            }
+            for j in 0..levels {
+                e.level_normalization[j].add(weights[j]);
+                e.stats.normalization[j].add(weights[j]);
+            }
+            // The image's b_0 is the pooled one too: the splats divide by
+            // the pooled estimates, and an image scaled by level 0's own
+            // draws alone would carry the two estimates' disagreement.
+            e.normalization.add(weights[0]);
+        }
+        let ratios = &e.ratios[..levels];
+        let current = &e.values[k];
+        if step.a < 1.0 {
+            let c = current.splat_value(ratios) * (1.0 - step.a);
+            if c != glam::Vec3::ZERO {
+                self.splat.splat(current.film, c);
+            }
+        }
+        if step.a > 0.0 {
+            // Only a proposal that can be accepted (or a large step, for
+            // the b_k) is evaluated at every level.
+            let c = e.scratch_values.splat_value(ratios) * step.a;
+            if c != glam::Vec3::ZERO {
+                self.splat.splat(e.scratch_values.film, c);
+            }
+        }
+        if accept_step(
+            &mut e.sampler,
+            &mut e.states[k],
+            &mut e.scratch,
+            &mut e.stats.levels[k],
+            &step,
+        ) {
+            core::mem::swap(&mut e.values[k], &mut e.scratch_values);
+        }
+        step.a
+    }
+}
+
 impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> Replicas
     for PathReplicas<'_, S, F, N, L>
 {
@@ -595,6 +786,9 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
 
     fn move_within(&mut self, k: usize) -> f32 {
         let e = &mut *self.ensemble;
+        if e.estimator == Estimator::Mixture {
+            return self.move_within_mixture(k);
+        }
         let output = if k == 0 {
             Some((&mut *self.splat, &mut e.normalization))
         } else {
@@ -612,9 +806,19 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
     }
 
     /// Leaves level k+1's path evaluated at level k in the scratch state,
-    /// for `splat_swap`.
+    /// for `splat_swap`; the mixture estimator has every path's values at
+    /// every level already.
     fn swap_targets(&mut self, k: usize) -> [f64; 4] {
         let e = &mut *self.ensemble;
+        if e.estimator == Estimator::Mixture {
+            let (lower, upper) = (&e.values[k], &e.values[k + 1]);
+            return [
+                lower.targets[k],
+                upper.targets[k + 1],
+                upper.targets[k],
+                lower.targets[k + 1],
+            ];
+        }
         e.scratch.path.clone_from(&e.states[k + 1].path);
         let f_k_of_upper = e
             .scratch
@@ -630,8 +834,13 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
         ]
     }
 
+    /// The mixture estimator splats no swap: a swap moves paths between
+    /// levels, it draws no new sample.
     fn splat_swap(&mut self, a: f32) {
         let e = &*self.ensemble;
+        if e.estimator == Estimator::Mixture {
+            return;
+        }
         splat_expected(self.splat, &e.states[0].path, 1.0 - a);
         splat_expected(self.splat, &e.scratch.path, a);
     }
@@ -641,6 +850,7 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
     fn commit_swap(&mut self, k: usize) {
         let e = &mut *self.ensemble;
         e.states.swap(k, k + 1);
+        e.values.swap(k, k + 1);
         e.states[k].evaluate_at(self.scene, &e.configs[k]);
         e.states[k + 1].evaluate_at(self.scene, &e.configs[k + 1]);
         e.from_top.swap(k, k + 1);

@@ -10,8 +10,8 @@ use tempera::render::metropolis::{MetropolisSettings, render_metropolis};
 use tempera::render::{Budget, Controls};
 use tempera_kernel::path_space::{measurement_contribution, path_pdf};
 use tempera_kernel::{
-    Chain, Ensemble, EnsembleConfig, Ladder, LevelConfigs, MltChain, MltConfig, NoSplat,
-    SceneQuery, SwapSchedule,
+    Chain, Ensemble, EnsembleConfig, Estimator, Ladder, LevelConfigs, LobeSizes, MltChain,
+    MltConfig, NoSplat, SceneQuery, SwapSchedule,
 };
 
 fn ladder_configs(max_glossiness: Option<f32>, base: &MltConfig) -> LevelConfigs {
@@ -44,10 +44,47 @@ fn remlt_with_even_odd_swaps_converges_to_the_path_tracer() {
     let ensemble = EnsembleConfig {
         levels: ladder_configs(n_max, &config),
         swaps: SwapSchedule::EvenOdd,
+        ..EnsembleConfig::default()
     };
     assert_converges("paper (even/odd swaps)", &scene, |seed| {
         metropolis_image::<_, Ensemble>(&scene, &ensemble, seed, 48)
     });
+}
+
+/// The mixture estimator (every level's chain samples, balance-heuristic
+/// weights over the levels' targets with estimated b_k) converges to the
+/// path tracer: a wrong weight, a level's b_k off, or a swap that leaves a
+/// path's cached values behind would show as a bias here.
+#[test]
+fn remlt_with_the_mixture_estimator_converges_to_the_path_tracer() {
+    for name in ["cornell-sphere", "paper", "paper-mirror"] {
+        let (scene, config, n_max) = scene(name, 32, 32);
+        let ensemble = EnsembleConfig {
+            estimator: Estimator::Mixture,
+            ..paper_ensemble(&ladder_configs(n_max, &config))
+        };
+        assert_converges(&format!("{name} (mixture)"), &scene, |seed| {
+            metropolis_image::<_, Ensemble>(&scene, &ensemble, seed, 48)
+        });
+        scene.assert_clean();
+    }
+}
+
+/// Per-vertex perturbation sizes at every level (each level's glossy
+/// widths at its own glossiness) converge to the path tracer too.
+#[test]
+fn remlt_with_per_vertex_sizes_converges_to_the_path_tracer() {
+    let (scene, config, n_max) = scene("paper", 32, 32);
+    let base = MltConfig {
+        lobe_sizes: Some(LobeSizes::DEFAULT),
+        ..config
+    };
+    let ensemble = paper_ensemble(&ladder_configs(n_max, &base));
+    assert!(ensemble.levels.iter().all(|c| c.lobe_sizes.is_some()));
+    assert_converges("paper (per-vertex sizes)", &scene, |seed| {
+        metropolis_image::<_, Ensemble>(&scene, &ensemble, seed, 48)
+    });
+    scene.assert_clean();
 }
 
 /// With one level, the ensemble is the MLT chain: same random numbers,
@@ -71,6 +108,21 @@ fn one_level_is_exactly_mlt() {
             .unwrap();
     assert_eq!(mlt.image, remlt.image);
     assert_eq!(mlt.normalization, remlt.normalization);
+    // The mixture estimator over one level is MLT's too (its weight is
+    // f*_0 / f*_0 = 1 exactly).
+    let one_level_mixture = EnsembleConfig {
+        estimator: Estimator::Mixture,
+        ..one_level.clone()
+    };
+    let (mixture, _) = render_metropolis::<_, Ensemble>(
+        &scene,
+        &one_level_mixture,
+        &settings,
+        Controls::new(&stop),
+    )
+    .unwrap();
+    assert_eq!(mlt.image, mixture.image);
+    assert_eq!(mlt.normalization, mixture.normalization);
     assert_eq!(mlt.stats, remlt.stats.levels[0]);
     scene.assert_clean();
 }

@@ -6,9 +6,10 @@ use super::film::SplatFilm;
 use super::metropolis::{BootstrapReport, MetropolisResult, MetropolisSettings, render_metropolis};
 use super::report::{LevelReport, MetropolisReport, PathTracedReport, Report};
 use super::{Controls, Levels, Method, PathTracedSettings, RenderSettings, render_path_traced};
+use super::{Estimator, PerturbationRule};
 use crate::image::Image;
 use crate::{Error, Result};
-use tempera_kernel::{DEFAULT_MAX_SEGMENTS, MltChain, MltConfig};
+use tempera_kernel::{DEFAULT_MAX_SEGMENTS, LobeSizes, MltChain, MltConfig};
 use tempera_kernel::{Ensemble, EnsembleConfig, Ladder};
 use tempera_kernel::{PathTracer, SceneQuery};
 use tempera_kernel::{PssmltChain, PssmltConfig};
@@ -100,6 +101,10 @@ fn mlt_config(max_glossiness: Option<f32>, settings: &RenderSettings) -> Result<
     if let Some(a) = settings.metropolis.max_angle {
         config.max_angle = a;
     }
+    config.lobe_sizes = match settings.metropolis.perturbation {
+        PerturbationRule::LevelAngle => None,
+        PerturbationRule::PerVertex => Some(LobeSizes::DEFAULT),
+    };
     if let Some(p) = settings.metropolis.large_step_probability {
         config.large_step_probability = p;
     }
@@ -113,7 +118,7 @@ fn metropolis_rendered<C, St>(
     scene: &(impl SceneQuery + ?Sized),
     settings: &MetropolisSettings,
     (result, bootstrap): (MetropolisResult<St>, BootstrapReport),
-    levels: impl FnOnce(&St, &mut MetropolisReport),
+    levels: impl FnOnce(&St, &mut MetropolisReport, &BootstrapReport),
 ) -> Rendered {
     let mut report = MetropolisReport {
         method: method.name(),
@@ -130,7 +135,7 @@ fn metropolis_rendered<C, St>(
         round_trips: None,
         dropped_non_finite: 0,
     };
-    levels(&result.stats, &mut report);
+    levels(&result.stats, &mut report, &bootstrap);
     let c = scene.camera();
     let pixels = c.width() as usize * c.height() as usize;
     // Per thread: a film of RGB sums (3 × f64).
@@ -157,15 +162,16 @@ fn mlt<S: SceneQuery + Sync + ?Sized>(
         scene,
         &driver,
         result,
-        |stats, report| {
+        |stats, report, _| {
             report.levels.push(LevelReport {
                 glossiness: max_glossiness,
                 glossiness_scale: 1.0,
-                max_angle: Some(config.max_angle),
+                max_angle: config.lobe_sizes.is_none().then_some(config.max_angle),
                 proposals: vec![
                     ("large step", stats.large_step),
                     ("perturbation", stats.perturbation),
                 ],
+                b: None,
             });
         },
     ))
@@ -186,7 +192,9 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
     let config = EnsembleConfig {
         levels: ladder.level_configs(&base, settings.metropolis.max_angle),
         swaps: settings.metropolis.swaps,
+        estimator: settings.metropolis.estimator,
     };
+    let mixture = settings.metropolis.estimator == Estimator::Mixture;
     let configs = &config.levels;
     let driver = metropolis_settings(settings);
     let result = render_metropolis::<_, Ensemble>(scene, &config, &driver, controls)?;
@@ -195,16 +203,22 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
         scene,
         &driver,
         result,
-        |stats, report| {
+        |stats, report, bootstrap| {
             for (k, c) in configs.iter().enumerate() {
+                let b = mixture.then(|| {
+                    let mut b = bootstrap.levels.get(k).copied().unwrap_or_default();
+                    b.merge(&stats.normalization[k]);
+                    b
+                });
                 report.levels.push(LevelReport {
                     glossiness: ladder.max_glossiness.map(|_| ladder.glossiness[k]),
                     glossiness_scale: c.relaxation.glossiness_scale(),
-                    max_angle: Some(c.max_angle),
+                    max_angle: c.lobe_sizes.is_none().then_some(c.max_angle),
                     proposals: vec![
                         ("large step", stats.levels[k].large_step),
                         ("perturbation", stats.levels[k].perturbation),
                     ],
+                    b,
                 });
             }
             report.swaps = stats.swaps[..configs.len().saturating_sub(1)].to_vec();
@@ -232,12 +246,13 @@ fn pssmlt<S: SceneQuery + Sync + ?Sized>(
         scene,
         &driver,
         result,
-        |stats, report| {
+        |stats, report, _| {
             report.levels.push(LevelReport {
                 glossiness: None,
                 glossiness_scale: 1.0,
                 max_angle: None,
                 proposals: vec![("large step", stats.large), ("small step", stats.small)],
+                b: None,
             });
             report.dropped_non_finite = stats.dropped_non_finite;
         },

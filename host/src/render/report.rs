@@ -102,9 +102,14 @@ pub struct LevelReport {
     /// n_k, `None` for a scene without glossy material (or PSSMLT).
     pub glossiness: Option<f32>,
     pub glossiness_scale: f32,
-    /// Largest perturbation angle, `None` where it does not apply (PSSMLT).
+    /// Largest perturbation angle, `None` where it does not apply (PSSMLT,
+    /// per-vertex sizes).
     pub max_angle: Option<f32>,
     pub proposals: Vec<(&'static str, ProposalStats)>,
+    /// b_k as the mixture estimator weighs the level by (the bootstrap's
+    /// candidates at level k and every chain's large steps there), `None`
+    /// for the paper's estimator.
+    pub b: Option<NormalizationEstimate>,
 }
 
 #[derive(Clone, Debug)]
@@ -220,8 +225,29 @@ impl MetropolisReport {
                 );
             }
         }
+        if self.levels.iter().any(|l| l.b.is_some()) {
+            let _ = writeln!(
+                s,
+                "{:>5} {:>14} {:>11}  (mixture estimator's weights)",
+                "level", "b_k", "± (rel.)"
+            );
+            for (k, level) in self.levels.iter().enumerate() {
+                if let Some(b) = level.b {
+                    let _ = writeln!(
+                        s,
+                        "{k:>5} {:>14.6e} {:>10.3}%",
+                        b.mean(),
+                        100.0 * b.relative_standard_error()
+                    );
+                }
+            }
+        }
         if let Some(r) = self.round_trips {
-            let _ = writeln!(s, "round trips (top level down to level 0): {r}");
+            let per_second = r as f64 / self.elapsed.as_secs_f64().max(1e-9);
+            let _ = writeln!(
+                s,
+                "round trips (top level down to level 0): {r} ({per_second:.1} per second)"
+            );
         }
         dropped_warning(&mut s, self.dropped_non_finite);
         s
@@ -249,6 +275,7 @@ impl MetropolisReport {
                     glossiness: l.glossiness.map(f64::from),
                     glossiness_scale: l.glossiness_scale.into(),
                     max_angle: l.max_angle.map(f64::from),
+                    b: l.b.as_ref().map(JsonEstimate::from),
                     proposals: JsonProposals(&l.proposals),
                 })
                 .collect(),
@@ -315,6 +342,8 @@ struct JsonLevel<'a> {
     glossiness: Option<f64>,
     glossiness_scale: f64,
     max_angle: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    b: Option<JsonEstimate>,
     /// Each proposal under its own name, beside the level's fields.
     #[serde(flatten)]
     proposals: JsonProposals<'a>,
@@ -391,6 +420,7 @@ mod tests {
                         ("large step", p),
                         ("a \"quoted\"\\name", ProposalStats::default()),
                     ],
+                    b: None,
                 })
                 .collect(),
             swaps: vec![p],

@@ -57,7 +57,7 @@ pub enum Budget {
 }
 
 /// The replica ladder's size.
-pub use tempera_kernel::SwapSchedule;
+pub use tempera_kernel::{Estimator, SwapSchedule};
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Levels {
@@ -66,6 +66,28 @@ pub enum Levels {
     Auto,
     /// This many levels, spaced geometrically from n_M down to 2.
     Count(usize),
+}
+
+/// How the path-space chains size their perturbations (docs/method.md §8).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PerturbationRule {
+    /// The paper's: every vertex of a level moves by up to the level's one
+    /// angle.
+    #[default]
+    LevelAngle,
+    /// Each vertex by its own lobes at the level, log-uniform radii
+    /// ([`tempera_kernel::LobeSizes::DEFAULT`]).
+    PerVertex,
+}
+
+impl PerturbationRule {
+    /// The command line's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            PerturbationRule::LevelAngle => "level-angle",
+            PerturbationRule::PerVertex => "per-vertex",
+        }
+    }
 }
 
 /// The Metropolis methods' knobs; `None` takes each method's default.
@@ -85,6 +107,10 @@ pub struct MetropolisOptions {
     pub levels: Levels,
     /// Which neighbouring levels a sweep tries to swap (remlt).
     pub swaps: SwapSchedule,
+    /// How the path-space methods size their perturbations.
+    pub perturbation: PerturbationRule,
+    /// Which samples make the picture (remlt).
+    pub estimator: Estimator,
 }
 
 /// One render: a method and everything it needs besides the scene.

@@ -17,7 +17,7 @@ pub const TARGET_RELATIVE_ERROR: f64 = 0.01;
 pub const MAX_BOOTSTRAP: u64 = 1 << 24;
 
 /// What the bootstrap found, for the summary.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct BootstrapReport {
     /// Level-0 candidates drawn.
     pub candidates: u64,
@@ -25,6 +25,8 @@ pub struct BootstrapReport {
     pub light_carrying: u64,
     /// b over the candidates.
     pub normalization: NormalizationEstimate,
+    /// b_k over the candidates drawn at each level k (level 0 first).
+    pub levels: Vec<NormalizationEstimate>,
     /// Wall time of the bootstrap (part of a render's time budget).
     pub elapsed: Duration,
 }
@@ -77,8 +79,12 @@ where
         .enumerate()
         .map(|(i, s)| (i as u64, s))
         .collect();
+    let levels = &pool.levels;
     let started = parallel_chunks(&mut starts, settings.threads, |(i, s)| {
-        C::start_from(scene, config, settings.seed, *i, s)
+        C::start_from(scene, config, settings.seed, *i, s).map(|mut chain| {
+            chain.seed_level_normalizations(levels);
+            chain
+        })
     });
     let chains = started
         .into_iter()
@@ -89,7 +95,14 @@ where
         BootstrapReport {
             candidates: pool.normalization.count,
             light_carrying: pool.light_carrying,
-            normalization: pool.normalization,
+            // Chains that pool every level's draws scale the image by
+            // their pooled b_0 (see `Pool::pooled`).
+            normalization: if pool.pooled {
+                pool.levels[0]
+            } else {
+                pool.normalization
+            },
+            levels: pool.levels.clone(),
             elapsed: started_at.elapsed(),
         },
     ))

@@ -150,6 +150,13 @@ pub struct Pool<T> {
     pub starts: Vec<Vec<T>>,
     /// b over every candidate drawn.
     pub normalization: NormalizationEstimate,
+    /// `levels[k]`: b_k over the candidates drawn at level k, or, where
+    /// the chains pool every level's draws ([`Pool::pooled`]), over all of
+    /// them.
+    pub levels: Vec<NormalizationEstimate>,
+    /// The chains estimate every b_k from all levels' draws
+    /// ([`Chain::pooled_level_weights`]); their b_0 is then `levels[0]`.
+    pub pooled: bool,
     /// Candidates with f* > 0.
     pub light_carrying: u64,
     /// Wall time.
@@ -212,7 +219,13 @@ fn draw_batch<S, C>(
     index: u64,
     count: u64,
     chains: usize,
-) -> (SlotReservoirs<C::Candidate>, NormalizationEstimate, u64)
+) -> (
+    SlotReservoirs<C::Candidate>,
+    NormalizationEstimate,
+    u64,
+    Vec<NormalizationEstimate>,
+    bool,
+)
 where
     S: SceneQuery + ?Sized,
     C: Chain,
@@ -221,8 +234,24 @@ where
     let mut rng = PcgSampler::new(seed, POOL_STREAMS + index);
     let mut slots = SlotReservoirs::new(levels, chains);
     let mut b = NormalizationEstimate::default();
+    let mut level_b = vec![NormalizationEstimate::default(); levels];
     let mut light_carrying = 0;
     let mut candidate = C::Candidate::default();
+    // The share of the batch's draws made at each level, for chains that
+    // pool every level's draws into every level's b_k.
+    let draws = count + upper_count(count) * (levels as u64 - 1);
+    let shares: Vec<f64> = (0..levels)
+        .map(|level| {
+            let n = if level == 0 {
+                count
+            } else {
+                upper_count(count)
+            };
+            n as f64 / draws as f64
+        })
+        .collect();
+    let mut pooled = vec![0.0; levels];
+    let mut pools_levels = false;
     for level in 0..levels {
         // A relaxed level's draws only pick its starts (b is level 0's):
         // a sixteenth of level 0's suffices, and what start-up bias remains
@@ -238,10 +267,18 @@ where
                 b.add(w);
                 light_carrying += (w > 0.0 && w.is_finite()) as u64;
             }
+            if C::pooled_level_weights(scene, config, &candidate, &shares, &mut pooled) {
+                pools_levels = true;
+                for (b, &w) in level_b.iter_mut().zip(&pooled) {
+                    b.add(w);
+                }
+            } else {
+                level_b[level].add(w);
+            }
             slots.offer(&mut rng, level, w, &candidate);
         }
     }
-    (slots, b, light_carrying)
+    (slots, b, light_carrying, level_b, pools_levels)
 }
 
 /// Grows one pool for `chains` chains of type `C` on `threads` threads,
@@ -271,6 +308,8 @@ where
     let threads = threads.max(1) as u64;
     let mut slots = SlotReservoirs::<C::Candidate>::new(levels, chains);
     let mut b = NormalizationEstimate::default();
+    let mut level_b = vec![NormalizationEstimate::default(); levels];
+    let mut pooled = false;
     let mut light_carrying = 0u64;
     let mut merge_rng = PcgSampler::new(seed, POOL_STREAMS - 1);
     let wanted = limits.fixed.unwrap_or(limits.max).max(1);
@@ -314,12 +353,16 @@ where
                 .map(|h| h.join().expect("bootstrap thread panicked"))
                 .collect::<Vec<_>>()
         });
-        for (batch_slots, batch_b, batch_light) in batches {
+        for (batch_slots, batch_b, batch_light, batch_levels, batch_pooled) in batches {
             if done(&b, &slots) {
                 break;
             }
             slots.merge(batch_slots, &mut merge_rng);
             b.merge(&batch_b);
+            for (mine, theirs) in level_b.iter_mut().zip(&batch_levels) {
+                mine.merge(theirs);
+            }
+            pooled |= batch_pooled;
             light_carrying += batch_light;
         }
         let by_count = b.count as f64 / wanted as f64;
@@ -349,6 +392,8 @@ where
     Ok(Pool {
         starts,
         normalization: b,
+        levels: level_b,
+        pooled,
         light_carrying,
         elapsed: started.elapsed(),
     })
