@@ -1,6 +1,7 @@
 //! `detailed_balance`: path pairs (x, x') reached by one chain perturbation
 //! (`perturb::propose`) from a generated path x, in an arbitrary scene, at an
-//! arbitrary glossiness scale and largest angle. For each pair with
+//! arbitrary glossiness scale and largest angle, or with per-vertex sizes
+//! (each vertex's lobes at the level, log-uniform radii). For each pair with
 //! f(x') > 0:
 //!
 //! * T(x→x') and T(x'→x), computed independently from the two paths by
@@ -11,7 +12,9 @@
 //!   ~10⁻⁷ rad, a move drawn just inside the cut-off can measure just
 //!   outside it (and with an angle below ~10⁻⁷ rad, always: the first
 //!   finding of this target, at 4.6·10⁻⁸ rad). The chain itself never
-//!   evaluates T: it uses the closed-form ratio, which has no cut-off;
+//!   evaluates T: it uses the closed-form ratio, which has no cut-off (per-
+//!   vertex sizes have a cut-off at each end of each lobe's band, treated the
+//!   same way);
 //! * the closed-form ratio `reverse_over_forward` equals T(x'→x)/T(x→x');
 //! * f(x) T(x→x') a(x→x') = f(x') T(x'→x) a(x'→x) with
 //!   `acceptance` (a perturbation passes its ratio as the reverse density);
@@ -30,8 +33,10 @@ use tempera_kernel::path_space::Path;
 use tempera_kernel::path_space::generate;
 use tempera_kernel::path_space::offset_point;
 use tempera_kernel::path_space::segment;
-use tempera_kernel::path_space::{angle_between, propose, rotate_like, transition_density};
-use tempera_kernel::{PcgSampler, SceneQuery, Vec3};
+use tempera_kernel::path_space::{
+    angle_between, material_at, propose, rotate_like, transition_density,
+};
+use tempera_kernel::{LobeSizes, PcgSampler, PerturbationSizes, SceneQuery, Vec3};
 use tempera_kernel::{acceptance, max_angle_for_glossiness};
 
 const N: usize = 8;
@@ -129,6 +134,8 @@ struct Input {
     scale: u8,
     max_segments: u8,
     attempts: u8,
+    /// Per-vertex sizes instead of the largest angle.
+    per_vertex: bool,
 }
 
 fuzz_target!(|input: Input| {
@@ -138,27 +145,31 @@ fuzz_target!(|input: Input| {
         * libm::exp2f((input.angle % 13) as f32 - 6.0))
     .min(core::f32::consts::PI);
     let gscale = libm::exp2f(-((input.scale % 20) as f32));
+    let relaxation = Relaxation::with_glossiness_scale(gscale);
+    let sizes = if input.per_vertex {
+        PerturbationSizes::PerVertex(LobeSizes::DEFAULT)
+    } else {
+        PerturbationSizes::LevelAngle { max_angle: angle }
+    };
+    // Within its rounding error `err` of an angle where the density of the
+    // move `from` → `to` at vertex j jumps (see `angle_and_error`).
+    let near_edge = |to: &Path<N>, j: isize, alpha: f32, err: f32| match sizes {
+        PerturbationSizes::LevelAngle { max_angle } => alpha > max_angle - err,
+        PerturbationSizes::PerVertex(_) => {
+            sizes
+                .at(scene.camera(), material_at(to, j), relaxation)
+                .distance_to_edge(alpha)
+                <= err
+        }
+    };
     let max_segments = 1 + input.max_segments as usize % N;
     let mut rng = PcgSampler::new(input.seed, 0);
     let (mut x, mut y) = (Path::<N>::new(), Path::<N>::new());
     for _ in 0..1 + input.attempts % 32 {
-        if !generate(
-            &scene,
-            &mut rng,
-            max_segments,
-            Relaxation::with_glossiness_scale(gscale),
-            &mut x,
-        ) {
+        if !generate(&scene, &mut rng, max_segments, relaxation, &mut x) {
             continue;
         }
-        let Some(p) = propose(
-            &scene,
-            &mut rng,
-            &x,
-            Relaxation::with_glossiness_scale(gscale),
-            angle,
-            &mut y,
-        ) else {
+        let Some(p) = propose(&scene, &mut rng, &x, relaxation, &sizes, &mut y) else {
             continue;
         };
         if !(y.target > 0.0) {
@@ -172,11 +183,11 @@ fuzz_target!(|input: Input| {
         );
         let r = p.reverse_over_forward;
         assert!(r.is_finite() && r > 0.0, "closed-form ratio {r}");
-        let t_fwd = transition_density(&scene, &x, &y, p.s, p.e, angle);
-        let t_rev = transition_density(&scene, &y, &x, p.s, p.e, angle);
+        let t_fwd = transition_density(&scene, &x, &y, p.s, p.e, &sizes, relaxation);
+        let t_rev = transition_density(&scene, &y, &x, p.s, p.e, &sizes, relaxation);
         let context = || {
             format!(
-                "s={} e={} n={} angle={angle} scale={gscale} T={t_fwd:e}/{t_rev:e} closed form {r:e}; f*={:e}/{:e}; x={:?} y={:?}",
+                "s={} e={} n={} sizes={sizes:?} scale={gscale} T={t_fwd:e}/{t_rev:e} closed form {r:e}; f*={:e}/{:e}; x={:?} y={:?}",
                 p.s,
                 p.e,
                 x.vertices.len(),
@@ -195,7 +206,7 @@ fuzz_target!(|input: Input| {
             let near_cut_off = (p.s..p.e).any(|j| {
                 [(&x, &y), (&y, &x)].iter().any(|(a, b)| {
                     angle_and_error(&scene, a, b, p.s, j)
-                        .is_some_and(|(alpha, err)| alpha > angle - err)
+                        .is_some_and(|(alpha, err)| near_edge(b, j, alpha, err))
                 })
             });
             assert!(
@@ -209,7 +220,11 @@ fuzz_target!(|input: Input| {
         // densities see the angles through f32 rounding (`angle_and_error`),
         // and a direction density ∝ α / sin α amplifies an angle error δ by
         // |1/α − cot α| — without bound as α → π, where a largest angle of π
-        // lets a perturbation go.
+        // lets a perturbation go; a log-uniform one, ∝ 1/(α sin α), by
+        // 1/α + cot α (≈ 2/α for small angles). An angle within its error of
+        // a band's end may see the other band's density only (a jump by
+        // that band's share, not 0): such moves are skipped, as f32 cannot
+        // tell which side of the end they are on.
         let conditioning: f64 = (p.s..p.e)
             .filter_map(|j| {
                 [(&x, &y), (&y, &x)]
@@ -217,10 +232,13 @@ fuzz_target!(|input: Input| {
                     .filter_map(|(a, b)| angle_and_error(&scene, a, b, p.s, j))
                     .map(|(alpha, err)| {
                         let alpha = alpha as f64;
-                        let k = if alpha < 1e-3 {
-                            alpha / 3.0
-                        } else {
-                            (1.0 / alpha - 1.0 / alpha.tan()).abs()
+                        let k = match sizes {
+                            PerturbationSizes::LevelAngle { .. } if alpha < 1e-3 => alpha / 3.0,
+                            PerturbationSizes::LevelAngle { .. } => {
+                                (1.0 / alpha - 1.0 / alpha.tan()).abs()
+                            }
+                            PerturbationSizes::PerVertex(_) if alpha < 1e-3 => 2.0 / alpha,
+                            PerturbationSizes::PerVertex(_) => 1.0 / alpha + 1.0 / alpha.tan(),
                         };
                         k * err as f64
                     })
@@ -228,6 +246,16 @@ fuzz_target!(|input: Input| {
             })
             .map(|e| 2.0 * e)
             .sum();
+        if matches!(sizes, PerturbationSizes::PerVertex(_))
+            && (p.s..p.e).any(|j| {
+                [(&x, &y), (&y, &x)].iter().any(|(a, b)| {
+                    angle_and_error(&scene, a, b, p.s, j)
+                        .is_some_and(|(alpha, err)| near_edge(b, j, alpha, err))
+                })
+            })
+        {
+            continue;
+        }
         let ratio_rel = (t_rev / t_fwd / r - 1.0).abs();
         assert!(
             ratio_rel <= TOLERANCE + conditioning,

@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 use tempera::bench::convergence::BenchSettings;
 use tempera::bench::reference::ReferenceSettings;
-use tempera::render::{Budget, Levels, Method, MetropolisOptions, RenderSettings, SwapSchedule};
+use tempera::render::{
+    Budget, Levels, Method, MetropolisOptions, PerturbationRule, RenderSettings, SwapSchedule,
+};
 use tempera::{Error, Result};
 
 #[derive(Parser, Debug)]
@@ -100,6 +102,13 @@ pub struct RenderArgs {
     /// non-reversible parallel tempering).
     #[arg(long, default_value = "random", value_parser = parse_swaps)]
     pub swaps: SwapSchedule,
+    /// How the path-space methods (remlt, mlt) size a perturbation's moves:
+    /// `level-angle` (the paper's: every vertex of a level by up to the
+    /// level's angle, --max-angle at level 0) or `per-vertex` (each vertex by
+    /// its own lobes at the level, the camera in pixels, log-uniform radii;
+    /// docs/method.md §8). Default: level-angle.
+    #[arg(long, value_parser = parse_perturbation)]
+    pub perturbation: Option<PerturbationRule>,
     /// Write the ladder and the acceptance statistics as JSON (Metropolis methods).
     #[arg(long)]
     pub stats_json: Option<PathBuf>,
@@ -289,6 +298,16 @@ pub fn parse_swaps(s: &str) -> Result<SwapSchedule> {
         "even-odd" => Ok(SwapSchedule::EvenOdd),
         _ => Err(Error::InvalidValue(format!(
             "{s:?} must be `random` or `even-odd`"
+        ))),
+    }
+}
+
+pub fn parse_perturbation(s: &str) -> Result<PerturbationRule> {
+    match s {
+        "level-angle" => Ok(PerturbationRule::LevelAngle),
+        "per-vertex" => Ok(PerturbationRule::PerVertex),
+        _ => Err(Error::InvalidValue(format!(
+            "{s:?} must be `level-angle` or `per-vertex`"
         ))),
     }
 }
@@ -486,10 +505,23 @@ impl RenderArgs {
                 }
             }
         }
-        if method == Method::Pssmlt && self.max_angle.is_some() {
+        if method == Method::Pssmlt {
+            for (given, option) in [
+                (self.max_angle.is_some(), "--max-angle"),
+                (self.perturbation.is_some(), "--perturbation"),
+            ] {
+                if given {
+                    return Err(Error::MethodOption {
+                        option,
+                        methods: "the path-space methods (--method remlt or mlt); PSSMLT perturbs primary samples",
+                    });
+                }
+            }
+        }
+        if self.max_angle.is_some() && self.perturbation == Some(PerturbationRule::PerVertex) {
             return Err(Error::MethodOption {
                 option: "--max-angle",
-                methods: "the path-space methods (--method remlt or mlt); PSSMLT perturbs primary samples",
+                methods: "--perturbation level-angle (per-vertex sizes come from each vertex's lobes)",
             });
         }
         if !method.is_metropolis() {
@@ -505,6 +537,7 @@ impl RenderArgs {
                 (self.stats_json.is_some(), "--stats-json"),
                 (self.levels != Levels::Auto, "--levels"),
                 (self.swaps != SwapSchedule::RandomPair, "--swaps"),
+                (self.perturbation.is_some(), "--perturbation"),
             ] {
                 if given {
                     return Err(Error::MetropolisOption { option });
@@ -528,6 +561,7 @@ impl RenderArgs {
                 large_step_probability: self.large_step_probability,
                 levels: self.levels,
                 swaps: self.swaps,
+                perturbation: self.perturbation.unwrap_or_default(),
             },
         })
     }

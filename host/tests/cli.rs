@@ -45,6 +45,19 @@ fn bad_arguments_are_refused_with_the_option_named() {
             "--max-angle is only for",
         ),
         (&["render", "--swaps", "sometimes"], "--swaps"),
+        (&["render", "--perturbation", "huge"], "--perturbation"),
+        (
+            &["render", "--method", "pssmlt", "--perturbation", "per-vertex"],
+            "--perturbation is only for",
+        ),
+        (
+            &["render", "--method", "pt", "--perturbation", "level-angle"],
+            "--perturbation",
+        ),
+        (
+            &["render", "--perturbation", "per-vertex", "--max-angle", "0.1"],
+            "--max-angle is only for --perturbation level-angle",
+        ),
         // A NaN exposure gave a black preview; -inf was read as a flag.
         (&["render", "--exposure", "nan"], "--exposure"),
         (&["render", "--exposure", "-inf"], "finite number of stops"),

@@ -99,6 +99,11 @@ impl Camera {
         self.forward
     }
 
+    /// tan(fov_y / 2): half the film height at unit distance.
+    pub fn tan_half_fov_y(&self) -> f32 {
+        self.tan_half_fov_y
+    }
+
     fn tan_half_fov_x(&self) -> f32 {
         self.tan_half_fov_y * self.width as f32 / self.height as f32
     }

@@ -55,6 +55,7 @@ pub use mlt::{
     DEFAULT_MAX_SEGMENTS, DIFFUSE_MAX_ANGLE, MltChain, MltConfig, MltStats,
     max_angle_for_glossiness,
 };
+pub use perturb::{LobeSizes, PerturbationSizes};
 pub use pssmlt::{
     DEFAULT_DIMENSION, PssmltChain, PssmltConfig, PssmltStats, SmallStep, StepOutcome,
     primary_dimension,
@@ -74,12 +75,14 @@ pub mod path_space {
     pub use crate::math::{Frame, is_finite3, try_normalize};
     pub use crate::mh::{Reservoir, ratio_of_products};
     pub use crate::mlt::{
-        State, bootstrap_state, draw_independent, level_step, propose_perturbation, splat_expected,
+        ProposedStep, State, accept_step, bootstrap_state, draw_independent, level_step,
+        propose_perturbation, propose_step, splat_expected,
     };
     pub use crate::path::{Evaluation, Path, Vertex, measurement_contribution, segment};
     pub use crate::perturb::{
-        PerturbationProposal, angle_between, chain_probability, choose_chain, direction_density,
-        perturb_direction, propose, rotate_like, transition_density,
+        Band, PerturbationProposal, Radial, angle_between, base_direction, chain_probability,
+        choose_chain, direction_density, material_at, perturb_direction, propose, rotate_like,
+        trace_origin, traced_segment, transition_density,
     };
     pub use crate::pssmlt::PrimarySamples;
     pub use crate::replica::{Replicas, attempt_swap, sweep};

@@ -15,7 +15,7 @@ use crate::generator::{generate, path_pdf};
 use crate::material::Relaxation;
 use crate::mh::{NormalizationEstimate, ProposalStats, Reservoir, Splat, acceptance};
 use crate::path::Path;
-use crate::perturb;
+use crate::perturb::{self, LobeSizes, PerturbationSizes};
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
 
@@ -47,8 +47,12 @@ pub struct MltConfig {
     pub max_segments: usize,
     /// Probability that a step is an independent proposal (large step).
     pub large_step_probability: f32,
-    /// Largest perturbation angle in radians.
+    /// Largest perturbation angle in radians, at every vertex (the paper's
+    /// rule), unless `lobe_sizes` is set.
     pub max_angle: f32,
+    /// Size every perturbation's move by its vertex's lobes at the level
+    /// (docs/method.md §8) instead of `max_angle`.
+    pub lobe_sizes: Option<LobeSizes>,
     /// The level's relaxation of the materials ([`Relaxation::NONE`]: the
     /// real scene).
     pub relaxation: Relaxation,
@@ -61,7 +65,18 @@ impl MltConfig {
             max_segments: DEFAULT_MAX_SEGMENTS,
             large_step_probability: 0.3,
             max_angle: max_angle_for_glossiness(max_glossiness),
+            lobe_sizes: None,
             relaxation: Relaxation::NONE,
+        }
+    }
+
+    /// The rule that sizes this level's perturbations.
+    pub fn perturbation_sizes(&self) -> PerturbationSizes {
+        match self.lobe_sizes {
+            Some(sizes) => PerturbationSizes::PerVertex(sizes),
+            None => PerturbationSizes::LevelAngle {
+                max_angle: self.max_angle,
+            },
         }
     }
 }
@@ -307,7 +322,8 @@ pub fn draw_independent<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
 /// perturbation, proposed into `scratch`. With `output`, expected values are
 /// splatted and large steps add their f*/p to b (level 0); without, the move
 /// is silent (the relaxed levels of the replica method). Returns the
-/// acceptance probability used.
+/// acceptance probability used. [`propose_step`] and [`accept_step`] are
+/// its two halves, for estimators that splat otherwise.
 pub fn level_step<S, R, F, const N: usize>(
     scene: &S,
     config: &MltConfig,
@@ -322,14 +338,49 @@ where
     R: Sampler,
     F: Splat + ?Sized,
 {
-    let large = sampler.next_f32() < config.large_step_probability;
-    let mut output = output;
-    let a = if large {
-        let w = draw_independent(scene, config, sampler, scratch);
-        if let Some((_, b)) = output.as_mut() {
-            b.add(w);
+    let step = propose_step(scene, config, sampler, current, scratch);
+    if let Some((splat, b)) = output {
+        if step.large {
+            b.add(step.weight);
         }
-        if w > 0.0 {
+        splat_expected(splat, &current.path, 1.0 - step.a);
+        splat_expected(splat, &scratch.path, step.a);
+    }
+    accept_step(sampler, current, scratch, stats, &step);
+    step.a
+}
+
+/// A proposed move: its kind, acceptance probability and, for a large
+/// step, the independent sample f*/p it is (0 when it failed), which
+/// estimates b.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProposedStep {
+    /// An independent proposal (large step), not a perturbation.
+    pub large: bool,
+    /// Acceptance probability.
+    pub a: f32,
+    /// f*/p of a large step's path (0 for a perturbation).
+    pub weight: f64,
+}
+
+/// The first half of [`level_step`]: proposes a move of `current` into
+/// `scratch` (evaluated at the level) and computes its acceptance
+/// probability, without accepting it.
+pub fn propose_step<S, R, const N: usize>(
+    scene: &S,
+    config: &MltConfig,
+    sampler: &mut R,
+    current: &State<N>,
+    scratch: &mut State<N>,
+) -> ProposedStep
+where
+    S: SceneQuery + ?Sized,
+    R: Sampler,
+{
+    let large = sampler.next_f32() < config.large_step_probability;
+    if large {
+        let w = draw_independent(scene, config, sampler, scratch);
+        let a = if w > 0.0 {
             acceptance(
                 current.path.target,
                 scratch.pdf,
@@ -338,19 +389,37 @@ where
             )
         } else {
             0.0
+        };
+        ProposedStep {
+            large,
+            a,
+            weight: w,
         }
     } else {
-        propose_perturbation(scene, config, sampler, current, scratch)
-    };
-    if let Some((splat, _)) = output {
-        splat_expected(splat, &current.path, 1.0 - a);
-        splat_expected(splat, &scratch.path, a);
+        ProposedStep {
+            large,
+            a: propose_perturbation(scene, config, sampler, current, scratch),
+            weight: 0.0,
+        }
     }
+}
+
+/// The second half of [`level_step`]: accepts `step` with its probability
+/// (exchanging `current` and `scratch`) and counts it. Returns whether it
+/// was accepted.
+pub fn accept_step<R: Sampler, const N: usize>(
+    sampler: &mut R,
+    current: &mut State<N>,
+    scratch: &mut State<N>,
+    stats: &mut MltStats,
+    step: &ProposedStep,
+) -> bool {
+    let a = step.a;
     let accepted = a > 0.0 && sampler.next_f32() < a;
     if accepted {
         core::mem::swap(current, scratch);
     }
-    let stats = if large {
+    let stats = if step.large {
         &mut stats.large_step
     } else {
         &mut stats.perturbation
@@ -360,7 +429,7 @@ where
     // Zero-contribution proposals are the only ones with a = 0 exactly (a
     // positive ratio never rounds to 0 in the f64 acceptance).
     stats.rejected_zero += (a == 0.0) as u64;
-    a
+    accepted
 }
 
 /// Builds a chain perturbation of `current` into `out` and returns its
@@ -377,7 +446,7 @@ pub fn propose_perturbation<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
         sampler,
         &current.path,
         config.relaxation,
-        config.max_angle,
+        &config.perturbation_sizes(),
         &mut out.path,
     );
     match built {

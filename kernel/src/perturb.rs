@@ -4,8 +4,9 @@
 //! A start vertex s and an end vertex e on the eye side are chosen by a rule
 //! that depends only on the path length (so the reverse move picks the same
 //! pair with the same probability). The outgoing direction at s is rotated
-//! by a random angle of at most `max_angle`, with a radially symmetric
-//! density, and traced to a new vertex; at every following vertex up to e the
+//! by a random angle with a radially symmetric density ([`sizes`]: the
+//! level's one angle, or one sized by the vertex's own lobes), and traced
+//! to a new vertex; at every following vertex up to e the
 //! old outgoing direction is carried over by the rotation that maps the old
 //! mirror direction onto the new one, perturbed the same way, and traced.
 //! Finally the new vertex e reconnects to the unchanged rest of the path, or,
@@ -16,14 +17,20 @@
 //! and a film position outside the image gets W_e = 0, so f = 0.
 //!
 //! Because the direction densities are radially symmetric and rotations keep
-//! angles, the forward and reverse direction densities are equal and
-//! T(x'→x)/T(x→x') is the product over traced vertices of the solid-angle
-//! to area factors, old over new ([`PerturbationProposal::reverse_over_forward`]).
+//! angles, the forward and reverse moves turn each direction by the same
+//! angle, and T(x'→x)/T(x→x') is the product over traced vertices of the
+//! solid-angle to area factors, old over new, times, where per-vertex sizes
+//! give the old and new vertex different densities, the ratio of the two
+//! densities at that angle ([`PerturbationProposal::reverse_over_forward`]).
 //! [`transition_density`] computes either density in full from the two paths
 //! alone — the reverse move's own code path — for the detailed-balance tests.
 
-use crate::material::Relaxation;
-use crate::math::{Frame, Ray};
+mod sizes;
+
+pub use sizes::{Band, LobeSizes, PerturbationSizes, Radial};
+
+use crate::material::{Material, Relaxation};
+use crate::math::Ray;
 use crate::path::{Path, Vertex, segment};
 use crate::sampler::Sampler;
 use crate::scene::{SceneQuery, offset_point};
@@ -54,13 +61,7 @@ pub fn chain_probability(n: usize, s: isize, e: isize) -> f32 {
 /// Rotates unit `dir` by angle θ = max_angle·√u₁ about a uniform azimuth:
 /// the density is radially symmetric around `dir` (≈ uniform on the cap).
 pub fn perturb_direction(dir: Vec3, max_angle: f32, u1: f32, u2: f32) -> Vec3 {
-    let theta = max_angle * libm::sqrtf(u1);
-    let phi = 2.0 * PI * u2;
-    let frame = Frame::from_normal(dir);
-    let (st, ct) = (libm::sinf(theta), libm::cosf(theta));
-    frame
-        .to_world(Vec3::new(st * libm::cosf(phi), st * libm::sinf(phi), ct))
-        .normalize_or(dir)
+    sizes::turn(dir, max_angle * libm::sqrtf(u1), 2.0 * PI * u2)
 }
 
 /// Density of [`perturb_direction`] with respect to solid angle at an angle
@@ -102,7 +103,11 @@ pub fn rotate_like(from: Vec3, to: Vec3, v: Vec3) -> Option<Vec3> {
 }
 
 /// Position of vertex `i` of `path`, −1 being the camera.
-fn position<S: SceneQuery + ?Sized, const N: usize>(scene: &S, path: &Path<N>, i: isize) -> Vec3 {
+pub fn position<S: SceneQuery + ?Sized, const N: usize>(
+    scene: &S,
+    path: &Path<N>,
+    i: isize,
+) -> Vec3 {
     if i < 0 {
         scene.camera().position
     } else {
@@ -110,11 +115,21 @@ fn position<S: SceneQuery + ?Sized, const N: usize>(scene: &S, path: &Path<N>, i
     }
 }
 
+/// The material of vertex `i` (None: the camera), which sizes the move
+/// that turns its outgoing direction.
+pub fn material_at<const N: usize>(path: &Path<N>, i: isize) -> Option<&Material> {
+    if i < 0 {
+        None
+    } else {
+        path.vertices.get(i as usize).map(|v| &v.material)
+    }
+}
+
 /// Where a ray leaving vertex `i` toward `toward` starts: the camera, or the
 /// vertex moved off its surface as the tracer moves it. Directions and
 /// distances of traced segments are measured from here, in the proposal and
 /// in the density alike, so that the offset cannot make the two disagree.
-fn trace_origin<S: SceneQuery + ?Sized, const N: usize>(
+pub fn trace_origin<S: SceneQuery + ?Sized, const N: usize>(
     scene: &S,
     path: &Path<N>,
     i: isize,
@@ -133,9 +148,9 @@ fn trace_origin<S: SceneQuery + ?Sized, const N: usize>(
     }
 }
 
-/// Direction, squared length and solid-angle-to-area factor |cos θ|/d² of
+/// Direction and solid-angle-to-area factor |cos θ|/d² of
 /// the traced segment from vertex `i` of `path` to vertex i + 1.
-fn traced_segment<S: SceneQuery + ?Sized, const N: usize>(
+pub fn traced_segment<S: SceneQuery + ?Sized, const N: usize>(
     scene: &S,
     path: &Path<N>,
     i: isize,
@@ -149,7 +164,7 @@ fn traced_segment<S: SceneQuery + ?Sized, const N: usize>(
 /// direction of `from`, carried over to `to` by the rotation of mirror
 /// directions (j > s), or taken as is (j = s, where both paths share the
 /// vertex).
-fn base_direction<S: SceneQuery + ?Sized, const N: usize>(
+pub fn base_direction<S: SceneQuery + ?Sized, const N: usize>(
     scene: &S,
     from: &Path<N>,
     to: &Path<N>,
@@ -181,7 +196,7 @@ pub struct PerturbationProposal {
 }
 
 /// Builds a chain perturbation of `current` into `out` at
-/// `relaxation` with largest angle `max_angle`. `None` when the
+/// `relaxation`, its moves sized by `sizes`. `None` when the
 /// proposal failed to build (a traced ray missed, the rotation was
 /// undefined): it has f = 0 and is rejected. On success `out` is evaluated
 /// (its target may still be 0, e.g. a reconnection that is occluded).
@@ -190,7 +205,7 @@ pub fn propose<S, R, const N: usize>(
     sampler: &mut R,
     current: &Path<N>,
     relaxation: Relaxation,
-    max_angle: f32,
+    sizes: &PerturbationSizes,
     out: &mut Path<N>,
 ) -> Option<PerturbationProposal>
 where
@@ -204,7 +219,19 @@ where
     let mut ratio = 1.0f64;
     for j in s..e {
         let base = base_direction(scene, current, out, s, j)?;
-        let dir = perturb_direction(base, max_angle, sampler.next_f32(), sampler.next_f32());
+        let forward = sizes.at(scene.camera(), material_at(out, j), relaxation);
+        let (dir, theta) = forward.sample(base, sampler);
+        if j > s {
+            // Vertex j is new: the reverse move sizes its turn by the old
+            // vertex j, which may be another material. Both densities are
+            // taken at the angle drawn, not one recomputed from the unit
+            // vectors, which f32 cannot give to better than ~10⁻⁷ rad: the
+            // radial factors they share then cancel exactly.
+            let reverse = sizes.at(scene.camera(), material_at(current, j), relaxation);
+            if reverse != forward {
+                ratio *= reverse.density(theta) / forward.density(theta);
+            }
+        }
         let origin = if j < 0 {
             scene.camera().position
         } else {
@@ -246,13 +273,15 @@ where
 /// chain perturbation over (s, e). Assumes the two paths agree outside
 /// s+1..=e, as perturbations leave them. Computed from the two paths alone,
 /// it is the reverse move's own code path when called with them swapped.
+/// `sizes` and `relaxation` are the proposal's.
 pub fn transition_density<S: SceneQuery + ?Sized, const N: usize>(
     scene: &S,
     from: &Path<N>,
     to: &Path<N>,
     s: isize,
     e: isize,
-    max_angle: f32,
+    sizes: &PerturbationSizes,
+    relaxation: Relaxation,
 ) -> f64 {
     let n = from.vertices.len();
     if to.vertices.len() != n {
@@ -266,7 +295,8 @@ pub fn transition_density<S: SceneQuery + ?Sized, const N: usize>(
         let Some((dir, area_factor)) = traced_segment(scene, to, j) else {
             return 0.0;
         };
-        density *= direction_density(angle_between(base, dir), max_angle) as f64 * area_factor;
+        let radial = sizes.at(scene.camera(), material_at(to, j), relaxation);
+        density *= radial.density(angle_between(base, dir)) * area_factor;
     }
     density
 }

@@ -40,6 +40,7 @@ use tempera_kernel::{
 };
 use tempera_kernel::{Chain, MltChain, MltConfig};
 use tempera_kernel::{Ensemble, Ladder};
+use tempera_kernel::{LobeSizes, PerturbationSizes};
 use tempera_kernel::{NormalizationEstimate, Splat, acceptance};
 
 /// Unit roundoff of f32.
@@ -515,9 +516,14 @@ fn zero_length_segments_are_rejected() {
         assert_eq!(path.evaluate_at(&scene, Relaxation::NONE), 0.0);
         let mut out = Path::<4>::new();
         let mut rng = PcgSampler::new(3, 0);
-        for _ in 0..100 {
-            if propose(&scene, &mut rng, &path, Relaxation::NONE, 0.1, &mut out).is_some() {
-                assert!(out.target.is_finite() && out.target >= 0.0);
+        for sizes in [
+            PerturbationSizes::LevelAngle { max_angle: 0.1 },
+            PerturbationSizes::PerVertex(LobeSizes::DEFAULT),
+        ] {
+            for _ in 0..100 {
+                if propose(&scene, &mut rng, &path, Relaxation::NONE, &sizes, &mut out).is_some() {
+                    assert!(out.target.is_finite() && out.target >= 0.0);
+                }
             }
         }
     }

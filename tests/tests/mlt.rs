@@ -16,8 +16,12 @@ use tempera_kernel::NormalizationEstimate;
 use tempera_kernel::PssmltConfig;
 use tempera_kernel::Relaxation;
 use tempera_kernel::path_space::{Path, measurement_contribution};
+use tempera_kernel::path_space::{
+    angle_between, base_direction, material_at, propose, trace_origin, traced_segment,
+    transition_density,
+};
 use tempera_kernel::path_space::{generate, path_pdf};
-use tempera_kernel::path_space::{propose, transition_density};
+use tempera_kernel::{LobeSizes, PerturbationSizes, SceneQuery, Vec3};
 use tempera_kernel::{MltChain, MltConfig, PssmltChain, acceptance};
 use tempera_kernel::{PathTracer, PcgSampler, luminance};
 
@@ -95,35 +99,58 @@ fn generator_density_matches_the_path_tracer() {
 
 /// For each scene and many random valid paths x: propose x' by a chain
 /// perturbation, compute T(x→x') and T(x'→x) independently from the two
-/// paths, and check f(x) T(x→x') a(x→x') = f(x') T(x'→x) a(x'→x) to 1e-4;
-/// also check the cached f against a fresh evaluation with visibility.
+/// paths, and check f(x) T(x→x') a(x→x') = f(x') T(x'→x) a(x'→x) to 1e-4
+/// (plus, for per-vertex sizes, the f32 conditioning of the recomputed
+/// angles, [`angle_conditioning`]); also check the cached f against a fresh
+/// evaluation with visibility. Every sizing rule: the paper's level angle
+/// (the scene's, and two larger ones) and per-vertex lobe sizes, at the
+/// real scene and at a relaxed level.
 #[test]
 fn perturbation_satisfies_detailed_balance() {
     for name in SCENES {
         let (scene, config, _) = scene(name, 32, 32);
-        for angle in [config.max_angle, 0.1, 0.5] {
+        let rules = [
+            (
+                PerturbationSizes::LevelAngle {
+                    max_angle: config.max_angle,
+                },
+                Relaxation::NONE,
+            ),
+            (
+                PerturbationSizes::LevelAngle { max_angle: 0.1 },
+                Relaxation::NONE,
+            ),
+            (
+                PerturbationSizes::LevelAngle { max_angle: 0.5 },
+                Relaxation::NONE,
+            ),
+            (
+                PerturbationSizes::PerVertex(LobeSizes::DEFAULT),
+                Relaxation::NONE,
+            ),
+            (
+                PerturbationSizes::PerVertex(LobeSizes::DEFAULT),
+                Relaxation::with_glossiness_scale(0.02),
+            ),
+        ];
+        for (sizes, relaxation) in rules {
             let mut rng = PcgSampler::new(5, 1);
             let (mut x, mut y) = (Path::<16>::new(), Path::<16>::new());
             let mut checked = 0;
+            let mut sharp = 0;
             let mut tries = 0;
             while checked < 300 && tries < 200_000 {
                 tries += 1;
-                if !generate(
-                    &scene,
-                    &mut rng,
-                    config.max_segments,
-                    Relaxation::NONE,
-                    &mut x,
-                ) {
+                if !generate(&scene, &mut rng, config.max_segments, relaxation, &mut x) {
                     continue;
                 }
-                let Some(p) = propose(&scene, &mut rng, &x, Relaxation::NONE, angle, &mut y) else {
+                let Some(p) = propose(&scene, &mut rng, &x, relaxation, &sizes, &mut y) else {
                     continue;
                 };
                 if y.target <= 0.0 {
                     continue;
                 }
-                let fresh = measurement_contribution(&scene, &y.vertices, Relaxation::NONE, true);
+                let fresh = measurement_contribution(&scene, &y.vertices, relaxation, true);
                 if let Some(fresh) = fresh {
                     let rel = (fresh.target - y.target).abs() / y.target;
                     assert!(
@@ -137,18 +164,30 @@ fn perturbation_satisfies_detailed_balance() {
                     // reconnection; the chain's own test said visible.
                     continue;
                 }
-                let t_fwd = transition_density(&scene, &x, &y, p.s, p.e, angle);
-                let t_rev = transition_density(&scene, &y, &x, p.s, p.e, angle);
+                let conditioning = match sizes {
+                    PerturbationSizes::LevelAngle { .. } => Some(0.0),
+                    PerturbationSizes::PerVertex(_) => {
+                        angle_conditioning(&scene, &x, &y, p.s, p.e, &sizes, relaxation)
+                    }
+                };
+                let Some(conditioning) = conditioning else {
+                    // An angle within its rounding error of a band's end.
+                    continue;
+                };
+                let tolerance = 1e-4 + conditioning;
+                sharp += (tolerance < 2e-2) as u32;
+                let t_fwd = transition_density(&scene, &x, &y, p.s, p.e, &sizes, relaxation);
+                let t_rev = transition_density(&scene, &y, &x, p.s, p.e, &sizes, relaxation);
                 assert!(
                     t_fwd > 0.0 && t_rev > 0.0,
-                    "{name}: densities {t_fwd} {t_rev} s={} e={}",
+                    "{name} {sizes:?}: densities {t_fwd} {t_rev} s={} e={}",
                     p.s,
                     p.e
                 );
                 let ratio_rel = (t_rev / t_fwd / p.reverse_over_forward - 1.0).abs();
                 assert!(
-                    ratio_rel < 1e-4,
-                    "{name}: closed-form ratio {} vs {}",
+                    ratio_rel < tolerance,
+                    "{name} {sizes:?}: closed-form ratio {} vs {} (tolerance {tolerance:e})",
                     p.reverse_over_forward,
                     t_rev / t_fwd
                 );
@@ -158,24 +197,106 @@ fn perturbation_satisfies_detailed_balance() {
                 let lhs = x.target * t_fwd * a_fwd;
                 let rhs = y.target * t_rev * a_rev;
                 assert!(
-                    (lhs - rhs).abs() <= 1e-4 * lhs.max(rhs),
-                    "{name}: {lhs} vs {rhs}"
+                    (lhs - rhs).abs() <= tolerance * lhs.max(rhs),
+                    "{name} {sizes:?}: {lhs} vs {rhs}"
                 );
                 checked += 1;
             }
             assert!(
                 checked >= 300,
-                "{name}: only {checked} perturbations checked in {tries} tries"
+                "{name} {sizes:?}: only {checked} perturbations checked in {tries} tries"
+            );
+            // Tiny angles are checked only as well as f32 recomputes them;
+            // most moves must still be checked to 2·10⁻².
+            assert!(
+                sharp >= checked / 2,
+                "{name} {sizes:?}: only {sharp} of {checked} checked to 2e-2"
             );
         }
         scene.assert_clean();
     }
 }
 
+/// The relative error that recomputing the perturbation's angles in f32
+/// puts on the per-vertex densities of the move `from` → `to` over (s, e),
+/// or None when an angle lies within its error of a band's end (where the
+/// density jumps, and a recomputed angle may land on either side).
+///
+/// A log-uniform density varies as 1/(α sin α), so an angle off by ε moves
+/// it by up to about 2ε/α, and a ratio of the forward and reverse densities
+/// by twice that. ε: each direction recomputed from stored points o, p
+/// turns by up to √3·u·(|o| + 2|p|)/|p − o| + 4u (the rounding of both
+/// points across the segment, then normalization); the base direction is
+/// built from several such directions, and the reverse move recomputes all
+/// of them on the other path: 16 times the worst term bounds the angle's
+/// error (as the detailed_balance fuzz target argues).
+fn angle_conditioning(
+    scene: &impl SceneQuery,
+    from: &Path<16>,
+    to: &Path<16>,
+    s: isize,
+    e: isize,
+    sizes: &PerturbationSizes,
+    relaxation: Relaxation,
+) -> Option<f64> {
+    const U: f32 = f32::EPSILON / 2.0;
+    let position = |p: &Path<16>, i: isize| {
+        if i < 0 {
+            scene.camera().position
+        } else {
+            p.vertices[i as usize].position
+        }
+    };
+    let term = |o: Vec3, p: Vec3| {
+        1.7321 * U * (o.length() + 2.0 * p.length()) / (p - o).length().max(f32::MIN_POSITIVE)
+            + 4.0 * U
+    };
+    let mut total = 0.0;
+    for j in s..e {
+        let base = base_direction(scene, from, to, s, j)?;
+        let (dir, _) = traced_segment(scene, to, j)?;
+        let alpha = angle_between(base, dir);
+        let mut worst = 0.0f32;
+        for path in [from, to] {
+            let next = path.vertices[(j + 1) as usize].position;
+            worst = worst.max(term(trace_origin(scene, path, j, next), next));
+            if j > s {
+                worst = worst.max(term(position(path, j - 1), position(path, j)));
+            }
+        }
+        let error = 16.0 * worst;
+        for path in [from, to] {
+            let radial = sizes.at(scene.camera(), material_at(path, j), relaxation);
+            if radial.distance_to_edge(alpha) <= error {
+                return None;
+            }
+        }
+        total += 4.0 * (error / alpha.max(f32::MIN_POSITIVE)) as f64;
+    }
+    Some(total)
+}
+
 #[test]
 fn mlt_converges_to_the_path_tracer() {
     for name in SCENES {
         let (scene, config, _) = scene(name, 32, 32);
+        assert_converges(name, &scene, |seed| {
+            metropolis_image::<_, MltChain>(&scene, &config, seed, 128)
+        });
+        scene.assert_clean();
+    }
+}
+
+/// Per-vertex perturbation sizes (a density that differs between the old
+/// and the new vertex where they differ in material) converge too.
+#[test]
+fn mlt_with_per_vertex_sizes_converges_to_the_path_tracer() {
+    for name in SCENES {
+        let (scene, config, _) = scene(name, 32, 32);
+        let config = MltConfig {
+            lobe_sizes: Some(LobeSizes::DEFAULT),
+            ..config
+        };
         assert_converges(name, &scene, |seed| {
             metropolis_image::<_, MltChain>(&scene, &config, seed, 128)
         });

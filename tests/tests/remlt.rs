@@ -10,7 +10,7 @@ use tempera::render::metropolis::{MetropolisSettings, render_metropolis};
 use tempera::render::{Budget, Controls};
 use tempera_kernel::path_space::{measurement_contribution, path_pdf};
 use tempera_kernel::{
-    Chain, Ensemble, EnsembleConfig, Ladder, LevelConfigs, MltChain, MltConfig, NoSplat,
+    Chain, Ensemble, EnsembleConfig, Ladder, LevelConfigs, LobeSizes, MltChain, MltConfig, NoSplat,
     SceneQuery, SwapSchedule,
 };
 
@@ -48,6 +48,23 @@ fn remlt_with_even_odd_swaps_converges_to_the_path_tracer() {
     assert_converges("paper (even/odd swaps)", &scene, |seed| {
         metropolis_image::<_, Ensemble>(&scene, &ensemble, seed, 48)
     });
+}
+
+/// Per-vertex perturbation sizes at every level (each level's glossy
+/// widths at its own glossiness) converge to the path tracer too.
+#[test]
+fn remlt_with_per_vertex_sizes_converges_to_the_path_tracer() {
+    let (scene, config, n_max) = scene("paper", 32, 32);
+    let base = MltConfig {
+        lobe_sizes: Some(LobeSizes::DEFAULT),
+        ..config
+    };
+    let ensemble = paper_ensemble(&ladder_configs(n_max, &base));
+    assert!(ensemble.levels.iter().all(|c| c.lobe_sizes.is_some()));
+    assert_converges("paper (per-vertex sizes)", &scene, |seed| {
+        metropolis_image::<_, Ensemble>(&scene, &ensemble, seed, 48)
+    });
+    scene.assert_clean();
 }
 
 /// With one level, the ensemble is the MLT chain: same random numbers,

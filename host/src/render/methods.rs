@@ -2,13 +2,14 @@
 //! [`RenderSettings`] become a driver's settings, a render and its report,
 //! for the command line, the benchmarks and the tests alike.
 
+use super::PerturbationRule;
 use super::film::SplatFilm;
 use super::metropolis::{BootstrapReport, MetropolisResult, MetropolisSettings, render_metropolis};
 use super::report::{LevelReport, MetropolisReport, PathTracedReport, Report};
 use super::{Controls, Levels, Method, PathTracedSettings, RenderSettings, render_path_traced};
 use crate::image::Image;
 use crate::{Error, Result};
-use tempera_kernel::{DEFAULT_MAX_SEGMENTS, MltChain, MltConfig};
+use tempera_kernel::{DEFAULT_MAX_SEGMENTS, LobeSizes, MltChain, MltConfig};
 use tempera_kernel::{Ensemble, EnsembleConfig, Ladder};
 use tempera_kernel::{PathTracer, SceneQuery};
 use tempera_kernel::{PssmltChain, PssmltConfig};
@@ -100,6 +101,10 @@ fn mlt_config(max_glossiness: Option<f32>, settings: &RenderSettings) -> Result<
     if let Some(a) = settings.metropolis.max_angle {
         config.max_angle = a;
     }
+    config.lobe_sizes = match settings.metropolis.perturbation {
+        PerturbationRule::LevelAngle => None,
+        PerturbationRule::PerVertex => Some(LobeSizes::DEFAULT),
+    };
     if let Some(p) = settings.metropolis.large_step_probability {
         config.large_step_probability = p;
     }
@@ -161,7 +166,7 @@ fn mlt<S: SceneQuery + Sync + ?Sized>(
             report.levels.push(LevelReport {
                 glossiness: max_glossiness,
                 glossiness_scale: 1.0,
-                max_angle: Some(config.max_angle),
+                max_angle: config.lobe_sizes.is_none().then_some(config.max_angle),
                 proposals: vec![
                     ("large step", stats.large_step),
                     ("perturbation", stats.perturbation),
@@ -200,7 +205,7 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
                 report.levels.push(LevelReport {
                     glossiness: ladder.max_glossiness.map(|_| ladder.glossiness[k]),
                     glossiness_scale: c.relaxation.glossiness_scale(),
-                    max_angle: Some(c.max_angle),
+                    max_angle: c.lobe_sizes.is_none().then_some(c.max_angle),
                     proposals: vec![
                         ("large step", stats.levels[k].large_step),
                         ("perturbation", stats.levels[k].perturbation),

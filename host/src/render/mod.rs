@@ -21,4 +21,6 @@ pub use controls::{Checkpoint, Controls};
 pub use methods::{Rendered, render};
 pub use path_traced::{PathTracedSettings, PathTracedStats, render_path_traced};
 pub use report::Report;
-pub use settings::{Budget, Levels, Method, MetropolisOptions, RenderSettings, SwapSchedule};
+pub use settings::{
+    Budget, Levels, Method, MetropolisOptions, PerturbationRule, RenderSettings, SwapSchedule,
+};

@@ -102,7 +102,8 @@ pub struct LevelReport {
     /// n_k, `None` for a scene without glossy material (or PSSMLT).
     pub glossiness: Option<f32>,
     pub glossiness_scale: f32,
-    /// Largest perturbation angle, `None` where it does not apply (PSSMLT).
+    /// Largest perturbation angle, `None` where it does not apply (PSSMLT,
+    /// per-vertex sizes).
     pub max_angle: Option<f32>,
     pub proposals: Vec<(&'static str, ProposalStats)>,
 }

@@ -68,6 +68,18 @@ pub enum Levels {
     Count(usize),
 }
 
+/// How the path-space chains size their perturbations (docs/method.md §8).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PerturbationRule {
+    /// The paper's: every vertex of a level moves by up to the level's one
+    /// angle.
+    #[default]
+    LevelAngle,
+    /// Each vertex by its own lobes at the level, log-uniform radii
+    /// ([`tempera_kernel::LobeSizes::DEFAULT`]).
+    PerVertex,
+}
+
 /// The Metropolis methods' knobs; `None` takes each method's default.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MetropolisOptions {
@@ -85,6 +97,8 @@ pub struct MetropolisOptions {
     pub levels: Levels,
     /// Which neighbouring levels a sweep tries to swap (remlt).
     pub swaps: SwapSchedule,
+    /// How the path-space methods size their perturbations.
+    pub perturbation: PerturbationRule,
 }
 
 /// One render: a method and everything it needs besides the scene.
