@@ -76,7 +76,8 @@ pub mod path_space {
     pub use crate::math::{Frame, is_finite3, try_normalize};
     pub use crate::mh::{Reservoir, ratio_of_products};
     pub use crate::mlt::{
-        State, bootstrap_state, draw_independent, level_step, propose_perturbation, splat_expected,
+        ProposedStep, State, accept_step, bootstrap_state, draw_independent, level_step,
+        propose_perturbation, propose_step, splat_expected,
     };
     pub use crate::path::{Evaluation, Path, Vertex, measurement_contribution, segment};
     pub use crate::perturb::{
