@@ -184,6 +184,31 @@ impl SplatFilm {
         }
     }
 
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Each pixel's RGB sums, row-major: a shard's part stores them.
+    pub fn sums(&self) -> &[[f64; 3]] {
+        &self.sum
+    }
+
+    /// A film holding `sums` (row-major), or `None` if they are not
+    /// `width × height` pixels.
+    pub fn from_sums(width: u32, height: u32, sums: Vec<[f64; 3]>) -> Option<SplatFilm> {
+        (width > 0 && height > 0 && sums.len() == width as usize * height as usize).then_some(
+            SplatFilm {
+                width,
+                height,
+                sum: sums,
+            },
+        )
+    }
+
     pub fn merge(&mut self, other: &SplatFilm) {
         for (a, b) in self.sum.iter_mut().zip(&other.sum) {
             for c in 0..3 {

@@ -7,6 +7,12 @@
 //! A time budget or an interruption stops the passes in flight at a row
 //! boundary; pixels then hold different sample counts, which the film's
 //! per-pixel means handle exactly.
+//!
+//! Thread t's share is lane t: a shard of a render ([`Passes::lanes`]) runs
+//! some lanes only and keeps their films apart, so that merging every
+//! shard's films in lane order gives the single run's film to the bit. A
+//! shard of a reference ([`Passes::stride`]) instead draws every N-th
+//! stream, so that any number of shards use disjoint streams.
 
 use super::film::Film;
 use super::{Budget, Controls};
@@ -48,6 +54,28 @@ impl PathTracedStats {
     }
 }
 
+/// Which of a render's passes this process draws.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Passes {
+    /// Of the `threads` lanes, these run (each on a thread of its own).
+    pub lanes: std::ops::Range<usize>,
+    /// Pass p draws from stream `offset + stride · (first_pass + p)`.
+    pub stride: u64,
+    pub offset: u64,
+}
+
+impl Passes {
+    /// Every pass of a render on `threads` threads, on streams
+    /// `first_pass + p`.
+    pub fn all(threads: usize) -> Passes {
+        Passes {
+            lanes: 0..threads.max(1),
+            stride: 1,
+            offset: 0,
+        }
+    }
+}
+
 /// Path traces `scene` under `settings`; after a stop the film holds what was
 /// rendered so far.
 pub fn render_path_traced<S: SceneQuery + Sync + ?Sized>(
@@ -55,6 +83,33 @@ pub fn render_path_traced<S: SceneQuery + Sync + ?Sized>(
     settings: &PathTracedSettings,
     controls: Controls<'_>,
 ) -> (Film, PathTracedStats) {
+    let (films, stats) =
+        render_path_traced_lanes(scene, settings, &Passes::all(settings.threads), controls);
+    (merge_lanes(&films), stats)
+}
+
+/// The film of `lanes` (each lane's film, in lane order), merged as the
+/// single run merges its threads' films.
+pub fn merge_lanes<'a>(lanes: impl IntoIterator<Item = &'a (usize, Film)>) -> Film {
+    let mut lanes = lanes.into_iter().peekable();
+    let (width, height) = lanes
+        .peek()
+        .map_or((1, 1), |(_, f)| (f.width(), f.height()));
+    let mut film = Film::new(width, height);
+    for (_, f) in lanes {
+        film.merge(f);
+    }
+    film
+}
+
+/// [`render_path_traced`] drawing only `passes`: each lane's film apart,
+/// in lane order.
+pub fn render_path_traced_lanes<S: SceneQuery + Sync + ?Sized>(
+    scene: &S,
+    settings: &PathTracedSettings,
+    passes: &Passes,
+    controls: Controls<'_>,
+) -> (Vec<(usize, Film)>, PathTracedStats) {
     let Controls {
         stop,
         progress,
@@ -65,7 +120,7 @@ pub fn render_path_traced<S: SceneQuery + Sync + ?Sized>(
     let (width, height) = (camera.width(), camera.height());
     let threads = settings.threads.max(1);
     let start = Instant::now();
-    let (passes, deadline) = match settings.budget {
+    let (total_passes, deadline) = match settings.budget {
         Budget::PerPixel(n) => (n as u64, None),
         Budget::Time(t) => (u64::MAX, Some(start + t)),
     };
@@ -73,9 +128,19 @@ pub fn render_path_traced<S: SceneQuery + Sync + ?Sized>(
     let dropped = AtomicU64::new(0);
     let passes_started = AtomicU64::new(0);
     let out_of_time = || deadline.is_some_and(|d| Instant::now() >= d);
-    // One film per thread; its lock is held for a row at a time, so only a
+    let run = passes.lanes.start.min(threads)..passes.lanes.end.min(threads);
+    // The passes of the lanes that run, for the progress bar.
+    let passes_run: u64 = match settings.budget {
+        Budget::PerPixel(n) => run
+            .clone()
+            .map(|t| (n as u64).saturating_sub(t as u64).div_ceil(threads as u64))
+            .sum(),
+        Budget::Time(_) => 0,
+    };
+    // One film per lane; its lock is held for a row at a time, so only a
     // checkpoint ever waits on it.
-    let films: Vec<Mutex<Film>> = (0..threads)
+    let films: Vec<Mutex<Film>> = run
+        .clone()
         .map(|_| Mutex::new(Film::new(width, height)))
         .collect();
     let merged = || {
@@ -87,15 +152,17 @@ pub fn render_path_traced<S: SceneQuery + Sync + ?Sized>(
     };
 
     let worker = |t: usize| {
+        let film_of_lane = &films[t - run.start];
         let mut pass = t as u64;
-        'passes: while pass < passes {
-            let mut sampler = PcgSampler::new(settings.seed, settings.first_pass + pass);
+        'passes: while pass < total_passes {
+            let stream = passes.offset + passes.stride * (settings.first_pass + pass);
+            let mut sampler = PcgSampler::new(settings.seed, stream);
             passes_started.fetch_max(pass + 1, Ordering::Relaxed);
             for y in 0..height {
                 if stop.load(Ordering::Relaxed) || out_of_time() {
                     break 'passes;
                 }
-                let mut film = films[t].lock().expect("film lock");
+                let mut film = film_of_lane.lock().expect("film lock");
                 for x in 0..width {
                     let film_pos =
                         Vec2::new(x as f32 + sampler.next_f32(), y as f32 + sampler.next_f32());
@@ -114,12 +181,13 @@ pub fn render_path_traced<S: SceneQuery + Sync + ?Sized>(
 
     std::thread::scope(|s| {
         let worker = &worker;
-        let handles: Vec<_> = (0..threads).map(|t| s.spawn(move || worker(t))).collect();
+        let handles: Vec<_> = run.clone().map(|t| s.spawn(move || worker(t))).collect();
         let mut last_checkpoint = Instant::now();
         while !handles.iter().all(|h| h.is_finished()) {
             let fraction = match settings.budget {
-                Budget::PerPixel(n) => {
-                    rows_done.load(Ordering::Relaxed) as f64 / (n as f64 * height as f64).max(1.0)
+                Budget::PerPixel(_) => {
+                    rows_done.load(Ordering::Relaxed) as f64
+                        / (passes_run as f64 * height as f64).max(1.0)
                 }
                 Budget::Time(t) => start.elapsed().as_secs_f64() / t.as_secs_f64().max(1e-9),
             };
@@ -137,14 +205,17 @@ pub fn render_path_traced<S: SceneQuery + Sync + ?Sized>(
         }
     });
 
-    let film = merged();
+    let films: Vec<(usize, Film)> = run
+        .zip(films)
+        .map(|(t, f)| (t, f.into_inner().expect("film lock")))
+        .collect();
     let stats = PathTracedStats {
         elapsed: start.elapsed(),
-        paths: film.total_samples(),
+        paths: films.iter().map(|(_, f)| f.total_samples()).sum(),
         dropped_non_finite: dropped.load(Ordering::Relaxed),
         threads,
         interrupted: stop.load(Ordering::Relaxed),
         passes_started: passes_started.load(Ordering::Relaxed),
     };
-    (film, stats)
+    (films, stats)
 }

@@ -1,15 +1,21 @@
 //! Running bootstrapped chains on threads until the budget is spent.
 //!
 //! A render runs `chains` independent chains. Chain i draws from PCG stream
-//! i of the seed and lives on thread i mod T; each thread splats into its own
-//! film, and films are merged in thread order, so a mutation budget gives the
-//! same image for the same seed and thread count. b = ∫ f* dμ pools the
-//! bootstrap's estimate with every chain's, in chain order. The image is
+//! i of the seed and lives on lane i mod T, T the thread count; each lane
+//! runs on a thread of its own and splats into its own film, and films are
+//! merged in lane order, so a mutation budget gives the same image for the
+//! same seed and thread count. b = ∫ f* dμ pools the bootstrap's estimate
+//! with every chain's, in chain order. The image is
 //! N_pixels · b / M · Σ splats (docs/method.md §6).
+//!
+//! A shard (`tempera render --shard`) runs some of the lanes only and keeps
+//! their [`LaneTally`]s; [`combine_lanes`] over every shard's tallies then
+//! does what the single run does, in the same order, to the same bits.
 
 use crate::image::Image;
 use crate::render::film::SplatFilm;
 use crate::render::{Budget, Controls};
+use std::ops::Range;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -26,32 +32,51 @@ pub struct MetropolisResult<St> {
     pub elapsed: Duration,
     pub stats: St,
     pub interrupted: bool,
+    /// What each lane that ran accumulated, in lane order.
+    pub lanes: Vec<LaneTally>,
 }
 
 /// Mutations a chain runs between checks of the clock and the stop flag.
 const BATCH: u64 = 1024;
 
-/// What a thread has accumulated so far; the main thread reads it for
+/// What a lane has accumulated so far; the main thread reads it for
 /// checkpoints (the lock is held per batch, so it is uncontended).
-struct ThreadTally {
-    film: SplatFilm,
+#[derive(Clone, Debug, PartialEq)]
+pub struct LaneTally {
+    /// The lane's index among the render's lanes.
+    pub lane: usize,
+    pub film: SplatFilm,
     /// (chain index, the chain's estimate of b after its last batch).
-    b: Vec<(u64, NormalizationEstimate)>,
-    mutations: u64,
+    pub b: Vec<(u64, NormalizationEstimate)>,
+    pub mutations: u64,
     /// Level-0 steps splatted (M of the normalization).
-    steps: u64,
+    pub steps: u64,
 }
 
 fn normalized_image(
-    tallies: &[Mutex<ThreadTally>],
+    tallies: &[Mutex<LaneTally>],
+    bootstrap: &NormalizationEstimate,
+    pixels: u64,
+) -> (Image, SplatFilm, NormalizationEstimate, u64) {
+    let guards: Vec<_> = tallies
+        .iter()
+        .map(|t| t.lock().expect("tally lock"))
+        .collect();
+    combine_lanes(guards.iter().map(|g| &**g), bootstrap, pixels)
+}
+
+/// The image of `lanes` (in lane order), their film, b and mutations: what
+/// a single run computes from its lanes, and what a merge of shards
+/// computes from theirs.
+pub fn combine_lanes<'a>(
+    lanes: impl IntoIterator<Item = &'a LaneTally>,
     bootstrap: &NormalizationEstimate,
     pixels: u64,
 ) -> (Image, SplatFilm, NormalizationEstimate, u64) {
     let mut film: Option<SplatFilm> = None;
     let mut per_chain = Vec::new();
     let (mut mutations, mut steps) = (0, 0);
-    for t in tallies {
-        let t = t.lock().expect("tally lock");
+    for t in lanes {
         match &mut film {
             Some(f) => f.merge(&t.film),
             None => film = Some(t.film.clone()),
@@ -72,14 +97,22 @@ fn normalized_image(
     (film.resolve(scale), film, b, mutations)
 }
 
+/// The lanes of a render of `chains` chains on `threads` threads.
+pub fn lane_count(threads: usize, chains: usize) -> usize {
+    threads.max(1).min(chains.max(1))
+}
+
 /// Runs `chains` (already bootstrapped; `bootstrap` is the part of b that
 /// the chains' own estimates do not hold) on `scene`'s film on `threads`
-/// threads; a per-pixel budget counts mutations.
+/// lanes, or only on the lanes `run` (a shard: the other lanes' chains are
+/// dropped), a thread per lane; a per-pixel budget counts mutations, every
+/// chain's share of it the same whichever lanes run.
 pub fn run_chains<S, C>(
     scene: &S,
     mut chains: Vec<C>,
     bootstrap: NormalizationEstimate,
     threads: usize,
+    run: Option<Range<usize>>,
     budget: Budget,
     controls: Controls<'_>,
 ) -> MetropolisResult<C::Stats>
@@ -94,7 +127,8 @@ where
         checkpoint,
         ..
     } = controls;
-    let threads = threads.max(1).min(chains.len().max(1));
+    let lanes = lane_count(threads, chains.len());
+    let run = run.unwrap_or(0..lanes);
     let start = Instant::now();
     let pixels = width as u64 * height as u64;
     let n_chains = chains.len() as u64;
@@ -106,14 +140,26 @@ where
     // Chain i's share of a mutation budget: an even split, the remainder to
     // the first chains.
     let share = |i: u64| quota.map(|q| q / n_chains + u64::from(i < q % n_chains));
-    let mut per_thread: Vec<Vec<(u64, C)>> = (0..threads).map(|_| Vec::new()).collect();
+    let mut per_lane: Vec<Vec<(u64, C)>> = (0..lanes).map(|_| Vec::new()).collect();
     for (i, c) in chains.drain(..).enumerate() {
-        per_thread[i % threads].push((i as u64, c));
+        per_lane[i % lanes].push((i as u64, c));
     }
-    let tallies: Vec<Mutex<ThreadTally>> = per_thread
+    let per_thread: Vec<(usize, Vec<(u64, C)>)> = per_lane
+        .into_iter()
+        .enumerate()
+        .filter(|(lane, _)| run.contains(lane))
+        .collect();
+    let quota = quota.map(|_| {
+        per_thread
+            .iter()
+            .flat_map(|(_, mine)| mine.iter().map(|(i, _)| share(*i).unwrap_or(0)))
+            .sum::<u64>()
+    });
+    let tallies: Vec<Mutex<LaneTally>> = per_thread
         .iter()
-        .map(|mine| {
-            Mutex::new(ThreadTally {
+        .map(|(lane, mine)| {
+            Mutex::new(LaneTally {
+                lane: *lane,
                 film: SplatFilm::new(width, height),
                 b: mine.iter().map(|(i, c)| (*i, *c.normalization())).collect(),
                 mutations: 0,
@@ -126,7 +172,7 @@ where
         let handles: Vec<_> = per_thread
             .into_iter()
             .zip(&tallies)
-            .map(|(mut mine, tally)| {
+            .map(|((_, mut mine), tally)| {
                 let done = &done;
                 s.spawn(move || {
                     let mut counts = vec![0u64; mine.len()];
@@ -199,6 +245,10 @@ where
         elapsed: start.elapsed(),
         stats,
         interrupted: stop.load(Ordering::Relaxed),
+        lanes: tallies
+            .into_iter()
+            .map(|t| t.into_inner().expect("tally lock"))
+            .collect(),
     }
 }
 

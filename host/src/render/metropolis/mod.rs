@@ -43,6 +43,24 @@ where
     C::Config: Sync,
     C::Candidate: Send + Sync,
 {
+    render_metropolis_lanes::<S, C>(scene, config, settings, None, controls)
+}
+
+/// [`render_metropolis`] running only the lanes `run` of the render (a
+/// shard, [`driver::run_chains`]); the pool is the whole render's.
+pub fn render_metropolis_lanes<S, C>(
+    scene: &S,
+    config: &C::Config,
+    settings: &MetropolisSettings,
+    run: Option<std::ops::Range<usize>>,
+    controls: Controls<'_>,
+) -> Result<(MetropolisResult<C::Stats>, BootstrapReport)>
+where
+    S: SceneQuery + Sync + ?Sized,
+    C: Chain + Send,
+    C::Config: Sync,
+    C::Candidate: Send + Sync,
+{
     let (chains, report) = bootstrap::bootstrap_chains::<S, C>(scene, config, settings, &controls)?;
     // A time budget covers the whole render, bootstrap included, so that
     // methods with costlier bootstraps are not favoured at equal time.
@@ -55,6 +73,7 @@ where
         chains,
         report.normalization,
         settings.threads,
+        run,
         budget,
         controls,
     );
