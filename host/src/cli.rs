@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 use tempera::bench::convergence::BenchSettings;
 use tempera::bench::reference::ReferenceSettings;
+use tempera::render::shard::Shard;
 use tempera::render::{Budget, Levels, Method, MetropolisOptions, RenderSettings, SwapSchedule};
 use tempera::{Error, Result};
 
@@ -35,6 +36,9 @@ pub enum Command {
     Reference(ReferenceArgs),
     /// Speed against error: every method's relMSE against a reference as a function of time.
     Convergence(ConvergenceArgs),
+    /// Merge the parts of a sharded render (`render --shard`) into its image,
+    /// or those of a sharded reference (`reference --shard`) into the reference.
+    Merge(MergeArgs),
 }
 
 /// `--method`: a [`Method`] by its name (clap's traits cannot be given to
@@ -121,9 +125,16 @@ pub struct RenderArgs {
     /// Longest path, in segments from the camera to the light.
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub max_length: u32,
-    /// Output OpenEXR file (linear RGB).
-    #[arg(short, long, default_value = "tempera.exr")]
-    pub output: PathBuf,
+    /// Render only shard I of N (0 ≤ I < N) and write its part for `tempera
+    /// merge`: N shards merged give the image of one run with the same
+    /// options. Needs --threads: the threads of the whole render, which the
+    /// shards split (each runs its share of them).
+    #[arg(long, value_parser = parse_shard)]
+    pub shard: Option<Shard>,
+    /// Output OpenEXR file (linear RGB), or with --shard the part file
+    /// (.part) [default: tempera.exr, or tempera.shard-I-of-N.part].
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
     /// Also write an sRGB PNG preview.
     #[arg(long)]
     pub png: Option<PathBuf>,
@@ -174,9 +185,39 @@ pub struct ReferenceArgs {
     pub seed: u64,
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub max_length: u32,
-    /// The reference (its state is kept in OUTPUT.film and OUTPUT.toml beside it).
+    /// Render only shard I of N (0 ≤ I < N): every N-th stream from I on,
+    /// into a part file (OUTPUT, .part) that a re-run extends and `tempera
+    /// merge` turns into the reference.
+    #[arg(long, value_parser = parse_shard)]
+    pub shard: Option<Shard>,
+    /// The reference (its state is kept in OUTPUT.film and OUTPUT.toml beside
+    /// it), or with --shard the shard's part (.part).
     #[arg(short, long)]
     pub output: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct MergeArgs {
+    /// The parts (.part), each shard's once, in any order.
+    #[arg(required = true)]
+    pub parts: Vec<PathBuf>,
+    /// Output OpenEXR file (for reference parts: the reference, with its
+    /// .film and .toml beside it).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Also write an sRGB PNG preview (render parts).
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// Exposure of the PNG preview in stops.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = parse_exposure)]
+    pub exposure: f32,
+    /// Write the merged statistics as JSON (Metropolis methods).
+    #[arg(long)]
+    pub stats_json: Option<PathBuf>,
+    /// Merge the parts given even if some shards have none; the image then
+    /// lacks their work, and its EXR header says which are missing.
+    #[arg(long)]
+    pub allow_missing: bool,
 }
 
 #[derive(Args, Debug)]
@@ -281,6 +322,10 @@ pub fn parse_resolution(s: &str) -> Result<(u32, u32)> {
         Ok(n)
     };
     Ok((parse(w, "width")?, parse(h, "height")?))
+}
+
+pub fn parse_shard(s: &str) -> Result<Shard> {
+    Shard::parse(s)
 }
 
 pub fn parse_swaps(s: &str) -> Result<SwapSchedule> {
@@ -447,9 +492,22 @@ pub fn check_writable(outputs: &[(&'static str, &Path)]) -> Result<()> {
 }
 
 impl RenderArgs {
-    /// Every file the render will write, with the option that names it.
+    /// The output `-o` names, or its default.
+    pub fn output(&self) -> PathBuf {
+        match (&self.output, self.shard) {
+            (Some(path), _) => path.clone(),
+            (None, Some(s)) => format!("tempera.shard-{}-of-{}.part", s.index, s.count).into(),
+            (None, None) => "tempera.exr".into(),
+        }
+    }
+
+    /// Every file the render will write, with the option that names it
+    /// (after [`RenderArgs::output`] has been stored in `output`).
     pub fn outputs(&self) -> Vec<(&'static str, &Path)> {
-        let mut outputs = vec![("-o", self.output.as_path())];
+        let mut outputs = vec![(
+            "-o",
+            self.output.as_deref().unwrap_or(Path::new("tempera.exr")),
+        )];
         if let Some(png) = &self.png {
             outputs.push(("--png", png.as_path()));
         }
@@ -511,6 +569,33 @@ impl RenderArgs {
                 }
             }
         }
+        if let Some(shard) = self.shard {
+            if self.threads.is_none() {
+                return Err(Error::InvalidValue(format!(
+                    "--shard {shard} needs --threads: the thread count of the whole render, the \
+                     same for every shard (the image depends on it; each shard runs its share \
+                     of the threads)"
+                )));
+            }
+            for (given, option, why) in [
+                (
+                    self.png.is_some(),
+                    "--png",
+                    "the merge writes the image: give it to `tempera merge`",
+                ),
+                (
+                    self.checkpoint.is_some(),
+                    "--checkpoint",
+                    "a shard has no image of its own to write",
+                ),
+            ] {
+                if given {
+                    return Err(Error::InvalidValue(format!(
+                        "{option} does not go with --shard: {why}"
+                    )));
+                }
+            }
+        }
         let budget = match self.time {
             Some(t) => Budget::Time(Duration::from_secs_f64(t)),
             None => Budget::PerPixel(self.spp.or(self.mutations_per_pixel).unwrap_or(64)),
@@ -529,6 +614,7 @@ impl RenderArgs {
                 levels: self.levels,
                 swaps: self.swaps,
             },
+            shard: self.shard,
         })
     }
 }

@@ -93,6 +93,9 @@ pub enum Error {
     Reference(String),
     /// The plotting library failed.
     Plot(String),
+    /// A shard's part file that cannot be read or merged (damaged, cut
+    /// short, of another render); the message names the file and why.
+    Part(String),
     /// The user stopped a run whose partial result is of no use.
     Interrupted,
     /// `error`, in the course of what `context` says.
@@ -229,9 +232,10 @@ impl fmt::Display for Error {
                 reference.0, reference.1, test.0, test.1
             ),
             Error::Bootstrap(e) => write!(f, "{e}"),
-            Error::InvalidValue(message) | Error::Reference(message) | Error::Plot(message) => {
-                f.write_str(message)
-            }
+            Error::InvalidValue(message)
+            | Error::Reference(message)
+            | Error::Plot(message)
+            | Error::Part(message) => f.write_str(message),
             Error::Interrupted => f.write_str("interrupted"),
             Error::Kernel(e) => write!(f, "{e}"),
             Error::Context { context, error } => write!(f, "{context}: {error}"),

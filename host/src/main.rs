@@ -5,7 +5,9 @@
 mod cli;
 
 use clap::Parser;
-use cli::{BenchArgs, Cli, Command, CompareArgs, ConvergenceArgs, ReferenceArgs, RenderArgs};
+use cli::{
+    BenchArgs, Cli, Command, CompareArgs, ConvergenceArgs, MergeArgs, ReferenceArgs, RenderArgs,
+};
 use std::io::IsTerminal;
 use std::path::Path;
 use std::process::ExitCode;
@@ -15,7 +17,8 @@ use std::time::{Duration, Instant};
 use tempera::accel::BvhScene;
 use tempera::bench::{convergence, reference, throughput};
 use tempera::image::{Image, compare, io};
-use tempera::render::{Checkpoint, Controls, render};
+use tempera::render::part::{self, Part};
+use tempera::render::{Checkpoint, Controls, methods, render};
 use tempera::scene::{self, SceneDescription};
 use tempera::{Error, Result};
 
@@ -45,6 +48,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => bench(args),
         Command::Reference(args) => render_reference(args),
         Command::Convergence(args) => run_convergence(args),
+        Command::Merge(args) => merge_parts(args),
     };
     match result {
         Ok(code) => code,
@@ -151,12 +155,16 @@ fn progress_bar() -> indicatif::ProgressBar {
     bar
 }
 
-fn render_scene(args: RenderArgs) -> Result<ExitCode> {
-    cli::check_output(&args.output, "exr", "-o")?;
+fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
+    let output = args.output();
+    args.output = Some(output.clone());
+    let extension = if args.shard.is_some() { "part" } else { "exr" };
+    cli::check_output(&output, extension, "-o")?;
     if let Some(png) = &args.png {
         cli::check_output(png, "png", "--png")?;
     }
     let settings = args.settings()?;
+    methods::check_shard(&settings)?;
     cli::check_writable(&args.outputs())?;
     let desc = load(args.scene.as_deref(), "paper", args.resolution)?;
     let scene = BvhScene::build(&desc);
@@ -166,8 +174,16 @@ fn render_scene(args: RenderArgs) -> Result<ExitCode> {
         (None, n) if metropolis => format!("{} mutations per pixel", n.unwrap_or(64)),
         (None, n) => format!("{} samples per pixel", n.unwrap_or(64)),
     };
+    let shard_text = settings.shard.map_or(String::new(), |s| {
+        let lanes = methods::render_lanes(&settings);
+        let mine = s.lanes(lanes);
+        format!(
+            ", shard {s} (lanes {}..{} of {lanes})",
+            mine.start, mine.end
+        )
+    });
     eprintln!(
-        "rendering {} at {}x{}: method {}, {budget_text}, {}, seed {}, max length {}",
+        "rendering {} at {}x{}: method {}, {budget_text}, {}, seed {}, max length {}{shard_text}",
         args.scene
             .as_deref()
             .unwrap_or("the built-in paper's scene"),
@@ -204,8 +220,26 @@ fn render_scene(args: RenderArgs) -> Result<ExitCode> {
     };
     let rendered = render(&scene, desc.max_glossiness(), &settings, controls)?;
     bar.finish_and_clear();
+    let part = match (settings.shard, &rendered.lanes) {
+        (Some(shard), Some(lanes)) => {
+            let header = part::render_header(
+                args.scene.as_deref().unwrap_or("paper"),
+                desc.content_hash(),
+                (desc.camera.width(), desc.camera.height()),
+                shard,
+                part::render_options(&settings),
+                &rendered.report,
+                rendered.interrupted,
+            );
+            Some(Part::of_render(header, lanes))
+        }
+        _ => None,
+    };
     without_interrupts(|| {
-        write_outputs(&rendered.image, &args)?;
+        match &part {
+            Some(part) => part.write(&output)?,
+            None => write_outputs(&rendered.image, &args)?,
+        }
         if let (Some(path), Some(json)) = (&args.stats_json, rendered.report.json()) {
             std::fs::write(path, json).map_err(|error| Error::Io {
                 option: Some("--stats-json"),
@@ -216,9 +250,24 @@ fn render_scene(args: RenderArgs) -> Result<ExitCode> {
         Ok::<(), Error>(())
     })?;
     eprint!("{}", rendered.report.summary());
+    if let Some(shard) = settings.shard {
+        eprintln!(
+            "wrote shard {shard}'s part {}{}",
+            output.display(),
+            if rendered.interrupted {
+                " (interrupted: it holds what was rendered; re-run the shard to replace it)"
+            } else {
+                ""
+            }
+        );
+        if rendered.interrupted {
+            return Ok(ExitCode::from(EXIT_INTERRUPTED));
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     eprintln!(
         "wrote {}{}",
-        args.output.display(),
+        output.display(),
         args.png
             .as_ref()
             .map_or(String::new(), |p| format!(" and {}", p.display()))
@@ -230,7 +279,7 @@ fn render_scene(args: RenderArgs) -> Result<ExitCode> {
 }
 
 fn write_outputs(image: &Image, args: &RenderArgs) -> Result<()> {
-    io::write_exr(&args.output, image)?;
+    io::write_exr(&args.output(), image)?;
     if let Some(png) = &args.png {
         io::write_png(png, image, args.exposure)?;
     }
@@ -315,7 +364,8 @@ fn bench(args: BenchArgs) -> Result<ExitCode> {
 }
 
 fn render_reference(args: ReferenceArgs) -> Result<ExitCode> {
-    cli::check_output(&args.output, "exr", "-o")?;
+    let extension = if args.shard.is_some() { "part" } else { "exr" };
+    cli::check_output(&args.output, extension, "-o")?;
     let desc = load(Some(&args.scene), "paper", Some(args.resolution))?;
     let scene = BvhScene::build(&desc);
     install_interrupt_handler();
@@ -325,6 +375,37 @@ fn render_reference(args: ReferenceArgs) -> Result<ExitCode> {
         progress: &progress,
         ..Controls::new(&STOP)
     };
+    if let Some(shard) = args.shard {
+        // The part is written atomically: a second interrupt while it is
+        // written leaves the old part, not a torn one.
+        let info = reference::render_reference_shard(
+            &scene,
+            &args.scene,
+            desc.content_hash(),
+            &args.output,
+            &args.settings(),
+            shard,
+            controls,
+        )?;
+        bar.finish_and_clear();
+        eprintln!(
+            "{}: reference shard {shard}, {} passes, {:.0} samples per pixel (min {}), {:.0} s in all{}",
+            args.output.display(),
+            info.passes,
+            info.mean_samples_per_pixel,
+            info.min_samples_per_pixel,
+            info.seconds,
+            if info.interrupted {
+                " (interrupted)"
+            } else {
+                ""
+            }
+        );
+        if info.interrupted {
+            return Ok(ExitCode::from(EXIT_INTERRUPTED));
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     let info = reference::render_reference(
         &scene,
         &args.scene,
@@ -355,6 +436,151 @@ fn run_convergence(args: ConvergenceArgs) -> Result<ExitCode> {
         "{} runs; outputs in {}",
         runs.len(),
         settings.out_dir.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn merge_parts(args: MergeArgs) -> Result<ExitCode> {
+    cli::check_output(&args.output, "exr", "-o")?;
+    if let Some(png) = &args.png {
+        cli::check_output(png, "png", "--png")?;
+    }
+    let mut outputs = vec![("-o", args.output.as_path())];
+    if let Some(png) = &args.png {
+        outputs.push(("--png", png.as_path()));
+    }
+    if let Some(json) = &args.stats_json {
+        outputs.push(("--stats-json", json.as_path()));
+    }
+    cli::check_writable(&outputs)?;
+    let mut parts = Vec::with_capacity(args.parts.len());
+    for path in &args.parts {
+        parts.push((path.clone(), Part::read(path)?));
+    }
+    let merged = part::check_parts(&mut parts, args.allow_missing)?;
+    let header = &merged.header;
+    let count = header.shard.count;
+    if !merged.missing.is_empty() {
+        eprintln!(
+            "warning: merging without shard{} {} of {count}: the image lacks {} work",
+            if merged.missing.len() == 1 { "" } else { "s" },
+            part::list(&merged.missing),
+            if merged.missing.len() == 1 {
+                "its"
+            } else {
+                "their"
+            },
+        );
+    }
+    if !merged.interrupted.is_empty() {
+        eprintln!(
+            "warning: shard{} {} {} interrupted: the image lacks the rest of {} work; re-run {} to replace {}",
+            if merged.interrupted.len() == 1 {
+                ""
+            } else {
+                "s"
+            },
+            part::list(&merged.interrupted),
+            if merged.interrupted.len() == 1 {
+                "was"
+            } else {
+                "were"
+            },
+            if merged.interrupted.len() == 1 {
+                "its"
+            } else {
+                "their"
+            },
+            if merged.interrupted.len() == 1 {
+                "it"
+            } else {
+                "them"
+            },
+            if merged.interrupted.len() == 1 {
+                "its part"
+            } else {
+                "their parts"
+            },
+        );
+    }
+    if header.kind == part::PartKind::Reference {
+        for option in [
+            ("--png", args.png.is_some()),
+            ("--stats-json", args.stats_json.is_some()),
+        ] {
+            if option.1 {
+                return Err(Error::InvalidValue(format!(
+                    "{} is for render parts; these are a reference's",
+                    option.0
+                )));
+            }
+        }
+        let info = reference::merge_reference_parts(&parts, &merged, &args.output)?;
+        eprintln!(
+            "merged {} of {count} reference shards into {}: {:.0} samples per pixel (min {}), estimated relMSE {:.3e}",
+            parts.len(),
+            args.output.display(),
+            info.mean_samples_per_pixel,
+            info.min_samples_per_pixel,
+            info.estimated_rel_mse
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let (image, report) = part::merge_render(&parts)?;
+    let mut attributes = Vec::new();
+    if !merged.missing.is_empty() {
+        attributes.push((
+            "tempera:missing-shards",
+            format!("{} of {count}", part::list(&merged.missing)),
+        ));
+    }
+    if !merged.interrupted.is_empty() {
+        attributes.push((
+            "tempera:interrupted-shards",
+            format!("{} of {count}", part::list(&merged.interrupted)),
+        ));
+    }
+    without_interrupts(|| {
+        // A complete merge writes the file the single run writes, byte for
+        // byte; an incomplete one says what it lacks in its header.
+        if attributes.is_empty() {
+            io::write_exr(&args.output, &image)?;
+        } else {
+            io::write_exr_with_attributes(&args.output, &image, &attributes)?;
+        }
+        if let Some(png) = &args.png {
+            io::write_png(png, &image, args.exposure)?;
+        }
+        if let (Some(path), Some(json)) = (&args.stats_json, report.json()) {
+            std::fs::write(path, json).map_err(|error| Error::Io {
+                option: Some("--stats-json"),
+                path: path.clone(),
+                error,
+            })?;
+        }
+        Ok::<(), Error>(())
+    })?;
+    eprintln!(
+        "merged {} of {count} shards of {} ({}x{}, {}); the slowest shard took {:.2} s",
+        parts.len(),
+        header.scene,
+        header.width,
+        header.height,
+        header
+            .options
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        report.elapsed().as_secs_f64()
+    );
+    eprint!("{}", report.summary());
+    eprintln!(
+        "wrote {}{}",
+        args.output.display(),
+        args.png
+            .as_ref()
+            .map_or(String::new(), |p| format!(" and {}", p.display()))
     );
     Ok(ExitCode::SUCCESS)
 }

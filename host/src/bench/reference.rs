@@ -10,9 +10,13 @@
 
 use crate::image::{Image, io};
 use crate::render::film::Film;
+use crate::render::part::{Merged, Part, PartData, PartHeader, PartKind, PartStats};
+use crate::render::path_traced::{Passes, render_path_traced_lanes};
+use crate::render::shard::Shard;
 use crate::render::{Budget, Controls, PathTracedSettings, render_path_traced};
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use tempera_kernel::{PathTracer, SceneQuery};
 
@@ -140,7 +144,6 @@ pub fn render_reference<S: SceneQuery + Sync + ?Sized>(
     };
     let (more, stats) = render_path_traced(scene, &driver, controls);
     film.merge(&more);
-    let pixels = (width as u64 * height as u64) as f64;
     let info = ReferenceInfo {
         scene: scene_name.to_string(),
         scene_hash: Some(hash),
@@ -149,11 +152,21 @@ pub fn render_reference<S: SceneQuery + Sync + ?Sized>(
         max_segments,
         seed,
         next_pass: first_pass + stats.passes_started,
-        min_samples_per_pixel: film.min_samples(),
-        mean_samples_per_pixel: film.total_samples() as f64 / pixels,
-        estimated_rel_mse: film.estimated_rel_mse(),
+        min_samples_per_pixel: 0,
+        mean_samples_per_pixel: 0.0,
+        estimated_rel_mse: 0.0,
         seconds: seconds + stats.elapsed.as_secs_f64(),
     };
+    write_reference(exr, &film, info)
+}
+
+/// Writes the reference `film` to `exr` and its side files, completing
+/// `info` with what the film says of itself.
+fn write_reference(exr: &Path, film: &Film, mut info: ReferenceInfo) -> Result<ReferenceInfo> {
+    let pixels = (film.width() as u64 * film.height() as u64) as f64;
+    info.min_samples_per_pixel = film.min_samples();
+    info.mean_samples_per_pixel = film.total_samples() as f64 / pixels;
+    info.estimated_rel_mse = film.estimated_rel_mse();
     io::write_exr(exr, &film.resolve())?;
     write_atomically(&side_file(exr, ".film"), &film.to_bytes())?;
     let toml_path = side_file(exr, ".toml");
@@ -163,6 +176,163 @@ pub fn render_reference<S: SceneQuery + Sync + ?Sized>(
     })?;
     write_atomically(&toml_path, toml.as_bytes())?;
     Ok(info)
+}
+
+fn reference_options(settings: &ReferenceSettings) -> BTreeMap<String, String> {
+    BTreeMap::from([
+        ("seed".to_string(), settings.seed.to_string()),
+        ("max-length".to_string(), settings.max_length.to_string()),
+    ])
+}
+
+/// What a reference shard's part says of it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShardInfo {
+    pub passes: u64,
+    pub min_samples_per_pixel: u64,
+    pub mean_samples_per_pixel: f64,
+    pub seconds: f64,
+    pub interrupted: bool,
+}
+
+/// Renders shard `shard` of a reference of `scene` into the part `path`,
+/// or extends the part already there: streams `shard.index + shard.count ·
+/// p`, p counting on from the part's passes, so that shards never share a
+/// stream and [`merge_reference_parts`] can pool them.
+#[allow(clippy::too_many_arguments)]
+pub fn render_reference_shard<S: SceneQuery + Sync + ?Sized>(
+    scene: &S,
+    scene_name: &str,
+    scene_hash: u64,
+    path: &Path,
+    settings: &ReferenceSettings,
+    shard: Shard,
+    controls: Controls<'_>,
+) -> Result<ShardInfo> {
+    let camera = scene.camera();
+    let (width, height) = (camera.width(), camera.height());
+    let mut header = PartHeader {
+        kind: PartKind::Reference,
+        tempera: env!("CARGO_PKG_VERSION").to_string(),
+        scene: scene_name.to_string(),
+        scene_hash: format!("{scene_hash:016x}"),
+        width,
+        height,
+        shard,
+        options: reference_options(settings),
+        interrupted: false,
+        seconds: 0.0,
+        stats: PartStats::Reference { passes: 0 },
+    };
+    let (mut film, first_pass, seconds) = if path.exists() {
+        let part = Part::read(path)?;
+        let h = &part.header;
+        let same = h.kind == header.kind
+            && h.tempera == header.tempera
+            && (h.scene.as_str(), h.scene_hash.as_str(), h.width, h.height)
+                == (scene_name, header.scene_hash.as_str(), width, height)
+            && h.shard == shard
+            && h.options == header.options;
+        let (PartData::Reference(film), PartStats::Reference { passes }, true) =
+            (part.data, &h.stats, same)
+        else {
+            return Err(Error::Reference(format!(
+                "{} is not shard {shard} of a reference of {scene_name} at {width}x{height} with these options (it is {}'s {}, {}x{}); refusing to extend it (delete it to start the shard anew)",
+                path.display(),
+                h.scene,
+                match h.kind {
+                    PartKind::Render => "render shard".to_string(),
+                    PartKind::Reference => format!("reference shard {}", h.shard),
+                },
+                h.width,
+                h.height
+            )));
+        };
+        (film, *passes, h.seconds)
+    } else {
+        (Film::new(width, height), 0, 0.0)
+    };
+    let driver = PathTracedSettings {
+        budget: settings.budget,
+        threads: settings.threads,
+        seed: settings.seed,
+        first_pass,
+        tracer: PathTracer::with_max_segments(settings.max_length),
+    };
+    let passes = Passes {
+        stride: shard.count as u64,
+        offset: shard.index as u64,
+        ..Passes::all(settings.threads)
+    };
+    let (films, stats) = render_path_traced_lanes(scene, &driver, &passes, controls);
+    for (_, f) in &films {
+        film.merge(f);
+    }
+    header.seconds = seconds + stats.elapsed.as_secs_f64();
+    header.interrupted = stats.interrupted;
+    let passes = first_pass + stats.passes_started;
+    header.stats = PartStats::Reference { passes };
+    let info = ShardInfo {
+        passes,
+        min_samples_per_pixel: film.min_samples(),
+        mean_samples_per_pixel: film.total_samples() as f64 / (width as f64 * height as f64),
+        seconds: header.seconds,
+        interrupted: stats.interrupted,
+    };
+    Part {
+        header,
+        data: PartData::Reference(film),
+    }
+    .write(path)?;
+    Ok(info)
+}
+
+/// The reference made of the reference shards' `parts` (checked by
+/// [`crate::render::part::check_parts`]), written to `exr` with its side
+/// files: a reference like any other, which `tempera reference` can
+/// extend on one machine (from a stream beyond every shard's).
+pub fn merge_reference_parts(
+    parts: &[(PathBuf, Part)],
+    merged: &Merged,
+    exr: &Path,
+) -> Result<ReferenceInfo> {
+    let h = &merged.header;
+    let mut film = Film::new(h.width, h.height);
+    let (mut next_pass, mut seconds) = (0u64, 0.0);
+    for (path, part) in parts {
+        let (PartData::Reference(f), PartStats::Reference { passes }) =
+            (&part.data, &part.header.stats)
+        else {
+            return Err(Error::Part(format!(
+                "{}: its sums are not a reference's",
+                path.display()
+            )));
+        };
+        film.merge(f);
+        let s = part.header.shard;
+        next_pass = next_pass.max(s.index as u64 + s.count as u64 * passes);
+        seconds += part.header.seconds;
+    }
+    let option = |k: &str| {
+        h.options
+            .get(k)
+            .and_then(|v| v.parse().ok())
+            .ok_or_else(|| Error::Part(format!("{}: no {k} in its options", parts[0].0.display())))
+    };
+    let info = ReferenceInfo {
+        scene: h.scene.clone(),
+        scene_hash: Some(h.scene_hash.clone()),
+        width: h.width,
+        height: h.height,
+        max_segments: option("max-length")? as u32,
+        seed: option("seed")?,
+        next_pass,
+        min_samples_per_pixel: 0,
+        mean_samples_per_pixel: 0.0,
+        estimated_rel_mse: 0.0,
+        seconds,
+    };
+    write_reference(exr, &film, info)
 }
 
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {

@@ -62,6 +62,64 @@ pub fn write_exr(path: &Path, image: &Image) -> Result<(), ImageError> {
     })
 }
 
+/// [`write_exr`] with text attributes in the file's header (what a
+/// merge of shards says about an incomplete image). Only ASCII survives:
+/// OpenEXR's text is bytes, which other readers take for Latin-1.
+pub fn write_exr_with_attributes(
+    path: &Path,
+    image: &Image,
+    attributes: &[(&str, String)],
+) -> Result<(), ImageError> {
+    use exr::prelude::{AttributeValue, SpecificChannels, Text, Vec2, WritableImage};
+    write_atomically(path, |tmp| {
+        let tmp_exr = tmp.with_extension("tmp.exr");
+        let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
+            let p = image.get(x as u32, y as u32);
+            (p[0], p[1], p[2])
+        });
+        let mut exr_image = exr::prelude::Image::from_channels(
+            (image.width as usize, image.height as usize),
+            channels,
+        );
+        for (name, value) in attributes {
+            let ascii: String = value
+                .chars()
+                .map(|c| if c.is_ascii() { c } else { '?' })
+                .collect();
+            exr_image.attributes.other.insert(
+                Text::from(*name),
+                AttributeValue::Text(Text::from(ascii.as_str())),
+            );
+        }
+        exr_image
+            .write()
+            .to_file(&tmp_exr)
+            .map_err(|e| error(path, format!("cannot write OpenEXR: {e}")))?;
+        std::fs::rename(&tmp_exr, tmp).map_err(|e| error(path, e))
+    })
+}
+
+/// The text attributes of an EXR's header, by name.
+pub fn read_exr_attributes(path: &Path) -> Result<Vec<(String, String)>, ImageError> {
+    let meta = exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| error(path, format!("cannot read OpenEXR: {e}")))?;
+    let mut out = Vec::new();
+    for header in &meta.headers {
+        for other in [
+            &header.shared_attributes.other,
+            &header.own_attributes.other,
+        ] {
+            for (name, value) in other {
+                if let exr::prelude::AttributeValue::Text(t) = value {
+                    out.push((name.to_string(), t.to_string()));
+                }
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
 /// Reads an EXR (first RGB(A) layer) or a PFM, chosen by extension.
 pub fn read_image(path: &Path) -> Result<Image, ImageError> {
     match path

@@ -2,10 +2,14 @@
 //! [`RenderSettings`] become a driver's settings, a render and its report,
 //! for the command line, the benchmarks and the tests alike.
 
-use super::film::SplatFilm;
-use super::metropolis::{BootstrapReport, MetropolisResult, MetropolisSettings, render_metropolis};
+use super::film::{Film, SplatFilm};
+use super::metropolis::driver::{LaneTally, lane_count};
+use super::metropolis::{
+    BootstrapReport, MetropolisResult, MetropolisSettings, render_metropolis_lanes,
+};
+use super::path_traced::{Passes, merge_lanes, render_path_traced_lanes};
 use super::report::{LevelReport, MetropolisReport, PathTracedReport, Report};
-use super::{Controls, Levels, Method, PathTracedSettings, RenderSettings, render_path_traced};
+use super::{Controls, Levels, Method, PathTracedSettings, RenderSettings};
 use crate::image::Image;
 use crate::{Error, Result};
 use tempera_kernel::{DEFAULT_MAX_SEGMENTS, MltChain, MltConfig};
@@ -23,6 +27,62 @@ pub struct Rendered {
     /// Bytes of sampler state and films the method held: what the
     /// benchmarks weigh a method's memory by.
     pub state_bytes: usize,
+    /// A shard's lanes, kept apart for the merge (`None` for a single run;
+    /// `image` is then the shard's lanes alone, which no one should use).
+    pub lanes: Option<Lanes>,
+}
+
+/// What a shard's lanes accumulated: everything a merge needs besides
+/// the other shards' lanes.
+#[derive(Clone, Debug)]
+pub enum Lanes {
+    /// Each lane's film, in lane order.
+    PathTraced(Vec<(usize, Film)>),
+    Metropolis {
+        lanes: Vec<LaneTally>,
+        /// The render-wide pool's part of b (every shard draws the same).
+        bootstrap: BootstrapReport,
+    },
+}
+
+/// The lanes of a render with `settings` (the Metropolis methods have at
+/// most one per chain).
+pub fn render_lanes(settings: &RenderSettings) -> usize {
+    if settings.method.is_metropolis() {
+        lane_count(settings.threads, metropolis_settings(settings).chains)
+    } else {
+        settings.threads.max(1)
+    }
+}
+
+/// Refuses a shard of a render with fewer lanes than shards.
+pub fn check_shard(settings: &RenderSettings) -> Result<()> {
+    let Some(shard) = settings.shard else {
+        return Ok(());
+    };
+    let lanes = render_lanes(settings);
+    let n = shard.count;
+    if settings.method.is_metropolis() && lanes < settings.threads.max(1) {
+        shard.check_lanes(
+            lanes,
+            &format!(
+                "a render of {} (a lane per chain at most)",
+                super::report::count(lanes as u64, "chain")
+            ),
+            &format!("give --chains {n} or more"),
+        )
+    } else {
+        shard.check_lanes(
+            lanes,
+            &format!(
+                "a render on {} (a lane per thread)",
+                super::report::count(lanes as u64, "thread")
+            ),
+            &format!(
+                "give --threads {n} or more (the threads of all shards together: the merged image is that of one run with that --threads)"
+            ),
+        )
+    }
 }
 
 /// Renders `scene` with `settings.method`. `max_glossiness` is the scene's
@@ -34,6 +94,7 @@ pub fn render<S: SceneQuery + Sync + ?Sized>(
     settings: &RenderSettings,
     controls: Controls<'_>,
 ) -> Result<Rendered> {
+    check_shard(settings)?;
     match settings.method {
         Method::Pt => Ok(path_traced(scene, settings, controls)),
         Method::Mlt => mlt(scene, max_glossiness, settings, controls),
@@ -54,7 +115,14 @@ fn path_traced<S: SceneQuery + Sync + ?Sized>(
         first_pass: 0,
         tracer: PathTracer::with_max_segments(settings.max_length),
     };
-    let (film, stats) = render_path_traced(scene, &driver, controls);
+    let passes = Passes {
+        lanes: settings.shard.map_or(0..settings.threads.max(1), |s| {
+            s.lanes(settings.threads.max(1))
+        }),
+        ..Passes::all(settings.threads)
+    };
+    let (films, stats) = render_path_traced_lanes(scene, &driver, &passes, controls);
+    let film = merge_lanes(&films);
     let pixels = film.width() as usize * film.height() as usize;
     Rendered {
         image: film.resolve(),
@@ -70,20 +138,33 @@ fn path_traced<S: SceneQuery + Sync + ?Sized>(
         interrupted: stats.interrupted,
         // Per thread: a film of sums, squares (3 × f64 each) and a count.
         state_bytes: settings.threads * pixels * 56,
+        lanes: settings.shard.map(|_| Lanes::PathTraced(films)),
     }
 }
 
+/// The chains of a Metropolis render with `settings`.
+pub fn metropolis_chains(settings: &RenderSettings) -> usize {
+    settings
+        .metropolis
+        .chains
+        .unwrap_or((4 * settings.threads).max(64))
+}
+
 fn metropolis_settings(settings: &RenderSettings) -> MetropolisSettings {
+    let chains = metropolis_chains(settings);
     MetropolisSettings {
         budget: settings.budget,
         threads: settings.threads,
         seed: settings.seed,
-        chains: settings
-            .metropolis
-            .chains
-            .unwrap_or((4 * settings.threads).max(64)),
+        chains,
         bootstrap: settings.metropolis.bootstrap,
     }
+}
+
+/// The lanes a shard of a Metropolis render runs (`None`: all).
+fn run_lanes(settings: &RenderSettings) -> Option<std::ops::Range<usize>> {
+    let lanes = lane_count(settings.threads, metropolis_chains(settings));
+    settings.shard.map(|s| s.lanes(lanes))
 }
 
 /// Level 0's path-space chain configuration, or why the settings do not fit
@@ -109,6 +190,7 @@ fn mlt_config(max_glossiness: Option<f32>, settings: &RenderSettings) -> Result<
 /// The report and image every Metropolis method gives alike; the caller
 /// adds its levels. `C` is the method's chain type, for the state size.
 fn metropolis_rendered<C, St>(
+    sharded: bool,
     method: Method,
     scene: &(impl SceneQuery + ?Sized),
     settings: &MetropolisSettings,
@@ -140,6 +222,10 @@ fn metropolis_rendered<C, St>(
         report: Report::Metropolis(report),
         interrupted: result.interrupted,
         state_bytes: settings.chains * std::mem::size_of::<C>() + films,
+        lanes: sharded.then_some(Lanes::Metropolis {
+            lanes: result.lanes,
+            bootstrap,
+        }),
     }
 }
 
@@ -151,8 +237,15 @@ fn mlt<S: SceneQuery + Sync + ?Sized>(
 ) -> Result<Rendered> {
     let config = mlt_config(max_glossiness, settings)?;
     let driver = metropolis_settings(settings);
-    let result = render_metropolis::<_, MltChain>(scene, &config, &driver, controls)?;
+    let result = render_metropolis_lanes::<_, MltChain>(
+        scene,
+        &config,
+        &driver,
+        run_lanes(settings),
+        controls,
+    )?;
     Ok(metropolis_rendered::<MltChain, _>(
+        settings.shard.is_some(),
         Method::Mlt,
         scene,
         &driver,
@@ -189,8 +282,15 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
     };
     let configs = &config.levels;
     let driver = metropolis_settings(settings);
-    let result = render_metropolis::<_, Ensemble>(scene, &config, &driver, controls)?;
+    let result = render_metropolis_lanes::<_, Ensemble>(
+        scene,
+        &config,
+        &driver,
+        run_lanes(settings),
+        controls,
+    )?;
     Ok(metropolis_rendered::<Ensemble, _>(
+        settings.shard.is_some(),
         Method::Remlt,
         scene,
         &driver,
@@ -226,8 +326,15 @@ fn pssmlt<S: SceneQuery + Sync + ?Sized>(
         config.large_step_probability = p;
     }
     let driver = metropolis_settings(settings);
-    let result = render_metropolis::<_, PssmltChain>(scene, &config, &driver, controls)?;
+    let result = render_metropolis_lanes::<_, PssmltChain>(
+        scene,
+        &config,
+        &driver,
+        run_lanes(settings),
+        controls,
+    )?;
     Ok(metropolis_rendered::<PssmltChain, _>(
+        settings.shard.is_some(),
         Method::Pssmlt,
         scene,
         &driver,

@@ -13,12 +13,14 @@ pub mod controls;
 pub mod film;
 pub mod methods;
 pub mod metropolis;
+pub mod part;
 pub mod path_traced;
 pub mod report;
 pub mod settings;
+pub mod shard;
 
 pub use controls::{Checkpoint, Controls};
-pub use methods::{Rendered, render};
+pub use methods::{Lanes, Rendered, render};
 pub use path_traced::{PathTracedSettings, PathTracedStats, render_path_traced};
 pub use report::Report;
 pub use settings::{Budget, Levels, Method, MetropolisOptions, RenderSettings, SwapSchedule};

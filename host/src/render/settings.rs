@@ -100,6 +100,9 @@ pub struct RenderSettings {
     pub max_length: u32,
     /// Ignored by path tracing.
     pub metropolis: MetropolisOptions,
+    /// Run only this shard's lanes and keep them apart for a merge
+    /// ([`super::shard`]); `threads` is then the whole render's.
+    pub shard: Option<super::shard::Shard>,
 }
 
 impl RenderSettings {
@@ -113,6 +116,7 @@ impl RenderSettings {
             seed: 1,
             max_length: 16,
             metropolis: MetropolisOptions::default(),
+            shard: None,
         }
     }
 }
