@@ -263,6 +263,15 @@ pub struct ConvergenceArgs {
     /// for an unconverged reference. Checks the pipeline, not any speed.
     #[arg(long)]
     pub quick: bool,
+    /// Print the commands that build the missing references in this many
+    /// shards (`tempera reference --shard`, then `tempera merge`), for a
+    /// cluster, and stop; with --run-shards, run them here first.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(tempera::render::shard::MAX_SHARDS)))]
+    pub shards: Option<u32>,
+    /// Build the missing references here, shard by shard (see --shards),
+    /// then run the benchmark.
+    #[arg(long, requires = "shards")]
+    pub run_shards: bool,
 }
 
 #[derive(Args, Debug)]

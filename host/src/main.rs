@@ -429,6 +429,24 @@ fn render_reference(args: ReferenceArgs) -> Result<ExitCode> {
 fn run_convergence(args: ConvergenceArgs) -> Result<ExitCode> {
     let settings = args.settings();
     install_interrupt_handler();
+    if let Some(shards) = args.shards {
+        if !args.run_shards {
+            let commands = convergence::reference_shard_commands(&settings, shards);
+            if commands.is_empty() {
+                eprintln!(
+                    "every reference is already in {}",
+                    settings.reference_dir.display()
+                );
+            }
+            for line in commands {
+                out(format_args!("{line}\n"))?;
+            }
+            return Ok(ExitCode::SUCCESS);
+        }
+        convergence::build_references_in_shards(&settings, shards, &STOP, &|line| {
+            eprintln!("{line}")
+        })?;
+    }
     let runs = convergence::run_bench(&settings, &STOP, &|line| eprintln!("{line}"))?;
     let table = std::fs::read_to_string(settings.out_dir.join("table.md")).unwrap_or_default();
     out(format_args!("{table}"))?;

@@ -472,3 +472,65 @@ fn reference_shards_merge_into_a_reference_that_extends() {
     assert!(stderr(&o).contains("kind:"), "{}", stderr(&o));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn convergence_prints_or_runs_its_reference_shards() {
+    let dir = scratch("convergence");
+    let refs = dir.join("refs");
+    let out = dir.join("out");
+    let common = [
+        "convergence",
+        "--quick",
+        "--scenes",
+        "cornell",
+        "--methods",
+        "pt",
+        "--shards",
+        "2",
+        "--references",
+        s(&refs),
+        "--out",
+        s(&out),
+    ];
+    let o = ok(tempera(&common), "convergence --shards");
+    let commands = String::from_utf8(o.stdout).unwrap();
+    let lines: Vec<&str> = commands.lines().collect();
+    assert_eq!(lines.len(), 4, "{commands}");
+    assert!(lines[0].starts_with("mkdir -p "), "{commands}");
+    assert!(lines[1].contains("--shard 0/2") && lines[2].contains("--shard 1/2"));
+    assert!(lines[3].starts_with("tempera merge -o "), "{commands}");
+    // Printing runs nothing.
+    assert!(!refs.join("quick").join("cornell-24x24.exr").exists());
+    // The printed commands, run by a shell, build the reference ...
+    let status = Command::new("sh")
+        .args(["-e", "-c", &commands])
+        .env(
+            "PATH",
+            format!(
+                "{}:{}",
+                Path::new(env!("CARGO_BIN_EXE_tempera"))
+                    .parent()
+                    .unwrap()
+                    .display(),
+                std::env::var("PATH").unwrap()
+            ),
+        )
+        .stderr(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let info = tempera::bench::reference::read_info(&refs.join("quick").join("cornell-24x24.exr"))
+        .expect("the merged reference");
+    assert!(info.min_samples_per_pixel > 0);
+    // ... after which there is nothing left to print.
+    let o = ok(tempera(&common), "convergence --shards again");
+    assert!(o.stdout.is_empty());
+    // --run-shards builds them here, then runs the benchmark.
+    std::fs::remove_dir_all(&refs).unwrap();
+    let mut run = common.to_vec();
+    run.push("--run-shards");
+    ok(tempera(&run), "convergence --run-shards");
+    assert!(refs.join("quick").join("cornell-24x24.exr").exists());
+    assert!(out.join("runs.csv").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

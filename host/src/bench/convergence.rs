@@ -356,3 +356,143 @@ fn write_scene_outputs(
     }
     Ok(())
 }
+
+/// `s` quoted for a POSIX shell when it needs to be.
+fn shell_quote(s: &str) -> String {
+    let plain = !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
+    if plain {
+        s.to_string()
+    } else {
+        format!("'{}'", s.replace('\'', r"'\''"))
+    }
+}
+
+/// Where the benchmark keeps the reference of `scene`, and where shard `i`
+/// of `shards` of it puts its part.
+fn reference_paths(settings: &BenchSettings, scene: &str, shards: u32) -> (PathBuf, Vec<PathBuf>) {
+    let (w, h) = settings.resolution;
+    let stem = scene_stem(scene);
+    let exr = settings.reference_dir.join(format!("{stem}-{w}x{h}.exr"));
+    let parts = (0..shards)
+        .map(|i| {
+            settings
+                .reference_dir
+                .join(format!("{stem}-{w}x{h}.shard-{i}-of-{shards}.part"))
+        })
+        .collect();
+    (exr, parts)
+}
+
+/// The commands that build the benchmark's missing references in `shards`
+/// shards, one `tempera reference … --shard I/N` per shard (each for the
+/// first render's time: on N machines a reference gets N times the
+/// samples) and one `tempera merge` per scene; for a cluster's scheduler
+/// (see deploy/). References already there are left out.
+pub fn reference_shard_commands(settings: &BenchSettings, shards: u32) -> Vec<String> {
+    let (w, h) = settings.resolution;
+    let mut lines = Vec::new();
+    for scene in &settings.scenes {
+        let (exr, parts) = reference_paths(settings, scene, shards);
+        if load_reference(&exr).is_ok() {
+            continue;
+        }
+        for (i, part) in parts.iter().enumerate() {
+            lines.push(format!(
+                "tempera reference {} --resolution {w}x{h} --time {} --seed 1 --max-length 16 --shard {i}/{shards} -o {}",
+                shell_quote(scene),
+                settings.reference_seconds,
+                shell_quote(&part.to_string_lossy())
+            ));
+        }
+        let parts: Vec<String> = parts
+            .iter()
+            .map(|p| shell_quote(&p.to_string_lossy()))
+            .collect();
+        lines.push(format!(
+            "tempera merge -o {} {}",
+            shell_quote(&exr.to_string_lossy()),
+            parts.join(" ")
+        ));
+    }
+    if !lines.is_empty() {
+        lines.insert(
+            0,
+            format!(
+                "mkdir -p {}",
+                shell_quote(&settings.reference_dir.to_string_lossy())
+            ),
+        );
+    }
+    lines
+}
+
+/// Builds the missing references here, shard after shard, as the commands
+/// of [`reference_shard_commands`] would on a cluster (a shard's part that
+/// is already there is kept, so an interrupted build resumes).
+pub fn build_references_in_shards(
+    settings: &BenchSettings,
+    shards: u32,
+    stop: &AtomicBool,
+    log: &dyn Fn(&str),
+) -> Result<()> {
+    use super::reference::{merge_reference_parts, render_reference_shard};
+    use crate::render::part::{Part, check_parts};
+    use crate::render::shard::Shard;
+    std::fs::create_dir_all(&settings.reference_dir).map_err(Error::io(&settings.reference_dir))?;
+    for name in &settings.scenes {
+        let (exr, parts) = reference_paths(settings, name, shards);
+        if load_reference(&exr).is_ok() {
+            continue;
+        }
+        let desc = load_scene(name, settings.resolution)?;
+        let scene = BvhScene::build(&desc);
+        let reference = ReferenceSettings {
+            budget: Budget::Time(Duration::from_secs_f64(settings.reference_seconds)),
+            threads: settings.threads,
+            seed: 1,
+            max_length: 16,
+        };
+        for (i, part) in parts.iter().enumerate() {
+            if part.exists() {
+                log(&format!("{}: kept", part.display()));
+                continue;
+            }
+            let shard = Shard {
+                index: i as u32,
+                count: shards,
+            };
+            log(&format!(
+                "{}: reference shard {shard} ({:.0} s)",
+                part.display(),
+                settings.reference_seconds
+            ));
+            let info = render_reference_shard(
+                &scene,
+                name,
+                desc.content_hash(),
+                part,
+                &reference,
+                shard,
+                Controls::new(stop),
+            )?;
+            if info.interrupted {
+                return Err(Error::Interrupted);
+            }
+        }
+        let mut read = Vec::with_capacity(parts.len());
+        for p in &parts {
+            read.push((p.clone(), Part::read(p)?));
+        }
+        let merged = check_parts(&mut read, false)?;
+        let info = merge_reference_parts(&read, &merged, &exr)?;
+        log(&format!(
+            "{}: merged {shards} shards, {:.0} samples per pixel, estimated relMSE {:.3e}",
+            exr.display(),
+            info.mean_samples_per_pixel,
+            info.estimated_rel_mse
+        ));
+    }
+    Ok(())
+}
