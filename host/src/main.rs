@@ -544,6 +544,15 @@ fn merge_parts(args: MergeArgs) -> Result<ExitCode> {
         );
         return Ok(ExitCode::SUCCESS);
     }
+    if header
+        .options
+        .get("budget")
+        .is_some_and(|b| b.ends_with(" s"))
+    {
+        eprintln!(
+            "note: these shards ran for a time budget: the merged image pools what each did in that time, not a single run's work"
+        );
+    }
     let (image, report) = part::merge_render(&parts)?;
     let mut attributes = Vec::new();
     if !merged.missing.is_empty() {

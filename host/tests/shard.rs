@@ -534,3 +534,40 @@ fn convergence_prints_or_runs_its_reference_shards() {
     assert!(out.join("runs.csv").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The default pool grows until b is known to 1%: every shard must stop it
+/// at the same size, drawing it on its own (fewer) threads.
+#[test]
+fn shards_of_a_render_with_the_adaptive_bootstrap_are_the_single_run() {
+    let dir = scratch("adaptive");
+    let args: Vec<String> = [
+        "render",
+        "cornell-sphere",
+        "--method",
+        "remlt",
+        "--resolution",
+        "24x16",
+        "--threads",
+        "4",
+        "--mutations-per-pixel",
+        "4",
+    ]
+    .map(String::from)
+    .to_vec();
+    let single = dir.join("single.exr");
+    ok(run(&args, &["-o", s(&single)]), "the single run");
+    let parts: Vec<PathBuf> = (0..2)
+        .map(|i| {
+            let part = dir.join(format!("{i}.part"));
+            ok(
+                run(&args, &["--shard", &format!("{i}/2"), "-o", s(&part)]),
+                "shard",
+            );
+            part
+        })
+        .collect();
+    let merged = dir.join("merged.exr");
+    ok(merge(&merged, &parts, &[]), "the merge");
+    assert!(std::fs::read(&single).unwrap() == std::fs::read(&merged).unwrap());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

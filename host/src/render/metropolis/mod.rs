@@ -61,7 +61,16 @@ where
     C::Config: Sync,
     C::Candidate: Send + Sync,
 {
-    let (chains, report) = bootstrap::bootstrap_chains::<S, C>(scene, config, settings, &controls)?;
+    // A shard draws the whole render's pool on its own threads, one per
+    // lane it runs, not on the render's: without a deadline the pool is the
+    // same on any number of threads, and a shard of a render of hundreds of
+    // threads would otherwise hold hundreds of batches at once.
+    let pool_settings = MetropolisSettings {
+        threads: run.as_ref().map_or(settings.threads, |r| r.len().max(1)),
+        ..*settings
+    };
+    let (chains, report) =
+        bootstrap::bootstrap_chains::<S, C>(scene, config, &pool_settings, &controls)?;
     // A time budget covers the whole render, bootstrap included, so that
     // methods with costlier bootstraps are not favoured at equal time.
     let budget = match settings.budget {
