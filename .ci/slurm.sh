@@ -107,9 +107,12 @@ for _ in $(seq 600); do
 done
 squeue -h -j "$array,$merge" -o %i | grep -q . && { echo "jobs still queued after 5 minutes" >&2; squeue >&2; exit 1; }
 echo "array and merge finished in $((SECONDS - start)) s"
+# Each job's first and last lines (what it ran, what it wrote): the
+# acceptance tables between them are the render's, not this check's.
 for out in "$work"/jobs/*.out; do
     echo "--- $(basename "$out")"
-    cat "$out"
+    head -n 1 "$out"
+    tail -n 1 "$out"
 done
 ran=$(find "$work/parts" -name 'part-*.part' | wc -l)
 [ "$ran" -eq "$SHARDS" ] || { echo "expected $SHARDS parts, found $ran" >&2; exit 1; }
