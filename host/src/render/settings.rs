@@ -80,6 +80,16 @@ pub enum PerturbationRule {
     PerVertex,
 }
 
+impl PerturbationRule {
+    /// The command line's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            PerturbationRule::LevelAngle => "level-angle",
+            PerturbationRule::PerVertex => "per-vertex",
+        }
+    }
+}
+
 /// The Metropolis methods' knobs; `None` takes each method's default.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MetropolisOptions {
@@ -114,6 +124,9 @@ pub struct RenderSettings {
     pub max_length: u32,
     /// Ignored by path tracing.
     pub metropolis: MetropolisOptions,
+    /// Run only this shard's lanes and keep them apart for a merge
+    /// ([`super::shard`]); `threads` is then the whole render's.
+    pub shard: Option<super::shard::Shard>,
 }
 
 impl RenderSettings {
@@ -127,6 +140,7 @@ impl RenderSettings {
             seed: 1,
             max_length: 16,
             metropolis: MetropolisOptions::default(),
+            shard: None,
         }
     }
 }
