@@ -47,7 +47,13 @@ fn bad_arguments_are_refused_with_the_option_named() {
         (&["render", "--swaps", "sometimes"], "--swaps"),
         (&["render", "--perturbation", "huge"], "--perturbation"),
         (
-            &["render", "--method", "pssmlt", "--perturbation", "per-vertex"],
+            &[
+                "render",
+                "--method",
+                "pssmlt",
+                "--perturbation",
+                "per-vertex",
+            ],
             "--perturbation is only for",
         ),
         (
@@ -55,7 +61,13 @@ fn bad_arguments_are_refused_with_the_option_named() {
             "--perturbation",
         ),
         (
-            &["render", "--perturbation", "per-vertex", "--max-angle", "0.1"],
+            &[
+                "render",
+                "--perturbation",
+                "per-vertex",
+                "--max-angle",
+                "0.1",
+            ],
             "--max-angle is only for --perturbation level-angle",
         ),
         // A NaN exposure gave a black preview; -inf was read as a flag.
