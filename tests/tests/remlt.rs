@@ -55,6 +55,15 @@ fn remlt_with_even_odd_swaps_converges_to_the_path_tracer() {
 /// weights over the levels' targets with estimated b_k) converges to the
 /// path tracer: a wrong weight, a level's b_k off, or a swap that leaves a
 /// path's cached values behind would show as a bias here.
+///
+/// Twice the paper estimator's mutations: every level's chain is splatted
+/// from its first sweep, so the relaxed levels' start-up bias (their starts
+/// are resampled from a sixteenth of the bootstrap pool) enters the image.
+/// Measured on cornell-sphere at 32×32, 8 chains, 16 seeds: the image
+/// mean is +0.66% ± 0.26% (paper estimator) and +0.86% ± 0.36% (mixture)
+/// off at 48 mutations per pixel, +0.27% ± 0.22% and +0.27% ± 0.28% at 384
+/// (8 seeds): a bias that shrinks with the run, as a start-up bias does,
+/// and the same for both estimators.
 #[test]
 fn remlt_with_the_mixture_estimator_converges_to_the_path_tracer() {
     for name in ["cornell-sphere", "paper", "paper-mirror"] {
@@ -64,7 +73,7 @@ fn remlt_with_the_mixture_estimator_converges_to_the_path_tracer() {
             ..paper_ensemble(&ladder_configs(n_max, &config))
         };
         assert_converges(&format!("{name} (mixture)"), &scene, |seed| {
-            metropolis_image::<_, Ensemble>(&scene, &ensemble, seed, 48)
+            metropolis_image::<_, Ensemble>(&scene, &ensemble, seed, 96)
         });
         scene.assert_clean();
     }

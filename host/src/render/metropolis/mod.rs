@@ -43,7 +43,34 @@ where
     C::Config: Sync,
     C::Candidate: Send + Sync,
 {
-    let (chains, report) = bootstrap::bootstrap_chains::<S, C>(scene, config, settings, &controls)?;
+    render_metropolis_lanes::<S, C>(scene, config, settings, None, controls)
+}
+
+/// [`render_metropolis`] running only the lanes `run` of the render (a
+/// shard, [`driver::run_chains`]); the pool is the whole render's.
+pub fn render_metropolis_lanes<S, C>(
+    scene: &S,
+    config: &C::Config,
+    settings: &MetropolisSettings,
+    run: Option<std::ops::Range<usize>>,
+    controls: Controls<'_>,
+) -> Result<(MetropolisResult<C::Stats>, BootstrapReport)>
+where
+    S: SceneQuery + Sync + ?Sized,
+    C: Chain + Send,
+    C::Config: Sync,
+    C::Candidate: Send + Sync,
+{
+    // A shard draws the whole render's pool on its own threads, one per
+    // lane it runs, not on the render's: without a deadline the pool is the
+    // same on any number of threads, and a shard of a render of hundreds of
+    // threads would otherwise hold hundreds of batches at once.
+    let pool_settings = MetropolisSettings {
+        threads: run.as_ref().map_or(settings.threads, |r| r.len().max(1)),
+        ..*settings
+    };
+    let (chains, report) =
+        bootstrap::bootstrap_chains::<S, C>(scene, config, &pool_settings, &controls)?;
     // A time budget covers the whole render, bootstrap included, so that
     // methods with costlier bootstraps are not favoured at equal time.
     let budget = match settings.budget {
@@ -55,6 +82,7 @@ where
         chains,
         report.normalization,
         settings.threads,
+        run,
         budget,
         controls,
     );
