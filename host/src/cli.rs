@@ -11,7 +11,8 @@ use tempera::bench::convergence::BenchSettings;
 use tempera::bench::reference::ReferenceSettings;
 use tempera::render::shard::Shard;
 use tempera::render::{
-    Budget, Levels, Method, MetropolisOptions, PerturbationRule, RenderSettings, SwapSchedule,
+    Budget, Estimator, Levels, Method, MetropolisOptions, PerturbationRule, RenderSettings,
+    SwapSchedule,
 };
 use tempera::{Error, Result};
 
@@ -113,6 +114,12 @@ pub struct RenderArgs {
     /// docs/method.md §8). Default: level-angle.
     #[arg(long, value_parser = parse_perturbation)]
     pub perturbation: Option<PerturbationRule>,
+    /// Which samples make the picture (remlt): `level0` (level 0's chain
+    /// only, the paper's) or `mixture` (every level's chain, weighted by the
+    /// balance heuristic over the levels' targets f*_k/b_k; docs/method.md
+    /// §8).
+    #[arg(long, default_value = "level0", value_parser = parse_estimator)]
+    pub estimator: Estimator,
     /// Write the ladder and the acceptance statistics as JSON (Metropolis methods).
     #[arg(long)]
     pub stats_json: Option<PathBuf>,
@@ -356,6 +363,16 @@ pub fn parse_swaps(s: &str) -> Result<SwapSchedule> {
     }
 }
 
+pub fn parse_estimator(s: &str) -> Result<Estimator> {
+    match s {
+        "level0" => Ok(Estimator::Level0),
+        "mixture" => Ok(Estimator::Mixture),
+        _ => Err(Error::InvalidValue(format!(
+            "{s:?} must be `level0` or `mixture`"
+        ))),
+    }
+}
+
 pub fn parse_perturbation(s: &str) -> Result<PerturbationRule> {
     match s {
         "level-angle" => Ok(PerturbationRule::LevelAngle),
@@ -561,6 +578,7 @@ impl RenderArgs {
         let remlt_only = [
             (self.levels != Levels::Auto, "--levels"),
             (self.swaps != SwapSchedule::RandomPair, "--swaps"),
+            (self.estimator != Estimator::Level0, "--estimator"),
         ];
         if method.is_metropolis() && method != Method::Remlt {
             for (given, option) in remlt_only {
@@ -605,6 +623,7 @@ impl RenderArgs {
                 (self.levels != Levels::Auto, "--levels"),
                 (self.swaps != SwapSchedule::RandomPair, "--swaps"),
                 (self.perturbation.is_some(), "--perturbation"),
+                (self.estimator != Estimator::Level0, "--estimator"),
             ] {
                 if given {
                     return Err(Error::MetropolisOption { option });
@@ -656,6 +675,7 @@ impl RenderArgs {
                 levels: self.levels,
                 swaps: self.swaps,
                 perturbation: self.perturbation.unwrap_or_default(),
+                estimator: self.estimator,
             },
             shard: self.shard,
         })

@@ -36,8 +36,11 @@ fn s(p: &Path) -> &str {
 }
 
 /// The options of a small render of `method` on 4 threads (the lanes the
-/// shards split) with a per-pixel budget.
+/// shards split) with a per-pixel budget. `method` may carry the method's
+/// own options after its name ("remlt --estimator mixture").
 fn render_args(method: &str, seed: &str) -> Vec<String> {
+    let mut words = method.split(' ');
+    let method = words.next().unwrap();
     let mut a: Vec<String> = [
         "render",
         "paper",
@@ -52,6 +55,7 @@ fn render_args(method: &str, seed: &str) -> Vec<String> {
     ]
     .map(String::from)
     .to_vec();
+    a.extend(words.map(String::from));
     if method == "pt" {
         a.extend(["--spp", "6"].map(String::from));
     } else {
@@ -80,7 +84,10 @@ fn run(args: &[String], extra: &[&str]) -> Output {
 fn shards(dir: &Path, method: &str, seed: &str, n: u32) -> Vec<PathBuf> {
     (0..n)
         .map(|i| {
-            let part = dir.join(format!("{method}-{seed}-{i}-of-{n}.part"));
+            let part = dir.join(format!(
+                "{}-{seed}-{i}-of-{n}.part",
+                method.replace(' ', "")
+            ));
             ok(
                 run(
                     &render_args(method, seed),
@@ -103,8 +110,14 @@ fn merge(out: &Path, parts: &[PathBuf], extra: &[&str]) -> Output {
 #[test]
 fn shards_merged_are_the_single_run_to_the_byte_for_every_method() {
     let dir = scratch("exact");
-    for method in ["pt", "mlt", "pssmlt", "remlt"] {
-        let single = dir.join(format!("{method}-single.exr"));
+    for method in [
+        "pt",
+        "mlt",
+        "pssmlt",
+        "remlt",
+        "remlt --estimator mixture --perturbation per-vertex --swaps even-odd",
+    ] {
+        let single = dir.join(format!("{}-single.exr", method.replace(' ', "")));
         ok(
             run(&render_args(method, "7"), &["-o", s(&single)]),
             "the single run",
@@ -119,7 +132,7 @@ fn shards_merged_are_the_single_run_to_the_byte_for_every_method() {
         for n in [3, 4] {
             let mut parts = shards(&dir, method, "7", n);
             parts.reverse();
-            let merged = dir.join(format!("{method}-merged-{n}.exr"));
+            let merged = dir.join(format!("{}-merged-{n}.exr", method.replace(' ', "")));
             ok(merge(&merged, &parts, &[]), "the merge");
             assert!(
                 std::fs::read(&single).unwrap() == std::fs::read(&merged).unwrap(),

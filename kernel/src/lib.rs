@@ -62,7 +62,8 @@ pub use pssmlt::{
 };
 pub use pt::{PathTracer, Radiance};
 pub use replica::{
-    DEFAULT_MAX_LEVELS, Ensemble, EnsembleConfig, EnsembleStats, Ladder, LevelConfigs, SwapSchedule,
+    DEFAULT_MAX_LEVELS, Ensemble, EnsembleConfig, EnsembleStats, Estimator, Ladder, LevelConfigs,
+    LevelValues, SwapSchedule,
 };
 pub use sampler::{PcgSampler, Sampler};
 pub use scene::{EmitterSample, Hit, SceneQuery};

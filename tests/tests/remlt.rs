@@ -10,8 +10,8 @@ use tempera::render::metropolis::{MetropolisSettings, render_metropolis};
 use tempera::render::{Budget, Controls};
 use tempera_kernel::path_space::{measurement_contribution, path_pdf};
 use tempera_kernel::{
-    Chain, Ensemble, EnsembleConfig, Ladder, LevelConfigs, LobeSizes, MltChain, MltConfig, NoSplat,
-    SceneQuery, SwapSchedule,
+    Chain, Ensemble, EnsembleConfig, Estimator, Ladder, LevelConfigs, LobeSizes, MltChain,
+    MltConfig, NoSplat, SceneQuery, SwapSchedule,
 };
 
 fn ladder_configs(max_glossiness: Option<f32>, base: &MltConfig) -> LevelConfigs {
@@ -44,10 +44,39 @@ fn remlt_with_even_odd_swaps_converges_to_the_path_tracer() {
     let ensemble = EnsembleConfig {
         levels: ladder_configs(n_max, &config),
         swaps: SwapSchedule::EvenOdd,
+        ..EnsembleConfig::default()
     };
     assert_converges("paper (even/odd swaps)", &scene, |seed| {
         metropolis_image::<_, Ensemble>(&scene, &ensemble, seed, 48)
     });
+}
+
+/// The mixture estimator (every level's chain samples, balance-heuristic
+/// weights over the levels' targets with estimated b_k) converges to the
+/// path tracer: a wrong weight, a level's b_k off, or a swap that leaves a
+/// path's cached values behind would show as a bias here.
+///
+/// Twice the paper estimator's mutations: every level's chain is splatted
+/// from its first sweep, so the relaxed levels' start-up bias (their starts
+/// are resampled from a sixteenth of the bootstrap pool) enters the image.
+/// Measured on cornell-sphere at 32×32, 8 chains, 16 seeds: the image
+/// mean is +0.66% ± 0.26% (paper estimator) and +0.86% ± 0.36% (mixture)
+/// off at 48 mutations per pixel, +0.27% ± 0.22% and +0.27% ± 0.28% at 384
+/// (8 seeds): a bias that shrinks with the run, as a start-up bias does,
+/// and the same for both estimators.
+#[test]
+fn remlt_with_the_mixture_estimator_converges_to_the_path_tracer() {
+    for name in ["cornell-sphere", "paper", "paper-mirror"] {
+        let (scene, config, n_max) = scene(name, 32, 32);
+        let ensemble = EnsembleConfig {
+            estimator: Estimator::Mixture,
+            ..paper_ensemble(&ladder_configs(n_max, &config))
+        };
+        assert_converges(&format!("{name} (mixture)"), &scene, |seed| {
+            metropolis_image::<_, Ensemble>(&scene, &ensemble, seed, 96)
+        });
+        scene.assert_clean();
+    }
 }
 
 /// Per-vertex perturbation sizes at every level (each level's glossy
@@ -88,6 +117,21 @@ fn one_level_is_exactly_mlt() {
             .unwrap();
     assert_eq!(mlt.image, remlt.image);
     assert_eq!(mlt.normalization, remlt.normalization);
+    // The mixture estimator over one level is MLT's too (its weight is
+    // f*_0 / f*_0 = 1 exactly).
+    let one_level_mixture = EnsembleConfig {
+        estimator: Estimator::Mixture,
+        ..one_level.clone()
+    };
+    let (mixture, _) = render_metropolis::<_, Ensemble>(
+        &scene,
+        &one_level_mixture,
+        &settings,
+        Controls::new(&stop),
+    )
+    .unwrap();
+    assert_eq!(mlt.image, mixture.image);
+    assert_eq!(mlt.normalization, mixture.normalization);
     assert_eq!(mlt.stats, remlt.stats.levels[0]);
     scene.assert_clean();
 }

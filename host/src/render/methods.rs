@@ -2,7 +2,6 @@
 //! [`RenderSettings`] become a driver's settings, a render and its report,
 //! for the command line, the benchmarks and the tests alike.
 
-use super::PerturbationRule;
 use super::film::{Film, SplatFilm};
 use super::metropolis::driver::{LaneTally, lane_count};
 use super::metropolis::{
@@ -11,6 +10,7 @@ use super::metropolis::{
 use super::path_traced::{Passes, merge_lanes, render_path_traced_lanes};
 use super::report::{LevelReport, MetropolisReport, PathTracedReport, Report};
 use super::{Controls, Levels, Method, PathTracedSettings, RenderSettings};
+use super::{Estimator, PerturbationRule};
 use crate::image::Image;
 use crate::{Error, Result};
 use tempera_kernel::{DEFAULT_MAX_SEGMENTS, LobeSizes, MltChain, MltConfig};
@@ -200,7 +200,7 @@ fn metropolis_rendered<C, St>(
     scene: &(impl SceneQuery + ?Sized),
     settings: &MetropolisSettings,
     (result, bootstrap): (MetropolisResult<St>, BootstrapReport),
-    levels: impl FnOnce(&St, &mut MetropolisReport),
+    levels: impl FnOnce(&St, &mut MetropolisReport, &BootstrapReport),
 ) -> Rendered {
     let mut report = MetropolisReport {
         method: method.name(),
@@ -217,7 +217,7 @@ fn metropolis_rendered<C, St>(
         round_trips: None,
         dropped_non_finite: 0,
     };
-    levels(&result.stats, &mut report);
+    levels(&result.stats, &mut report, &bootstrap);
     let c = scene.camera();
     let pixels = c.width() as usize * c.height() as usize;
     // Per thread: a film of RGB sums (3 × f64).
@@ -255,7 +255,7 @@ fn mlt<S: SceneQuery + Sync + ?Sized>(
         scene,
         &driver,
         result,
-        |stats, report| {
+        |stats, report, _| {
             report.levels.push(LevelReport {
                 glossiness: max_glossiness,
                 glossiness_scale: 1.0,
@@ -264,6 +264,7 @@ fn mlt<S: SceneQuery + Sync + ?Sized>(
                     ("large step", stats.large_step),
                     ("perturbation", stats.perturbation),
                 ],
+                b: None,
             });
         },
     ))
@@ -284,7 +285,9 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
     let config = EnsembleConfig {
         levels: ladder.level_configs(&base, settings.metropolis.max_angle),
         swaps: settings.metropolis.swaps,
+        estimator: settings.metropolis.estimator,
     };
+    let mixture = settings.metropolis.estimator == Estimator::Mixture;
     let configs = &config.levels;
     let driver = metropolis_settings(settings);
     let result = render_metropolis_lanes::<_, Ensemble>(
@@ -300,8 +303,13 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
         scene,
         &driver,
         result,
-        |stats, report| {
+        |stats, report, bootstrap| {
             for (k, c) in configs.iter().enumerate() {
+                let b = mixture.then(|| {
+                    let mut b = bootstrap.levels.get(k).copied().unwrap_or_default();
+                    b.merge(&stats.normalization[k]);
+                    b
+                });
                 report.levels.push(LevelReport {
                     glossiness: ladder.max_glossiness.map(|_| ladder.glossiness[k]),
                     glossiness_scale: c.relaxation.glossiness_scale(),
@@ -310,6 +318,7 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
                         ("large step", stats.levels[k].large_step),
                         ("perturbation", stats.levels[k].perturbation),
                     ],
+                    b,
                 });
             }
             report.swaps = stats.swaps[..configs.len().saturating_sub(1)].to_vec();
@@ -344,12 +353,13 @@ fn pssmlt<S: SceneQuery + Sync + ?Sized>(
         scene,
         &driver,
         result,
-        |stats, report| {
+        |stats, report, _| {
             report.levels.push(LevelReport {
                 glossiness: None,
                 glossiness_scale: 1.0,
                 max_angle: None,
                 proposals: vec![("large step", stats.large), ("small step", stats.small)],
+                b: None,
             });
             report.dropped_non_finite = stats.dropped_non_finite;
         },

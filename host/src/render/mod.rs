@@ -24,5 +24,6 @@ pub use methods::{Lanes, Rendered, render};
 pub use path_traced::{PathTracedSettings, PathTracedStats, render_path_traced};
 pub use report::Report;
 pub use settings::{
-    Budget, Levels, Method, MetropolisOptions, PerturbationRule, RenderSettings, SwapSchedule,
+    Budget, Estimator, Levels, Method, MetropolisOptions, PerturbationRule, RenderSettings,
+    SwapSchedule,
 };

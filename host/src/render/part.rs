@@ -635,6 +635,8 @@ pub fn merge_render(parts: &[(PathBuf, Part)]) -> Result<(crate::image::Image, R
                     glossiness_scale: l.glossiness_scale,
                     max_angle: l.max_angle,
                     proposals,
+                    // The shards' level estimates are not in the part.
+                    b: None,
                 });
             }
             for (path, part) in parts {
@@ -771,6 +773,14 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
             .into(),
         );
         put("perturbation", m.perturbation.name().into());
+        put(
+            "estimator",
+            match m.estimator {
+                super::Estimator::Level0 => "level0",
+                super::Estimator::Mixture => "mixture",
+            }
+            .into(),
+        );
     }
     o
 }

@@ -57,7 +57,7 @@ pub enum Budget {
 }
 
 /// The replica ladder's size.
-pub use tempera_kernel::SwapSchedule;
+pub use tempera_kernel::{Estimator, SwapSchedule};
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Levels {
@@ -109,6 +109,8 @@ pub struct MetropolisOptions {
     pub swaps: SwapSchedule,
     /// How the path-space methods size their perturbations.
     pub perturbation: PerturbationRule,
+    /// Which samples make the picture (remlt).
+    pub estimator: Estimator,
 }
 
 /// One render: a method and everything it needs besides the scene.
