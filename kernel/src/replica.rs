@@ -735,9 +735,13 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize>
                     &mut weights[..levels],
                 );
             }
-            for j in 0..levels {
-                e.level_normalization[j].add(weights[j]);
-                e.stats.normalization[j].add(weights[j]);
+            let estimates = e
+                .level_normalization
+                .iter_mut()
+                .zip(&mut e.stats.normalization);
+            for ((level, stats), &w) in estimates.zip(&weights).take(levels) {
+                level.add(w);
+                stats.add(w);
             }
             // The image's b_0 is the pooled one too: the splats divide by
             // the pooled estimates, and an image scaled by level 0's own
