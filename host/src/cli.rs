@@ -90,7 +90,8 @@ pub struct RenderArgs {
     /// standard error is under 1%, within a fifth of --time).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1 << 32))]
     pub bootstrap: Option<u64>,
-    /// Largest perturbation angle in radians at level 0 (default: 2√(ln 2)/n_M, docs/method.md §4).
+    /// Largest perturbation angle in radians at level 0 (default: 2√(ln 2)/n_M, docs/method.md §4),
+    /// for the paper's rule (`--perturbation level-angle`, which it implies).
     #[arg(long, value_parser = parse_angle)]
     pub max_angle: Option<f32>,
     /// Probability of an independent proposal (large step) per mutation, for
@@ -111,7 +112,8 @@ pub struct RenderArgs {
     /// `level-angle` (the paper's: every vertex of a level by up to the
     /// level's angle, --max-angle at level 0) or `per-vertex` (each vertex by
     /// its own lobes at the level, the camera in pixels, log-uniform radii;
-    /// docs/method.md §8). Default: level-angle.
+    /// docs/method.md §8). Default: per-vertex, or level-angle when
+    /// --max-angle is given.
     #[arg(long, value_parser = parse_perturbation)]
     pub perturbation: Option<PerturbationRule>,
     /// Which samples make the picture (remlt): `level0` (level 0's chain
@@ -674,7 +676,13 @@ impl RenderArgs {
                 large_step_probability: self.large_step_probability,
                 levels: self.levels,
                 swaps: self.swaps,
-                perturbation: self.perturbation.unwrap_or_default(),
+                // An angle given is the paper's rule's: it means nothing to
+                // per-vertex sizes.
+                perturbation: self.perturbation.unwrap_or(if self.max_angle.is_some() {
+                    PerturbationRule::LevelAngle
+                } else {
+                    PerturbationRule::default()
+                }),
                 estimator: self.estimator,
             },
             shard: self.shard,

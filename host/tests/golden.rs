@@ -22,10 +22,13 @@ fn image_hash(path: &std::path::Path) -> u64 {
     h
 }
 
+/// `method` may carry options after its name ("mlt --perturbation per-vertex").
 fn render_hash(scene: &str, method: &str) -> u64 {
     let dir = std::env::temp_dir().join(format!("tempera-golden-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let out = dir.join(format!("{scene}-{method}.exr"));
+    let out = dir.join(format!("{scene}-{}.exr", method.replace(' ', "")));
+    let mut words = method.split(' ');
+    let method = words.next().unwrap();
     let mut args = vec![
         "render",
         scene,
@@ -38,6 +41,7 @@ fn render_hash(scene: &str, method: &str) -> u64 {
         "--seed",
         "7",
     ];
+    args.extend(words);
     if method == "pt" {
         args.extend(["--spp", "4"]);
     } else {
@@ -67,42 +71,125 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// before issue 11's restructuring, which left every image unchanged; the
 /// Metropolis methods' changed once since, when one bootstrap pool for the
 /// whole render replaced one per chain (issue 12): other start states.
+/// The path-space methods' default became per-vertex perturbation sizes
+/// (issue 13): their hashes under the paper's rule are kept, pinned with
+/// `--perturbation level-angle`, and the defaults' were added then.
 /// Path-space MLT and REMLT agree on `cornell`: without
 /// glossy material the ladder has one level, and a one-level ensemble is
 /// an MLT chain on the same stream.
 const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper", "pt", 0xe1a40ab6f6514885),
-    ("paper", "mlt", 0xa647db61d649207c),
+    (
+        "paper",
+        "mlt --perturbation level-angle",
+        0xa647db61d649207c,
+    ),
     ("paper", "pssmlt", 0x7ca0021155341dc4),
-    ("paper", "remlt", 0xcbf44f316c803f98),
+    (
+        "paper",
+        "remlt --perturbation level-angle",
+        0xcbf44f316c803f98,
+    ),
+    ("paper", "mlt", 0xb61f4043c0206a47),
+    ("paper", "remlt", 0x626732ec08d04cbc),
     ("cornell", "pt", 0xe04ef7f5a6ca1091),
-    ("cornell", "mlt", 0x780940634f09c1ec),
+    (
+        "cornell",
+        "mlt --perturbation level-angle",
+        0x780940634f09c1ec,
+    ),
     ("cornell", "pssmlt", 0xf63be841053dfa10),
-    ("cornell", "remlt", 0x780940634f09c1ec),
+    (
+        "cornell",
+        "remlt --perturbation level-angle",
+        0x780940634f09c1ec,
+    ),
+    ("cornell", "mlt", 0x8830c042e1a4ace8),
+    ("cornell", "remlt", 0x8830c042e1a4ace8),
     ("cornell-sphere", "pt", 0xad8deb19c9a382f3),
-    ("cornell-sphere", "mlt", 0x58ec7a62fa85dce0),
+    (
+        "cornell-sphere",
+        "mlt --perturbation level-angle",
+        0x58ec7a62fa85dce0,
+    ),
     ("cornell-sphere", "pssmlt", 0xc71703a518f41aff),
-    ("cornell-sphere", "remlt", 0xe9f39d1ace39e75c),
+    (
+        "cornell-sphere",
+        "remlt --perturbation level-angle",
+        0xe9f39d1ace39e75c,
+    ),
+    ("cornell-sphere", "mlt", 0x52749473326f7f5a),
+    ("cornell-sphere", "remlt", 0x928a9a4c40a65487),
     ("paper-small-light", "pt", 0x86f97a9c1790ac3a),
-    ("paper-small-light", "mlt", 0xfb3b1b8bc812ff6e),
+    (
+        "paper-small-light",
+        "mlt --perturbation level-angle",
+        0xfb3b1b8bc812ff6e,
+    ),
     ("paper-small-light", "pssmlt", 0x24b9465a6ae5bf2b),
-    ("paper-small-light", "remlt", 0xf191661da657f61a),
+    (
+        "paper-small-light",
+        "remlt --perturbation level-angle",
+        0xf191661da657f61a,
+    ),
+    ("paper-small-light", "mlt", 0x38f79713e7d78988),
+    ("paper-small-light", "remlt", 0xaa112b58eedec40f),
     ("paper-mirror", "pt", 0x98b7e10c221328e4),
-    ("paper-mirror", "mlt", 0x6e977a0f86559b1e),
+    (
+        "paper-mirror",
+        "mlt --perturbation level-angle",
+        0x6e977a0f86559b1e,
+    ),
     ("paper-mirror", "pssmlt", 0x8825639902d26295),
-    ("paper-mirror", "remlt", 0xdea3ba541197d947),
+    (
+        "paper-mirror",
+        "remlt --perturbation level-angle",
+        0xdea3ba541197d947,
+    ),
+    ("paper-mirror", "mlt", 0x8a39eb2c19aeb0c9),
+    ("paper-mirror", "remlt", 0xdfac4ab7d132c115),
     ("reflector-room", "pt", 0x2fc667d74d8890bf),
-    ("reflector-room", "mlt", 0xb6b5c3f4f49857d0),
+    (
+        "reflector-room",
+        "mlt --perturbation level-angle",
+        0xb6b5c3f4f49857d0,
+    ),
     ("reflector-room", "pssmlt", 0x124abfa4d6936047),
-    ("reflector-room", "remlt", 0x4964cd6ea493f6eb),
+    (
+        "reflector-room",
+        "remlt --perturbation level-angle",
+        0x4964cd6ea493f6eb,
+    ),
+    ("reflector-room", "mlt", 0xe9856bda78b41b91),
+    ("reflector-room", "remlt", 0xb0a9781beb4b060e),
     ("sphere-caustics", "pt", 0x45eacb82a2b7fca3),
-    ("sphere-caustics", "mlt", 0x6ce60c132e5d9d6c),
+    (
+        "sphere-caustics",
+        "mlt --perturbation level-angle",
+        0x6ce60c132e5d9d6c,
+    ),
     ("sphere-caustics", "pssmlt", 0xd11ca968295f5c13),
-    ("sphere-caustics", "remlt", 0xc1fbc4fc9226cec0),
+    (
+        "sphere-caustics",
+        "remlt --perturbation level-angle",
+        0xc1fbc4fc9226cec0,
+    ),
+    ("sphere-caustics", "mlt", 0xd58c562114cb6b38),
+    ("sphere-caustics", "remlt", 0x1bc54c423a11fd41),
     ("door-ajar", "pt", 0x65ee338c99f72c0c),
-    ("door-ajar", "mlt", 0x5d4f85ec8e342dc3),
+    (
+        "door-ajar",
+        "mlt --perturbation level-angle",
+        0x5d4f85ec8e342dc3,
+    ),
     ("door-ajar", "pssmlt", 0x98082e4024efd404),
-    ("door-ajar", "remlt", 0x1d38b32a30f2a17b),
+    (
+        "door-ajar",
+        "remlt --perturbation level-angle",
+        0x1d38b32a30f2a17b,
+    ),
+    ("door-ajar", "mlt", 0x3ca8c3e5f3f1166d),
+    ("door-ajar", "remlt", 0x6f4baad4e654001b),
 ];
 
 #[test]
@@ -118,7 +205,14 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
         "sphere-caustics",
         "door-ajar",
     ] {
-        for method in ["pt", "mlt", "pssmlt", "remlt"] {
+        for method in [
+            "pt",
+            "mlt --perturbation level-angle",
+            "pssmlt",
+            "remlt --perturbation level-angle",
+            "mlt",
+            "remlt",
+        ] {
             let got = render_hash(scene, method);
             println!("(\"{scene}\", \"{method}\", 0x{got:016x}),");
             match GOLDEN.iter().find(|(s, m, _)| *s == scene && *m == method) {

@@ -69,14 +69,17 @@ pub enum Levels {
 }
 
 /// How the path-space chains size their perturbations (docs/method.md §8).
+/// Per-vertex sizes are the default: at equal time they lowered plain MLT's
+/// relMSE 1.2–2.4× on `paper`, `sphere-caustics` and `reflector-room`
+/// (README, "What each part of the replica method did").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum PerturbationRule {
     /// The paper's: every vertex of a level moves by up to the level's one
     /// angle.
-    #[default]
     LevelAngle,
     /// Each vertex by its own lobes at the level, log-uniform radii
     /// ([`tempera_kernel::LobeSizes::DEFAULT`]).
+    #[default]
     PerVertex,
 }
 
