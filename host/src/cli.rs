@@ -7,7 +7,7 @@ use clap::builder::PossibleValue;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
-use tempera::bench::convergence::BenchSettings;
+use tempera::bench::convergence::{BenchSettings, Variant};
 use tempera::bench::reference::ReferenceSettings;
 use tempera::render::shard::Shard;
 use tempera::render::{
@@ -247,14 +247,17 @@ pub struct ConvergenceArgs {
         default_value = "paper,cornell,paper-small-light"
     )]
     pub scenes: Vec<String>,
-    /// Methods, comma separated.
+    /// Methods, comma separated, each `METHOD[:PART+PART…]` with parts
+    /// level-angle, per-vertex (--perturbation), level0, mixture
+    /// (--estimator), random, even-odd (--swaps): e.g.
+    /// `mlt:level-angle,remlt:mixture+even-odd`.
     #[arg(
         long,
         value_delimiter = ',',
-        value_enum,
+        value_parser = Variant::parse,
         default_value = "pt,pssmlt,mlt,remlt"
     )]
-    pub methods: Vec<MethodArg>,
+    pub methods: Vec<Variant>,
     /// Wall-time budgets in seconds (bootstrap included), comma separated.
     #[arg(long, value_delimiter = ',', value_parser = parse_seconds, default_value = "2.5,5,10,20")]
     pub budgets: Vec<f64>,
@@ -705,7 +708,7 @@ impl ConvergenceArgs {
     /// The benchmark asked for; `--quick` replaces the sizes and budgets
     /// with a smoke test's.
     pub fn settings(&self) -> BenchSettings {
-        let methods = self.methods.iter().map(|m| m.0).collect();
+        let methods = self.methods.clone();
         let threads = threads(self.threads);
         if self.quick {
             return BenchSettings {

@@ -47,6 +47,15 @@ fn bad_arguments_are_refused_with_the_option_named() {
         (&["render", "--swaps", "sometimes"], "--swaps"),
         (&["render", "--perturbation", "huge"], "--perturbation"),
         (
+            &["convergence", "--methods", "pt:mixture"],
+            "mixture is only for remlt",
+        ),
+        (
+            &["convergence", "--methods", "remlt:fast"],
+            "unknown part \"fast\"",
+        ),
+        (&["convergence", "--methods", "mlt2"], "is not a method"),
+        (
             &[
                 "render",
                 "--method",

@@ -14,7 +14,10 @@ use super::reference::{ReferenceInfo, ReferenceSettings, load_reference, render_
 use crate::accel::BvhScene;
 use crate::image::compare::compare;
 use crate::image::{Image, io};
-use crate::render::{Budget, Controls, Method, RenderSettings, render};
+use crate::render::{
+    Budget, Controls, Estimator, Method, MetropolisOptions, PerturbationRule, RenderSettings,
+    SwapSchedule, render,
+};
 use crate::scene::SceneDescription;
 use crate::{Error, Result};
 use std::fmt::Write as _;
@@ -23,11 +26,73 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
+/// A method with some of its options set: one column of the benchmark.
+/// Written `METHOD[:PART+PART…]`, the parts `level-angle`, `per-vertex`
+/// (`--perturbation`), `level0`, `mixture` (`--estimator`), `random`,
+/// `even-odd` (`--swaps`): `remlt:mixture+even-odd`. The name is the label
+/// in every table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variant {
+    pub label: String,
+    pub method: Method,
+    pub options: MetropolisOptions,
+}
+
+impl Variant {
+    /// A method at its defaults.
+    pub fn of(method: Method) -> Variant {
+        Variant {
+            label: method.name().to_string(),
+            method,
+            options: MetropolisOptions::default(),
+        }
+    }
+
+    /// Parses `METHOD[:PART+PART…]`, refusing a part the method does not
+    /// read (as `tempera render` refuses the option).
+    pub fn parse(text: &str) -> Result<Variant> {
+        let (name, parts) = text.split_once(':').unwrap_or((text, ""));
+        let method = Method::ALL
+            .into_iter()
+            .find(|m| m.name() == name)
+            .ok_or_else(|| {
+                Error::InvalidValue(format!(
+                    "{text:?}: {name:?} is not a method (pt, pssmlt, mlt, remlt)"
+                ))
+            })?;
+        let mut variant = Variant::of(method);
+        variant.label = text.to_string();
+        for part in parts.split('+').filter(|p| !p.is_empty()) {
+            let o = &mut variant.options;
+            let (applies, what) = match part {
+                "level-angle" => (o.perturbation = PerturbationRule::LevelAngle, "mlt, remlt"),
+                "per-vertex" => (o.perturbation = PerturbationRule::PerVertex, "mlt, remlt"),
+                "level0" => (o.estimator = Estimator::Level0, "remlt"),
+                "mixture" => (o.estimator = Estimator::Mixture, "remlt"),
+                "random" => (o.swaps = SwapSchedule::RandomPair, "remlt"),
+                "even-odd" => (o.swaps = SwapSchedule::EvenOdd, "remlt"),
+                _ => {
+                    return Err(Error::InvalidValue(format!(
+                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, random, even-odd)"
+                    )));
+                }
+            };
+            let () = applies;
+            if !what.split(", ").any(|m| m == name) {
+                return Err(Error::InvalidValue(format!(
+                    "{text:?}: {part} is only for {what}"
+                )));
+            }
+        }
+        Ok(variant)
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct BenchSettings {
     /// Built-in scene names or scene files.
     pub scenes: Vec<String>,
-    pub methods: Vec<Method>,
+    pub methods: Vec<Variant>,
     /// Wall-time budgets in seconds, ascending.
     pub budgets: Vec<f64>,
     pub seeds: u32,
@@ -48,7 +113,7 @@ pub struct BenchSettings {
 #[derive(Clone, Debug)]
 pub struct Run {
     pub scene: String,
-    pub method: Method,
+    pub method: Variant,
     pub budget: f64,
     pub seed: u64,
     pub seconds: f64,
@@ -94,7 +159,7 @@ fn csv_line(r: &Run, reference: &ReferenceInfo) -> String {
     format!(
         "{},{},{},{},{:.3},{:.6e},{:.6e},{:.6},{},{:.0},{},{:.3e}\n",
         r.scene,
-        r.method.name(),
+        r.method.label,
         r.budget,
         r.seed,
         r.seconds,
@@ -154,7 +219,7 @@ pub fn run_bench(
         let mut runs: Vec<Run> = Vec::new();
         for &budget in &settings.budgets {
             for seed in 0..settings.seeds as u64 {
-                for &method in &settings.methods {
+                for method in &settings.methods {
                     let controls = Controls::new(stop);
                     if controls.stopped() {
                         return Err(Error::Interrupted);
@@ -162,17 +227,18 @@ pub fn run_bench(
                     let run = RenderSettings {
                         budget: Budget::Time(Duration::from_secs_f64(budget)),
                         seed: 1000 + seed,
-                        ..RenderSettings::new(method, settings.threads)
+                        metropolis: method.options,
+                        ..RenderSettings::new(method.method, settings.threads)
                     };
                     let rendered = render(&scene, desc.max_glossiness(), &run, controls)?;
                     let seconds = rendered.report.elapsed().as_secs_f64();
                     log(&format!(
                         "{stem}: {} {budget} s seed {seed}: {seconds:.2} s",
-                        method.name()
+                        method.label
                     ));
                     runs.push(Run {
                         scene: stem.clone(),
-                        method,
+                        method: method.clone(),
                         budget,
                         seed,
                         seconds,
@@ -264,8 +330,8 @@ fn write_scene_outputs(
     let series: Vec<Series> = settings
         .methods
         .iter()
-        .map(|&m| Series {
-            name: m.name().to_string(),
+        .map(|m| Series {
+            name: m.label.clone(),
             points: settings
                 .budgets
                 .iter()
@@ -273,7 +339,7 @@ fn write_scene_outputs(
                     (
                         b,
                         runs.iter()
-                            .filter(|r| r.method == m && r.budget == b)
+                            .filter(|r| r.method == *m && r.budget == b)
                             .map(|r| r.rel_mse)
                             .collect(),
                     )
@@ -291,13 +357,13 @@ fn write_scene_outputs(
         );
     }
     let last = *settings.budgets.last().unwrap_or(&0.0);
-    let equal: Vec<(Method, f64, f64, f64, f64)> = settings
+    let equal: Vec<(&Variant, f64, f64, f64, f64)> = settings
         .methods
         .iter()
-        .map(|&m| {
+        .map(|m| {
             let rs: Vec<&Run> = runs
                 .iter()
-                .filter(|r| r.method == m && r.budget == last)
+                .filter(|r| r.method == *m && r.budget == last)
                 .collect();
             let g = geometric_mean(rs.iter().map(|r| r.rel_mse));
             let lo = rs.iter().map(|r| r.rel_mse).fold(f64::INFINITY, f64::min);
@@ -329,7 +395,7 @@ fn write_scene_outputs(
         let _ = writeln!(
             table,
             "| {} | {g:.3e} | {lo:.2e} – {hi:.2e} | {:.2} | {rate:.0} |",
-            m.name(),
+            m.label,
             g / best
         );
     }
@@ -346,12 +412,12 @@ fn write_scene_outputs(
         Ok(())
     };
     save(reference, "reference")?;
-    for &m in &settings.methods {
+    for m in &settings.methods {
         if let Some(r) = runs
             .iter()
-            .find(|r| r.method == m && r.budget == last && r.seed == 0)
+            .find(|r| r.method == *m && r.budget == last && r.seed == 0)
         {
-            save(&r.image, m.name())?;
+            save(&r.image, &m.label.replace([':', '+'], "-"))?;
         }
     }
     Ok(())
