@@ -276,7 +276,7 @@ fn number_text(n: &Number) -> String {
 fn mutate(base: &str, mutations: &[Mutation<'_>]) -> String {
     let mut text = base.to_string();
     for m in mutations.iter().take(16) {
-        // A harness limit, not the loader's (16 MiB): duplicating a long
+        // A harness limit, not the loader's (1 MiB): duplicating a long
         // line 16 times over would grow the text exponentially.
         if text.len() > MAX_MUTATED_BYTES {
             break;

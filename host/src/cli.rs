@@ -15,6 +15,7 @@ use tempera::render::{
     SwapSchedule,
 };
 use tempera::{Error, Result};
+use tempera_kernel::DEFAULT_MAX_SEGMENTS;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -42,6 +43,8 @@ pub enum Command {
     /// Merge the parts of a sharded render (`render --shard`) into its image,
     /// or those of a sharded reference (`reference --shard`) into the reference.
     Merge(MergeArgs),
+    /// Load and BVH build time and peak memory for generated OBJ meshes of growing size, and path-tracing throughput on the largest.
+    Scaling(ScalingArgs),
 }
 
 /// `--method`: a [`Method`] by its name (clap's traits cannot be given to
@@ -140,7 +143,7 @@ pub struct RenderArgs {
     /// Seed of all random streams: the same seed and thread count give the same image.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Longest path, in segments from the camera to the light.
+    /// Longest path, in segments from the camera to the light: up to 1024 for --method pt, up to 16 for the Metropolis methods (their chains hold paths of that fixed capacity).
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub max_length: u32,
     /// Render only shard I of N (0 ≤ I < N) and write its part for `tempera
@@ -192,15 +195,19 @@ pub struct ReferenceArgs {
     /// Scene: a file or a built-in name (see `tempera render --help`).
     #[arg(default_value = "paper")]
     pub scene: String,
+    /// Image size WIDTHxHEIGHT in pixels; an existing reference must have been made at the same size.
     #[arg(long, default_value = "128x128", value_parser = parse_resolution)]
     pub resolution: (u32, u32),
     /// Seconds of rendering to add.
     #[arg(long, value_parser = parse_seconds, default_value_t = 300.0)]
     pub time: f64,
+    /// Rendering threads (default: the available parallelism).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub threads: Option<u32>,
+    /// Seed of the random streams; an extended reference continues with streams it has not used.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Longest path, in segments from the camera to the light.
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub max_length: u32,
     /// Render only shard I of N (0 ≤ I < N): every N-th stream from I on,
@@ -264,8 +271,10 @@ pub struct ConvergenceArgs {
     /// Independent seeds per budget and method.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub seeds: u32,
+    /// Image size WIDTHxHEIGHT in pixels, of every run and reference.
     #[arg(long, default_value = "128x128", value_parser = parse_resolution)]
     pub resolution: (u32, u32),
+    /// Threads of every run and reference (default: the available parallelism).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub threads: Option<u32>,
     /// Where references are kept (and reused between runs).
@@ -299,8 +308,10 @@ pub struct ConvergenceArgs {
 pub struct BenchArgs {
     /// Scene: a file or a built-in name (default: the built-in cornell-sphere).
     pub scene: Option<String>,
+    /// Image size WIDTHxHEIGHT in pixels.
     #[arg(long, default_value = "256x256", value_parser = parse_resolution)]
     pub resolution: (u32, u32),
+    /// Longest path, in segments from the camera to the light.
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub max_length: u32,
     /// Seconds per measurement.
@@ -309,6 +320,34 @@ pub struct BenchArgs {
     /// Thread counts to measure, comma separated (default: 1 and the available parallelism).
     #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub threads: Vec<u32>,
+}
+
+#[derive(Args, Debug)]
+pub struct ScalingArgs {
+    /// Mesh sizes in triangles, comma separated (each rounded to the nearest size the generated mesh has).
+    #[arg(long, value_delimiter = ',', default_value = "10000,100000,1000000,4000000", value_parser = clap::value_parser!(u64).range(12..=(1 << 24) - 12))]
+    pub triangles: Vec<u64>,
+    /// Seconds of path tracing on the largest mesh (0: no throughput measurement).
+    #[arg(long, default_value_t = 10.0, value_parser = parse_seconds_or_zero)]
+    pub seconds: f64,
+    /// Threads for the throughput measurement (default: the available parallelism).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Option<u32>,
+    /// Where the meshes are written (default: a new directory in the system's temporary directory, removed at the end).
+    #[arg(long)]
+    pub dir: Option<PathBuf>,
+    /// Measure one scene in this process and print one machine-readable line: what each size runs in a child process of its own, for a clean peak memory.
+    #[arg(long, hide = true)]
+    pub measure: Option<PathBuf>,
+}
+
+/// `--seconds` of `scaling`: like [`parse_seconds`], but 0 turns the
+/// measurement off.
+pub fn parse_seconds_or_zero(s: &str) -> Result<f64> {
+    if s.trim().parse::<f64>() == Ok(0.0) {
+        return Ok(0.0);
+    }
+    parse_seconds(s)
 }
 
 /// A value clap's parser refused, as [`Error::InvalidValue`].
@@ -571,6 +610,14 @@ impl RenderArgs {
     /// with the method.
     pub fn settings(&self) -> Result<RenderSettings> {
         let method = self.method.0;
+        // Also checked where the chains are configured; here it is refused
+        // before the scene is loaded and the render announced.
+        if method.is_metropolis() && self.max_length as usize > DEFAULT_MAX_SEGMENTS {
+            return Err(Error::PathTooLong {
+                max_length: self.max_length,
+                capacity: DEFAULT_MAX_SEGMENTS,
+            });
+        }
         if method.is_metropolis() && self.spp.is_some() {
             return Err(Error::PathTracingOption {
                 option: "--spp",

@@ -7,6 +7,7 @@ mod cli;
 use clap::Parser;
 use cli::{
     BenchArgs, Cli, Command, CompareArgs, ConvergenceArgs, MergeArgs, ReferenceArgs, RenderArgs,
+    ScalingArgs,
 };
 use std::io::IsTerminal;
 use std::path::Path;
@@ -15,7 +16,7 @@ use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 use tempera::accel::BvhScene;
-use tempera::bench::{convergence, reference, throughput};
+use tempera::bench::{convergence, reference, scaling, throughput};
 use tempera::image::{Image, compare, io};
 use tempera::render::part::{self, Part};
 use tempera::render::{Checkpoint, Controls, methods, render};
@@ -49,6 +50,7 @@ fn main() -> ExitCode {
         Command::Reference(args) => render_reference(args),
         Command::Convergence(args) => run_convergence(args),
         Command::Merge(args) => merge_parts(args),
+        Command::Scaling(args) => run_scaling(args),
     };
     match result {
         Ok(code) => code,
@@ -126,8 +128,9 @@ fn load(
         Some(arg) => scene::load::load_scene(arg)?,
         None => scene::load::builtin_scene(default).expect("the default scene is built in")?,
     };
+    // Each is `FILE:LINE:COL: warning: …` already.
     for w in &desc.warnings {
-        eprintln!("warning: {w}");
+        eprintln!("{w}");
     }
     if let Some((w, h)) = resolution {
         desc.camera = desc
@@ -171,8 +174,14 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
     let metropolis = settings.method.is_metropolis();
     let budget_text = match (args.time, args.spp.or(args.mutations_per_pixel)) {
         (Some(t), _) => format!("{t:.1} s"),
-        (None, n) if metropolis => format!("{} mutations per pixel", n.unwrap_or(64)),
-        (None, n) => format!("{} samples per pixel", n.unwrap_or(64)),
+        (None, n) if metropolis => format!(
+            "{} per pixel",
+            tempera::render::report::count(n.unwrap_or(64).into(), "mutation")
+        ),
+        (None, n) => format!(
+            "{} per pixel",
+            tempera::render::report::count(n.unwrap_or(64).into(), "sample")
+        ),
     };
     let shard_text = settings.shard.map_or(String::new(), |s| {
         let lanes = methods::render_lanes(&settings);
@@ -235,6 +244,9 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
         }
         _ => None,
     };
+    if let Some(w) = rendered.report.warning() {
+        eprintln!("warning: {w}");
+    }
     without_interrupts(|| {
         match &part {
             Some(part) => part.write(&output)?,
@@ -249,7 +261,6 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
         }
         Ok::<(), Error>(())
     })?;
-    eprint!("{}", rendered.report.summary());
     if let Some(shard) = settings.shard {
         eprintln!(
             "wrote shard {shard}'s part {}{}",
@@ -260,9 +271,12 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
                 ""
             }
         );
+        // The statistics are the command's result (see below).
+        let printed = out(format_args!("{}", rendered.report.summary()));
         if rendered.interrupted {
             return Ok(ExitCode::from(EXIT_INTERRUPTED));
         }
+        printed?;
         return Ok(ExitCode::SUCCESS);
     }
     eprintln!(
@@ -272,9 +286,13 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
             .as_ref()
             .map_or(String::new(), |p| format!(" and {}", p.display()))
     );
+    // The statistics are the command's result, like `compare`'s table; the
+    // lines around them are diagnostics.
+    let printed = out(format_args!("{}", rendered.report.summary()));
     if rendered.interrupted {
         return Ok(ExitCode::from(EXIT_INTERRUPTED));
     }
+    printed?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -415,14 +433,27 @@ fn render_reference(args: ReferenceArgs) -> Result<ExitCode> {
         controls,
     )?;
     bar.finish_and_clear();
-    eprintln!(
-        "{}: {:.0} samples per pixel (min {}), {:.0} s in all, estimated relMSE {:.3e}",
+    out(format_args!(
+        "{}: {:.0} samples per pixel (min {}), {:.0} s in all, estimated relMSE {:.3e}\n",
         args.output.display(),
         info.mean_samples_per_pixel,
         info.min_samples_per_pixel,
         info.seconds,
         info.estimated_rel_mse
-    );
+    ))?;
+    // As `render --method pt` warns: all its samples so far carried no
+    // light, so it is black, and `compare` will refuse it.
+    let black = io::read_image(&args.output)
+        .is_ok_and(|image| image.pixels.iter().all(|p| p.iter().all(|&c| c == 0.0)));
+    if black {
+        let pixels = f64::from(args.resolution.0) * f64::from(args.resolution.1);
+        eprintln!(
+            "warning: the path tracer found no light-carrying path in {:.0} camera paths, the \
+             reference is black: either no emitter is reachable from the camera within the \
+             path-length limit (--max-length), or such paths are rarer than that",
+            info.mean_samples_per_pixel * pixels
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -609,5 +640,120 @@ fn merge_parts(args: MergeArgs) -> Result<ExitCode> {
             .as_ref()
             .map_or(String::new(), |p| format!(" and {}", p.display()))
     );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_scaling(args: ScalingArgs) -> Result<ExitCode> {
+    let threads = cli::threads(args.threads);
+    install_interrupt_handler();
+    if let Some(scene) = &args.measure {
+        let (m, bvh) = scaling::measure(scene)?;
+        out(format_args!(
+            "measured {} {} {} {}\n",
+            m.triangles, m.load_seconds, m.build_seconds, m.peak_bytes
+        ))?;
+        if args.seconds > 0.0 {
+            let mut rows = Vec::new();
+            throughput::measure(&bvh, &[threads], args.seconds, 16, &STOP, &mut |row| {
+                rows.push(row)
+            })?;
+            for row in rows {
+                out(format_args!(
+                    "throughput {} {} {}\n",
+                    row.threads, row.paths, row.paths_per_second
+                ))?;
+            }
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+
+    let (dir, temporary) = match &args.dir {
+        Some(dir) => (dir.clone(), false),
+        None => (
+            std::env::temp_dir().join(format!("tempera-scaling-{}", std::process::id())),
+            true,
+        ),
+    };
+    std::fs::create_dir_all(&dir).map_err(Error::io(&dir))?;
+    let result = scaling_table(&args, &dir, temporary, threads);
+    if temporary {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    result
+}
+
+/// The table of `tempera scaling`, each size measured by a child process
+/// (`--measure`) so that each peak memory is that size's alone.
+fn scaling_table(
+    args: &ScalingArgs,
+    dir: &Path,
+    temporary: bool,
+    threads: usize,
+) -> Result<ExitCode> {
+    let largest = args.triangles.iter().copied().max().unwrap_or(0);
+    out(format_args!(
+        "a displaced sphere in the Cornell box (12 more triangles), each size in a process of its own\n\
+         {:>10} {:>8} {:>8} {:>8} {:>13} {:>9}\n",
+        "triangles", "OBJ MB", "load s", "build s", "load+build s", "peak MB"
+    ))?;
+    let mut throughput_line = None;
+    for &wanted in &args.triangles {
+        if STOP.load(Ordering::SeqCst) {
+            break;
+        }
+        eprintln!(
+            "generating a mesh of about {wanted} triangles in {}",
+            dir.display()
+        );
+        let (scene, count) = scaling::write_scene(dir, wanted as usize)?;
+        let obj = dir.join(format!("mesh-{count}.obj"));
+        let obj_bytes = std::fs::metadata(&obj).map_err(Error::io(&obj))?.len();
+        let seconds = if wanted == largest { args.seconds } else { 0.0 };
+        let exe = std::env::current_exe().map_err(Error::io("the tempera executable"))?;
+        let child = std::process::Command::new(&exe)
+            .arg("scaling")
+            .arg("--measure")
+            .arg(&scene)
+            .args(["--seconds", &seconds.to_string()])
+            .args(["--threads", &threads.to_string()])
+            .stderr(std::process::Stdio::inherit())
+            .output()
+            .map_err(Error::io(&exe))?;
+        if temporary {
+            let _ = std::fs::remove_file(&obj);
+        }
+        let text = String::from_utf8_lossy(&child.stdout);
+        let fields = |tag: &str| -> Option<Vec<f64>> {
+            let line = text.lines().find(|l| l.starts_with(tag))?;
+            line.split_whitespace()
+                .skip(1)
+                .map(|x| x.parse().ok())
+                .collect()
+        };
+        let Some(&[triangles, load, build, peak]) = fields("measured ").as_deref() else {
+            return Err(Error::io(&scene)(std::io::Error::other(format!(
+                "the measuring process failed ({})",
+                child.status
+            ))));
+        };
+        out(format_args!(
+            "{:>10} {:>8.1} {:>8.3} {:>8.3} {:>13.3} {:>9.0}\n",
+            triangles,
+            obj_bytes as f64 / 1e6,
+            load,
+            build,
+            load + build,
+            peak / (1024.0 * 1024.0)
+        ))?;
+        if let Some(&[t, paths, rate]) = fields("throughput ").as_deref() {
+            throughput_line = Some(format!(
+                "path tracing the {triangles}-triangle scene at 512x512, max length 16, {}: {paths} paths in {seconds} s, {rate:.0} paths/s\n",
+                tempera::render::report::count(t as u64, "thread"),
+            ));
+        }
+    }
+    if let Some(line) = throughput_line {
+        out(format_args!("{line}"))?;
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -136,7 +136,17 @@ fn render_writes_exr_and_png_and_compare_reads_them() {
         png.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("paths/s"));
+    // The statistics are the result (stdout), the rest diagnostics (stderr).
+    let (out, e) = (String::from_utf8_lossy(&o.stdout), stderr(&o));
+    assert!(
+        out.contains("paths/s") && !e.contains("paths/s"),
+        "{out}\n{e}"
+    );
+    assert!(e.contains("rendering ") && e.contains("wrote "), "{e}");
+    assert!(
+        !out.contains("rendering ") && !out.contains("wrote "),
+        "{out}"
+    );
     assert!(std::fs::metadata(&png).unwrap().len() > 0);
     let o = tempera(&["compare", exr.to_str().unwrap(), exr.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -167,8 +177,9 @@ fn metropolis_methods_render_and_report() {
             json.to_str().unwrap(),
         ]);
         assert!(o.status.success(), "{method}: {}", stderr(&o));
-        let e = stderr(&o);
+        let e = String::from_utf8_lossy(&o.stdout);
         assert!(e.contains("b = ") && e.contains("rate"), "{method}: {e}");
+        assert!(!stderr(&o).contains("b = "), "{method}: {}", stderr(&o));
         let j = std::fs::read_to_string(&json).unwrap();
         assert!(j.contains(&format!("\"method\": \"{method}\"")), "{j}");
         if method == "remlt" {
@@ -510,7 +521,16 @@ fn reference_resumes_and_refuses_another_scene() {
             exr.to_str().unwrap(),
         ])
     };
-    assert!(run("cornell").status.success());
+    let o = run("cornell");
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Its result line on stdout, like every command's result.
+    let result = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        result.contains("samples per pixel") && result.contains("estimated relMSE"),
+        "{result}"
+    );
+    assert!(!stderr(&o).contains("samples per pixel"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("light-carrying"), "{}", stderr(&o));
     let first = tempera::bench::reference::read_info(&exr).unwrap();
     assert!(first.min_samples_per_pixel > 0);
     assert!(run("cornell").status.success());
@@ -634,6 +654,11 @@ fn scenes_are_files_or_built_in_names() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("rendering cornell"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(", 1 sample per pixel,"),
+        "{}",
+        stderr(&o)
+    );
     assert!(out.exists());
 
     // A file of a built-in's name wins over the built-in: this one is broken,
@@ -661,5 +686,383 @@ fn scenes_are_files_or_built_in_names() {
         e.contains("no-such-scene") && e.contains("paper-small-light"),
         "{e}"
     );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A scene file of `triangles` triangle shapes in the Cornell box.
+fn scene_of_triangle_shapes(triangles: usize) -> String {
+    let (_, cornell) = tempera::scene::load::BUILTIN_SCENES
+        .iter()
+        .find(|(name, _)| *name == "cornell")
+        .unwrap();
+    let mut text = cornell.to_string();
+    for i in 0..triangles {
+        let (x, y) = (
+            (i % 100) as f32 * 0.018 - 0.9,
+            (i / 100 % 100) as f32 * 0.018 + 0.1,
+        );
+        text.push_str(&format!(
+            "[[shape]]\ntype = \"triangle\"\nmaterial = \"white\"\n\
+             vertices = [[{x:.4}, {y:.4}, -0.5000], [{:.4}, {y:.4}, -0.5000], [{x:.4}, {:.4}, -0.5000]]\n",
+            x + 0.01,
+            y + 0.01
+        ));
+    }
+    text
+}
+
+/// Parsing a scene keeps the TOML document tree, about 40 bytes of memory
+/// per byte of text (15 MB of triangle shapes was killed at 821 MB under a
+/// 16 MiB limit): a file over the 1 MiB limit is refused unread, the message
+/// saying that big meshes belong in OBJ files; one under it renders.
+#[test]
+fn big_scene_files_are_refused_pointing_to_obj_files() {
+    let dir = scratch("big-scene");
+    let out = dir.join("x.exr");
+    let render = |scene: &std::path::Path| {
+        tempera(&[
+            "render",
+            scene.to_str().unwrap(),
+            "--method",
+            "pt",
+            "--spp",
+            "1",
+            "--resolution",
+            "4x4",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+    };
+    let big = dir.join("big.toml");
+    let text = scene_of_triangle_shapes(9000);
+    assert!(
+        text.len() > 1 << 20 && text.len() < 2 << 20,
+        "{}",
+        text.len()
+    );
+    std::fs::write(&big, text).unwrap();
+    let o = render(&big);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("larger than the 1 MiB limit") && e.contains("OBJ files"),
+        "{e}"
+    );
+    assert!(!out.exists());
+
+    let small = dir.join("small.toml");
+    let text = scene_of_triangle_shapes(6000);
+    assert!(text.len() < 1 << 20, "{}", text.len());
+    std::fs::write(&small, text).unwrap();
+    let o = render(&small);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The path tracer warned of nothing when no path can reach the light (a
+/// black image, exit 0) while the Metropolis methods refuse such a scene:
+/// now it says so on stderr, in the Metropolis methods' terms, and still
+/// writes its (correctly black) image.
+#[test]
+fn a_scene_without_light_carrying_paths_is_reported_by_every_method() {
+    let dir = scratch("no-light");
+    let (_, cornell) = tempera::scene::load::BUILTIN_SCENES
+        .iter()
+        .find(|(name, _)| *name == "cornell")
+        .unwrap();
+    let lit = "corner = [-0.24, 1.98, -0.22]\nedge_u = [0.47, 0.0, 0.0]\nedge_v = [0.0, 0.0, 0.38]";
+    assert!(cornell.contains(lit));
+    // Above the ceiling, facing up, into nothing.
+    let away =
+        "corner = [-0.24, 2.98, -0.22]\nedge_u = [0.0, 0.0, 0.38]\nedge_v = [0.47, 0.0, 0.0]";
+    let scene = dir.join("dark.toml");
+    std::fs::write(&scene, cornell.replace(lit, away)).unwrap();
+    let out = dir.join("x.exr");
+    let run = |scene: &str, method: &str, budget: &[&str]| {
+        let mut args = vec!["render", scene, "--method", method];
+        args.extend(budget);
+        args.extend(["--resolution", "16x16", "-o", out.to_str().unwrap()]);
+        tempera(&args)
+    };
+    let o = run(scene.to_str().unwrap(), "pt", &["--spp", "4"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("warning: the path tracer found no light-carrying path in 1024 camera paths")
+            && e.contains("the image is black"),
+        "{e}"
+    );
+    let image = tempera::image_io::read_image(&out).unwrap();
+    assert!(image.pixels.iter().all(|p| p.iter().all(|&c| c == 0.0)));
+    for method in ["mlt", "remlt", "pssmlt"] {
+        let budget = ["--mutations-per-pixel", "4", "--bootstrap", "20000"];
+        let o = run(scene.to_str().unwrap(), method, &budget);
+        assert_eq!(o.status.code(), Some(1), "{method}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains("found no light-carrying path in"),
+            "{method}: {e}"
+        );
+    }
+    // So does `reference`, which path traces too.
+    let o = tempera(&[
+        "reference",
+        scene.to_str().unwrap(),
+        "--resolution",
+        "8x8",
+        "--time",
+        "0.2",
+        "-o",
+        dir.join("ref.exr").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("warning: the path tracer found no light-carrying path in")
+            && e.contains("the reference is black"),
+        "{e}"
+    );
+    // A lit scene gets no such warning.
+    let o = run("cornell", "pt", &["--spp", "4"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("light-carrying"), "{}", stderr(&o));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `tempera scaling` prints its table on stdout (one row per size, each
+/// measured by a child process, and the throughput on the largest) and its
+/// progress on stderr, and keeps the meshes only in a `--dir` it was given.
+#[test]
+fn scaling_prints_a_row_per_mesh_size() {
+    let dir = scratch("scaling");
+    let o = tempera(&[
+        "scaling",
+        "--triangles",
+        "2000,6000",
+        "--seconds",
+        "0.3",
+        "--threads",
+        "1",
+        "--dir",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = String::from_utf8_lossy(&o.stdout);
+    let lines: Vec<&str> = table.lines().collect();
+    assert_eq!(lines.len(), 5, "{table}");
+    assert!(lines[1].contains("load+build s") && lines[1].contains("peak MB"));
+    for (line, triangles) in lines[2..4].iter().zip([2028 + 12, 5808 + 12]) {
+        let cells: Vec<f64> = line
+            .split_whitespace()
+            .map(|c| c.parse().unwrap())
+            .collect();
+        assert_eq!(cells.len(), 6, "{line}");
+        assert_eq!(cells[0], triangles as f64, "{line}");
+        assert!((cells[4] - cells[2] - cells[3]).abs() < 2e-3, "{line}");
+        assert!(cells[5] > 1.0, "peak memory in MB: {line}");
+    }
+    assert!(
+        lines[4].starts_with("path tracing the 5820-triangle scene")
+            && lines[4].contains("1 thread"),
+        "{table}"
+    );
+    assert!(stderr(&o).contains("generating a mesh of about 6000 triangles"));
+    assert!(dir.join("mesh-5808.obj").exists() && dir.join("scene-5808.toml").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Scene warnings are printed once as `FILE:LINE:COL: warning: …` (they
+/// were printed as "warning: FILE:LINE:COL: warning: …"), OBJ warnings with
+/// the column of their `f` statement too (they had none).
+#[test]
+fn scene_warnings_are_located_and_said_once() {
+    let dir = scratch("located");
+    let (_, cornell) = tempera::scene::load::BUILTIN_SCENES
+        .iter()
+        .find(|(name, _)| *name == "cornell")
+        .unwrap();
+    std::fs::write(
+        dir.join("m.obj"),
+        "v 0 0 0\nv 0.5 0 0\nv 0 0.5 0\nv 1 0 0\nf 1 2 3\n  f 1 2 4\n",
+    )
+    .unwrap();
+    let scene = dir.join("w.toml");
+    let text = format!(
+        "{cornell}\n[materials.unused]\ndiffuse = [0.5, 0.5, 0.5]\n\n\
+         [[shape]]\ntype = \"mesh\"\nmaterial = \"white\"\nfile = \"m.obj\"\n"
+    );
+    std::fs::write(&scene, text).unwrap();
+    let out = dir.join("x.exr");
+    let o = tempera(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--method",
+        "pt",
+        "--spp",
+        "1",
+        "--resolution",
+        "4x4",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    let warnings: Vec<&str> = e.lines().filter(|l| l.contains("warning")).collect();
+    assert_eq!(warnings.len(), 2, "{e}");
+    for w in &warnings {
+        assert_eq!(w.matches("warning").count(), 1, "{w}");
+        let (location, _) = w.split_once(": warning: ").expect(w);
+        let mut parts = location.rsplitn(3, ':');
+        let column: usize = parts.next().unwrap().parse().expect(w);
+        let line: usize = parts.next().unwrap().parse().expect(w);
+        assert!(line > 0 && column > 0, "{w}");
+    }
+    let obj = format!("{}:6:3: warning: degenerate", dir.join("m.obj").display());
+    assert!(warnings.iter().any(|w| w.starts_with(&obj)), "{e}");
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.starts_with(&format!("{}:", scene.display())) && w.contains("unused")),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Option lines of a `--help` text that have no description, on their
+/// line or indented on the next.
+fn options_without_help(help: &str) -> Vec<String> {
+    let lines: Vec<&str> = help.lines().collect();
+    let indent = |l: &str| l.len() - l.trim_start().len();
+    let mut missing = Vec::new();
+    for (i, line) in lines.iter().enumerate() {
+        let t = line.trim_start();
+        let is_option = t.starts_with("--")
+            || (t.starts_with('-') && t[1..].starts_with(|c: char| c.is_ascii_alphabetic()));
+        if !is_option || indent(line) == 0 {
+            continue;
+        }
+        // A default alone (`[default: 16]`) is no description.
+        let same_line = t.split_once("  ").is_some_and(|(_, rest)| {
+            let rest = rest.trim();
+            !rest.is_empty() && !rest.starts_with('[')
+        });
+        let next_line = lines.get(i + 1).is_some_and(|n| {
+            let nt = n.trim_start();
+            !nt.is_empty() && !nt.starts_with('-') && indent(n) > indent(line)
+        });
+        if !same_line && !next_line {
+            missing.push(t.to_string());
+        }
+    }
+    missing
+}
+
+/// Every option of every command has help text (`reference` and
+/// `convergence` had five without), and the README's synopsis names every
+/// one of them.
+#[test]
+fn every_option_has_help_and_is_in_the_readme() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md")).unwrap();
+    let start = readme.find("## Command line").unwrap();
+    let synopsis = &readme[start..];
+    let synopsis = &synopsis[..synopsis.find("```\n\n").unwrap()];
+    for command in [
+        "render",
+        "compare",
+        "bench",
+        "reference",
+        "convergence",
+        "scaling",
+    ] {
+        let o = tempera(&[command, "--help"]);
+        assert!(o.status.success());
+        let help = String::from_utf8_lossy(&o.stdout);
+        assert_eq!(
+            options_without_help(&help),
+            Vec::<String>::new(),
+            "{command}:\n{help}"
+        );
+        let line = synopsis
+            .lines()
+            .skip_while(|l| !l.starts_with(&format!("tempera {command}")))
+            .take_while(|l| l.starts_with(&format!("tempera {command}")) || l.starts_with(' '))
+            .collect::<Vec<_>>()
+            .join("\n");
+        // Each option as the forms the synopsis may use (`-o` or `--output`).
+        let options = help.lines().filter_map(|l| {
+            let t = l.trim_start();
+            let indent = l.len() - t.len();
+            if !(1..=6).contains(&indent) || !t.starts_with('-') {
+                return None;
+            }
+            let forms: Vec<String> = t
+                .split_whitespace()
+                .take_while(|w| w.starts_with('-'))
+                .map(|w| w.trim_end_matches(',').to_string())
+                .collect();
+            Some(forms)
+        });
+        for forms in options {
+            if forms.iter().any(|f| f == "--help") {
+                continue;
+            }
+            let flag = forms.join(" / ");
+            assert!(
+                forms
+                    .iter()
+                    .any(|f| line.contains(&format!("{f} ")) || line.contains(&format!("{f}]"))),
+                "README synopsis of `tempera {command}` lacks {flag}:\n{line}"
+            );
+        }
+    }
+}
+
+/// The Metropolis methods' cap of 16 segments is in `--help` and refused
+/// as a usage error before the scene is loaded and the render announced
+/// (the "rendering…" line came first); the path tracer takes more.
+#[test]
+fn the_metropolis_path_length_cap_is_documented_and_checked_first() {
+    let o = tempera(&["render", "--help"]);
+    let help = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        help.contains("up to 16 for the Metropolis methods"),
+        "{help}"
+    );
+    let dir = scratch("max-length");
+    let out = dir.join("x.exr");
+    for method in ["remlt", "mlt", "pssmlt"] {
+        let o = tempera(&[
+            "render",
+            "--method",
+            method,
+            "--max-length",
+            "17",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{method}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains("--max-length 17") && e.contains("16 segments"),
+            "{e}"
+        );
+        assert!(!e.contains("rendering"), "{method}: {e}");
+    }
+    let o = tempera(&[
+        "render",
+        "--method",
+        "pt",
+        "--spp",
+        "1",
+        "--resolution",
+        "4x4",
+        "--max-length",
+        "17",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
     std::fs::remove_dir_all(&dir).ok();
 }

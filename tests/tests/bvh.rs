@@ -345,6 +345,65 @@ fn scaled_rooms_match_brute_force() {
     check_scene(&cornell(1e4, Vec3::new(-3e4, 2e4, 5e4)), 12);
 }
 
+/// Duplicate faces and nested triangles, on which obvhs' PLOC merged one
+/// pair per pass: a chain as deep as the input, built in quadratic time
+/// (20 000 duplicates: 12 s), whose conversion overflowed the stack; the
+/// binned SAH builder halves runs of equal centroids. Hits agree with brute
+/// force in distance, position, normal and material, and on exactly equal
+/// distances (the duplicates) in the primitive too: both report the lowest
+/// id.
+#[test]
+fn coincident_and_nested_triangles_match_brute_force() {
+    let mut desc = cornell(1.0, Vec3::ZERO);
+    let face = Triangle {
+        vertices: [
+            Vec3::new(0.2, 0.3, 0.5),
+            Vec3::new(0.6, 0.3, 0.5),
+            Vec3::new(0.4, 0.7, 0.5),
+        ],
+        material: RED,
+    };
+    desc.triangles.extend(std::iter::repeat_n(face, 20_000));
+    let corner = Vec3::new(0.1, 0.1, 0.8);
+    desc.triangles.extend((0..5000).map(|i| {
+        let a = 0.05 + i as f32 * 1e-4;
+        Triangle {
+            vertices: [corner, corner + Vec3::X * a, corner + Vec3::Y * a],
+            material: GREEN,
+        }
+    }));
+    let bvh = BvhScene::build(&desc);
+    let brute = BruteForceScene::build(&desc);
+    let (mut hits, mut on_stacks) = (0, 0);
+    for (i, ray) in random_rays(&desc, 3000, 5).iter().enumerate() {
+        match (
+            bvh.intersect(ray, f32::INFINITY),
+            brute.intersect(ray, f32::INFINITY),
+        ) {
+            (None, None) => {}
+            (Some(a), Some(b)) => {
+                hits += 1;
+                on_stacks += usize::from(b.primitive >= 12);
+                let rel = (a.distance - b.distance).abs() / b.distance;
+                assert!(rel <= 1.0 / 1_048_576.0, "ray {i}: bvh {a:?} brute {b:?}");
+                if a.distance == b.distance {
+                    assert_eq!(
+                        (a.position, a.normal, a.material, a.primitive),
+                        (b.position, b.normal, b.material, b.primitive),
+                        "ray {i}"
+                    );
+                }
+            }
+            (a, b) => panic!("ray {i} {ray:?}: bvh {a:?} brute {b:?}"),
+        }
+    }
+    assert!(
+        hits > 1000 && on_stacks > 50,
+        "{hits} hits, {on_stacks} on the stacks"
+    );
+    assert_same_visibility(&bvh, &brute, &desc);
+}
+
 #[test]
 fn hit_records_are_right() {
     let desc = cornell(2.0, Vec3::ZERO);

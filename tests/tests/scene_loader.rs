@@ -280,7 +280,10 @@ fn degenerate_mesh_triangle_is_skipped_with_a_warning() {
     assert_eq!(s.triangles.len(), 3, "light quad + the good triangle");
     assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
     let w = &s.warnings[0];
-    let expected = format!("{}:7:", fixtures().join("degenerate.obj").display());
+    let expected = format!(
+        "{}:7:1: warning: ",
+        fixtures().join("degenerate.obj").display()
+    );
     assert!(w.starts_with(&expected), "{w}");
     assert!(w.contains("degenerate"), "{w}");
 }

@@ -3,10 +3,8 @@
 use super::shape::Shape;
 use super::{Accelerated, Geometry, PrimitiveSearch};
 use obvhs::BvhBuildParams;
-use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
-use obvhs::ploc::PlocBuilder;
 use obvhs::ray::{Ray, RayHit};
 
 /// One compressed 8-wide BVH over every triangle and sphere, primitives
@@ -22,8 +20,8 @@ pub struct Bvh {
 }
 
 impl PrimitiveSearch for Bvh {
-    /// PLOC with reinsertion, obvhs' `medium_build` parameters, collapsed to
-    /// CWBVH with up to 3 primitives per leaf.
+    /// Binned SAH, one primitive per binary leaf (see [`super::sah`]),
+    /// collapsed to CWBVH with up to 3 primitives per leaf.
     fn build(geometry: &Geometry) -> Bvh {
         let aabbs: Vec<_> = geometry
             .shapes
@@ -34,14 +32,10 @@ impl PrimitiveSearch for Bvh {
         // containment slack is below the quantization rounding of large
         // coordinates (it would panic in debug builds, not misbuild).
         let params = BvhBuildParams::medium_build();
-        let mut bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
-            params.ploc_search_distance,
-            &aabbs,
-            (0..aabbs.len() as u32).collect(),
-            params.sort_precision,
-            params.search_depth_threshold,
-        );
-        ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
+        // No reinsertion pass (obvhs' `ReinsertionOptimizer`): for each moved
+        // node it searches every box that contains it, all of them on nested
+        // boxes (200 000 nested triangles: 5 s), and nothing bounds that.
+        let bvh2 = super::sah::build(&aabbs);
         let bvh = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
         let (ids, shapes) = bvh
             .primitive_indices
@@ -51,22 +45,41 @@ impl PrimitiveSearch for Bvh {
         Bvh { bvh, shapes, ids }
     }
 
+    /// On exactly equal distances the lowest primitive id wins, as in the
+    /// brute-force search, so the hit does not depend on the tree's shape.
     #[inline]
     fn closest(&self, _: &Geometry, r: Ray) -> Option<(u32, f32)> {
         if self.shapes.is_empty() {
             return None;
         }
         let mut hit = RayHit::none();
-        let shapes = &self.shapes;
-        let found = self.bvh.ray_traverse(r, &mut hit, |r, slot| {
-            shapes.get(slot).map_or(f32::INFINITY, |s| {
-                s.intersect(r.origin, r.direction, r.tmax)
-            })
+        let (shapes, ids) = (&self.shapes, &self.ids);
+        // (t, id) of the best hit so far; obvhs keeps only strictly nearer
+        // ones, so equal-t candidates are compared here.
+        let mut best: Option<(f32, u32)> = None;
+        self.bvh.ray_traverse(r, &mut hit, |r, slot| {
+            let (Some(s), Some(&id)) = (shapes.get(slot), ids.get(slot)) else {
+                return f32::INFINITY;
+            };
+            match best {
+                Some((t_best, id_best)) => {
+                    // `r.tmax` is `t_best`: admit a hit at exactly that t.
+                    let t = s.intersect(r.origin, r.direction, t_best.next_up());
+                    if t < t_best || (t == t_best && id < id_best) {
+                        best = Some((t, id));
+                    }
+                    t
+                }
+                None => {
+                    let t = s.intersect(r.origin, r.direction, r.tmax);
+                    if t < r.tmax {
+                        best = Some((t, id));
+                    }
+                    t
+                }
+            }
         });
-        if !found {
-            return None;
-        }
-        Some((*self.ids.get(hit.primitive_id as usize)?, hit.t))
+        best.map(|(t, id)| (id, t))
     }
 
     #[inline]

@@ -3,13 +3,18 @@
 //!
 //! * [`BvhScene`] ([`Bvh`]), the fast one: one compressed 8-wide BVH (obvhs'
 //!   CWBVH) over all triangles and spheres, the spheres entering the builder
-//!   through their bounding boxes;
+//!   through their bounding boxes; the binary tree it is collapsed from is
+//!   our own binned SAH build (`sah.rs`), O(n log n) and at most 64 deep on
+//!   any input;
 //! * [`BruteForceScene`] ([`Linear`]), the same primitives, intersection
 //!   routines and emitter sampling behind plain linear loops: the
 //!   independent reference the BVH is tested against.
 //!
 //! Primitive ids ([`Hit::primitive`], [`EmitterSample::primitive`]) are the
-//! triangles' indices in `desc.triangles`, then `T + j` for sphere `j`.
+//! triangles' indices in `desc.triangles`, then `T + j` for sphere `j`. Of
+//! hits at exactly the same distance (a quad's shared diagonal, duplicate
+//! faces) both searches report the lowest id, so hits do not depend on the
+//! tree's shape.
 //!
 //! # Scaled space
 //!
@@ -35,6 +40,7 @@
 mod brute;
 mod bvh;
 mod emitters;
+mod sah;
 mod shape;
 
 pub use brute::Linear;

@@ -134,6 +134,7 @@ fn path_traced<S: SceneQuery + Sync + ?Sized>(
             min_samples: film.min_samples(),
             threads: stats.threads,
             dropped_non_finite: stats.dropped_non_finite,
+            light_carrying_paths: stats.light_carrying,
             interrupted: stats.interrupted,
         }),
         interrupted: stats.interrupted,

@@ -67,6 +67,8 @@ pub enum PartStats {
         threads: usize,
         paths: u64,
         dropped_non_finite: u64,
+        /// Paths that carried light (a merge warns when none did).
+        light_carrying: u64,
     },
     Metropolis(MetropolisStats),
     Reference {
@@ -149,6 +151,7 @@ impl PartStats {
                 threads: r.threads,
                 paths: r.paths,
                 dropped_non_finite: r.dropped_non_finite,
+                light_carrying: r.light_carrying_paths,
             },
             Report::Metropolis(r) => PartStats::Metropolis(MetropolisStats {
                 method: r.method.to_string(),
@@ -569,13 +572,14 @@ pub fn merge_render(parts: &[(PathBuf, Part)]) -> Result<(crate::image::Image, R
     match &first.stats {
         PartStats::PathTraced { threads, .. } => {
             let mut films = Vec::new();
-            let (mut paths, mut dropped) = (0, 0);
+            let (mut paths, mut dropped, mut carried) = (0, 0, 0);
             for (path, part) in parts {
                 let (
                     PartData::PathTraced(f),
                     PartStats::PathTraced {
                         paths: p,
                         dropped_non_finite: d,
+                        light_carrying: l,
                         ..
                     },
                 ) = (&part.data, &part.header.stats)
@@ -585,6 +589,7 @@ pub fn merge_render(parts: &[(PathBuf, Part)]) -> Result<(crate::image::Image, R
                 films.extend(f.iter());
                 paths += p;
                 dropped += d;
+                carried += l;
             }
             let film = super::path_traced::merge_lanes(films);
             let report = PathTracedReport {
@@ -594,6 +599,7 @@ pub fn merge_render(parts: &[(PathBuf, Part)]) -> Result<(crate::image::Image, R
                 min_samples: film.min_samples(),
                 threads: *threads,
                 dropped_non_finite: dropped,
+                light_carrying_paths: carried,
                 interrupted: parts.iter().any(|(_, p)| p.header.interrupted),
             };
             Ok((film.resolve(), Report::PathTraced(report)))
@@ -853,6 +859,7 @@ mod tests {
                     threads: 2,
                     paths: 1,
                     dropped_non_finite: 0,
+                    light_carrying: 1,
                 }),
                 data: PartData::PathTraced(vec![(1, film.clone())]),
             },

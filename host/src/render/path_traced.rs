@@ -41,6 +41,8 @@ pub struct PathTracedStats {
     pub paths: u64,
     /// Contributions dropped because they were NaN or infinite.
     pub dropped_non_finite: u64,
+    /// Camera paths whose estimate was not zero.
+    pub light_carrying: u64,
     pub threads: usize,
     pub interrupted: bool,
     /// Passes begun, counted from `first_pass`: a resumed render starts at
@@ -126,6 +128,7 @@ pub fn render_path_traced_lanes<S: SceneQuery + Sync + ?Sized>(
     };
     let rows_done = AtomicU64::new(0);
     let dropped = AtomicU64::new(0);
+    let light_carrying = AtomicU64::new(0);
     let passes_started = AtomicU64::new(0);
     let out_of_time = || deadline.is_some_and(|d| Instant::now() >= d);
     let run = passes.lanes.start.min(threads)..passes.lanes.end.min(threads);
@@ -154,6 +157,7 @@ pub fn render_path_traced_lanes<S: SceneQuery + Sync + ?Sized>(
     let worker = |t: usize| {
         let film_of_lane = &films[t - run.start];
         let mut pass = t as u64;
+        let mut carried = 0;
         'passes: while pass < total_passes {
             let stream = passes.offset + passes.stride * (settings.first_pass + pass);
             let mut sampler = PcgSampler::new(settings.seed, stream);
@@ -170,6 +174,7 @@ pub fn render_path_traced_lanes<S: SceneQuery + Sync + ?Sized>(
                     if r.dropped_non_finite > 0 {
                         dropped.fetch_add(r.dropped_non_finite as u64, Ordering::Relaxed);
                     }
+                    carried += u64::from(r.value != glam::Vec3::ZERO);
                     film.add_sample(y * width + x, r.value);
                 }
                 drop(film);
@@ -177,6 +182,7 @@ pub fn render_path_traced_lanes<S: SceneQuery + Sync + ?Sized>(
             }
             pass += threads as u64;
         }
+        light_carrying.fetch_add(carried, Ordering::Relaxed);
     };
 
     std::thread::scope(|s| {
@@ -213,6 +219,7 @@ pub fn render_path_traced_lanes<S: SceneQuery + Sync + ?Sized>(
         elapsed: start.elapsed(),
         paths: films.iter().map(|(_, f)| f.total_samples()).sum(),
         dropped_non_finite: dropped.load(Ordering::Relaxed),
+        light_carrying: light_carrying.load(Ordering::Relaxed),
         threads,
         interrupted: stop.load(Ordering::Relaxed),
         passes_started: passes_started.load(Ordering::Relaxed),

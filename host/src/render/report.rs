@@ -16,6 +16,24 @@ pub enum Report {
 }
 
 impl Report {
+    /// What the user should know about a render that succeeded: for the
+    /// path tracer, that no sample carried light (the image is black), the
+    /// finding on which the Metropolis methods' bootstrap refuses to start
+    /// (in the same words); those reach here only with light.
+    pub fn warning(&self) -> Option<String> {
+        match self {
+            Report::PathTraced(r) if r.paths > 0 && r.light_carrying_paths == 0 => Some(format!(
+                "the path tracer found no light-carrying path in {} camera paths ({:.1} s), \
+                 the image is black: either no emitter is reachable from the camera within the \
+                 path-length limit (--max-length), or such paths are rarer than that; try a \
+                 larger --spp or a longer --time",
+                r.paths,
+                r.elapsed.as_secs_f64()
+            )),
+            _ => None,
+        }
+    }
+
     /// The terminal summary, one line or table row per `\n`.
     pub fn summary(&self) -> String {
         match self {
@@ -70,6 +88,8 @@ pub struct PathTracedReport {
     pub min_samples: u64,
     pub threads: usize,
     pub dropped_non_finite: u64,
+    /// Camera paths whose estimate was not zero.
+    pub light_carrying_paths: u64,
     pub interrupted: bool,
 }
 

@@ -19,8 +19,15 @@ use tempera_kernel::{Camera, Error as KernelError, Material};
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
-/// Largest scene file accepted, in bytes.
-pub const MAX_SCENE_BYTES: u64 = 16 << 20;
+/// Largest scene file accepted, in bytes. Parsing keeps the whole TOML
+/// document tree, with a span for every value, about 40 bytes of memory
+/// per byte of text (a 2 MB file of triangle shapes peaked at 77 MB, a
+/// 15 MB one was killed at 821 MB); 1 MiB (some 7 000 triangle shapes)
+/// keeps that near 40 MB. Big meshes belong in OBJ files, which are read
+/// line by line into compact arrays.
+pub const MAX_SCENE_BYTES: u64 = 1 << 20;
+/// What to do about a scene file over the limit.
+const SCENE_SIZE_HINT: &str = "big meshes belong in OBJ files (a `type = \"mesh\"` shape, up to 256 MiB; see docs/scene-format.md)";
 /// Largest OBJ file accepted, in bytes.
 pub const MAX_OBJ_BYTES: u64 = 256 << 20;
 /// Most triangles in one scene (quads count two, meshes after triangulation).
@@ -80,7 +87,8 @@ pub fn load_scene_file(path: &Path) -> Result<SceneDescription, SceneError> {
         column: 0,
         message,
     };
-    let bytes = read_limited(path, MAX_SCENE_BYTES, "scene file").map_err(whole_file)?;
+    let bytes = read_limited(path, MAX_SCENE_BYTES, "scene file", Some(SCENE_SIZE_HINT))
+        .map_err(whole_file)?;
     let text = decode_utf8(&bytes).map_err(|(line, column)| SceneError {
         file: path.to_path_buf(),
         line,
@@ -105,7 +113,7 @@ pub fn load_scene_str(text: &str, path: &Path) -> Result<SceneDescription, Scene
             line: 0,
             column: 0,
             message: format!(
-                "the scene text is larger than the {} MiB limit",
+                "the scene text is larger than the {} MiB limit: {SCENE_SIZE_HINT}",
                 MAX_SCENE_BYTES >> 20
             ),
         });
@@ -226,8 +234,10 @@ struct Loader<'t> {
 /// The triangles one shape contributes, before degeneracy checks.
 struct Candidate {
     vertices: [Vec3; 3],
-    /// For mesh triangles: the line in the OBJ file (warnings name it).
+    /// For mesh triangles: the line and column of the `f` statement in the
+    /// OBJ file (warnings name them).
     line: usize,
+    column: usize,
 }
 
 impl Loader<'_> {
@@ -602,7 +612,11 @@ impl Loader<'_> {
                     [corner, corner + u, corner + u + v],
                     [corner, corner + u + v, corner + v],
                 ]
-                .map(|vertices| Candidate { vertices, line: 0 });
+                .map(|vertices| Candidate {
+                    vertices,
+                    line: 0,
+                    column: 0,
+                });
                 self.add_triangles(&t, None, None, &candidates, material, triangles)
             }
             "triangle" => {
@@ -618,7 +632,11 @@ impl Loader<'_> {
                 for (i, item) in items.iter().enumerate() {
                     vertices[i] = self.point(ctx, &format!("vertices[{i}]"), item)?;
                 }
-                let candidates = [Candidate { vertices, line: 0 }];
+                let candidates = [Candidate {
+                    vertices,
+                    line: 0,
+                    column: 0,
+                }];
                 let anchor = Some(vertices_value.span());
                 self.add_triangles(&t, None, anchor, &candidates, material, triangles)
             }
@@ -670,7 +688,7 @@ impl Loader<'_> {
             None => PathBuf::from(file),
         };
         let at = self.here(t.span.clone());
-        let bytes = read_limited(&obj_path, MAX_OBJ_BYTES, "OBJ file")
+        let bytes = read_limited(&obj_path, MAX_OBJ_BYTES, "OBJ file", None)
             .map_err(|why| self.error(file_value.span(), format!("{ctx}: {why}")))?;
         let obj_error = |line: usize, column: usize, message: String| SceneError {
             file: obj_path.clone(),
@@ -712,13 +730,14 @@ impl Loader<'_> {
             {
                 return Err(obj_error(
                     tri.line,
-                    0,
+                    tri.column,
                     format!("a face vertex lies outside ±{MAX_COORDINATE:e} after the transform"),
                 ));
             }
             candidates.push(Candidate {
                 vertices,
                 line: tri.line,
+                column: tri.column,
             });
         }
         let anchor = Some(file_value.span());
@@ -747,9 +766,10 @@ impl Loader<'_> {
                     && skipped <= LISTED_DEGENERATE
                 {
                     self.warnings.push(format!(
-                        "{}:{}: warning: degenerate triangle (zero area) skipped (referenced by {} at {})",
+                        "{}:{}:{}: warning: degenerate triangle (zero area) skipped (referenced by {} at {})",
                         file.display(),
                         c.line,
+                        c.column,
                         t.context,
                         self.here(t.span.clone())
                     ));
@@ -1015,8 +1035,14 @@ fn line_column(text: &str, offset: usize) -> (usize, usize) {
     (line, before[start..].chars().count() + 1)
 }
 
-/// The whole file, refusing more than `limit` bytes (without reading them).
-fn read_limited(path: &Path, limit: u64, what: &str) -> Result<Vec<u8>, String> {
+/// The whole file, refusing more than `limit` bytes (without reading them),
+/// with `hint` after the message if it is too big.
+fn read_limited(
+    path: &Path,
+    limit: u64,
+    what: &str,
+    hint: Option<&str>,
+) -> Result<Vec<u8>, String> {
     let file = std::fs::File::open(path)
         .map_err(|e| format!("cannot open {what} {}: {e}", path.display()))?;
     let mut bytes = Vec::new();
@@ -1024,8 +1050,9 @@ fn read_limited(path: &Path, limit: u64, what: &str) -> Result<Vec<u8>, String> 
         .read_to_end(&mut bytes)
         .map_err(|e| format!("cannot read {what} {}: {e}", path.display()))?;
     if bytes.len() as u64 > limit {
+        let hint = hint.map(|h| format!(": {h}")).unwrap_or_default();
         return Err(format!(
-            "{what} {} is larger than the {} MiB limit",
+            "{what} {} is larger than the {} MiB limit{hint}",
             path.display(),
             limit >> 20
         ));

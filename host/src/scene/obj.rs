@@ -12,11 +12,12 @@
 use glam::Vec3;
 
 /// One triangle of a face: indices into [`ObjMesh::positions`] and the
-/// 1-based line of the `f` statement it came from.
+/// 1-based line and column of the `f` statement it came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ObjTriangle {
     pub indices: [u32; 3],
     pub line: usize,
+    pub column: usize,
 }
 
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -117,6 +118,7 @@ pub fn parse_obj(text: &str, max_triangles: usize) -> Result<ObjMesh, ObjError> 
                     mesh.triangles.push(ObjTriangle {
                         indices: [face[0], face[i], face[i + 1]],
                         line,
+                        column: keyword_column,
                     });
                 }
             }
@@ -266,11 +268,13 @@ mod tests {
             vec![
                 ObjTriangle {
                     indices: [0, 1, 2],
-                    line: 5
+                    line: 5,
+                    column: 1
                 },
                 ObjTriangle {
                     indices: [0, 2, 3],
-                    line: 5
+                    line: 5,
+                    column: 1
                 }
             ]
         );
