@@ -894,7 +894,18 @@ mod size {
         let stats = core::mem::size_of::<super::EnsembleStats>();
         // The ensemble owns its level configurations.
         let configs = core::mem::size_of::<super::LevelConfigs>();
-        assert!(ensemble <= 25 * state + stats + configs + 256, "{ensemble}");
+        // The mixture estimator's caches: every state's (and the
+        // proposal's) values at every level, the levels' b_k and ratios.
+        let values = 25 * core::mem::size_of::<super::LevelValues<24>>();
+        let estimates = 24 * core::mem::size_of::<crate::mh::NormalizationEstimate>() + 24 * 8;
+        std::println!(
+            "of which the mixture estimator's caches: {} B",
+            values + estimates
+        );
+        assert!(
+            ensemble <= 25 * state + stats + configs + values + estimates + 256,
+            "{ensemble}"
+        );
         assert!(chain <= 2 * state + 256, "{chain}");
     }
 }
