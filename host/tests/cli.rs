@@ -158,13 +158,15 @@ fn render_writes_exr_and_png_and_compare_reads_them() {
 #[test]
 fn metropolis_methods_render_and_report() {
     let dir = scratch("metropolis");
-    for method in ["remlt", "mlt", "pssmlt"] {
-        let exr = dir.join(format!("{method}.exr"));
-        let json = dir.join(format!("{method}.json"));
-        let o = tempera(&[
-            "render",
-            "--method",
-            method,
+    for variant in ["remlt", "mlt", "pssmlt", "remlt --estimator mixture"] {
+        let mut words = variant.split(' ');
+        let method = words.next().unwrap();
+        let name = variant.replace(' ', "");
+        let exr = dir.join(format!("{name}.exr"));
+        let json = dir.join(format!("{name}.json"));
+        let mut args = vec!["render", "--method", method];
+        args.extend(words);
+        args.extend([
             "--mutations-per-pixel",
             "4",
             "--resolution",
@@ -176,6 +178,7 @@ fn metropolis_methods_render_and_report() {
             "--stats-json",
             json.to_str().unwrap(),
         ]);
+        let o = tempera(&args);
         assert!(o.status.success(), "{method}: {}", stderr(&o));
         let e = String::from_utf8_lossy(&o.stdout);
         assert!(e.contains("b = ") && e.contains("rate"), "{method}: {e}");
@@ -184,6 +187,20 @@ fn metropolis_methods_render_and_report() {
         assert!(j.contains(&format!("\"method\": \"{method}\"")), "{j}");
         if method == "remlt" {
             assert!(e.contains("0<->1") && e.contains("round trips"), "{e}");
+            assert!(e.contains("per second"), "{e}");
+        }
+        // The mixture estimator's weights are every level's b_k: printed
+        // and in the JSON, with standard errors; the paper's has none.
+        let mixture = variant.contains("mixture");
+        assert_eq!(e.contains("b_k"), mixture, "{variant}: {e}");
+        let v: serde_json::Value = serde_json::from_str(&j).unwrap();
+        let levels = v["levels"].as_array().unwrap();
+        for level in levels {
+            assert_eq!(level.get("b").is_some(), mixture, "{variant}: {j}");
+            if mixture {
+                assert!(level["b"]["mean"].as_f64().unwrap() > 0.0, "{j}");
+                assert!(level["b"]["standard_error"].as_f64().unwrap() > 0.0, "{j}");
+            }
         }
         let image = tempera::image::io::read_image(&exr).unwrap();
         assert!(image.channel_means()[1] > 0.0);
