@@ -238,7 +238,11 @@ fuzz_target!(|input: Input| {
                                 (1.0 / alpha - 1.0 / alpha.tan()).abs()
                             }
                             PerturbationSizes::PerVertex(_) if alpha < 1e-3 => 2.0 / alpha,
-                            PerturbationSizes::PerVertex(_) => 1.0 / alpha + 1.0 / alpha.tan(),
+                            // |·|: past π/2 the cotangent is negative, and
+                            // near π the density's 1/sin α dominates.
+                            PerturbationSizes::PerVertex(_) => {
+                                (1.0 / alpha + 1.0 / alpha.tan()).abs()
+                            }
                         };
                         k * err as f64
                     })

@@ -73,7 +73,11 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// whole render replaced one per chain (issue 12): other start states.
 /// The path-space methods' default became per-vertex perturbation sizes
 /// (issue 13): their hashes under the paper's rule are kept, pinned with
-/// `--perturbation level-angle`, and the defaults' were added then.
+/// `--perturbation level-angle`, and the defaults' were added then. All the
+/// path-space methods' changed once more when the perturbation stopped
+/// carrying directions through a rotation of nearly opposite mirror
+/// directions (1 + c ≤ 10⁻², `perturb::rotate_like`), which f32 cannot do
+/// the same way forward and back.
 /// Path-space MLT and REMLT agree on `cornell`: without
 /// glossy material the ladder has one level, and a one-level ensemble is
 /// an MLT chain on the same stream.
@@ -88,52 +92,52 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper",
         "remlt --perturbation level-angle",
-        0xcbf44f316c803f98,
+        0xa62e35e1536c0c79,
     ),
-    ("paper", "mlt", 0xb61f4043c0206a47),
-    ("paper", "remlt", 0x626732ec08d04cbc),
+    ("paper", "mlt", 0x0814e0fb26607777),
+    ("paper", "remlt", 0xf7f4b383dfb94170),
     ("cornell", "pt", 0xe04ef7f5a6ca1091),
     (
         "cornell",
         "mlt --perturbation level-angle",
-        0x780940634f09c1ec,
+        0x7d7c6142f4c14c16,
     ),
     ("cornell", "pssmlt", 0xf63be841053dfa10),
     (
         "cornell",
         "remlt --perturbation level-angle",
-        0x780940634f09c1ec,
+        0x7d7c6142f4c14c16,
     ),
-    ("cornell", "mlt", 0x8830c042e1a4ace8),
-    ("cornell", "remlt", 0x8830c042e1a4ace8),
+    ("cornell", "mlt", 0xc25dee2c14d6940e),
+    ("cornell", "remlt", 0xc25dee2c14d6940e),
     ("cornell-sphere", "pt", 0xad8deb19c9a382f3),
     (
         "cornell-sphere",
         "mlt --perturbation level-angle",
-        0x58ec7a62fa85dce0,
+        0xa9d139b5fe87c385,
     ),
     ("cornell-sphere", "pssmlt", 0xc71703a518f41aff),
     (
         "cornell-sphere",
         "remlt --perturbation level-angle",
-        0xe9f39d1ace39e75c,
+        0x3207fd9b2f969b12,
     ),
-    ("cornell-sphere", "mlt", 0x52749473326f7f5a),
-    ("cornell-sphere", "remlt", 0x928a9a4c40a65487),
+    ("cornell-sphere", "mlt", 0x3e9d122ef6d09b89),
+    ("cornell-sphere", "remlt", 0xc4ceb23b9b4b4e65),
     ("paper-small-light", "pt", 0x86f97a9c1790ac3a),
     (
         "paper-small-light",
         "mlt --perturbation level-angle",
-        0xfb3b1b8bc812ff6e,
+        0xe89311b83f0e309a,
     ),
     ("paper-small-light", "pssmlt", 0x24b9465a6ae5bf2b),
     (
         "paper-small-light",
         "remlt --perturbation level-angle",
-        0xf191661da657f61a,
+        0xf4a14cb88b7ef3ac,
     ),
-    ("paper-small-light", "mlt", 0x38f79713e7d78988),
-    ("paper-small-light", "remlt", 0xaa112b58eedec40f),
+    ("paper-small-light", "mlt", 0x08aea38e6d426aa8),
+    ("paper-small-light", "remlt", 0x8ff8f7cfa23ab74e),
     ("paper-mirror", "pt", 0x98b7e10c221328e4),
     (
         "paper-mirror",
@@ -144,10 +148,10 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper-mirror",
         "remlt --perturbation level-angle",
-        0xdea3ba541197d947,
+        0xc38b8a48ce24f191,
     ),
-    ("paper-mirror", "mlt", 0x8a39eb2c19aeb0c9),
-    ("paper-mirror", "remlt", 0xdfac4ab7d132c115),
+    ("paper-mirror", "mlt", 0x2a234c8faf44cac9),
+    ("paper-mirror", "remlt", 0x9042c3c88d2bf881),
     ("reflector-room", "pt", 0x2fc667d74d8890bf),
     (
         "reflector-room",
@@ -158,10 +162,10 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "reflector-room",
         "remlt --perturbation level-angle",
-        0x4964cd6ea493f6eb,
+        0x6f78bcaf0f279300,
     ),
-    ("reflector-room", "mlt", 0xe9856bda78b41b91),
-    ("reflector-room", "remlt", 0xb0a9781beb4b060e),
+    ("reflector-room", "mlt", 0xd1a98ae0bedb13d9),
+    ("reflector-room", "remlt", 0x8237a2f07e33e799),
     ("sphere-caustics", "pt", 0x45eacb82a2b7fca3),
     (
         "sphere-caustics",
@@ -172,24 +176,24 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "sphere-caustics",
         "remlt --perturbation level-angle",
-        0xc1fbc4fc9226cec0,
+        0x4ba7592f601526fd,
     ),
-    ("sphere-caustics", "mlt", 0xd58c562114cb6b38),
-    ("sphere-caustics", "remlt", 0x1bc54c423a11fd41),
+    ("sphere-caustics", "mlt", 0x866ff968559e3314),
+    ("sphere-caustics", "remlt", 0x937e07345ccb0ca3),
     ("door-ajar", "pt", 0x65ee338c99f72c0c),
     (
         "door-ajar",
         "mlt --perturbation level-angle",
-        0x5d4f85ec8e342dc3,
+        0x56e99d28ec6b82d8,
     ),
     ("door-ajar", "pssmlt", 0x98082e4024efd404),
     (
         "door-ajar",
         "remlt --perturbation level-angle",
-        0x1d38b32a30f2a17b,
+        0x65a1603cdea3766a,
     ),
-    ("door-ajar", "mlt", 0x3ca8c3e5f3f1166d),
-    ("door-ajar", "remlt", 0x6f4baad4e654001b),
+    ("door-ajar", "mlt", 0xd42eff90558fc0e9),
+    ("door-ajar", "remlt", 0x286af1a17d2c8665),
 ];
 
 #[test]

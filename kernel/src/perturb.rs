@@ -91,12 +91,18 @@ fn mirror(wo: Vec3, n: Vec3) -> Vec3 {
 
 /// The rotation taking unit `from` onto unit `to`, applied to `v`:
 /// v + k×v + k×(k×v)/(1 + c) with k = from × to, c = from · to, which stays
-/// accurate for tiny rotations. `None` for nearly opposite vectors, where the
-/// minimal rotation is undefined.
+/// accurate for tiny rotations. `None` for vectors within about 8° of
+/// opposite (1 + c ≤ 10⁻²): there the rounding of k is magnified by
+/// 1/√(1 + c), and a move and its reverse no longer turn their directions
+/// by the same angle (at 1 + c = 3·10⁻⁵, 0.0126 against 0.0099 rad in f32,
+/// where f64 gives 0.0113 both ways; the `detailed_balance` fuzz target's
+/// `seed-regression-opposite-mirrors`), which the closed-form T assumes. The
+/// test is symmetric (c is the same both ways), so such moves have T = 0
+/// in both directions.
 pub fn rotate_like(from: Vec3, to: Vec3, v: Vec3) -> Option<Vec3> {
     let k = from.cross(to);
     let c = from.dot(to);
-    if !(c > -1.0 + 1e-6) {
+    if !(c > -1.0 + 1e-2) {
         return None;
     }
     Some((v + k.cross(v) + k.cross(k.cross(v)) / (1.0 + c)).normalize_or(v))
