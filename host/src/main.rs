@@ -252,14 +252,7 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
             Some(part) => part.write(&output)?,
             None => write_outputs(&rendered.image, &args)?,
         }
-        if let (Some(path), Some(json)) = (&args.stats_json, rendered.report.json()) {
-            std::fs::write(path, json).map_err(|error| Error::Io {
-                option: Some("--stats-json"),
-                path: path.clone(),
-                error,
-            })?;
-        }
-        Ok::<(), Error>(())
+        write_stats_json(args.stats_json.as_deref(), &rendered.report)
     })?;
     if let Some(shard) = settings.shard {
         eprintln!(
@@ -294,6 +287,22 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
     }
     printed?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// `--stats-json`: the report's JSON (Metropolis methods; nothing for the
+/// path tracer, whose report has none).
+fn write_stats_json(
+    path: Option<&std::path::Path>,
+    report: &tempera::render::Report,
+) -> Result<()> {
+    if let (Some(path), Some(json)) = (path, report.json()) {
+        std::fs::write(path, json).map_err(|error| Error::Io {
+            option: Some("--stats-json"),
+            path: path.to_path_buf(),
+            error,
+        })?;
+    }
+    Ok(())
 }
 
 fn write_outputs(image: &Image, args: &RenderArgs) -> Result<()> {
@@ -609,14 +618,7 @@ fn merge_parts(args: MergeArgs) -> Result<ExitCode> {
         if let Some(png) = &args.png {
             io::write_png(png, &image, args.exposure)?;
         }
-        if let (Some(path), Some(json)) = (&args.stats_json, report.json()) {
-            std::fs::write(path, json).map_err(|error| Error::Io {
-                option: Some("--stats-json"),
-                path: path.clone(),
-                error,
-            })?;
-        }
-        Ok::<(), Error>(())
+        write_stats_json(args.stats_json.as_deref(), &report)
     })?;
     eprintln!(
         "merged {} of {count} shards of {} ({}x{}, {}); the slowest shard took {:.2} s",
