@@ -716,8 +716,9 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize>
             &e.states[k],
             &mut e.scratch,
         );
-        let evaluated = step.large || step.a > 0.0;
-        if evaluated {
+        // A failed draw (pdf 0) or a proposal that cannot be accepted is
+        // never splatted nor counted in the b_k: no need for its values.
+        if step.a > 0.0 || (step.large && e.scratch.pdf > 0.0) {
             e.scratch_values
                 .evaluate(self.scene, &e.scratch.path, &e.configs[..levels]);
         }

@@ -64,20 +64,37 @@ impl Variant {
         variant.label = text.to_string();
         for part in parts.split('+').filter(|p| !p.is_empty()) {
             let o = &mut variant.options;
-            let (applies, what) = match part {
-                "level-angle" => (o.perturbation = PerturbationRule::LevelAngle, "mlt, remlt"),
-                "per-vertex" => (o.perturbation = PerturbationRule::PerVertex, "mlt, remlt"),
-                "level0" => (o.estimator = Estimator::Level0, "remlt"),
-                "mixture" => (o.estimator = Estimator::Mixture, "remlt"),
-                "random" => (o.swaps = SwapSchedule::RandomPair, "remlt"),
-                "even-odd" => (o.swaps = SwapSchedule::EvenOdd, "remlt"),
+            let what = match part {
+                "level-angle" | "per-vertex" => {
+                    o.perturbation = if part == "level-angle" {
+                        PerturbationRule::LevelAngle
+                    } else {
+                        PerturbationRule::PerVertex
+                    };
+                    "mlt, remlt"
+                }
+                "level0" | "mixture" => {
+                    o.estimator = if part == "level0" {
+                        Estimator::Level0
+                    } else {
+                        Estimator::Mixture
+                    };
+                    "remlt"
+                }
+                "random" | "even-odd" => {
+                    o.swaps = if part == "random" {
+                        SwapSchedule::RandomPair
+                    } else {
+                        SwapSchedule::EvenOdd
+                    };
+                    "remlt"
+                }
                 _ => {
                     return Err(Error::InvalidValue(format!(
                         "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, random, even-odd)"
                     )));
                 }
             };
-            let () = applies;
             if !what.split(", ").any(|m| m == name) {
                 return Err(Error::InvalidValue(format!(
                     "{text:?}: {part} is only for {what}"
