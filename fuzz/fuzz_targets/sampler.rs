@@ -1,7 +1,8 @@
 //! `sampler`: an arbitrary small scene, then an arbitrary sequence of
 //! operations on a replica ensemble (bootstrap / re-seed, within-level moves,
 //! swaps, sweeps, single MH steps with their acceptance), on a path-space
-//! MLT chain and on a primary-sample-space MLT chain. After every operation
+//! MLT chain, on a primary-sample-space MLT chain and on the replica
+//! ensemble over primary sample spaces. After every operation
 //! the invariants of docs/method.md §7 are checked:
 //!
 //! * every level's state has f_k > 0 and finite, and its cached f, f*, film
@@ -23,16 +24,19 @@ use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
 use tempera_fuzz::check::{self, CheckingSplat, vertex_key};
 use tempera_fuzz::scene::{FuzzScene, SceneSpec};
-use tempera_kernel::path_space::{State, level_step, measurement_contribution};
+use tempera_kernel::path_space::{State, generator_dimension, level_step, measurement_contribution};
 use tempera_kernel::{Chain, Ensemble, EnsembleConfig, Ladder, LevelConfigs, acceptance};
+use tempera_kernel::{Estimator, PrimaryEnsemble};
 use tempera_kernel::{MltChain, MltConfig, MltStats, NormalizationEstimate};
 use tempera_kernel::{PathTracer, PcgSampler, SceneQuery, luminance};
 use tempera_kernel::{PssmltChain, PssmltConfig, SmallStep};
 
 /// Path capacity and ladder capacity used here (small keeps runs fast; the
-/// kernel is generic over both).
+/// kernel is generic over both), and the numbers a primary-space level
+/// stores for such paths.
 const N: usize = 8;
 const L: usize = 8;
+const D: usize = generator_dimension(N);
 
 #[derive(Arbitrary, Debug)]
 enum Op {
@@ -75,6 +79,13 @@ enum Op {
     /// Steps of a primary-sample-space chain.
     Pssmlt {
         count: u8,
+    },
+    /// Sweeps of the replica ensemble whose levels move in primary sample
+    /// space (swaps by inverting the generator), with the paper's or the
+    /// mixture estimator.
+    Primary {
+        count: u8,
+        mixture: bool,
     },
 }
 
@@ -132,6 +143,7 @@ fuzz_target!(|input: Input| {
     let mut ensemble: Option<Ensemble<N, L>> = None;
     let mut chain: Option<MltChain<N>> = None;
     let mut pss: Option<PssmltChain> = None;
+    let mut primary: Option<PrimaryEnsemble<N, L, D>> = None;
     let mut scratch = State::<N>::default();
     let mut step_rng = PcgSampler::new(input.seed as u64, 99);
     let tracer = PathTracer::with_max_segments(base.max_segments as u32);
@@ -376,6 +388,35 @@ fuzz_target!(|input: Input| {
                                 && film.y >= 0.0
                                 && film.y < splat.height
                         );
+                    }
+                }
+            }
+            Op::Primary { count, mixture } => {
+                if primary.is_none() {
+                    let config = EnsembleConfig {
+                        levels: LevelConfigs::from_slice(&configs[..configs.len().min(L)])
+                            .unwrap_or_default(),
+                        estimator: if mixture {
+                            Estimator::Mixture
+                        } else {
+                            Estimator::Level0
+                        },
+                        ..EnsembleConfig::default()
+                    };
+                    primary = PrimaryEnsemble::bootstrap(&scene, &config, input.seed as u64, 3, 32)
+                        .ok();
+                }
+                if let Some(e) = primary.as_mut() {
+                    for _ in 0..1 + count % 16 {
+                        e.step(&scene, &mut splat);
+                        check::normalization(e.normalization());
+                        for b in e.level_normalizations() {
+                            check::normalization(b);
+                        }
+                        for k in 0..e.levels() {
+                            let s = e.state(k).expect("a state per level");
+                            check::state(&format!("primary level {k}"), &scene, s, &configs[k]);
+                        }
                     }
                 }
             }

@@ -11,7 +11,7 @@ use tempera::bench::convergence::{BenchSettings, Variant};
 use tempera::bench::reference::ReferenceSettings;
 use tempera::render::shard::Shard;
 use tempera::render::{
-    Budget, Estimator, Levels, Method, MetropolisOptions, PerturbationRule, RenderSettings,
+    Budget, Estimator, Levels, Method, MetropolisOptions, PerturbationRule, RenderSettings, Space,
     SwapSchedule,
 };
 use tempera::{Error, Result};
@@ -125,6 +125,12 @@ pub struct RenderArgs {
     /// §8).
     #[arg(long, default_value = "level0", value_parser = parse_estimator)]
     pub estimator: Estimator,
+    /// Where the chains of mlt and remlt move: `path` (on the path's
+    /// vertices, the paper's) or `primary` (on the random numbers of each
+    /// level's path generator, by Kelemen's small steps; remlt's levels swap
+    /// paths by inverting the generator; docs/method.md §9).
+    #[arg(long, default_value = "path", value_parser = parse_space)]
+    pub space: Space,
     /// Write the ladder and the acceptance statistics as JSON (Metropolis methods).
     #[arg(long)]
     pub stats_json: Option<PathBuf>,
@@ -417,6 +423,16 @@ pub fn parse_estimator(s: &str) -> Result<Estimator> {
     }
 }
 
+pub fn parse_space(s: &str) -> Result<Space> {
+    match s {
+        "path" => Ok(Space::Path),
+        "primary" => Ok(Space::Primary),
+        _ => Err(Error::InvalidValue(format!(
+            "{s:?} must be `path` or `primary`"
+        ))),
+    }
+}
+
 pub fn parse_perturbation(s: &str) -> Result<PerturbationRule> {
     match s {
         "level-angle" => Ok(PerturbationRule::LevelAngle),
@@ -642,6 +658,29 @@ impl RenderArgs {
                 }
             }
         }
+        if self.space == Space::Primary {
+            for (given, option, methods) in [
+                (
+                    !matches!(method, Method::Mlt | Method::Remlt),
+                    "--space",
+                    "--method mlt or remlt (pssmlt always moves in primary sample space)",
+                ),
+                (
+                    self.max_angle.is_some(),
+                    "--max-angle",
+                    "--space path (primary-space chains take Kelemen's small steps)",
+                ),
+                (
+                    self.perturbation.is_some(),
+                    "--perturbation",
+                    "--space path (primary-space chains take Kelemen's small steps)",
+                ),
+            ] {
+                if given {
+                    return Err(Error::MethodOption { option, methods });
+                }
+            }
+        }
         if method == Method::Pssmlt {
             for (given, option) in [
                 (self.max_angle.is_some(), "--max-angle"),
@@ -734,6 +773,7 @@ impl RenderArgs {
                     PerturbationRule::default()
                 }),
                 estimator: self.estimator,
+                space: self.space,
             },
             shard: self.shard,
         })

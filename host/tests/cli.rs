@@ -46,6 +46,29 @@ fn bad_arguments_are_refused_with_the_option_named() {
         ),
         (&["render", "--swaps", "sometimes"], "--swaps"),
         (&["render", "--perturbation", "huge"], "--perturbation"),
+        (&["render", "--space", "vector"], "--space"),
+        (
+            &["render", "--method", "pssmlt", "--space", "primary"],
+            "--space is only for --method mlt or remlt",
+        ),
+        (
+            &[
+                "render",
+                "--space",
+                "primary",
+                "--perturbation",
+                "per-vertex",
+            ],
+            "--perturbation is only for --space path",
+        ),
+        (
+            &["render", "--space", "primary", "--max-angle", "0.1"],
+            "--max-angle is only for --space path",
+        ),
+        (
+            &["convergence", "--methods", "pssmlt:primary"],
+            "primary is only for mlt, remlt",
+        ),
         (
             &["convergence", "--methods", "pt:mixture"],
             "mixture is only for remlt",
@@ -158,7 +181,15 @@ fn render_writes_exr_and_png_and_compare_reads_them() {
 #[test]
 fn metropolis_methods_render_and_report() {
     let dir = scratch("metropolis");
-    for variant in ["remlt", "mlt", "pssmlt", "remlt --estimator mixture"] {
+    for variant in [
+        "remlt",
+        "mlt",
+        "pssmlt",
+        "remlt --estimator mixture",
+        "mlt --space primary",
+        "remlt --space primary",
+        "remlt --space primary --estimator mixture --swaps even-odd",
+    ] {
         let mut words = variant.split(' ');
         let method = words.next().unwrap();
         let name = variant.replace(' ', "");

@@ -116,6 +116,7 @@ fn shards_merged_are_the_single_run_to_the_byte_for_every_method() {
         "pssmlt",
         "remlt",
         "remlt --estimator mixture --perturbation per-vertex --swaps even-odd",
+        "remlt --space primary --estimator mixture",
     ] {
         let single = dir.join(format!("{}-single.exr", method.replace(' ', "")));
         ok(

@@ -24,8 +24,8 @@
 
 use crate::camera::Camera;
 use crate::material::Material;
-use crate::math::{Ray, is_finite3, try_normalize};
-use crate::scene::{EmitterSample, Hit, SceneQuery};
+use crate::math::{Ray, is_finite3, try_normalize, turn_fraction};
+use crate::scene::{EmitterPreimage, EmitterSample, Hit, SceneQuery};
 use core::f32::consts::PI;
 use glam::Vec3;
 
@@ -142,7 +142,17 @@ impl Sphere {
             if self.inward { -d } else { d },
         )
     }
+
+    /// The (u1, u2) that [`Sphere::sample`] maps to `position`.
+    fn preimage(&self, position: Vec3) -> [f32; 2] {
+        let d = (position - self.center) / self.radius;
+        let u1 = (0.5 * (1.0 - d.z)).clamp(0.0, ONE_BELOW);
+        [u1, turn_fraction(d.y, d.x)]
+    }
 }
+
+/// The largest f32 below 1.
+const ONE_BELOW: f32 = 1.0 - f32::EPSILON / 2.0;
 
 impl Parallelogram {
     /// The parallelogram `corner + u·edge1 + v·edge2`.
@@ -202,6 +212,25 @@ impl Parallelogram {
             self.normal(),
         )
     }
+
+    /// The (u1, u2) that [`Parallelogram::sample`] maps to `position`
+    /// (least squares off the plane).
+    fn preimage(&self, position: Vec3) -> [f32; 2] {
+        let d = position - self.corner;
+        let (a, b, c) = (
+            self.edge1.dot(self.edge1),
+            self.edge1.dot(self.edge2),
+            self.edge2.dot(self.edge2),
+        );
+        let (p, q) = (d.dot(self.edge1), d.dot(self.edge2));
+        let det = a * c - b * b;
+        if !(det > 0.0) {
+            return [0.0, 0.0];
+        }
+        let u1 = (c * p - b * q) / det;
+        let u2 = (a * q - b * p) / det;
+        [u1.clamp(0.0, ONE_BELOW), u2.clamp(0.0, ONE_BELOW)]
+    }
 }
 
 /// One primitive of a scene, whichever its shape.
@@ -241,6 +270,13 @@ impl<'a> Shape<'a> {
         match self {
             Shape::Sphere(s) => s.sample(u1, u2),
             Shape::Parallelogram(q) => q.sample(u1, u2),
+        }
+    }
+
+    fn preimage(&self, position: Vec3) -> [f32; 2] {
+        match self {
+            Shape::Sphere(s) => s.preimage(position),
+            Shape::Parallelogram(q) => q.preimage(position),
         }
     }
 }
@@ -443,6 +479,44 @@ impl SceneQuery for AnalyticScene<'_> {
             pdf_area: self.emitter_density,
             primitive,
         })
+    }
+
+    /// The interval of u[0] that `sample_emitter`'s running subtraction
+    /// gives `primitive`, narrowed by 2⁻²⁰ of its width at each end so that
+    /// the rounding of that subtraction cannot send a draw from it elsewhere.
+    fn emitter_preimage(&self, primitive: u32, position: Vec3) -> Option<EmitterPreimage> {
+        if !(self.emitter_density > 0.0) {
+            return None;
+        }
+        let mut below = 0.0f32;
+        let mut last = None;
+        for (i, shape) in self.shapes() {
+            if shape.emitter_area() > 0.0 {
+                last = Some(i);
+            }
+        }
+        for (i, shape) in self.shapes() {
+            let area = shape.emitter_area();
+            if !(area > 0.0) {
+                continue;
+            }
+            if i == primitive {
+                let lo = below / self.emitter_area;
+                let hi = if Some(i) == last {
+                    1.0
+                } else {
+                    ((below + area) / self.emitter_area).min(1.0)
+                };
+                let margin = (hi - lo) * (1.0 / 1_048_576.0);
+                let select = (lo + margin, hi - margin);
+                return (select.0 < select.1).then(|| EmitterPreimage {
+                    select,
+                    point: shape.preimage(position),
+                });
+            }
+            below += area;
+        }
+        None
     }
 
     /// 1 / (total emitter area) on every emitter, 0 elsewhere.

@@ -29,7 +29,7 @@
 use crate::camera::Camera;
 use crate::material::Material;
 use crate::math::{Frame, Ray, is_finite3, try_normalize};
-use crate::scene::{EmitterSample, Hit, SceneQuery};
+use crate::scene::{EmitterPreimage, EmitterSample, Hit, SceneQuery};
 use Value::{F32 as F, Vec3 as V};
 use core::fmt;
 use core::sync::atomic::AtomicU32;
@@ -90,6 +90,9 @@ pub enum Contract {
     EmitterPdfAgrees,
     /// `emitter_pdf` is finite and non-negative.
     EmitterPdfValue,
+    /// An emitter preimage lies in the unit cube, its interval of `u[0]`
+    /// not empty, and `sample_emitter` at its middle gives back the point.
+    EmitterPreimage,
     /// `sample_emitter` is `None` for every uniform or for none (it is
     /// `None` only when the scene has no emitter).
     EmitterPresence,
@@ -116,7 +119,7 @@ use Kind::{F32, U32, V3};
 
 impl Contract {
     /// Every contract, in declaration order.
-    pub const ALL: [Contract; 16] = [
+    pub const ALL: [Contract; 17] = [
         Contract::RayValid,
         Contract::SegmentFinite,
         Contract::UniformsInRange,
@@ -129,6 +132,7 @@ impl Contract {
         Contract::EmitterSample,
         Contract::EmitterPdfAgrees,
         Contract::EmitterPdfValue,
+        Contract::EmitterPreimage,
         Contract::EmitterPresence,
         Contract::EmitterPdfWithoutEmitters,
         Contract::Camera,
@@ -168,6 +172,9 @@ impl Contract {
             }
             Contract::EmitterPdfAgrees => "emitter_pdf at an emitter sample is its pdf_area",
             Contract::EmitterPdfValue => "emitter_pdf is finite and non-negative",
+            Contract::EmitterPreimage => {
+                "emitter_preimage is in the unit cube and samples back to its point"
+            }
             Contract::EmitterPresence => "sample_emitter is None for all uniforms or for none",
             Contract::EmitterPdfWithoutEmitters => {
                 "emitter_pdf is 0 in a scene whose sample_emitter is None"
@@ -213,6 +220,12 @@ impl Contract {
             Contract::EmitterPdfValue | Contract::EmitterPdfWithoutEmitters => {
                 &[("primitive", U32), ("emitter_pdf", F32)]
             }
+            Contract::EmitterPreimage => &[
+                ("primitive", U32),
+                ("position", V3),
+                ("select", V3),
+                ("sampled", V3),
+            ],
             Contract::EmitterPresence => &[("sample_emitter is Some", U32)],
             Contract::Camera => &[
                 ("width", U32),
@@ -834,6 +847,34 @@ impl<S: SceneQuery> SceneQuery for CheckedScene<S> {
             || [id, F(pdf)],
         );
         pdf
+    }
+
+    fn emitter_preimage(&self, primitive: u32, position: Vec3) -> Option<EmitterPreimage> {
+        let preimage = self.inner.emitter_preimage(primitive, position)?;
+        let (lo, hi) = preimage.select;
+        let [u1, u2] = preimage.point;
+        let in_cube = 0.0 <= lo && lo < hi && hi <= 1.0 && (0.0..1.0).contains(&u1);
+        let in_cube = in_cube && (0.0..1.0).contains(&u2);
+        let u0 = 0.5 * (lo + hi);
+        let sampled = if in_cube {
+            self.inner.sample_emitter([u0.min(hi), u1, u2])
+        } else {
+            None
+        };
+        let back = sampled
+            .filter(|s| s.primitive == primitive)
+            .map(|s| s.position);
+        let scale = position.abs().max_element().max(self.inner.ray_epsilon());
+        let agree = back.is_some_and(|p| (p - position).abs().max_element() <= 1e-3 * scale);
+        self.check(agree, Contract::EmitterPreimage, || {
+            [
+                Value::U32(primitive),
+                V(position),
+                V(Vec3::new(lo, hi, u1)),
+                V(back.unwrap_or(Vec3::NAN)),
+            ]
+        });
+        Some(preimage)
     }
 
     fn camera(&self) -> &Camera {

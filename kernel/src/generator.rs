@@ -20,6 +20,10 @@
 //! f/p bounded where either technique alone is poor (small lights, glossy
 //! surfaces).
 
+mod preimage;
+
+pub use preimage::{generator_dimension, preimage};
+
 use crate::material::Relaxation;
 use crate::math::{Ray, luminance};
 use crate::path::{Path, Vertex, segment};

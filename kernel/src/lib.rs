@@ -5,10 +5,12 @@
 //! complete program); the kernel supplies materials ([`Material`] and their
 //! [`Relaxation`], docs/method.md §4), the pinhole [`Camera`], random
 //! streams ([`PcgSampler`]) and the estimators: the unbiased [`PathTracer`]
-//! every other method is tested against, and three Metropolis [`Chain`]s —
+//! every other method is tested against, and four Metropolis [`Chain`]s —
 //! path-space MLT ([`MltChain`]), replica exchange over the glossiness
-//! [`Ladder`] ([`Ensemble`], the paper's method) and primary-sample-space MLT
-//! ([`PssmltChain`]) — that splat into any [`Splat`] target.
+//! [`Ladder`] ([`Ensemble`], the paper's method), the same ladder with every
+//! level in primary sample space ([`PrimaryEnsemble`], docs/method.md §9)
+//! and primary-sample-space MLT ([`PssmltChain`]) — that splat into any
+//! [`Splat`] target.
 //!
 //! The crate root is what an embedder needs. [`path_space`] exposes the
 //! building blocks below the chains (paths, the generator and its density,
@@ -63,16 +65,18 @@ pub use pssmlt::{
 pub use pt::{PathTracer, Radiance};
 pub use replica::{
     DEFAULT_MAX_LEVELS, Ensemble, EnsembleConfig, EnsembleStats, Estimator, Ladder, LevelConfigs,
-    LevelValues, SwapSchedule,
+    LevelValues, PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble, SwapSchedule,
 };
 pub use sampler::{PcgSampler, Sampler};
-pub use scene::{EmitterSample, Hit, SceneQuery};
+pub use scene::{EmitterPreimage, EmitterSample, Hit, SceneQuery};
 
 /// The building blocks below the chains, for tests, fuzz targets and
 /// research on estimators; an embedder needs none of them.
 pub mod path_space {
-    pub use crate::generator::{extend_probability, generate, path_pdf};
-    pub use crate::material::{beckmann_d, sample_beckmann_half_vector};
+    pub use crate::generator::{
+        extend_probability, generate, generator_dimension, path_pdf, preimage,
+    };
+    pub use crate::material::{SamplePreimage, beckmann_d, sample_beckmann_half_vector};
     pub use crate::math::{Frame, is_finite3, try_normalize};
     pub use crate::mh::{Reservoir, ratio_of_products};
     pub use crate::mlt::{

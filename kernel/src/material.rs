@@ -12,7 +12,7 @@
 //! the surface: the material is two-sided for reflection and transmits
 //! nothing, so `wo` and `wi` on opposite sides give 0.
 
-use crate::math::{Frame, cosine_hemisphere, luminance};
+use crate::math::{Frame, cosine_hemisphere, luminance, turn_fraction};
 use core::f32::consts::{FRAC_1_PI, PI};
 use glam::Vec3;
 
@@ -244,6 +244,80 @@ impl Material {
     }
 }
 
+/// Where in [`Material::sample`]'s unit cube a direction comes from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SamplePreimage {
+    /// The interval of `u[0]` that picks the lobe.
+    pub lobe: (f32, f32),
+    /// `u[1]`, `u[2]` of that lobe's map.
+    pub u: [f32; 2],
+}
+
+impl Material {
+    /// The inverse of [`Material::sample`]: draws `u` that give `wi` from
+    /// `wo`, from their distribution given `wi` when `u` is uniform. A
+    /// direction both lobes can make came from the glossy one with
+    /// probability p_g·p_glossy(wi) / pdf(wi), decided by `choose` (uniform
+    /// in [0, 1)). `None` when no lobe makes `wi`, or only a glossy draw
+    /// beyond the sampler's clamp of u₁ would.
+    pub fn sample_preimage(
+        &self,
+        normal: Vec3,
+        wo: Vec3,
+        wi: Vec3,
+        relaxation: Relaxation,
+        choose: f32,
+    ) -> Option<SamplePreimage> {
+        let g = Geometry::new(normal, wo, wi)?;
+        let p_glossy = self.glossy_lobe_probability();
+        let n = relaxation.glossiness(self.glossiness);
+        let glossy = if p_glossy > 0.0 {
+            p_glossy * g.beckmann_reflection_pdf(n)
+        } else {
+            0.0
+        };
+        let diffuse = if p_glossy < 1.0 {
+            (1.0 - p_glossy) * g.nl * FRAC_1_PI
+        } else {
+            0.0
+        };
+        let total = glossy + diffuse;
+        if !(total > 0.0 && total.is_finite()) {
+            return None;
+        }
+        let side = if normal.dot(wo) >= 0.0 {
+            normal
+        } else {
+            -normal
+        };
+        let frame = Frame::from_normal(side);
+        if choose * total < glossy {
+            let (_, _, tan2) = g.half?;
+            let h = crate::math::try_normalize(wo + wi)?;
+            let local = frame.to_local(h);
+            // The inverse of tan²θ = −ln(1 − u₁) / n².
+            let u1 = -libm::expm1f(-n * n * tan2);
+            (u1 <= BECKMANN_U1_CLAMP).then_some(SamplePreimage {
+                lobe: (0.0, p_glossy),
+                u: [u1.max(0.0), turn_fraction(local.y, local.x)],
+            })
+        } else {
+            let local = frame.to_local(wi);
+            let r2 = (local.x * local.x + local.y * local.y).clamp(0.0, ONE_BELOW);
+            Some(SamplePreimage {
+                lobe: (p_glossy, 1.0),
+                u: [r2, turn_fraction(local.y, local.x)],
+            })
+        }
+    }
+}
+
+/// The largest u₁ [`sample_beckmann_half_vector`] uses.
+const BECKMANN_U1_CLAMP: f32 = 0.999_999_9;
+
+/// The largest f32 below 1.
+const ONE_BELOW: f32 = 1.0 - f32::EPSILON / 2.0;
+
 /// The cosines of one (wo, wi) pair, oriented to the side of `wo`.
 struct Geometry {
     nl: f32,
@@ -336,7 +410,7 @@ pub fn beckmann_d(n: f32, cos_h: f32, tan2_h: f32) -> f32 {
 /// Half vector around +z with density D(h) cos θ_h (solid angle) for
 /// glossiness `n`: tan²θ = −ln(1 − u₁) / n².
 pub fn sample_beckmann_half_vector(n: f32, u1: f32, u2: f32) -> Vec3 {
-    let tan2 = -libm::log1pf(-u1.min(0.999_999_9)) / (n * n);
+    let tan2 = -libm::log1pf(-u1.min(BECKMANN_U1_CLAMP)) / (n * n);
     let cos = 1.0 / libm::sqrtf(1.0 + tan2);
     // sin = tan · cos keeps precision when θ is tiny (n up to 10⁶).
     let sin = libm::sqrtf(tan2) * cos;

@@ -91,6 +91,13 @@ pub fn cosine_hemisphere(u1: f32, u2: f32) -> Vec3 {
     Vec3::new(r * libm::cosf(phi), r * libm::sinf(phi), z)
 }
 
+/// atan2(y, x) as a fraction of a turn in [0, 1): the u of φ = 2πu.
+pub fn turn_fraction(y: f32, x: f32) -> f32 {
+    let t = libm::atan2f(y, x) / (2.0 * core::f32::consts::PI);
+    let t = if t < 0.0 { t + 1.0 } else { t };
+    if t < 1.0 { t.max(0.0) } else { 0.0 }
+}
+
 /// Power heuristic with β = 2 (Veach 1997), for two one-sample techniques:
 /// a² / (a² + b²), evaluated as 1 / (1 + (b/a)²) so that it depends only on
 /// the ratio: squaring the densities themselves overflows f32 above ~10¹⁹

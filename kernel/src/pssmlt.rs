@@ -268,7 +268,7 @@ impl<const D: usize> PrimarySamples<D> {
     }
 
     /// A uniform from the mutation stream, for the chain's own decisions.
-    fn uniform(&mut self) -> f32 {
+    pub(crate) fn uniform(&mut self) -> f32 {
         self.rng.next_f32()
     }
 
@@ -382,9 +382,9 @@ impl<const D: usize> Default for PssmltCandidate<D> {
 
 /// A [`Sampler`] that hands out fresh uniforms from a stream and keeps the
 /// first `D` of them (as the chain's fixed-point coordinates).
-struct Recording<'a, const D: usize> {
-    rng: &'a mut PcgSampler,
-    kept: &'a mut heapless::Vec<u32, D>,
+pub(crate) struct Recording<'a, const D: usize> {
+    pub(crate) rng: &'a mut PcgSampler,
+    pub(crate) kept: &'a mut heapless::Vec<u32, D>,
 }
 
 impl<const D: usize> Sampler for Recording<'_, D> {

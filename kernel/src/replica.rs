@@ -27,10 +27,12 @@ use crate::mlt::{
 };
 
 mod mixture;
+mod primary;
 
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
 pub use mixture::{Estimator, LevelValues};
+pub use primary::{PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble};
 
 /// Default capacity of the ladder: n_M up to 2^24 ≈ 1.7·10⁷ fits.
 pub const DEFAULT_MAX_LEVELS: usize = 24;
@@ -908,5 +910,23 @@ mod size {
             "{ensemble}"
         );
         assert!(chain <= 2 * state + 256, "{chain}");
+        // A primary-space level adds its stored numbers (value, proposal,
+        // and iteration of each: 16 B per number) to a path-space level.
+        let primary = core::mem::size_of::<super::PrimaryEnsemble>();
+        let numbers = core::mem::size_of::<crate::pssmlt::PrimarySamples<82>>();
+        std::println!("PrimaryEnsemble<16, 24, 82>: {primary} B, a level's numbers {numbers} B");
+        assert!(numbers <= 16 * 82 + 64, "{numbers}");
+        assert!(
+            primary
+                <= 24 * (state + numbers)
+                    + 3 * state
+                    + 3 * 4 * 82
+                    + stats
+                    + configs
+                    + values
+                    + estimates
+                    + 256,
+            "{primary}"
+        );
     }
 }

@@ -4,8 +4,11 @@
 //!
 //! The kernel asks only five things of a scene: the closest hit along a ray,
 //! whether two points see each other, a random point on the emitters, the
-//! density of a given emitter point, and the camera. Units are the scene's own
-//! (any consistent length unit); densities are per unit area of that unit.
+//! density of a given emitter point, and the camera; a sixth, optional, the
+//! inverse of the emitter sampling, lets the replica method over primary
+//! sample spaces hand over paths that end on a light sample. Units are the
+//! scene's own (any consistent length unit); densities are per unit area of
+//! that unit.
 //!
 //! A complete, allocation-free implementation over spheres and
 //! parallelograms ships in [`crate::analytic`];
@@ -49,6 +52,19 @@ pub struct EmitterSample {
     pub pdf_area: f32,
     /// Id of the primitive, as [`Hit::primitive`] would report it.
     pub primitive: u32,
+}
+
+/// Where in [`SceneQuery::sample_emitter`]'s unit cube a given emitter point
+/// comes from: the draws `u` with `select.0 ≤ u[0] < select.1` and
+/// `u[1], u[2] = point` give that point (up to rounding). The replica
+/// method over primary sample spaces needs it to hand a path from one level
+/// to another (docs/method.md §9).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EmitterPreimage {
+    /// The interval of `u[0]` that chooses the point's emitter.
+    pub select: (f32, f32),
+    /// `u[1]` and `u[2]`, which place the point on that emitter.
+    pub point: [f32; 2],
 }
 
 /// The geometry an embedder renders. Implementations must not panic and must
@@ -152,6 +168,18 @@ pub trait SceneQuery {
     /// the Metropolis methods' path pdfs.
     fn emitter_pdf(&self, primitive: u32, position: Vec3) -> f32;
 
+    /// The inverse of [`SceneQuery::sample_emitter`]: the draws that produce
+    /// `position` on `primitive`, for a scene whose sampler chooses the
+    /// emitter by `u[0]` alone and places the point by `u[1]` and `u[2]`
+    /// alone. `None` (the default) when the scene cannot say; the
+    /// estimators that need it (the replica method in primary sample space)
+    /// then never hand over a path that ends on an emitter sample, which
+    /// costs them their swaps but keeps them correct.
+    fn emitter_preimage(&self, primitive: u32, position: Vec3) -> Option<EmitterPreimage> {
+        let _ = (primitive, position);
+        None
+    }
+
     /// The camera the image is made with, the same on every call.
     fn camera(&self) -> &Camera;
 
@@ -200,6 +228,9 @@ impl<S: SceneQuery + ?Sized> SceneQuery for &S {
     }
     fn emitter_pdf(&self, primitive: u32, position: Vec3) -> f32 {
         (**self).emitter_pdf(primitive, position)
+    }
+    fn emitter_preimage(&self, primitive: u32, position: Vec3) -> Option<EmitterPreimage> {
+        (**self).emitter_preimage(primitive, position)
     }
     fn camera(&self) -> &Camera {
         (**self).camera()

@@ -11,7 +11,7 @@ use tempera::render::{Budget, Controls};
 use tempera_kernel::path_space::{measurement_contribution, path_pdf};
 use tempera_kernel::{
     Chain, Ensemble, EnsembleConfig, Estimator, Ladder, LevelConfigs, LobeSizes, MltChain,
-    MltConfig, NoSplat, SceneQuery, SwapSchedule,
+    MltConfig, NoSplat, PrimaryEnsemble, SceneQuery, SwapSchedule,
 };
 
 fn ladder_configs(max_glossiness: Option<f32>, base: &MltConfig) -> LevelConfigs {
@@ -77,6 +77,40 @@ fn remlt_with_the_mixture_estimator_converges_to_the_path_tracer() {
         });
         scene.assert_clean();
     }
+}
+
+/// Every level's chain in primary sample space, paths handed between levels
+/// by inverting the receiving level's generator (docs/method.md §9): a
+/// preimage drawn from the wrong distribution (a lobe or a technique chosen
+/// other than in proportion to its density), numbers that do not make the
+/// path, or a swap accepted on anything but the paths' targets would show
+/// here as a bias. One level is PSSMLT over the path generator (`mlt
+/// --space primary`).
+#[test]
+fn remlt_in_primary_sample_space_converges_to_the_path_tracer() {
+    for name in ["cornell-sphere", "paper", "paper-mirror"] {
+        let (scene, config, n_max) = scene(name, 32, 32);
+        let ensemble = paper_ensemble(&ladder_configs(n_max, &config));
+        assert_converges(&format!("{name} (primary space)"), &scene, |seed| {
+            metropolis_image::<_, PrimaryEnsemble>(&scene, &ensemble, seed, 48)
+        });
+        scene.assert_clean();
+    }
+    let (scene, config, n_max) = scene("paper", 32, 32);
+    let one_level = paper_ensemble(&LevelConfigs::from_slice(&[config]).unwrap());
+    assert_converges("paper (primary space, one level)", &scene, |seed| {
+        metropolis_image::<_, PrimaryEnsemble>(&scene, &one_level, seed, 48)
+    });
+    // The mixture estimator over primary-space levels; its mutations as in
+    // the path-space mixture's test (start-up bias of the relaxed levels).
+    let mixture = EnsembleConfig {
+        estimator: Estimator::Mixture,
+        ..paper_ensemble(&ladder_configs(n_max, &config))
+    };
+    assert_converges("paper (primary space, mixture)", &scene, |seed| {
+        metropolis_image::<_, PrimaryEnsemble>(&scene, &mixture, seed, 96)
+    });
+    scene.assert_clean();
 }
 
 /// Per-vertex perturbation sizes at every level (each level's glossy

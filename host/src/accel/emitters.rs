@@ -1,11 +1,14 @@
 //! Emitter sampling shared by [`super::BvhScene`] and
 //! [`super::BruteForceScene`]: one emitter chosen with probability
 //! proportional to its power (area × luminance of its emission) by a CDF and a
-//! binary search, then a uniform point on it.
+//! binary search on `u[0]`, then a uniform point on it from `u[1]` and
+//! `u[2]`. Keeping the two apart makes a point's draws exactly invertible
+//! ([`Emitters::preimage`]): reusing `u[0]` inside its interval, as before,
+//! left the point with only log₂(interval width) fewer bits of `u[0]`.
 
 use core::f32::consts::PI;
 use glam::Vec3;
-use tempera_kernel::{EmitterSample, luminance};
+use tempera_kernel::{EmitterPreimage, EmitterSample, luminance};
 
 /// The largest f32 below 1.
 const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
@@ -33,6 +36,31 @@ impl EmitterShape {
             }
             EmitterShape::Sphere { radius, .. } => {
                 4.0 * core::f64::consts::PI * f64::from(radius) * f64::from(radius)
+            }
+        }
+    }
+
+    /// The two uniforms that [`EmitterShape::sample`] maps to `p` (a point
+    /// on the shape, up to rounding).
+    fn preimage(&self, p: Vec3) -> [f32; 2] {
+        match *self {
+            EmitterShape::Triangle { v, .. } => {
+                let (b0, b1) = barycentrics(v, p);
+                // Inverts Heitz's map: the branch is the one whose
+                // halved coordinate is the smaller barycentric.
+                let (u0, u1) = if b0 < b1 {
+                    (2.0 * b0, b1 + b0)
+                } else {
+                    (b0 + b1, 2.0 * b1)
+                };
+                [clamp_unit(u0), clamp_unit(u1)]
+            }
+            EmitterShape::Sphere { center, radius } => {
+                let n = (p - center) / radius;
+                let u0 = 0.5 * (1.0 - n.z);
+                let turn = n.y.atan2(n.x) / (2.0 * PI);
+                let u1 = if turn < 0.0 { turn + 1.0 } else { turn };
+                [clamp_unit(u0), if u1 < 1.0 { clamp_unit(u1) } else { 0.0 }]
             }
         }
     }
@@ -154,25 +182,33 @@ impl Emitters {
             .cdf
             .partition_point(|&c| c <= u0)
             .min(self.emitters.len() - 1);
-        let lower = if i == 0 { 0.0 } else { self.cdf[i - 1] };
-        let width = self.cdf[i] - lower;
-        // Remap u0 to [0, 1) within the chosen interval so it can be reused.
-        let u_reused = if width > 0.0 {
-            ((u0 - lower) / width).clamp(0.0, ONE_MINUS_EPSILON)
-        } else {
-            0.0
-        };
         let e = &self.emitters[i];
         if e.pdf_area <= 0.0 {
             return None;
         }
-        let (position, normal) = e.shape.sample(u_reused, clamp_unit(u[1]));
+        let (position, normal) = e.shape.sample(clamp_unit(u[1]), clamp_unit(u[2]));
         Some(EmitterSample {
             position,
             normal,
             radiance: e.radiance,
             pdf_area: e.pdf_area,
             primitive: e.primitive,
+        })
+    }
+
+    /// The draws of [`Emitters::sample`] that give `position` on
+    /// `primitive`: `u[0]` in the primitive's interval of the CDF (exactly
+    /// the one the binary search uses), `u[1]`, `u[2]` its point's.
+    pub(crate) fn preimage(&self, primitive: u32, position: Vec3) -> Option<EmitterPreimage> {
+        let i = self
+            .emitters
+            .iter()
+            .position(|e| e.primitive == primitive)?;
+        let lower = if i == 0 { 0.0 } else { self.cdf[i - 1] };
+        let upper = self.cdf[i];
+        (self.emitters[i].pdf_area > 0.0 && lower < upper).then(|| EmitterPreimage {
+            select: (lower, upper),
+            point: self.emitters[i].shape.preimage(position),
         })
     }
 
@@ -185,11 +221,83 @@ impl Emitters {
     }
 }
 
+/// (b0, b1) of `p` in the triangle `v` (b2 = 1 − b0 − b1), in f64: the
+/// Gram system is ill-conditioned for slivers.
+fn barycentrics(v: [Vec3; 3], p: Vec3) -> (f32, f32) {
+    let (a, b, c) = (v[0].as_dvec3(), v[1].as_dvec3(), v[2].as_dvec3());
+    let (e0, e1, d) = (a - c, b - c, p.as_dvec3() - c);
+    let (g00, g01, g11) = (e0.dot(e0), e0.dot(e1), e1.dot(e1));
+    let (r0, r1) = (d.dot(e0), d.dot(e1));
+    let det = g00 * g11 - g01 * g01;
+    if det.is_nan() || det <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let b0 = (g11 * r0 - g01 * r1) / det;
+    let b1 = (g00 * r1 - g01 * r0) / det;
+    (b0.clamp(0.0, 1.0) as f32, b1.clamp(0.0, 1.0) as f32)
+}
+
 /// Clamps into [0, 1), sending NaN to 0.
 fn clamp_unit(u: f32) -> f32 {
     if u >= 0.0 {
         u.min(ONE_MINUS_EPSILON)
     } else {
         0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every sampled point comes back from its preimage: the interval holds
+    /// the u[0] that chose it, and u[1], u[2] place it again.
+    #[test]
+    fn the_preimage_of_a_sample_samples_it_again() {
+        let triangle = EmitterShape::Triangle {
+            v: [
+                Vec3::new(0.0, 2.0, 0.0),
+                Vec3::new(1.0, 2.0, 0.1),
+                Vec3::new(0.2, 2.0, 1.0),
+            ],
+            normal: Vec3::NEG_Y,
+        };
+        let sliver = EmitterShape::Triangle {
+            v: [
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(1.0, 0.0, 0.0),
+                Vec3::new(0.5, 1e-3, 0.0),
+            ],
+            normal: Vec3::Z,
+        };
+        let sphere = EmitterShape::Sphere {
+            center: Vec3::new(-0.3, 1.0, 0.2),
+            radius: 0.05,
+        };
+        let emitters = Emitters::new(
+            [
+                (3, triangle, Vec3::splat(5.0)),
+                (7, sliver, Vec3::splat(50.0)),
+                (8, sphere, Vec3::new(9.0, 4.0, 1.0)),
+            ],
+            9,
+        );
+        let mut rng = tempera_kernel::PcgSampler::new(5, 0);
+        let mut worst: f32 = 0.0;
+        for _ in 0..20_000 {
+            use tempera_kernel::Sampler;
+            let u = rng.next_3();
+            let Some(s) = emitters.sample(u) else {
+                panic!("no sample at {u:?}")
+            };
+            let p = emitters.preimage(s.primitive, s.position).unwrap();
+            assert!(p.select.0 <= u[0] && u[0] < p.select.1, "{u:?} {p:?}");
+            let mid = 0.5 * (p.select.0 + p.select.1);
+            let again = emitters.sample([mid, p.point[0], p.point[1]]).unwrap();
+            assert_eq!(again.primitive, s.primitive);
+            worst = worst.max((again.position - s.position).abs().max_element());
+        }
+        assert!(worst < 1e-5, "{worst}");
+        assert!(emitters.preimage(4, Vec3::ZERO).is_none());
     }
 }

@@ -51,7 +51,7 @@ use emitters::{EmitterShape, Emitters};
 use glam::{DVec3, Vec3, Vec3A};
 use shape::Shape;
 use tempera_kernel::path_space::is_finite3;
-use tempera_kernel::{Camera, EmitterSample, Hit, Material, Ray, SceneQuery};
+use tempera_kernel::{Camera, EmitterPreimage, EmitterSample, Hit, Material, Ray, SceneQuery};
 
 /// The accelerated scene: one compressed 8-wide BVH over every triangle and
 /// sphere. `Send + Sync`; build once, query from every thread.
@@ -117,6 +117,10 @@ impl<S: PrimitiveSearch + Sync> SceneQuery for Accelerated<S> {
     #[inline]
     fn emitter_pdf(&self, primitive: u32, _position: Vec3) -> f32 {
         self.geometry.emitters.pdf(primitive)
+    }
+
+    fn emitter_preimage(&self, primitive: u32, position: Vec3) -> Option<EmitterPreimage> {
+        self.geometry.emitters.preimage(primitive, position)
     }
 
     fn camera(&self) -> &Camera {

@@ -16,7 +16,7 @@ use crate::image::compare::compare;
 use crate::image::{Image, io};
 use crate::render::{
     Budget, Controls, Estimator, Method, MetropolisOptions, PerturbationRule, RenderSettings,
-    SwapSchedule, render,
+    Space, SwapSchedule, render,
 };
 use crate::scene::SceneDescription;
 use crate::{Error, Result};
@@ -29,7 +29,8 @@ use std::time::Duration;
 /// A method with some of its options set: one column of the benchmark.
 /// Written `METHOD[:PART+PART…]`, the parts `level-angle`, `per-vertex`
 /// (`--perturbation`), `level0`, `mixture` (`--estimator`), `random`,
-/// `even-odd` (`--swaps`): `remlt:mixture+even-odd`. The name is the label
+/// `even-odd` (`--swaps`), `path`, `primary` (`--space`):
+/// `remlt:mixture+even-odd`. The name is the label
 /// in every table.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Variant {
@@ -62,7 +63,9 @@ impl Variant {
             })?;
         let mut variant = Variant::of(method);
         variant.label = text.to_string();
+        let mut sized = false;
         for part in parts.split('+').filter(|p| !p.is_empty()) {
+            sized |= part == "level-angle" || part == "per-vertex";
             let o = &mut variant.options;
             let what = match part {
                 "level-angle" | "per-vertex" => {
@@ -81,6 +84,14 @@ impl Variant {
                     };
                     "remlt"
                 }
+                "path" | "primary" => {
+                    o.space = if part == "path" {
+                        Space::Path
+                    } else {
+                        Space::Primary
+                    };
+                    "mlt, remlt"
+                }
                 "random" | "even-odd" => {
                     o.swaps = if part == "random" {
                         SwapSchedule::RandomPair
@@ -91,7 +102,7 @@ impl Variant {
                 }
                 _ => {
                     return Err(Error::InvalidValue(format!(
-                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, random, even-odd)"
+                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, random, even-odd, path, primary)"
                     )));
                 }
             };
@@ -100,6 +111,12 @@ impl Variant {
                     "{text:?}: {part} is only for {what}"
                 )));
             }
+        }
+        if sized && variant.options.space == Space::Primary {
+            return Err(Error::InvalidValue(format!(
+                "{text:?}: perturbation sizes are only for path space (primary-space chains take \
+                 Kelemen's small steps)"
+            )));
         }
         Ok(variant)
     }

@@ -10,11 +10,11 @@ use super::metropolis::{
 use super::path_traced::{Passes, merge_lanes, render_path_traced_lanes};
 use super::report::{LevelReport, MetropolisReport, PathTracedReport, Report};
 use super::{Controls, Levels, Method, PathTracedSettings, RenderSettings};
-use super::{Estimator, PerturbationRule};
+use super::{Estimator, PerturbationRule, Space};
 use crate::image::Image;
 use crate::{Error, Result};
 use tempera_kernel::{DEFAULT_MAX_SEGMENTS, LobeSizes, MltChain, MltConfig};
-use tempera_kernel::{Ensemble, EnsembleConfig, Ladder};
+use tempera_kernel::{Ensemble, EnsembleConfig, Ladder, LevelConfigs, PrimaryEnsemble};
 use tempera_kernel::{PathTracer, SceneQuery};
 use tempera_kernel::{PssmltChain, PssmltConfig};
 
@@ -242,6 +242,11 @@ fn mlt<S: SceneQuery + Sync + ?Sized>(
     controls: Controls<'_>,
 ) -> Result<Rendered> {
     let config = mlt_config(max_glossiness, settings)?;
+    if settings.metropolis.space == Space::Primary {
+        let ladder = Ladder::with_levels(max_glossiness, 1);
+        let levels = ladder.level_configs(&config, None);
+        return primary_space(scene, Method::Mlt, &ladder, levels, settings, controls);
+    }
     let driver = metropolis_settings(settings);
     let result = render_metropolis_lanes::<_, MltChain>(
         scene,
@@ -288,6 +293,16 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
         swaps: settings.metropolis.swaps,
         estimator: settings.metropolis.estimator,
     };
+    if settings.metropolis.space == Space::Primary {
+        return primary_space(
+            scene,
+            Method::Remlt,
+            &ladder,
+            config.levels,
+            settings,
+            controls,
+        );
+    }
     let mixture = settings.metropolis.estimator == Estimator::Mixture;
     let configs = &config.levels;
     let driver = metropolis_settings(settings);
@@ -324,6 +339,63 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
             }
             report.swaps = stats.swaps[..configs.len().saturating_sub(1)].to_vec();
             report.round_trips = Some(stats.round_trips);
+        },
+    ))
+}
+
+/// mlt (one level) or remlt with every level's chain in primary sample
+/// space ([`PrimaryEnsemble`]).
+fn primary_space<S: SceneQuery + Sync + ?Sized>(
+    scene: &S,
+    method: Method,
+    ladder: &Ladder,
+    levels: LevelConfigs,
+    settings: &RenderSettings,
+    controls: Controls<'_>,
+) -> Result<Rendered> {
+    let config = EnsembleConfig {
+        levels,
+        swaps: settings.metropolis.swaps,
+        estimator: settings.metropolis.estimator,
+    };
+    let configs = &config.levels;
+    let mixture = settings.metropolis.estimator == Estimator::Mixture;
+    let driver = metropolis_settings(settings);
+    let result = render_metropolis_lanes::<_, PrimaryEnsemble>(
+        scene,
+        &config,
+        &driver,
+        run_lanes(settings),
+        controls,
+    )?;
+    Ok(metropolis_rendered::<PrimaryEnsemble, _>(
+        settings.shard.is_some(),
+        method,
+        scene,
+        &driver,
+        result,
+        |stats, report, bootstrap| {
+            for (k, c) in configs.iter().enumerate() {
+                let b = mixture.then(|| {
+                    let mut b = bootstrap.levels.get(k).copied().unwrap_or_default();
+                    b.merge(&stats.normalization[k]);
+                    b
+                });
+                report.levels.push(LevelReport {
+                    glossiness: ladder.max_glossiness.map(|_| ladder.glossiness[k]),
+                    glossiness_scale: c.relaxation.glossiness_scale(),
+                    max_angle: None,
+                    proposals: vec![
+                        ("large step", stats.levels[k].large_step),
+                        ("small step", stats.levels[k].perturbation),
+                    ],
+                    b,
+                });
+            }
+            if method == Method::Remlt {
+                report.swaps = stats.swaps[..configs.len().saturating_sub(1)].to_vec();
+                report.round_trips = Some(stats.round_trips);
+            }
         },
     ))
 }

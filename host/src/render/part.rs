@@ -787,6 +787,7 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
             }
             .into(),
         );
+        put("space", m.space.name().into());
     }
     o
 }

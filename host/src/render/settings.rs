@@ -93,6 +93,29 @@ impl PerturbationRule {
     }
 }
 
+/// Where the path-space methods' chains (mlt, remlt) move
+/// (docs/method.md §9).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Space {
+    /// On the path's vertices, by the perturbations of docs/method.md §6
+    /// (the paper's).
+    #[default]
+    Path,
+    /// On the random numbers of each level's generator, by Kelemen's small
+    /// steps; the replica levels swap paths by inverting the generator.
+    Primary,
+}
+
+impl Space {
+    /// The command line's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Space::Path => "path",
+            Space::Primary => "primary",
+        }
+    }
+}
+
 /// The Metropolis methods' knobs; `None` takes each method's default.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MetropolisOptions {
@@ -114,6 +137,8 @@ pub struct MetropolisOptions {
     pub perturbation: PerturbationRule,
     /// Which samples make the picture (remlt).
     pub estimator: Estimator,
+    /// Where mlt's and remlt's chains move.
+    pub space: Space,
 }
 
 /// One render: a method and everything it needs besides the scene.

@@ -391,7 +391,10 @@ impl Loader<'_> {
                 fov_value.span(),
                 format!("camera: `fov_y` {fov} is outside (0, 180) degrees"),
             ),
-            KernelError::CameraResolution | KernelError::NoCandidates | KernelError::NoLightCarryingPath { .. } => self.error(
+            KernelError::CameraResolution
+            | KernelError::NoCandidates
+            | KernelError::NoLightCarryingPath { .. }
+            | KernelError::Unsupported { .. } => self.error(
                 resolution_value.span(),
                 "camera: `resolution` must be at least 1 × 1",
             ),

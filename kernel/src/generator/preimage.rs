@@ -1,0 +1,145 @@
+//! The inverse of [`super::generate`]: the random numbers that make the
+//! generator draw a given path, drawn from their distribution given that
+//! path. The replica method over primary sample spaces runs each level's
+//! chain on these numbers and hands a path to another level by inverting
+//! that level's generator (docs/method.md §9; Otsu, Kaplanyan, Hanika,
+//! Dachsbacher & Hachisuka 2017).
+//!
+//! The generator reads its numbers in a fixed layout ([`generator_dimension`]):
+//! two for the film position, then five per vertex, whether or not a vertex
+//! uses them all — stop, extend (or connect), and three for the material
+//! sample or, when connecting, the emitter sample. A number that decides
+//! between choices (stop or go on, extend or connect, which lobe, which
+//! emitter) comes back uniform within the interval that makes the path's
+//! choice; where two choices make the same path (the light vertex reached
+//! by extension or by connection, a direction from either lobe) one is
+//! picked with probability proportional to its density, as the generator
+//! would have made it. Numbers the path does not read stay free: the chain
+//! draws them afresh.
+
+use super::{can_continue, extend_probability, stop_probability};
+use crate::material::Relaxation;
+use crate::path::{Path, segment};
+use crate::sampler::{PcgSampler, Sampler};
+use crate::scene::{SceneQuery, area_unit, ray_origin};
+
+/// Numbers the generator reads for paths of at most `max_segments`
+/// segments, in the layout of the module documentation.
+pub const fn generator_dimension(max_segments: usize) -> usize {
+    2 + 5 * max_segments
+}
+
+/// 2²⁴: a stored number's value is its top 24 bits over 2²⁴
+/// ([`crate::math::u32_to_unit_f32`]).
+const STEPS: u32 = 1 << 24;
+
+/// The stored number whose value is `u` to the nearest 2⁻²⁴ (a continuous
+/// coordinate: film, direction, point on an emitter), its low bits random.
+fn nearest(u: f32, rng: &mut PcgSampler) -> u32 {
+    let j = libm::roundf(u * STEPS as f32);
+    let j = if j >= 0.0 {
+        (j as u32).min(STEPS - 1)
+    } else {
+        0
+    };
+    (j << 8) | (rng.next_u32() & 0xff)
+}
+
+/// A stored number uniform among those whose value lies in [lo, hi) (a
+/// choice), or `None` when no 24-bit value does.
+fn within(lo: f32, hi: f32, rng: &mut PcgSampler) -> Option<u32> {
+    let first = libm::ceilf(lo.max(0.0) * STEPS as f32) as u64;
+    let end = (libm::ceilf(hi.min(1.0) * STEPS as f32) as u64).min(STEPS as u64);
+    if !(lo <= hi) || end <= first {
+        return None;
+    }
+    let j = first + (((end - first) * rng.next_u32() as u64) >> 32);
+    Some(((j as u32) << 8) | (rng.next_u32() & 0xff))
+}
+
+/// Writes into `out` numbers with which [`super::generate`] at `relaxation`
+/// (and `max_segments`) draws `path` (its vertices and film position), as
+/// its distribution given the path has them. Returns how many leading
+/// numbers the path determines (the rest of `out` is left as it was), or
+/// `None` when the generator cannot draw the path, `out` is shorter than
+/// [`generator_dimension`] of its length, or a step cannot be inverted (an
+/// emitter sample on a scene without [`SceneQuery::emitter_preimage`]).
+pub fn preimage<S: SceneQuery + ?Sized, const N: usize>(
+    scene: &S,
+    path: &Path<N>,
+    max_segments: usize,
+    relaxation: Relaxation,
+    rng: &mut PcgSampler,
+    out: &mut [u32],
+) -> Option<usize> {
+    let vertices = &path.vertices;
+    let n = vertices.len();
+    let max_segments = max_segments.min(N);
+    if n == 0 || n > max_segments || out.len() < generator_dimension(n) {
+        return None;
+    }
+    let camera = scene.camera();
+    out[0] = nearest(path.film.x / camera.width() as f32, rng);
+    out[1] = nearest(path.film.y / camera.height() as f32, rng);
+    let eps = scene.ray_epsilon();
+    let area = area_unit(scene) as f64;
+    let mut previous = camera.position;
+    for i in 0..n {
+        let v = &vertices[i];
+        let base = 2 + 5 * i;
+        let (wo, _) = segment(v.position, previous)?;
+        let p_stop = stop_probability(v, wo, i + 1, max_segments);
+        if i + 1 == n {
+            out[base] = within(0.0, p_stop, rng)?;
+            return Some(base + 1);
+        }
+        out[base] = within(p_stop, 1.0, rng)?;
+        if !can_continue(v, i + 1, max_segments) {
+            return None;
+        }
+        let next = &vertices[i + 1];
+        let origin = ray_origin(v.position, v.normal, next.position, eps)?;
+        let (wi, d2) = segment(origin, next.position)?;
+        let p_extend = extend_probability(v);
+        if i + 2 == n {
+            // The light vertex: reached by extension and a stop there, or
+            // by connection, in proportion to the two densities (as
+            // `path_pdf` sums them).
+            let (wo_next, _) = segment(next.position, origin)?;
+            let traced = v.material.pdf(v.normal, wo, wi, relaxation) as f64
+                * next.normal.dot(wi).abs() as f64
+                / d2 as f64
+                * area
+                * p_extend as f64
+                * stop_probability(next, wo_next, i + 2, max_segments) as f64;
+            let connect = (1.0 - p_extend as f64)
+                * scene.emitter_pdf(next.primitive, next.position) as f64
+                * area;
+            let total = traced + connect;
+            if !(total > 0.0 && total.is_finite()) {
+                return None;
+            }
+            if (rng.next_f32() as f64) * total >= traced {
+                let light = scene.emitter_preimage(next.primitive, next.position)?;
+                out[base + 1] = within(p_extend, 1.0, rng)?;
+                out[base + 2] = within(light.select.0, light.select.1, rng)?;
+                out[base + 3] = nearest(light.point[0], rng);
+                out[base + 4] = nearest(light.point[1], rng);
+                return Some(base + 5);
+            }
+        }
+        out[base + 1] = within(0.0, p_extend, rng)?;
+        let choose = rng.next_f32();
+        let s = v
+            .material
+            .sample_preimage(v.normal, wo, wi, relaxation, choose)?;
+        out[base + 2] = within(s.lobe.0, s.lobe.1, rng)?;
+        out[base + 3] = nearest(s.u[0], rng);
+        out[base + 4] = nearest(s.u[1], rng);
+        previous = origin;
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,151 @@
+//! The preimage is the generator's inverse, and its numbers have the
+//! distribution the generator's own numbers have given the path.
+
+use super::{generator_dimension, preimage};
+use crate::analytic::glossy_box;
+use crate::generator::generate;
+use crate::material::Relaxation;
+use crate::math::u32_to_unit_f32;
+use crate::path::Path;
+use crate::sampler::{PcgSampler, Sampler};
+
+const MAX: usize = 8;
+const DIM: usize = generator_dimension(MAX);
+
+/// Hands out stored numbers (past `known`, fresh ones it stores).
+struct Replay<'a> {
+    numbers: &'a mut [u32; DIM],
+    known: usize,
+    cursor: usize,
+    rng: PcgSampler,
+}
+
+impl Sampler for Replay<'_> {
+    fn next_f32(&mut self) -> f32 {
+        let i = self.cursor;
+        self.cursor += 1;
+        if i >= self.known && i < DIM {
+            self.numbers[i] = self.rng.next_u32();
+        }
+        u32_to_unit_f32(if i < DIM {
+            self.numbers[i]
+        } else {
+            self.rng.next_u32()
+        })
+    }
+}
+
+fn same_path(a: &Path<MAX>, b: &Path<MAX>) -> bool {
+    a.vertices.len() == b.vertices.len()
+        && (a.film - b.film).abs().max_element() < 1e-3
+        && a.vertices.iter().zip(&b.vertices).all(|(x, y)| {
+            x.primitive == y.primitive && (x.position - y.position).abs().max_element() < 1e-3
+        })
+}
+
+#[test]
+fn the_generator_draws_the_path_again_from_its_preimage() {
+    let scene = glossy_box::scene(32, 32).unwrap();
+    for scale in [1.0, 0.05, 0.001] {
+        let relaxation = Relaxation::with_glossiness_scale(scale);
+        let mut rng = PcgSampler::new(7, 1);
+        let (mut paths, mut inverted, mut again) = (0, 0, 0);
+        let mut numbers = [0u32; DIM];
+        for _ in 0..20_000 {
+            let mut path = Path::<MAX>::new();
+            if !generate(&scene, &mut rng, MAX, relaxation, &mut path) {
+                continue;
+            }
+            paths += 1;
+            let Some(known) = preimage(&scene, &path, MAX, relaxation, &mut rng, &mut numbers)
+            else {
+                continue;
+            };
+            inverted += 1;
+            let mut replay = Replay {
+                numbers: &mut numbers,
+                known,
+                cursor: 0,
+                rng: PcgSampler::new(9, 2),
+            };
+            let mut drawn = Path::<MAX>::new();
+            if generate(&scene, &mut replay, MAX, relaxation, &mut drawn)
+                && same_path(&path, &drawn)
+            {
+                again += 1;
+            }
+        }
+        std::println!("scale {scale}: {paths} paths, {inverted} inverted, {again} drawn again");
+        assert!(paths > 2_000, "{paths}");
+        // Only draws beyond the Beckmann sampler's clamp of u₁, and choices
+        // within 2⁻²⁴ of their intervals' ends, have no exact preimage.
+        assert!(
+            inverted as f64 >= 0.999 * paths as f64,
+            "{inverted} of {paths}"
+        );
+        assert!(
+            again as f64 >= 0.999 * inverted as f64,
+            "{again} of {inverted}"
+        );
+    }
+}
+
+/// The generator's own numbers for a path and the preimage's numbers for
+/// it are two samples of one distribution: compared coordinate by
+/// coordinate on 8 bins, their χ² stays within what chance gives.
+#[test]
+fn preimage_numbers_are_distributed_as_the_generators_own() {
+    let scene = glossy_box::scene(16, 16).unwrap();
+    let relaxation = Relaxation::with_glossiness_scale(0.05);
+    let mut rng = PcgSampler::new(11, 3);
+    const BINS: usize = 8;
+    // Film, then stop, extend and lobe of the first two vertices.
+    const COORDS: [usize; 8] = [0, 1, 2, 3, 4, 7, 8, 9];
+    let mut own = [[0u32; BINS]; COORDS.len()];
+    let mut inverse = [[0u32; BINS]; COORDS.len()];
+    let mut numbers = [0u32; DIM];
+    let mut inverted = [0u32; DIM];
+    let mut used = 0;
+    while used < 40_000 {
+        let mut replay = Replay {
+            numbers: &mut numbers,
+            known: 0,
+            cursor: 0,
+            rng: PcgSampler::new(rng.next_u32() as u64, 5),
+        };
+        let mut path = Path::<MAX>::new();
+        if !generate(&scene, &mut replay, MAX, relaxation, &mut path) {
+            continue;
+        }
+        let read = replay.cursor.min(DIM);
+        let Some(known) = preimage(&scene, &path, MAX, relaxation, &mut rng, &mut inverted) else {
+            continue;
+        };
+        used += 1;
+        for (c, &k) in COORDS.iter().enumerate() {
+            if k < read.min(known) {
+                let bin = |x: u32| (u32_to_unit_f32(x) * BINS as f32) as usize;
+                own[c][bin(numbers[k]).min(BINS - 1)] += 1;
+                inverse[c][bin(inverted[k]).min(BINS - 1)] += 1;
+            }
+        }
+    }
+    for c in 0..COORDS.len() {
+        // Two-sample χ² with BINS − 1 degrees of freedom; 40 is far past
+        // its 1 − 10⁻⁵ quantile (≈ 33.1 for 7).
+        let chi2: f64 = (0..BINS)
+            .filter(|&b| own[c][b] + inverse[c][b] > 0)
+            .map(|b| {
+                let (x, y) = (own[c][b] as f64, inverse[c][b] as f64);
+                (x - y) * (x - y) / (x + y)
+            })
+            .sum();
+        std::println!(
+            "coordinate {}: χ² {chi2:.1} {:?} {:?}",
+            COORDS[c],
+            own[c],
+            inverse[c]
+        );
+        assert!(chi2 < 40.0, "coordinate {}: χ² {chi2}", COORDS[c]);
+    }
+}

@@ -1,0 +1,570 @@
+//! The replica method with each level's chain in primary sample space
+//! (docs/method.md §9): level k runs Kelemen-style Metropolis on the random
+//! numbers u of its own generator (the path-tracing generator of
+//! [`crate::generator`] at level k's glossiness), with target
+//! F_k(u) = f*_k(x̄)/p_k(x̄) for the path x̄ the numbers make; neighbouring
+//! levels swap *paths*, as the paper's method requires, by inverting the
+//! receiving level's generator ([`crate::generator::preimage`]; Otsu,
+//! Kaplanyan, Hanika, Dachsbacher & Hachisuka 2017, "Fusing state spaces
+//! for Markov chain Monte Carlo rendering").
+//!
+//! Why it is correct: a chain on u with target F_k makes paths distributed
+//! as f*_k, and given its path x̄ its numbers are distributed as the
+//! preimage draws them. A swap is then two moves that each keep the joint
+//! distribution of (path, numbers) at every level: an exchange of the two
+//! paths accepted by the paper's eq. (4) on the paths' targets, and a fresh
+//! draw of each level's numbers given its new path. The exchange is refused
+//! (a = 0) unless all four paths (each at both levels) can be inverted, a
+//! condition that does not change when the two paths trade places, so it
+//! keeps detailed balance.
+//!
+//! The estimators are [`super::Ensemble`]'s. With the paper's
+//! ([`Estimator::Level0`]) level 0 is splatted: expected values of its
+//! moves and of swaps with level 1, b from level 0's large steps (F_0 of
+//! uniform u). With [`Estimator::Mixture`] every level's moves are, with
+//! the balance-heuristic weights of [`super::mixture`] (a path's
+//! stationary density at level k is f*_k/b_k whatever space its chain
+//! moves in), and every level's large steps, independent draws of its
+//! generator, estimate every b_j pooled.
+
+use super::{EnsembleConfig, EnsembleStats, LevelConfigs, Replicas, SwapSchedule, sweep};
+use crate::chain::Chain;
+use crate::error::Error;
+use crate::generator::{generator_dimension, preimage};
+use crate::mh::{NormalizationEstimate, Reservoir, Splat, acceptance};
+use crate::mlt::{DEFAULT_MAX_SEGMENTS, MltConfig, State, draw_independent, splat_expected};
+use crate::pssmlt::{PrimarySamples, Recording, SmallStep};
+use crate::replica::mixture::{self, LevelValues};
+use crate::replica::{DEFAULT_MAX_LEVELS, Estimator};
+use crate::sampler::{PcgSampler, Sampler};
+use crate::scene::SceneQuery;
+
+/// Numbers stored per level: all the generator reads for
+/// [`DEFAULT_MAX_SEGMENTS`]-segment paths.
+pub const PRIMARY_DIMENSION: usize = generator_dimension(DEFAULT_MAX_SEGMENTS);
+
+/// One level's chain: the numbers, and the path they make evaluated at the
+/// level (f, f*, and the generator's density p there).
+#[derive(Clone, Debug)]
+struct Level<const N: usize, const D: usize> {
+    samples: PrimarySamples<D>,
+    state: State<N>,
+}
+
+impl<const N: usize, const D: usize> Level<N, D> {
+    /// F = f*/p of the current path.
+    fn target(&self) -> f64 {
+        let f = self.state.path.target / self.state.pdf;
+        if self.state.pdf > 0.0 && f.is_finite() {
+            f
+        } else {
+            0.0
+        }
+    }
+}
+
+/// A replica ensemble whose levels run in primary sample space. The
+/// configuration is [`EnsembleConfig`]'s: each level's `relaxation`,
+/// `max_segments` and `large_step_probability` are used (the perturbation
+/// sizes are not: a small step is Kelemen's, [`SmallStep::default`]).
+#[derive(Clone, Debug)]
+pub struct PrimaryEnsemble<
+    const N: usize = DEFAULT_MAX_SEGMENTS,
+    const L: usize = DEFAULT_MAX_LEVELS,
+    const D: usize = PRIMARY_DIMENSION,
+> {
+    configs: LevelConfigs<L>,
+    swaps: SwapSchedule,
+    small_step: SmallStep,
+    sweeps: u64,
+    levels: heapless::Vec<Level<N, D>, L>,
+    /// Per level: whether the path now there last visited the top level.
+    from_top: [bool; L],
+    proposal: State<N>,
+    /// A swap's two paths at their new levels: level k + 1's at k, then
+    /// level k's at k + 1, with the numbers that make them there.
+    exchanged: [State<N>; 2],
+    preimages: [[u32; D]; 2],
+    preimage_lengths: [usize; 2],
+    /// Room for the preimages a swap only checks.
+    check: [u32; D],
+    sampler: PcgSampler,
+    normalization: NormalizationEstimate,
+    stats: EnsembleStats<L>,
+    estimator: Estimator,
+    /// Mixture estimator: every level's b_k, its bootstrap's draws and
+    /// then every level's large steps pooled.
+    level_normalization: [NormalizationEstimate; L],
+    /// Mixture estimator: `values[k]`, level k's path at every level; the
+    /// proposal's.
+    values: [LevelValues<L>; L],
+    proposal_values: LevelValues<L>,
+    /// Mixture estimator: b_0/b_k, set at the start of each sweep.
+    ratios: [f64; L],
+}
+
+impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
+    fn empty(config: &EnsembleConfig<L>, seed: u64, stream: u64) -> Result<Self, Error> {
+        Ok(PrimaryEnsemble {
+            configs: heapless::Vec::new(),
+            swaps: config.swaps,
+            small_step: SmallStep::default(),
+            sweeps: 0,
+            levels: heapless::Vec::new(),
+            from_top: [false; L],
+            proposal: State::default(),
+            exchanged: [State::default(), State::default()],
+            preimages: [[0; D]; 2],
+            preimage_lengths: [0; 2],
+            check: [0; D],
+            sampler: PcgSampler::new(seed, stream),
+            normalization: NormalizationEstimate::default(),
+            stats: EnsembleStats::default(),
+            estimator: config.estimator,
+            level_normalization: [NormalizationEstimate::default(); L],
+            values: [LevelValues::default(); L],
+            proposal_values: LevelValues::default(),
+            ratios: [0.0; L],
+        })
+    }
+
+    /// The numbers of a new level: a stream of their own, seeded from the
+    /// ensemble's (so that every level and every chain draws apart).
+    fn level_samples(&mut self, stream: u64) -> PrimarySamples<D> {
+        let seed = (self.sampler.next_u32() as u64) << 32 | self.sampler.next_u32() as u64;
+        PrimarySamples::new(seed, stream)
+    }
+
+    fn push_level(&mut self, config: &MltConfig, level: Level<N, D>) -> Result<(), Error> {
+        if self.configs.push(*config).is_err() || self.levels.push(level).is_err() {
+            return Err(Error::Unsupported {
+                what: "more levels than the ensemble's capacity",
+            });
+        }
+        Ok(())
+    }
+
+    /// Labels the top level's path and, for the mixture estimator,
+    /// evaluates every level's path at every level.
+    fn finish_levels<S: SceneQuery + ?Sized>(&mut self, scene: &S) {
+        let top = self.levels.len().saturating_sub(1);
+        self.from_top[top] = self.levels.len() > 1;
+        if self.estimator == Estimator::Mixture {
+            for (v, level) in self.values.iter_mut().zip(&self.levels) {
+                v.evaluate(scene, &level.state.path, &self.configs);
+            }
+        }
+    }
+
+    /// Which samples make the picture.
+    pub fn estimator(&self) -> Estimator {
+        self.estimator
+    }
+
+    /// Every level's estimate of b_k (the mixture estimator's; level 0's
+    /// alone is kept with the paper's).
+    pub fn level_normalizations(&self) -> &[NormalizationEstimate] {
+        &self.level_normalization[..self.levels.len()]
+    }
+
+    /// Levels in use.
+    pub fn levels(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Level k's current path, evaluated at level k.
+    pub fn state(&self, k: usize) -> Option<&State<N>> {
+        self.levels.get(k).map(|l| &l.state)
+    }
+
+    fn replicas<'a, S: SceneQuery + ?Sized, F: Splat + ?Sized>(
+        &'a mut self,
+        scene: &'a S,
+        splat: &'a mut F,
+    ) -> PrimaryReplicas<'a, S, F, N, L, D> {
+        PrimaryReplicas {
+            ensemble: self,
+            scene,
+            splat,
+        }
+    }
+}
+
+/// One independent draw of a level's generator with the numbers it read.
+#[derive(Clone, Debug, Default)]
+pub struct PrimaryCandidate<const N: usize, const D: usize> {
+    state: State<N>,
+    numbers: heapless::Vec<u32, D>,
+}
+
+impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N, L, D> {
+    type Config = EnsembleConfig<L>;
+    type Stats = EnsembleStats<L>;
+
+    /// Every level resampled from its own `candidates` draws (weights F_k);
+    /// level 0's give b.
+    fn bootstrap<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &EnsembleConfig<L>,
+        seed: u64,
+        stream: u64,
+        candidates: u32,
+    ) -> Result<Self, Error> {
+        if candidates == 0 {
+            return Err(Error::NoCandidates);
+        }
+        let mut e = Self::empty(config, seed, stream)?;
+        for (k, c) in config.levels.iter().enumerate() {
+            let mut samples = e.level_samples(stream);
+            let mut held = State::default();
+            let mut reservoir = Reservoir::default();
+            let mut b = NormalizationEstimate::default();
+            for _ in 0..candidates {
+                samples.start_iteration(true, e.small_step);
+                let w = draw_independent(scene, c, &mut samples, &mut e.proposal);
+                b.add(w);
+                if w > 0.0 && reservoir.offer(w, samples.uniform()) {
+                    samples.accept();
+                    core::mem::swap(&mut held, &mut e.proposal);
+                } else {
+                    samples.reject();
+                }
+            }
+            if !(held.path.target > 0.0) {
+                return Err(Error::NoLightCarryingPath {
+                    candidates: candidates as u64,
+                });
+            }
+            if k == 0 {
+                e.normalization = b;
+            }
+            e.level_normalization[k] = b;
+            e.push_level(
+                c,
+                Level {
+                    samples,
+                    state: held,
+                },
+            )?;
+        }
+        e.finish_levels(scene);
+        Ok(e)
+    }
+
+    /// One sweep (see [`super::sweep`]); returns the steps of M it makes:
+    /// the level-0 steps splatted with the paper's estimator, 1 with the
+    /// mixture.
+    fn step<S: SceneQuery + ?Sized, F: Splat + ?Sized>(&mut self, scene: &S, splat: &mut F) -> u32 {
+        let (swaps, parity) = (self.swaps, self.sweeps % 2);
+        self.sweeps += 1;
+        let levels = self.levels.len();
+        mixture::ratios(&self.level_normalization[..levels], &mut self.ratios);
+        let level0_steps = sweep(&mut self.replicas(scene, splat), swaps, parity as usize);
+        match self.estimator {
+            Estimator::Level0 => level0_steps,
+            Estimator::Mixture => 1,
+        }
+    }
+
+    /// Adds `n` independent samples of level 0's F to b.
+    fn refine_normalization<S: SceneQuery + ?Sized>(&mut self, scene: &S, n: u32) {
+        let Some(level0) = self.configs.first() else {
+            return;
+        };
+        for _ in 0..n {
+            let w = draw_independent(scene, level0, &mut self.sampler, &mut self.proposal);
+            self.normalization.add(w);
+        }
+    }
+
+    fn normalization(&self) -> &NormalizationEstimate {
+        &self.normalization
+    }
+
+    fn stats(&self) -> &EnsembleStats<L> {
+        &self.stats
+    }
+
+    type Candidate = PrimaryCandidate<N, D>;
+
+    fn draw_candidate<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &EnsembleConfig<L>,
+        level: usize,
+        sampler: &mut PcgSampler,
+        out: &mut PrimaryCandidate<N, D>,
+    ) -> f64 {
+        out.numbers.clear();
+        let Some(c) = config.levels.get(level) else {
+            return 0.0;
+        };
+        let mut recording = Recording {
+            rng: sampler,
+            kept: &mut out.numbers,
+        };
+        draw_independent(scene, c, &mut recording, &mut out.state)
+    }
+
+    fn start_levels(config: &EnsembleConfig<L>) -> usize {
+        config.levels.len()
+    }
+
+    /// Level k starts at `starts[k]`'s path and numbers.
+    fn start_from<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &EnsembleConfig<L>,
+        seed: u64,
+        stream: u64,
+        starts: &[PrimaryCandidate<N, D>],
+    ) -> Result<Self, Error> {
+        let mut e = Self::empty(config, seed, stream)?;
+        for (c, start) in config.levels.iter().zip(starts) {
+            let mut state = start.state.clone();
+            let f = state.evaluate_at(scene, c);
+            if !(f > 0.0 && f.is_finite() && state.pdf > 0.0) {
+                return Err(Error::NoLightCarryingPath { candidates: 0 });
+            }
+            let mut samples = e.level_samples(stream);
+            samples.adopt(&start.numbers);
+            e.push_level(c, Level { samples, state })?;
+        }
+        if e.levels.is_empty() || e.levels.len() < config.levels.len().min(L) {
+            return Err(Error::NoLightCarryingPath { candidates: 0 });
+        }
+        e.finish_levels(scene);
+        Ok(e)
+    }
+
+    fn seed_level_normalizations(&mut self, levels: &[NormalizationEstimate]) {
+        for (own, given) in self.level_normalization.iter_mut().zip(levels) {
+            *own = *given;
+        }
+    }
+
+    fn pooled_level_weights<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &EnsembleConfig<L>,
+        candidate: &PrimaryCandidate<N, D>,
+        shares: &[f64],
+        out: &mut [f64],
+    ) -> bool {
+        if config.estimator != Estimator::Mixture {
+            return false;
+        }
+        out.iter_mut().for_each(|o| *o = 0.0);
+        if candidate.state.pdf > 0.0 {
+            let mut values = LevelValues::<L>::default();
+            values.evaluate(scene, &candidate.state.path, &config.levels);
+            let path = &candidate.state.path;
+            mixture::pooled_weights(scene, path, &values, &config.levels, shares, out);
+        }
+        true
+    }
+}
+
+/// An ensemble in the middle of a sweep.
+struct PrimaryReplicas<'a, S: ?Sized, F: ?Sized, const N: usize, const L: usize, const D: usize> {
+    ensemble: &'a mut PrimaryEnsemble<N, L, D>,
+    scene: &'a S,
+    splat: &'a mut F,
+}
+
+impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, const D: usize>
+    Replicas for PrimaryReplicas<'_, S, F, N, L, D>
+{
+    fn levels(&self) -> usize {
+        self.ensemble.levels.len()
+    }
+
+    fn uniform(&mut self) -> f32 {
+        self.ensemble.sampler.next_f32()
+    }
+
+    /// A large step (all numbers afresh) or a small one (each number moved
+    /// by Kelemen's kernel), accepted on F; both are symmetric in u.
+    fn move_within(&mut self, k: usize) -> f32 {
+        let e = &mut *self.ensemble;
+        let levels = e.levels.len();
+        let config = &e.configs[k];
+        let level = &mut e.levels[k];
+        let large = level.samples.uniform() < config.large_step_probability;
+        level.samples.start_iteration(large, e.small_step);
+        let proposed = draw_independent(self.scene, config, &mut level.samples, &mut e.proposal);
+        let stats = &mut e.stats.levels[k];
+        let stats = if large {
+            &mut stats.large_step
+        } else {
+            &mut stats.perturbation
+        };
+        stats.proposed += 1;
+        let a = if proposed > 0.0 {
+            acceptance(level.target(), 1.0, proposed, 1.0)
+        } else {
+            stats.rejected_zero += 1;
+            0.0
+        };
+        match e.estimator {
+            Estimator::Level0 => {
+                if large && k == 0 {
+                    e.normalization.add(proposed);
+                }
+                if k == 0 {
+                    splat_expected(self.splat, &e.proposal.path, a);
+                    splat_expected(self.splat, &level.state.path, 1.0 - a);
+                }
+            }
+            Estimator::Mixture => {
+                // A failed draw or a proposal that cannot be accepted is
+                // never splatted nor counted in the b_k.
+                if a > 0.0 || (large && e.proposal.pdf > 0.0) {
+                    e.proposal_values
+                        .evaluate(self.scene, &e.proposal.path, &e.configs[..levels]);
+                }
+                if large {
+                    let shares = [1.0 / levels as f64; L];
+                    let mut weights = [0.0; L];
+                    if e.proposal.pdf > 0.0 {
+                        mixture::pooled_weights(
+                            self.scene,
+                            &e.proposal.path,
+                            &e.proposal_values,
+                            &e.configs[..levels],
+                            &shares[..levels],
+                            &mut weights[..levels],
+                        );
+                    }
+                    let estimates = e
+                        .level_normalization
+                        .iter_mut()
+                        .zip(&mut e.stats.normalization);
+                    for ((b, stats), &w) in estimates.zip(&weights).take(levels) {
+                        b.add(w);
+                        stats.add(w);
+                    }
+                    // The image's b_0 is the pooled one, as the splats'.
+                    e.normalization.add(weights[0]);
+                }
+                let ratios = &e.ratios[..levels];
+                let current = &e.values[k];
+                let c = current.splat_value(ratios) * (1.0 - a);
+                if a < 1.0 && c != glam::Vec3::ZERO {
+                    self.splat.splat(current.film, c);
+                }
+                let c = e.proposal_values.splat_value(ratios) * a;
+                if a > 0.0 && c != glam::Vec3::ZERO {
+                    self.splat.splat(e.proposal_values.film, c);
+                }
+            }
+        }
+        let level = &mut e.levels[k];
+        if a > 0.0 && level.samples.uniform() < a {
+            level.samples.accept();
+            core::mem::swap(&mut level.state, &mut e.proposal);
+            if e.estimator == Estimator::Mixture {
+                core::mem::swap(&mut e.values[k], &mut e.proposal_values);
+            }
+            stats.accepted += 1;
+        } else {
+            level.samples.reject();
+        }
+        a
+    }
+
+    /// The paths at each other's levels, with their numbers there; the
+    /// exchange is refused (targets 0) when any of the four paths cannot
+    /// be inverted at either level.
+    fn swap_targets(&mut self, k: usize) -> [f64; 4] {
+        let e = &mut *self.ensemble;
+        let scene = self.scene;
+        let [lower_config, upper_config] = [&e.configs[k], &e.configs[k + 1]];
+        let (f_lower, f_upper) = (
+            e.levels[k].state.path.target,
+            e.levels[k + 1].state.path.target,
+        );
+        e.exchanged[0].clone_from(&e.levels[k + 1].state);
+        e.exchanged[1].clone_from(&e.levels[k].state);
+        let f_upper_at_lower = e.exchanged[0].evaluate_at(scene, lower_config);
+        let f_lower_at_upper = e.exchanged[1].evaluate_at(scene, upper_config);
+        let invert = |state: &State<N>, c: &MltConfig, rng: &mut PcgSampler, out: &mut [u32]| {
+            preimage(scene, &state.path, c.max_segments, c.relaxation, rng, out)
+        };
+        let given = [
+            invert(
+                &e.exchanged[0],
+                lower_config,
+                &mut e.sampler,
+                &mut e.preimages[0],
+            ),
+            invert(
+                &e.exchanged[1],
+                upper_config,
+                &mut e.sampler,
+                &mut e.preimages[1],
+            ),
+        ];
+        let staying = invert(
+            &e.levels[k].state,
+            lower_config,
+            &mut e.sampler,
+            &mut e.check,
+        )
+        .and_then(|_| {
+            invert(
+                &e.levels[k + 1].state,
+                upper_config,
+                &mut e.sampler,
+                &mut e.check,
+            )
+        });
+        match (given, staying) {
+            ([Some(a), Some(b)], Some(_)) => {
+                e.preimage_lengths = [a, b];
+                [f_lower, f_upper, f_upper_at_lower, f_lower_at_upper]
+            }
+            _ => [f_lower, f_upper, 0.0, 0.0],
+        }
+    }
+
+    /// The mixture estimator splats no swap: a swap moves paths between
+    /// levels, it draws no new sample.
+    fn splat_swap(&mut self, a: f32) {
+        let e = &*self.ensemble;
+        if e.estimator == Estimator::Mixture {
+            return;
+        }
+        splat_expected(self.splat, &e.levels[0].state.path, 1.0 - a);
+        splat_expected(self.splat, &e.exchanged[0].path, a);
+    }
+
+    /// Each level takes the other's path and the numbers that make it at
+    /// this level; the round-trip labels travel with the paths.
+    fn commit_swap(&mut self, k: usize) {
+        let e = &mut *self.ensemble;
+        for (i, level) in [k, k + 1].into_iter().enumerate() {
+            let l = &mut e.levels[level];
+            core::mem::swap(&mut l.state, &mut e.exchanged[i]);
+            l.samples
+                .adopt(&e.preimages[i][..e.preimage_lengths[i].min(D)]);
+        }
+        e.values.swap(k, k + 1);
+        e.from_top.swap(k, k + 1);
+        let top = e.levels.len() - 1;
+        if k + 1 == top {
+            e.from_top[top] = true;
+        }
+        if k == 0 && e.from_top[0] {
+            e.stats.round_trips += 1;
+            e.from_top[0] = false;
+        }
+    }
+
+    fn record_swap(&mut self, k: usize, accepted: bool, a: f32) {
+        let s = &mut self.ensemble.stats.swaps[k];
+        s.proposed += 1;
+        s.accepted += accepted as u64;
+        s.rejected_zero += (a == 0.0) as u64;
+    }
+}
+
+#[cfg(test)]
+mod tests;
