@@ -101,8 +101,11 @@ pub struct RenderArgs {
     /// the Metropolis methods (default 0.3), at every level of remlt.
     #[arg(long, value_parser = parse_probability)]
     pub large_step_probability: Option<f32>,
-    /// Replica levels for --method remlt: `auto` (the paper's m = round(log₂ n_M))
-    /// or a count, spaced geometrically from n_M down to 2.
+    /// Replica levels for --method remlt: `auto` (the paper's m = round(log₂ n_M)),
+    /// a count, spaced geometrically from n_M down to 2, or `feedback[:RATE]`:
+    /// placed by a warm-up on the paper's ladder (16 × 4096 sweeps, not
+    /// splatted, its time part of --time) so that swaps where a path has a
+    /// glossy vertex are accepted at about RATE (default 0.3; docs/method.md §8).
     #[arg(long, default_value = "auto", value_parser = parse_levels)]
     pub levels: Levels,
     /// Which neighbouring replica levels a sweep tries to swap (remlt):
@@ -431,11 +434,26 @@ pub fn parse_levels(s: &str) -> Result<Levels> {
     if s == "auto" {
         return Ok(Levels::Auto);
     }
+    if s == "feedback" {
+        return Ok(Levels::Feedback(
+            tempera_kernel::feedback::DEFAULT_SWAP_TARGET,
+        ));
+    }
+    if let Some(rate) = s.strip_prefix("feedback:") {
+        return match rate.parse::<f64>() {
+            Ok(r) if r > 0.0 && r < 1.0 => Ok(Levels::Feedback(r)),
+            _ => Err(invalid(format!(
+                "{s:?}: the swap rate of `feedback:RATE` must be a number between 0 and 1 \
+                 (exclusive; 0.2 to 0.4 is the usual band)"
+            ))),
+        };
+    }
     let max = tempera_kernel::DEFAULT_MAX_LEVELS;
     match s.parse::<usize>() {
         Ok(n) if (1..=max).contains(&n) => Ok(Levels::Count(n)),
         _ => Err(invalid(format!(
-            "{s:?} must be `auto` or a number of levels from 1 to {max}"
+            "{s:?} must be `auto`, a number of levels from 1 to {max}, `feedback` or \
+             `feedback:RATE`"
         ))),
     }
 }

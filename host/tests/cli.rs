@@ -88,6 +88,19 @@ fn bad_arguments_are_refused_with_the_option_named() {
         ),
         (&["render", "--levels", "0"], "--levels"),
         (&["render", "--levels", "many"], "--levels"),
+        (
+            &["render", "--levels", "feedback:1.5"],
+            "must be a number between 0 and 1",
+        ),
+        (
+            &["render", "--levels", "feedback:"],
+            "must be a number between 0 and 1",
+        ),
+        (&["render", "--levels", "feedbackish"], "`feedback:RATE`"),
+        (
+            &["render", "--method", "mlt", "--levels", "feedback"],
+            "--levels is only for --method remlt",
+        ),
         (&["render", "--max-angle", "4"], "--max-angle"),
         (&["render", "--max-length", "40"], "--max-length"),
         (&["render", "--time", "-3"], "--time"),
@@ -158,7 +171,13 @@ fn render_writes_exr_and_png_and_compare_reads_them() {
 #[test]
 fn metropolis_methods_render_and_report() {
     let dir = scratch("metropolis");
-    for variant in ["remlt", "mlt", "pssmlt", "remlt --estimator mixture"] {
+    for variant in [
+        "remlt",
+        "mlt",
+        "pssmlt",
+        "remlt --estimator mixture",
+        "remlt --levels feedback:0.25",
+    ] {
         let mut words = variant.split(' ');
         let method = words.next().unwrap();
         let name = variant.replace(' ', "");
@@ -201,6 +220,27 @@ fn metropolis_methods_render_and_report() {
                 assert!(level["b"]["mean"].as_f64().unwrap() > 0.0, "{j}");
                 assert!(level["b"]["standard_error"].as_f64().unwrap() > 0.0, "{j}");
             }
+        }
+        // The ladder chosen by feedback is the one rendered on, in the
+        // summary and the JSON; the other ladders report no warm-up.
+        let feedback = &v["ladder_feedback"];
+        if variant.contains("feedback") {
+            assert!(
+                e.contains("ladder by feedback (glossy swap target 0.250)"),
+                "{e}"
+            );
+            assert!(e.contains("chose "), "{e}");
+            let chosen = feedback["chosen"].as_array().unwrap();
+            assert_eq!(chosen.len(), levels.len(), "{j}");
+            for (n, level) in chosen.iter().zip(levels) {
+                assert_eq!(n.as_f64(), level["glossiness"].as_f64(), "{j}");
+            }
+            assert!(feedback["sweeps"].as_u64().unwrap() > 0, "{j}");
+            let measured = feedback["glossy_swaps"].as_array().unwrap();
+            assert!(measured.iter().all(|g| g["attempts"].as_u64().unwrap() > 0));
+        } else {
+            assert!(feedback.is_null(), "{variant}: {j}");
+            assert!(!e.contains("ladder by feedback"), "{variant}: {e}");
         }
         let image = tempera::image::io::read_image(&exr).unwrap();
         assert!(image.channel_means()[1] > 0.0);
@@ -279,6 +319,7 @@ fn usage_errors_exit_2_and_runtime_failures_1() {
         (&["render", "--spp", "4"], 2),
         (&["render", "-o", "out.png"], 2),
         (&["render", "--method", "mlt", "--levels", "3"], 2),
+        (&["render", "--levels", "feedback:0"], 2),
         (&["render", "--max-length", "40"], 2),
         (&["render", "--method", "pt", "--chains", "4"], 2),
         (&["render", "-o", "x.exr", "--stats-json", "x.exr"], 2),

@@ -116,6 +116,8 @@ fn shards_merged_are_the_single_run_to_the_byte_for_every_method() {
         "pssmlt",
         "remlt",
         "remlt --estimator mixture --perturbation per-vertex --swaps even-odd",
+        // Every shard runs the same warm-up, so chooses the same ladder.
+        "remlt --levels feedback",
     ] {
         let single = dir.join(format!("{}-single.exr", method.replace(' ', "")));
         ok(

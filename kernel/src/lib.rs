@@ -62,8 +62,8 @@ pub use pssmlt::{
 };
 pub use pt::{PathTracer, Radiance};
 pub use replica::{
-    DEFAULT_MAX_LEVELS, Ensemble, EnsembleConfig, EnsembleStats, Estimator, Ladder, LevelConfigs,
-    LevelValues, SwapSchedule,
+    DEFAULT_MAX_LEVELS, Ensemble, EnsembleConfig, EnsembleStats, Estimator, GlossySwapStats,
+    Ladder, LevelConfigs, LevelValues, SwapSchedule, feedback,
 };
 pub use sampler::{PcgSampler, Sampler};
 pub use scene::{EmitterSample, Hit, SceneQuery};

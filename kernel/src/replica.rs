@@ -26,10 +26,12 @@ use crate::mlt::{
     propose_step, splat_expected,
 };
 
+pub mod feedback;
 mod mixture;
 
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
+pub use feedback::GlossySwapStats;
 pub use mixture::{Estimator, LevelValues};
 
 /// Default capacity of the ladder: n_M up to 2^24 ≈ 1.7·10⁷ fits.
@@ -138,6 +140,10 @@ pub struct EnsembleStats<const L: usize = DEFAULT_MAX_LEVELS> {
     pub levels: [MltStats; L],
     /// `swaps[k]`: swaps proposed and accepted between levels k and k + 1.
     pub swaps: [ProposalStats; L],
+    /// `glossy_swaps[k]`: the attempts of `swaps[k]` where one of the two
+    /// paths has a glossy vertex, what a ladder is placed by
+    /// ([`feedback`]).
+    pub glossy_swaps: [GlossySwapStats; L],
     /// Paths that reached level 0 after last visiting the top level.
     pub round_trips: u64,
     /// `normalization[k]`: level k's independent proposals (large steps)
@@ -151,6 +157,7 @@ impl<const L: usize> Default for EnsembleStats<L> {
         EnsembleStats {
             levels: [MltStats::default(); L],
             swaps: [ProposalStats::default(); L],
+            glossy_swaps: [GlossySwapStats::default(); L],
             round_trips: 0,
             normalization: [NormalizationEstimate::default(); L],
         }
@@ -162,6 +169,7 @@ impl<const L: usize> ChainStats for EnsembleStats<L> {
         for k in 0..L {
             self.levels[k].merge(&other.levels[k]);
             self.swaps[k].merge(&other.swaps[k]);
+            self.glossy_swaps[k].merge(&other.glossy_swaps[k]);
             self.normalization[k].merge(&other.normalization[k]);
         }
         self.round_trips += other.round_trips;
@@ -869,11 +877,19 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
         }
     }
 
+    /// An accepted swap has exchanged the two paths already; whether one
+    /// of them is glossy does not depend on which level holds it.
     fn record_swap(&mut self, k: usize, accepted: bool, a: f32) {
-        let s = &mut self.ensemble.stats.swaps[k];
+        let e = &mut *self.ensemble;
+        let s = &mut e.stats.swaps[k];
         s.proposed += 1;
         s.accepted += accepted as u64;
         s.rejected_zero += (a == 0.0) as u64;
+        let glossy =
+            |state: &State<N>| (state.path.vertices.iter()).any(|v| v.material.has_glossy_lobe());
+        if glossy(&e.states[k]) || glossy(&e.states[k + 1]) {
+            e.stats.glossy_swaps[k].add(a);
+        }
     }
 }
 

@@ -255,3 +255,103 @@ fn bootstrap_in_place_starts_a_used_ensemble_afresh() {
     }
     scene.assert_clean();
 }
+
+/// The glossy swap statistics count exactly the attempts where one of the
+/// two paths has a glossy vertex, with their acceptance probabilities, and
+/// only those.
+#[test]
+fn glossy_swap_statistics_count_the_attempts_with_a_glossy_path() {
+    let (scene, config, n_max) = scene("paper", 16, 16);
+    let configs = ladder_configs(n_max, &config);
+    let pairs = configs.len() - 1;
+    let mut e: Ensemble = Ensemble::bootstrap_with(&scene, &configs, 5, 0, 2000, 2000).unwrap();
+    let mut expected = vec![tempera_kernel::GlossySwapStats::default(); pairs];
+    let glossy = |e: &Ensemble, k: usize| {
+        (e.states()[k].path.vertices.iter()).any(|v| v.material.has_glossy_lobe())
+    };
+    let (mut with, mut without) = (0, 0);
+    for i in 0..6000 {
+        e.move_level(&scene, i % configs.len(), &mut NoSplat);
+        let pair = (i * 5) % pairs;
+        let counted = glossy(&e, pair) || glossy(&e, pair + 1);
+        let (a, _) = e.swap_levels(&scene, pair, &mut NoSplat).unwrap();
+        if counted {
+            expected[pair].add(a);
+            with += 1;
+        } else {
+            without += 1;
+        }
+    }
+    assert!(
+        with > 500 && without > 500,
+        "{with} attempts with a glossy path, {without} without: too few to tell"
+    );
+    assert_eq!(&e.stats().glossy_swaps[..pairs], &expected[..]);
+    assert!(
+        e.stats().glossy_swaps[pairs..]
+            .iter()
+            .all(|g| g.attempts == 0)
+    );
+    let all: u64 = e.stats().swaps.iter().map(|s| s.proposed).sum();
+    assert_eq!(all, 6000);
+    scene.assert_clean();
+}
+
+/// The warm-up's ladder depends on the seed alone: not on the threads it
+/// runs on (shards of one render run it on different thread counts).
+#[test]
+fn the_feedback_ladder_does_not_depend_on_the_threads() {
+    let (scene, config, n_max) = scene("paper", 16, 16);
+    let stop = AtomicBool::new(false);
+    let run = |threads, seed| {
+        tempera::render::metropolis::warmup::feedback_ladder(
+            &scene, n_max, &config, None, seed, threads, 0.3, &stop,
+        )
+    };
+    let (one, f1) = run(1, 4);
+    let (three, f3) = run(3, 4);
+    assert_eq!(one, three);
+    assert_eq!(f1.glossy_swaps, f3.glossy_swaps);
+    assert_eq!(f1.chosen, one.glossiness.to_vec());
+    assert_eq!(f1.ensembles, 16);
+    // Half the pairs every sweep (even/odd), the paper's 10 levels.
+    assert_eq!(f1.swaps.len(), 9);
+    let attempts: u64 = f1.swaps.iter().map(|s| s.proposed).sum();
+    assert_eq!(attempts, f1.sweeps / 2 * 4 + f1.sweeps / 2 * 5);
+    let (_, other) = run(1, 5);
+    assert_ne!(f1.glossy_swaps, other.glossy_swaps);
+    scene.assert_clean();
+}
+
+/// A ladder placed by feedback (a fresh bootstrap on it after a warm-up
+/// that splats nothing) converges to the path tracer, through the render
+/// the command line runs. The ladder differs from seed to seed, as the
+/// warm-up's draws do; it is not the paper's, or the test would repeat
+/// the first one.
+#[test]
+fn remlt_on_a_ladder_placed_by_feedback_converges_to_the_path_tracer() {
+    use tempera::render::{Levels, Method, RenderSettings, Report};
+    let (scene, _, n_max) = scene("paper", 32, 32);
+    let paper = Ladder::<24>::paper(n_max);
+    assert_converges("paper (ladder by feedback)", &scene, |seed| {
+        let mut settings = RenderSettings::new(Method::Remlt, 2);
+        settings.seed = seed;
+        settings.budget = Budget::PerPixel(48);
+        settings.metropolis.chains = Some(8);
+        settings.metropolis.levels = Levels::Feedback(0.3);
+        let rendered =
+            tempera::render::render(&scene, n_max, &settings, Controls::default()).expect("render");
+        let Report::Metropolis(report) = &rendered.report else {
+            panic!("remlt gives a Metropolis report");
+        };
+        let chosen = &report
+            .ladder_feedback
+            .as_ref()
+            .expect("a feedback ladder")
+            .chosen;
+        assert_ne!(&chosen[..], &paper.glossiness[..], "seed {seed}");
+        assert_eq!(report.levels.len(), chosen.len());
+        rendered.image
+    });
+    scene.assert_clean();
+}

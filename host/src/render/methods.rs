@@ -9,10 +9,11 @@ use super::metropolis::{
 };
 use super::path_traced::{Passes, merge_lanes, render_path_traced_lanes};
 use super::report::{LevelReport, MetropolisReport, PathTracedReport, Report};
-use super::{Controls, Levels, Method, PathTracedSettings, RenderSettings};
+use super::{Budget, Controls, Levels, Method, PathTracedSettings, RenderSettings};
 use super::{Estimator, PerturbationRule};
 use crate::image::Image;
 use crate::{Error, Result};
+use std::time::Duration;
 use tempera_kernel::{DEFAULT_MAX_SEGMENTS, LobeSizes, MltChain, MltConfig};
 use tempera_kernel::{Ensemble, EnsembleConfig, Ladder};
 use tempera_kernel::{PathTracer, SceneQuery};
@@ -215,7 +216,9 @@ fn metropolis_rendered<C, St>(
         bootstrap_elapsed: bootstrap.elapsed,
         levels: Vec::new(),
         swaps: Vec::new(),
+        glossy_swaps: Vec::new(),
         round_trips: None,
+        ladder_feedback: None,
         dropped_non_finite: 0,
     };
     levels(&result.stats, &mut report, &bootstrap);
@@ -278,9 +281,24 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
     controls: Controls<'_>,
 ) -> Result<Rendered> {
     let base = mlt_config(max_glossiness, settings)?;
+    let mut feedback = None;
     let ladder: Ladder = match settings.metropolis.levels {
         Levels::Auto => Ladder::paper(max_glossiness),
         Levels::Count(n) => Ladder::with_levels(max_glossiness, n),
+        Levels::Feedback(target) => {
+            let (ladder, f) = super::metropolis::warmup::feedback_ladder(
+                scene,
+                max_glossiness,
+                &base,
+                settings.metropolis.max_angle,
+                settings.seed,
+                settings.threads,
+                target,
+                controls.stop,
+            );
+            feedback = Some(f);
+            ladder
+        }
     };
     // The angle given is level 0's; the others keep their ratio to it.
     let config = EnsembleConfig {
@@ -290,14 +308,20 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
     };
     let mixture = settings.metropolis.estimator == Estimator::Mixture;
     let configs = &config.levels;
-    let driver = metropolis_settings(settings);
-    let result = render_metropolis_lanes::<_, Ensemble>(
+    let mut driver = metropolis_settings(settings);
+    // The warm-up's time is the render's, as the bootstrap's is.
+    let warmup = feedback.as_ref().map_or(Duration::ZERO, |f| f.elapsed);
+    if let Budget::Time(t) = driver.budget {
+        driver.budget = Budget::Time(t.saturating_sub(warmup));
+    }
+    let mut result = render_metropolis_lanes::<_, Ensemble>(
         scene,
         &config,
         &driver,
         run_lanes(settings),
         controls,
     )?;
+    result.0.elapsed += warmup;
     Ok(metropolis_rendered::<Ensemble, _>(
         settings.shard.is_some(),
         Method::Remlt,
@@ -322,8 +346,11 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
                     b,
                 });
             }
-            report.swaps = stats.swaps[..configs.len().saturating_sub(1)].to_vec();
+            let pairs = configs.len().saturating_sub(1);
+            report.swaps = stats.swaps[..pairs].to_vec();
+            report.glossy_swaps = stats.glossy_swaps[..pairs].to_vec();
             report.round_trips = Some(stats.round_trips);
+            report.ladder_feedback = feedback.map(Box::new);
         },
     ))
 }

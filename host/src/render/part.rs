@@ -622,7 +622,11 @@ pub fn merge_render(parts: &[(PathBuf, Part)]) -> Result<(crate::image::Image, R
                 bootstrap_elapsed: Duration::from_secs_f64(m0.bootstrap_seconds),
                 levels: Vec::new(),
                 swaps: vec![ProposalStats::default(); m0.swaps.len()],
+                // Neither is in a part: the merged report shows the
+                // ladder's levels only.
+                glossy_swaps: Vec::new(),
                 round_trips: m0.round_trips.map(|_| 0),
+                ladder_feedback: None,
                 dropped_non_finite: 0,
             };
             for l in &m0.levels {
@@ -731,7 +735,7 @@ pub fn render_header(
 /// Every option of `settings` that changes a render's result, as the part
 /// records them (a shard's own index aside).
 pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, String> {
-    use super::{Budget, Levels, SwapSchedule};
+    use super::{Budget, SwapSchedule};
     let mut o = BTreeMap::new();
     let mut put = |k: &str, v: String| {
         o.insert(k.to_string(), v);
@@ -763,13 +767,7 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
             "large-step-probability",
             or_default(m.large_step_probability.map(|p| p.to_string())),
         );
-        put(
-            "levels",
-            match m.levels {
-                Levels::Auto => "auto".into(),
-                Levels::Count(n) => n.to_string(),
-            },
-        );
+        put("levels", m.levels.name());
         put(
             "swaps",
             match m.swaps {

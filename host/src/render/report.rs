@@ -2,11 +2,12 @@
 //! Metropolis methods, the same numbers as JSON (`--stats-json`) for
 //! scripts.
 
+use super::metropolis::warmup::LadderFeedback;
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
 use std::fmt::Write;
 use std::time::Duration;
-use tempera_kernel::{NormalizationEstimate, ProposalStats};
+use tempera_kernel::{GlossySwapStats, NormalizationEstimate, ProposalStats};
 
 /// A finished render's account of itself.
 #[derive(Clone, Debug)]
@@ -148,7 +149,12 @@ pub struct MetropolisReport {
     pub levels: Vec<LevelReport>,
     /// Between levels k and k + 1 (replica exchange only).
     pub swaps: Vec<ProposalStats>,
+    /// Of those, the attempts where a path has a glossy vertex (empty when
+    /// not known, as after a merge).
+    pub glossy_swaps: Vec<GlossySwapStats>,
     pub round_trips: Option<u64>,
+    /// How `--levels feedback` chose the ladder.
+    pub ladder_feedback: Option<Box<LadderFeedback>>,
     /// Summarized, not in the JSON (whose fields scripts already read).
     pub dropped_non_finite: u64,
 }
@@ -164,6 +170,59 @@ pub fn count(n: u64, noun: &str) -> String {
 
 fn rate(p: &ProposalStats) -> String {
     format!("{:.2}%", 100.0 * p.acceptance_rate())
+}
+
+/// The glossy attempts and their mean acceptance, `-` when not known.
+fn glossy_columns(g: Option<&GlossySwapStats>) -> String {
+    match g {
+        Some(g) if g.attempts > 0 => format!(
+            "{:>12} {:>8}",
+            g.attempts,
+            format!("{:.2}%", 100.0 * g.rate())
+        ),
+        Some(g) => format!("{:>12} {:>8}", g.attempts, "-"),
+        None => format!("{:>12} {:>8}", "-", "-"),
+    }
+}
+
+fn glossiness_list(ns: &[f32]) -> String {
+    let ns: Vec<String> = ns.iter().map(|n| format!("{n:.4}")).collect();
+    ns.join(" ")
+}
+
+/// The summary's account of `--levels feedback`.
+fn feedback_summary(s: &mut String, f: &LadderFeedback) {
+    let rates: Vec<String> = (f.glossy_swaps.iter())
+        .map(|g| {
+            if g.attempts > 0 {
+                format!("{:.3}", g.rate())
+            } else {
+                "-".into()
+            }
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "ladder by feedback (glossy swap target {:.3}): warm-up of {} in {} ({:.2} s, not splatted) on {} n = {}",
+        f.target,
+        count(f.sweeps, "sweep"),
+        count(f.ensembles as u64, "ensemble"),
+        f.elapsed.as_secs_f64(),
+        count(f.measured_on.len() as u64, "level"),
+        glossiness_list(&f.measured_on),
+    );
+    let _ = writeln!(
+        s,
+        "  measured glossy swap rates per pair: {}",
+        rates.join(" ")
+    );
+    let _ = writeln!(
+        s,
+        "  chose {} n = {} (predicted glossy swap rate {:.3})",
+        count(f.chosen.len() as u64, "level"),
+        glossiness_list(&f.chosen),
+        f.predicted_rate,
+    );
 }
 
 impl MetropolisReport {
@@ -231,19 +290,23 @@ impl MetropolisReport {
         if multi {
             let _ = writeln!(
                 s,
-                "{:>9} {:>12} {:>12} {:>8}",
-                "swap", "proposed", "accepted", "rate"
+                "{:>9} {:>12} {:>12} {:>8} {:>12} {:>8}",
+                "swap", "proposed", "accepted", "rate", "glossy", "mean a"
             );
             for (k, p) in self.swaps.iter().enumerate() {
                 let _ = writeln!(
                     s,
-                    "{:>9} {:>12} {:>12} {:>8}",
+                    "{:>9} {:>12} {:>12} {:>8} {}",
                     format!("{k}<->{}", k + 1),
                     p.proposed,
                     p.accepted,
-                    rate(p)
+                    rate(p),
+                    glossy_columns(self.glossy_swaps.get(k)),
                 );
             }
+        }
+        if let Some(f) = &self.ladder_feedback {
+            feedback_summary(&mut s, f);
         }
         if self.levels.iter().any(|l| l.b.is_some()) {
             let _ = writeln!(
@@ -303,9 +366,20 @@ impl MetropolisReport {
                 .map(|(k, p)| JsonSwap {
                     pair: [k, k + 1],
                     stats: p.into(),
+                    glossy: self.glossy_swaps.get(k).map(JsonGlossy::from),
                 })
                 .collect(),
             round_trips: self.round_trips,
+            ladder_feedback: self.ladder_feedback.as_ref().map(|f| JsonFeedback {
+                target: f.target,
+                sweeps: f.sweeps,
+                ensembles: f.ensembles,
+                seconds: f.elapsed.as_secs_f64(),
+                measured_on: f.measured_on.iter().map(|&n| n.into()).collect(),
+                glossy_swaps: f.glossy_swaps.iter().map(JsonGlossy::from).collect(),
+                chosen: f.chosen.iter().map(|&n| n.into()).collect(),
+                predicted_rate: f.predicted_rate,
+            }),
         };
         let mut json = serde_json::to_string_pretty(&report)
             .expect("the report holds only numbers, strings and lists");
@@ -329,6 +403,37 @@ struct JsonReport<'a> {
     levels: Vec<JsonLevel<'a>>,
     swaps: Vec<JsonSwap>,
     round_trips: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ladder_feedback: Option<JsonFeedback>,
+}
+
+#[derive(Serialize)]
+struct JsonFeedback {
+    target: f64,
+    sweeps: u64,
+    ensembles: usize,
+    seconds: f64,
+    measured_on: Vec<f64>,
+    glossy_swaps: Vec<JsonGlossy>,
+    chosen: Vec<f64>,
+    predicted_rate: f64,
+}
+
+/// Swap attempts where a path has a glossy vertex.
+#[derive(Serialize)]
+struct JsonGlossy {
+    attempts: u64,
+    /// NaN (`null`) before the first attempt.
+    mean_acceptance: f64,
+}
+
+impl From<&GlossySwapStats> for JsonGlossy {
+    fn from(g: &GlossySwapStats) -> Self {
+        JsonGlossy {
+            attempts: g.attempts,
+            mean_acceptance: g.rate(),
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -387,6 +492,8 @@ impl Serialize for JsonProposals<'_> {
 struct JsonSwap {
     pair: [usize; 2],
     stats: JsonProposal,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    glossy: Option<JsonGlossy>,
 }
 
 #[derive(Serialize)]
@@ -444,7 +551,22 @@ mod tests {
                 })
                 .collect(),
             swaps: vec![p],
+            glossy_swaps: vec![GlossySwapStats {
+                attempts: 4,
+                acceptance: 1.0,
+            }],
             round_trips: Some(2),
+            ladder_feedback: Some(Box::new(LadderFeedback {
+                target: 0.3,
+                sweeps: 8,
+                ensembles: 2,
+                measured_on: vec![1000.0, 31.6, 2.0],
+                swaps: vec![p, p],
+                glossy_swaps: vec![GlossySwapStats::default(); 2],
+                chosen: vec![1000.0, 2.0],
+                predicted_rate: f64::NAN,
+                elapsed: Duration::from_millis(20),
+            })),
             dropped_non_finite: 0,
         };
         let j: Value = serde_json::from_str(&r.json()).expect("valid JSON");
@@ -462,6 +584,18 @@ mod tests {
         assert_eq!(levels[0]["max_angle"], Value::Null);
         assert_eq!(levels[0]["large step"]["proposed"], 10);
         assert_eq!(levels[0]["a \"quoted\"\\name"]["proposed"], 0);
-        assert!(r.summary().contains("0<->1"));
+        assert_eq!(j["swaps"][0]["glossy"]["attempts"], 4);
+        assert_eq!(j["swaps"][0]["glossy"]["mean_acceptance"], 0.25);
+        let f = &j["ladder_feedback"];
+        assert_eq!(f["chosen"], serde_json::json!([1000.0, 2.0]));
+        assert_eq!(f["predicted_rate"], Value::Null);
+        assert_eq!(f["glossy_swaps"][1]["mean_acceptance"], Value::Null);
+        let summary = r.summary();
+        assert!(summary.contains("0<->1"));
+        assert!(
+            summary.contains("chose 2 levels n = 1000.0000 2.0000"),
+            "{summary}"
+        );
+        assert!(summary.contains("25.00%"), "{summary}");
     }
 }

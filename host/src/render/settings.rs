@@ -59,13 +59,28 @@ pub enum Budget {
 /// The replica ladder's size.
 pub use tempera_kernel::{Estimator, SwapSchedule};
 
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum Levels {
     /// The paper's m = round(log₂ n_M) (docs/method.md §4).
     #[default]
     Auto,
     /// This many levels, spaced geometrically from n_M down to 2.
     Count(usize),
+    /// Placed by a warm-up on the paper's ladder so that swaps where a path
+    /// has a glossy vertex are accepted at about this rate
+    /// ([`super::metropolis::warmup`]).
+    Feedback(f64),
+}
+
+impl Levels {
+    /// The command line's value.
+    pub fn name(self) -> String {
+        match self {
+            Levels::Auto => "auto".into(),
+            Levels::Count(n) => n.to_string(),
+            Levels::Feedback(rate) => format!("feedback:{rate}"),
+        }
+    }
 }
 
 /// How the path-space chains size their perturbations (docs/method.md §8).

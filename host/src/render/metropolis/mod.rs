@@ -5,6 +5,7 @@
 pub mod bootstrap;
 pub mod driver;
 pub mod pool;
+pub mod warmup;
 
 pub use bootstrap::BootstrapReport;
 pub use driver::MetropolisResult;
