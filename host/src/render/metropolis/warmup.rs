@@ -8,13 +8,17 @@
 //! sample of b, no step of M; the render bootstraps afresh on the new
 //! ladder, so its chains are as unbiased as on any fixed ladder.
 //!
-//! The warm-up draws from its own streams of the render's seed and its
-//! size depends on neither the budget, the threads nor the shard: every
-//! shard of a render computes the same ladder, and a run under a time
-//! budget the same ladder as under a per-pixel one. Its wall time is part
-//! of a time budget, as the bootstrap's is.
+//! The warm-up starts its ensembles from a bootstrap pool of its own
+//! (the render's pool draws at the new ladder's levels, not known yet),
+//! drawn from a seed derived from the render's, so that none of its streams
+//! is one the render draws from. Its size depends on neither the budget,
+//! the threads nor the shard: every shard of a render computes the same
+//! ladder, and a run under a time budget the same ladder as under a
+//! per-pixel one. Its wall time is part of a time budget, as the
+//! bootstrap's is.
 
 use super::bootstrap::parallel_chunks;
+use super::pool::{PoolLimits, build_pool};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use tempera_kernel::{
@@ -22,18 +26,21 @@ use tempera_kernel::{
     MltConfig, NoSplat, ProposalStats, SceneQuery, SwapSchedule,
 };
 
-/// Independent warm-up ensembles (at most one thread each) …
+/// Warm-up ensembles (at most one thread each) …
 pub const WARMUP_ENSEMBLES: usize = 16;
-/// … sweeps each: with even/odd swaps, 16 × 4096 sweeps try every pair
-/// of `paper`'s 10 levels 32 768 times, about 0.3 s on two threads there
-/// (3% of a 10 s render).
-pub const WARMUP_SWEEPS: u64 = 4096;
-/// Level-0 bootstrap candidates of each warm-up ensemble (a sixteenth of
-/// them at the other levels): a start state, not an estimate of b.
-const WARMUP_CANDIDATES: u32 = 4096;
-/// Ensemble i of the warm-up draws from stream `WARMUP_STREAMS + i` (the
-/// chains use streams 0, 1, …, the bootstrap pool 2⁴⁰ and up).
-const WARMUP_STREAMS: u64 = 1 << 41;
+/// … sweeps each: with even/odd swaps, 16 × 2048 sweeps try every pair
+/// of `paper`'s 10 levels 16 384 times, about 0.2 s on two threads there.
+/// At twice this, two seeds' ladders differed by under 10% in any n_k.
+pub const WARMUP_SWEEPS: u64 = 2048;
+/// The warm-up's pool draws at least this many candidates at level 0 (a
+/// sixteenth at the others) and grows until every level has a start, up to
+/// `WARMUP_POOL_MAX`: only start states are wanted of it, not b. One
+/// small pool per ensemble found no start at some relaxed level for 13 of
+/// 16 ensembles on `reflector-room`.
+const WARMUP_POOL_MIN: u64 = 1 << 16;
+const WARMUP_POOL_MAX: u64 = 1 << 21;
+/// The warm-up's seed is the render's with these bits flipped.
+const WARMUP_SEED: u64 = 0x5741_524d_5550_4c44;
 /// A stop request is looked at every this many sweeps.
 const STOP_CHECK: u64 = 256;
 
@@ -92,12 +99,32 @@ pub fn feedback_ladder<S: SceneQuery + Sync + ?Sized>(
             swaps: SwapSchedule::EvenOdd,
             estimator: Estimator::Level0,
         };
-        let mut streams: Vec<u64> = (0..WARMUP_ENSEMBLES as u64).collect();
-        let runs = parallel_chunks(&mut streams, threads.clamp(1, WARMUP_ENSEMBLES), |i| {
-            let stream = WARMUP_STREAMS + *i;
-            let mut e =
-                <Ensemble as Chain>::bootstrap(scene, &config, seed, stream, WARMUP_CANDIDATES)
-                    .ok()?;
+        let threads = threads.clamp(1, WARMUP_ENSEMBLES);
+        let seed = seed ^ WARMUP_SEED;
+        // No deadline: the pool is then the same on any number of threads.
+        let limits = PoolLimits {
+            fixed: None,
+            min: WARMUP_POOL_MIN,
+            max: WARMUP_POOL_MAX,
+            target_relative_error: f64::INFINITY,
+            deadline: None,
+        };
+        let pool = build_pool::<S, Ensemble>(
+            scene,
+            &config,
+            seed,
+            WARMUP_ENSEMBLES,
+            threads,
+            limits,
+            stop,
+            &|_| {},
+        );
+        let mut starts: Vec<(u64, Vec<_>)> = (pool.into_iter())
+            .flat_map(|p| p.starts.into_iter().enumerate())
+            .map(|(i, s)| (i as u64, s))
+            .collect();
+        let runs = parallel_chunks(&mut starts, threads, |(i, s)| {
+            let mut e = <Ensemble as Chain>::start_from(scene, &config, seed, *i, s).ok()?;
             let mut made = 0;
             while made < WARMUP_SWEEPS && !stop.load(Ordering::Relaxed) {
                 for _ in 0..STOP_CHECK.min(WARMUP_SWEEPS - made) {
