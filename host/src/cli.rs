@@ -103,7 +103,7 @@ pub struct RenderArgs {
     pub large_step_probability: Option<f32>,
     /// Replica levels for --method remlt: `auto` (the paper's m = round(log₂ n_M)),
     /// a count, spaced geometrically from n_M down to 2, or `feedback[:RATE]`:
-    /// placed by a warm-up on the paper's ladder (16 × 4096 sweeps, not
+    /// placed by a warm-up on the paper's ladder (16 × 2048 sweeps, not
     /// splatted, its time part of --time) so that swaps where a path has a
     /// glossy vertex are accepted at about RATE (default 0.3; docs/method.md §8).
     #[arg(long, default_value = "auto", value_parser = parse_levels)]
