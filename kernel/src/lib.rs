@@ -64,8 +64,9 @@ pub use pssmlt::{
 };
 pub use pt::{PathTracer, Radiance};
 pub use replica::{
-    DEFAULT_MAX_LEVELS, Ensemble, EnsembleConfig, EnsembleStats, Estimator, Ladder, LevelConfigs,
-    LevelValues, PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble, SwapSchedule,
+    DEFAULT_MAX_LEVELS, Ensemble, EnsembleConfig, EnsembleStats, Estimator, GlossySwapStats,
+    Ladder, LevelConfigs, LevelValues, PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble,
+    SwapSchedule, feedback,
 };
 pub use sampler::{PcgSampler, Sampler};
 pub use scene::{EmitterPreimage, EmitterSample, Hit, SceneQuery};

@@ -219,12 +219,7 @@ impl Material {
         if !self.reflects() {
             return None;
         }
-        let side = if normal.dot(wo) >= 0.0 {
-            normal
-        } else {
-            -normal
-        };
-        let frame = Frame::from_normal(side);
+        let frame = side_frame(normal, wo);
         let p_glossy = self.glossy_lobe_probability();
         let wi = if u[0] < p_glossy {
             let h = sample_beckmann_half_vector(relaxation.glossiness(self.glossiness), u[1], u[2]);
@@ -285,12 +280,7 @@ impl Material {
         if !(total > 0.0 && total.is_finite()) {
             return None;
         }
-        let side = if normal.dot(wo) >= 0.0 {
-            normal
-        } else {
-            -normal
-        };
-        let frame = Frame::from_normal(side);
+        let frame = side_frame(normal, wo);
         if choose * total < glossy {
             let (_, _, tan2) = g.half?;
             let h = crate::math::try_normalize(wo + wi)?;
@@ -310,6 +300,16 @@ impl Material {
             })
         }
     }
+}
+
+/// The frame [`Material::sample`] draws in: around the normal turned to
+/// the side of `wo`.
+fn side_frame(normal: Vec3, wo: Vec3) -> Frame {
+    Frame::from_normal(if normal.dot(wo) >= 0.0 {
+        normal
+    } else {
+        -normal
+    })
 }
 
 /// The largest u₁ [`sample_beckmann_half_vector`] uses.

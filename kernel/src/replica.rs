@@ -26,11 +26,13 @@ use crate::mlt::{
     propose_step, splat_expected,
 };
 
+pub mod feedback;
 mod mixture;
 mod primary;
 
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
+pub use feedback::GlossySwapStats;
 pub use mixture::{Estimator, LevelValues};
 pub use primary::{PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble};
 
@@ -140,6 +142,10 @@ pub struct EnsembleStats<const L: usize = DEFAULT_MAX_LEVELS> {
     pub levels: [MltStats; L],
     /// `swaps[k]`: swaps proposed and accepted between levels k and k + 1.
     pub swaps: [ProposalStats; L],
+    /// `glossy_swaps[k]`: the attempts of `swaps[k]` where one of the two
+    /// paths has a glossy vertex, what a ladder is placed by
+    /// ([`feedback`]).
+    pub glossy_swaps: [GlossySwapStats; L],
     /// Paths that reached level 0 after last visiting the top level.
     pub round_trips: u64,
     /// `normalization[k]`: level k's independent proposals (large steps)
@@ -153,6 +159,7 @@ impl<const L: usize> Default for EnsembleStats<L> {
         EnsembleStats {
             levels: [MltStats::default(); L],
             swaps: [ProposalStats::default(); L],
+            glossy_swaps: [GlossySwapStats::default(); L],
             round_trips: 0,
             normalization: [NormalizationEstimate::default(); L],
         }
@@ -164,6 +171,7 @@ impl<const L: usize> ChainStats for EnsembleStats<L> {
         for k in 0..L {
             self.levels[k].merge(&other.levels[k]);
             self.swaps[k].merge(&other.swaps[k]);
+            self.glossy_swaps[k].merge(&other.glossy_swaps[k]);
             self.normalization[k].merge(&other.normalization[k]);
         }
         self.round_trips += other.round_trips;
@@ -623,7 +631,8 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
     }
 }
 
-/// What the sweep schedule needs of an ensemble. [`Ensemble`] implements it
+/// What the sweep schedule needs of an ensemble. [`Ensemble`] and
+/// [`PrimaryEnsemble`] implement it
 /// (through a private adapter) for paths; the tests implement it for
 /// discrete toy targets, so that the schedule they check is this one.
 pub trait Replicas {
@@ -725,48 +734,18 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize>
                 .evaluate(self.scene, &e.scratch.path, &e.configs[..levels]);
         }
         if step.large {
-            // Every level makes large steps at the same rate.
-            let shares = [1.0 / levels as f64; L];
-            let mut weights = [0.0; L];
-            if e.scratch.pdf > 0.0 {
-                mixture::pooled_weights(
-                    self.scene,
-                    &e.scratch.path,
-                    &e.scratch_values,
-                    &e.configs[..levels],
-                    &shares[..levels],
-                    &mut weights[..levels],
-                );
-            }
-            let estimates = e
-                .level_normalization
-                .iter_mut()
-                .zip(&mut e.stats.normalization);
-            for ((level, stats), &w) in estimates.zip(&weights).take(levels) {
-                level.add(w);
-                stats.add(w);
-            }
-            // The image's b_0 is the pooled one too: the splats divide by
-            // the pooled estimates, and an image scaled by level 0's own
-            // draws alone would carry the two estimates' disagreement.
-            e.normalization.add(weights[0]);
+            mixture::add_large_step(
+                self.scene,
+                &e.scratch,
+                &e.scratch_values,
+                &e.configs[..levels],
+                &mut e.level_normalization,
+                &mut e.stats.normalization,
+                &mut e.normalization,
+            );
         }
         let ratios = &e.ratios[..levels];
-        let current = &e.values[k];
-        if step.a < 1.0 {
-            let c = current.splat_value(ratios) * (1.0 - step.a);
-            if c != glam::Vec3::ZERO {
-                self.splat.splat(current.film, c);
-            }
-        }
-        if step.a > 0.0 {
-            // Only a proposal that can be accepted (or a large step, for
-            // the b_k) is evaluated at every level.
-            let c = e.scratch_values.splat_value(ratios) * step.a;
-            if c != glam::Vec3::ZERO {
-                self.splat.splat(e.scratch_values.film, c);
-            }
-        }
+        mixture::splat_move(self.splat, &e.values[k], &e.scratch_values, ratios, step.a);
         if accept_step(
             &mut e.sampler,
             &mut e.states[k],
@@ -871,11 +850,19 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
         }
     }
 
+    /// An accepted swap has exchanged the two paths already; whether one
+    /// of them is glossy does not depend on which level holds it.
     fn record_swap(&mut self, k: usize, accepted: bool, a: f32) {
-        let s = &mut self.ensemble.stats.swaps[k];
+        let e = &mut *self.ensemble;
+        let s = &mut e.stats.swaps[k];
         s.proposed += 1;
         s.accepted += accepted as u64;
         s.rejected_zero += (a == 0.0) as u64;
+        let glossy =
+            |state: &State<N>| (state.path.vertices.iter()).any(|v| v.material.has_glossy_lobe());
+        if glossy(&e.states[k]) || glossy(&e.states[k + 1]) {
+            e.stats.glossy_swaps[k].add(a);
+        }
     }
 }
 

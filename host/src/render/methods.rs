@@ -4,15 +4,18 @@
 
 use super::film::{Film, SplatFilm};
 use super::metropolis::driver::{LaneTally, lane_count};
+use super::metropolis::warmup::LadderFeedback;
 use super::metropolis::{
     BootstrapReport, MetropolisResult, MetropolisSettings, render_metropolis_lanes,
 };
 use super::path_traced::{Passes, merge_lanes, render_path_traced_lanes};
 use super::report::{LevelReport, MetropolisReport, PathTracedReport, Report};
-use super::{Controls, Levels, Method, PathTracedSettings, RenderSettings};
+use super::{Budget, Controls, Levels, Method, PathTracedSettings, RenderSettings};
 use super::{Estimator, PerturbationRule, Space};
 use crate::image::Image;
 use crate::{Error, Result};
+use std::time::Duration;
+use tempera_kernel::{Chain, EnsembleStats};
 use tempera_kernel::{DEFAULT_MAX_SEGMENTS, LobeSizes, MltChain, MltConfig};
 use tempera_kernel::{Ensemble, EnsembleConfig, Ladder, LevelConfigs, PrimaryEnsemble};
 use tempera_kernel::{PathTracer, SceneQuery};
@@ -215,7 +218,9 @@ fn metropolis_rendered<C, St>(
         bootstrap_elapsed: bootstrap.elapsed,
         levels: Vec::new(),
         swaps: Vec::new(),
+        glossy_swaps: Vec::new(),
         round_trips: None,
+        ladder_feedback: None,
         dropped_non_finite: 0,
     };
     levels(&result.stats, &mut report, &bootstrap);
@@ -245,7 +250,15 @@ fn mlt<S: SceneQuery + Sync + ?Sized>(
     if settings.metropolis.space == Space::Primary {
         let ladder = Ladder::with_levels(max_glossiness, 1);
         let levels = ladder.level_configs(&config, None);
-        return primary_space(scene, Method::Mlt, &ladder, levels, settings, controls);
+        return ensemble::<_, PrimaryEnsemble>(
+            scene,
+            Method::Mlt,
+            &ladder,
+            levels,
+            None,
+            settings,
+            controls,
+        );
     }
     let driver = metropolis_settings(settings);
     let result = render_metropolis_lanes::<_, MltChain>(
@@ -283,92 +296,87 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
     controls: Controls<'_>,
 ) -> Result<Rendered> {
     let base = mlt_config(max_glossiness, settings)?;
+    let mut feedback = None;
     let ladder: Ladder = match settings.metropolis.levels {
         Levels::Auto => Ladder::paper(max_glossiness),
         Levels::Count(n) => Ladder::with_levels(max_glossiness, n),
+        // The warm-up's path-space ensembles place the ladder for either
+        // space: a swap's acceptance reads only the paths' targets, whose
+        // distribution at each level is f*_k in both.
+        Levels::Feedback(target) => {
+            let (ladder, f) = super::metropolis::warmup::feedback_ladder(
+                scene,
+                max_glossiness,
+                &base,
+                settings.metropolis.max_angle,
+                settings.seed,
+                settings.threads,
+                target,
+                controls.stop,
+            );
+            feedback = Some(f);
+            ladder
+        }
     };
     // The angle given is level 0's; the others keep their ratio to it.
-    let config = EnsembleConfig {
-        levels: ladder.level_configs(&base, settings.metropolis.max_angle),
-        swaps: settings.metropolis.swaps,
-        estimator: settings.metropolis.estimator,
-    };
-    if settings.metropolis.space == Space::Primary {
-        return primary_space(
+    let levels = ladder.level_configs(&base, settings.metropolis.max_angle);
+    match settings.metropolis.space {
+        Space::Path => ensemble::<_, Ensemble>(
             scene,
             Method::Remlt,
             &ladder,
-            config.levels,
+            levels,
+            feedback,
             settings,
             controls,
-        );
+        ),
+        Space::Primary => ensemble::<_, PrimaryEnsemble>(
+            scene,
+            Method::Remlt,
+            &ladder,
+            levels,
+            feedback,
+            settings,
+            controls,
+        ),
     }
-    let mixture = settings.metropolis.estimator == Estimator::Mixture;
-    let configs = &config.levels;
-    let driver = metropolis_settings(settings);
-    let result = render_metropolis_lanes::<_, Ensemble>(
-        scene,
-        &config,
-        &driver,
-        run_lanes(settings),
-        controls,
-    )?;
-    Ok(metropolis_rendered::<Ensemble, _>(
-        settings.shard.is_some(),
-        Method::Remlt,
-        scene,
-        &driver,
-        result,
-        |stats, report, bootstrap| {
-            for (k, c) in configs.iter().enumerate() {
-                let b = mixture.then(|| {
-                    let mut b = bootstrap.levels.get(k).copied().unwrap_or_default();
-                    b.merge(&stats.normalization[k]);
-                    b
-                });
-                report.levels.push(LevelReport {
-                    glossiness: ladder.max_glossiness.map(|_| ladder.glossiness[k]),
-                    glossiness_scale: c.relaxation.glossiness_scale(),
-                    max_angle: c.lobe_sizes.is_none().then_some(c.max_angle),
-                    proposals: vec![
-                        ("large step", stats.levels[k].large_step),
-                        ("perturbation", stats.levels[k].perturbation),
-                    ],
-                    b,
-                });
-            }
-            report.swaps = stats.swaps[..configs.len().saturating_sub(1)].to_vec();
-            report.round_trips = Some(stats.round_trips);
-        },
-    ))
 }
 
-/// mlt (one level) or remlt with every level's chain in primary sample
-/// space ([`PrimaryEnsemble`]).
-fn primary_space<S: SceneQuery + Sync + ?Sized>(
+/// A render by ensembles of type `C` on `levels` of `ladder`: remlt in
+/// either space, or mlt in primary sample space (one level). `feedback`
+/// is the warm-up that placed the ladder, if one did: its time is the
+/// render's, as the bootstrap's is.
+fn ensemble<S, C>(
     scene: &S,
     method: Method,
     ladder: &Ladder,
     levels: LevelConfigs,
+    feedback: Option<LadderFeedback>,
     settings: &RenderSettings,
     controls: Controls<'_>,
-) -> Result<Rendered> {
+) -> Result<Rendered>
+where
+    S: SceneQuery + Sync + ?Sized,
+    C: Chain<Config = EnsembleConfig, Stats = EnsembleStats> + Send,
+    C::Candidate: Send + Sync,
+{
     let config = EnsembleConfig {
         levels,
         swaps: settings.metropolis.swaps,
         estimator: settings.metropolis.estimator,
     };
-    let configs = &config.levels;
     let mixture = settings.metropolis.estimator == Estimator::Mixture;
-    let driver = metropolis_settings(settings);
-    let result = render_metropolis_lanes::<_, PrimaryEnsemble>(
-        scene,
-        &config,
-        &driver,
-        run_lanes(settings),
-        controls,
-    )?;
-    Ok(metropolis_rendered::<PrimaryEnsemble, _>(
+    let primary = settings.metropolis.space == Space::Primary;
+    let configs = &config.levels;
+    let mut driver = metropolis_settings(settings);
+    let warmup = feedback.as_ref().map_or(Duration::ZERO, |f| f.elapsed);
+    if let Budget::Time(t) = driver.budget {
+        driver.budget = Budget::Time(t.saturating_sub(warmup));
+    }
+    let mut result =
+        render_metropolis_lanes::<_, C>(scene, &config, &driver, run_lanes(settings), controls)?;
+    result.0.elapsed += warmup;
+    Ok(metropolis_rendered::<C, _>(
         settings.shard.is_some(),
         method,
         scene,
@@ -381,20 +389,28 @@ fn primary_space<S: SceneQuery + Sync + ?Sized>(
                     b.merge(&stats.normalization[k]);
                     b
                 });
+                let chain_step = if primary {
+                    "small step"
+                } else {
+                    "perturbation"
+                };
                 report.levels.push(LevelReport {
                     glossiness: ladder.max_glossiness.map(|_| ladder.glossiness[k]),
                     glossiness_scale: c.relaxation.glossiness_scale(),
-                    max_angle: None,
+                    max_angle: (!primary && c.lobe_sizes.is_none()).then_some(c.max_angle),
                     proposals: vec![
                         ("large step", stats.levels[k].large_step),
-                        ("small step", stats.levels[k].perturbation),
+                        (chain_step, stats.levels[k].perturbation),
                     ],
                     b,
                 });
             }
             if method == Method::Remlt {
-                report.swaps = stats.swaps[..configs.len().saturating_sub(1)].to_vec();
+                let pairs = configs.len().saturating_sub(1);
+                report.swaps = stats.swaps[..pairs].to_vec();
+                report.glossy_swaps = stats.glossy_swaps[..pairs].to_vec();
                 report.round_trips = Some(stats.round_trips);
+                report.ladder_feedback = feedback.map(Box::new);
             }
         },
     ))

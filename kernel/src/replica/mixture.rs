@@ -29,8 +29,8 @@
 //! are computed.
 
 use crate::generator::path_pdf;
-use crate::mh::NormalizationEstimate;
-use crate::mlt::MltConfig;
+use crate::mh::{NormalizationEstimate, Splat};
+use crate::mlt::{MltConfig, State};
 use crate::path::{Path, measurement_contribution};
 use crate::scene::SceneQuery;
 use glam::{Vec2, Vec3};
@@ -157,5 +157,67 @@ pub fn ratios<const L: usize>(estimates: &[NormalizationEstimate], out: &mut [f6
     for (r, e) in out.iter_mut().zip(estimates) {
         let b = e.mean();
         *r = if b > 0.0 { b0 / b } else { 0.0 };
+    }
+}
+
+/// A large step's proposal (a path with its generator density, `values`
+/// at every level) as a sample of every level's b_j, pooled over levels that
+/// all make large steps at the same rate: adds its term to `levels[j]`
+/// and `stats[j]`, and level 0's to the image's `b0` (the splats divide by
+/// the pooled estimates, so the image's scale must be the pooled one too).
+pub(crate) fn add_large_step<S: SceneQuery + ?Sized, const N: usize, const L: usize>(
+    scene: &S,
+    proposal: &State<N>,
+    values: &LevelValues<L>,
+    configs: &[MltConfig],
+    levels: &mut [NormalizationEstimate; L],
+    stats: &mut [NormalizationEstimate; L],
+    b0: &mut NormalizationEstimate,
+) {
+    let m = configs.len().min(L);
+    let shares = [1.0 / m as f64; L];
+    let mut weights = [0.0; L];
+    if proposal.pdf > 0.0 {
+        pooled_weights(
+            scene,
+            &proposal.path,
+            values,
+            &configs[..m],
+            &shares[..m],
+            &mut weights[..m],
+        );
+    }
+    for ((level, stat), &w) in levels
+        .iter_mut()
+        .zip(stats.iter_mut())
+        .zip(&weights)
+        .take(m)
+    {
+        level.add(w);
+        stat.add(w);
+    }
+    b0.add(weights[0]);
+}
+
+/// The expected values of a move accepted with probability `a`:
+/// (1 − a)·C(current) + a·C(proposal), C the splat of docs/method.md §8.
+pub(crate) fn splat_move<F: Splat + ?Sized, const L: usize>(
+    splat: &mut F,
+    current: &LevelValues<L>,
+    proposal: &LevelValues<L>,
+    ratios: &[f64],
+    a: f32,
+) {
+    if a < 1.0 {
+        let c = current.splat_value(ratios) * (1.0 - a);
+        if c != Vec3::ZERO {
+            splat.splat(current.film, c);
+        }
+    }
+    if a > 0.0 {
+        let c = proposal.splat_value(ratios) * a;
+        if c != Vec3::ZERO {
+            splat.splat(proposal.film, c);
+        }
     }
 }

@@ -421,39 +421,18 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
                         .evaluate(self.scene, &e.proposal.path, &e.configs[..levels]);
                 }
                 if large {
-                    let shares = [1.0 / levels as f64; L];
-                    let mut weights = [0.0; L];
-                    if e.proposal.pdf > 0.0 {
-                        mixture::pooled_weights(
-                            self.scene,
-                            &e.proposal.path,
-                            &e.proposal_values,
-                            &e.configs[..levels],
-                            &shares[..levels],
-                            &mut weights[..levels],
-                        );
-                    }
-                    let estimates = e
-                        .level_normalization
-                        .iter_mut()
-                        .zip(&mut e.stats.normalization);
-                    for ((b, stats), &w) in estimates.zip(&weights).take(levels) {
-                        b.add(w);
-                        stats.add(w);
-                    }
-                    // The image's b_0 is the pooled one, as the splats'.
-                    e.normalization.add(weights[0]);
+                    mixture::add_large_step(
+                        self.scene,
+                        &e.proposal,
+                        &e.proposal_values,
+                        &e.configs[..levels],
+                        &mut e.level_normalization,
+                        &mut e.stats.normalization,
+                        &mut e.normalization,
+                    );
                 }
                 let ratios = &e.ratios[..levels];
-                let current = &e.values[k];
-                let c = current.splat_value(ratios) * (1.0 - a);
-                if a < 1.0 && c != glam::Vec3::ZERO {
-                    self.splat.splat(current.film, c);
-                }
-                let c = e.proposal_values.splat_value(ratios) * a;
-                if a > 0.0 && c != glam::Vec3::ZERO {
-                    self.splat.splat(e.proposal_values.film, c);
-                }
+                mixture::splat_move(self.splat, &e.values[k], &e.proposal_values, ratios, a);
             }
         }
         let level = &mut e.levels[k];
@@ -559,10 +538,16 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
     }
 
     fn record_swap(&mut self, k: usize, accepted: bool, a: f32) {
-        let s = &mut self.ensemble.stats.swaps[k];
+        let e = &mut *self.ensemble;
+        let s = &mut e.stats.swaps[k];
         s.proposed += 1;
         s.accepted += accepted as u64;
         s.rejected_zero += (a == 0.0) as u64;
+        let glossy =
+            |l: &Level<N, D>| (l.state.path.vertices.iter()).any(|v| v.material.has_glossy_lobe());
+        if glossy(&e.levels[k]) || glossy(&e.levels[k + 1]) {
+            e.stats.glossy_swaps[k].add(a);
+        }
     }
 }
 
