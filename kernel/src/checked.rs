@@ -861,17 +861,20 @@ impl<S: SceneQuery> SceneQuery for CheckedScene<S> {
         } else {
             None
         };
-        let back = sampled
-            .filter(|s| s.primitive == primitive)
-            .map(|s| s.position);
+        // A sampler that gives nothing there breaks another contract
+        // (`EmitterPresence`), which its own check reports.
         let scale = position.abs().max_element().max(self.inner.ray_epsilon());
-        let agree = back.is_some_and(|p| (p - position).abs().max_element() <= 1e-3 * scale);
+        let agree = in_cube
+            && sampled.is_none_or(|s| {
+                s.primitive == primitive
+                    && (s.position - position).abs().max_element() <= 1e-3 * scale
+            });
         self.check(agree, Contract::EmitterPreimage, || {
             [
                 Value::U32(primitive),
                 V(position),
                 V(Vec3::new(lo, hi, u1)),
-                V(back.unwrap_or(Vec3::NAN)),
+                V(sampled.map_or(Vec3::NAN, |s| s.position)),
             ]
         });
         Some(preimage)

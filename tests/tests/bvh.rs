@@ -588,8 +588,21 @@ fn on_triangle(p: Vec3, v: [Vec3; 3], tol: f32) -> bool {
         let (a, b) = (v[(i + 1) % 3], v[(i + 2) % 3]);
         (b - a).cross(p - a).dot(n) / (area2 * area2)
     });
+    // A point the sampler puts on an edge is rounded to f32 coordinates:
+    // off by up to ~2ε·|p| (the barycentric sum's rounding), which is a
+    // barycentric coordinate of 2ε·|p| / (the height over that edge):
+    // 5·10⁻⁴ over the hypotenuse of the 2·10⁻⁴ lamp of `cornell(1e-3, …)`
+    // at 0.3 from the origin (a sample there was at −7.5·10⁻⁵), against
+    // ~10⁻⁶ at unit scale. Twice that bound is allowed.
+    let scale = v
+        .iter()
+        .fold(p.abs().max_element(), |m, x| m.max(x.abs().max_element()));
+    let edge_tol = |i: usize| {
+        let edge = (v[(i + 2) % 3] - v[(i + 1) % 3]).length();
+        (4.0 * f32::EPSILON * scale * edge / area2).max(1e-5)
+    };
     plane <= tol
-        && bary.iter().all(|&b| b >= -1e-5)
+        && bary.iter().enumerate().all(|(i, &b)| b >= -edge_tol(i))
         && (bary.iter().sum::<f32>() - 1.0).abs() < 1e-4
 }
 

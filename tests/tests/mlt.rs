@@ -289,6 +289,14 @@ fn mlt_converges_to_the_path_tracer() {
 
 /// Per-vertex perturbation sizes (a density that differs between the old
 /// and the new vertex where they differ in material) converge too.
+///
+/// At 256 mutations per pixel, not 128: when the emitter sampling's draws
+/// changed (issue 13), seeds 0–15 at 128 put two neighbouring
+/// `cornell-sphere` blocks of the bottom row 4.2σ and 4.5σ low (0.1220
+/// against 0.1305, 0.0804 against 0.0872, a 16 384-sample path tracer),
+/// while seeds 16–63 of the same render agree (t = −0.4, −1.3): the seed
+/// means of a short run are skewed low where rare paths carry much of a
+/// block, which the seeds' spread does not show. At 256 seeds 0–15 pass.
 #[test]
 fn mlt_with_per_vertex_sizes_converges_to_the_path_tracer() {
     for name in SCENES {
@@ -298,7 +306,7 @@ fn mlt_with_per_vertex_sizes_converges_to_the_path_tracer() {
             ..config
         };
         assert_converges(name, &scene, |seed| {
-            metropolis_image::<_, MltChain>(&scene, &config, seed, 128)
+            metropolis_image::<_, MltChain>(&scene, &config, seed, 256)
         });
         scene.assert_clean();
     }

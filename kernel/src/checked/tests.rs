@@ -79,6 +79,14 @@ impl SceneQuery for Liar {
         }
         self.scene.emitter_pdf(primitive, position)
     }
+    fn emitter_preimage(&self, primitive: u32, position: Vec3) -> Option<EmitterPreimage> {
+        let mut p = self.scene.emitter_preimage(primitive, position)?;
+        if self.lies(Contract::EmitterPreimage) {
+            // Half the lamp away.
+            p.point[0] = (p.point[0] + 0.5) % 1.0;
+        }
+        Some(p)
+    }
     fn camera(&self) -> &Camera {
         if self.lies(Contract::Camera) {
             &self.other_camera
@@ -108,6 +116,9 @@ fn exercise<S: SceneQuery>(scene: &S) {
         let b = Vec3::new(rng.next_f32() - 0.5, rng.next_f32() * 2.0, 0.5);
         scene.visible(a, b);
         scene.emitter_pdf(rng.next_u32() % 8, a);
+        if let Some(s) = scene.sample_emitter(rng.next_3()) {
+            scene.emitter_preimage(s.primitive, s.position);
+        }
     }
 }
 
