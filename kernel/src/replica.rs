@@ -178,6 +178,46 @@ impl<const L: usize> ChainStats for EnsembleStats<L> {
     }
 }
 
+impl<const L: usize> EnsembleStats<L> {
+    /// Counts an attempt to swap levels k and k + 1 accepted with
+    /// probability `a`; `glossy`: one of the two paths has a glossy vertex.
+    pub(crate) fn record_swap(&mut self, k: usize, accepted: bool, a: f32, glossy: bool) {
+        let s = &mut self.swaps[k];
+        s.proposed += 1;
+        s.accepted += accepted as u64;
+        s.rejected_zero += (a == 0.0) as u64;
+        if glossy {
+            self.glossy_swaps[k].add(a);
+        }
+    }
+}
+
+/// True when the path has a vertex with a glossy lobe (its targets differ
+/// between levels).
+pub(crate) fn has_glossy_vertex<const N: usize>(path: &crate::path::Path<N>) -> bool {
+    path.vertices.iter().any(|v| v.material.has_glossy_lobe())
+}
+
+/// Moves the round-trip labels with the paths after levels k and k + 1 of
+/// `levels` exchanged theirs: a path reaching the top is labelled, a
+/// labelled one reaching level 0 completes a round trip.
+pub(crate) fn relabel_after_swap<const L: usize>(
+    from_top: &mut [bool; L],
+    k: usize,
+    levels: usize,
+    round_trips: &mut u64,
+) {
+    from_top.swap(k, k + 1);
+    let top = levels - 1;
+    if k + 1 == top {
+        from_top[top] = true;
+    }
+    if k == 0 && from_top[0] {
+        *round_trips += 1;
+        from_top[0] = false;
+    }
+}
+
 /// The level configurations of an ensemble, level 0 first.
 pub type LevelConfigs<const L: usize = DEFAULT_MAX_LEVELS> = heapless::Vec<MltConfig, L>;
 
@@ -839,30 +879,16 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
         e.values.swap(k, k + 1);
         e.states[k].evaluate_at(self.scene, &e.configs[k]);
         e.states[k + 1].evaluate_at(self.scene, &e.configs[k + 1]);
-        e.from_top.swap(k, k + 1);
-        let top = self.levels - 1;
-        if k + 1 == top {
-            e.from_top[top] = true;
-        }
-        if k == 0 && e.from_top[0] {
-            e.stats.round_trips += 1;
-            e.from_top[0] = false;
-        }
+        relabel_after_swap(&mut e.from_top, k, self.levels, &mut e.stats.round_trips);
     }
 
     /// An accepted swap has exchanged the two paths already; whether one
     /// of them is glossy does not depend on which level holds it.
     fn record_swap(&mut self, k: usize, accepted: bool, a: f32) {
         let e = &mut *self.ensemble;
-        let s = &mut e.stats.swaps[k];
-        s.proposed += 1;
-        s.accepted += accepted as u64;
-        s.rejected_zero += (a == 0.0) as u64;
         let glossy =
-            |state: &State<N>| (state.path.vertices.iter()).any(|v| v.material.has_glossy_lobe());
-        if glossy(&e.states[k]) || glossy(&e.states[k + 1]) {
-            e.stats.glossy_swaps[k].add(a);
-        }
+            has_glossy_vertex(&e.states[k].path) || has_glossy_vertex(&e.states[k + 1].path);
+        e.stats.record_swap(k, accepted, a, glossy);
     }
 }
 

@@ -28,6 +28,7 @@
 //! generator, estimate every b_j pooled.
 
 use super::{EnsembleConfig, EnsembleStats, LevelConfigs, Replicas, SwapSchedule, sweep};
+use super::{has_glossy_vertex, relabel_after_swap};
 use crate::chain::Chain;
 use crate::error::Error;
 use crate::generator::{generator_dimension, preimage};
@@ -526,28 +527,15 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
                 .adopt(&e.preimages[i][..e.preimage_lengths[i].min(D)]);
         }
         e.values.swap(k, k + 1);
-        e.from_top.swap(k, k + 1);
-        let top = e.levels.len() - 1;
-        if k + 1 == top {
-            e.from_top[top] = true;
-        }
-        if k == 0 && e.from_top[0] {
-            e.stats.round_trips += 1;
-            e.from_top[0] = false;
-        }
+        let levels = e.levels.len();
+        relabel_after_swap(&mut e.from_top, k, levels, &mut e.stats.round_trips);
     }
 
     fn record_swap(&mut self, k: usize, accepted: bool, a: f32) {
         let e = &mut *self.ensemble;
-        let s = &mut e.stats.swaps[k];
-        s.proposed += 1;
-        s.accepted += accepted as u64;
-        s.rejected_zero += (a == 0.0) as u64;
-        let glossy =
-            |l: &Level<N, D>| (l.state.path.vertices.iter()).any(|v| v.material.has_glossy_lobe());
-        if glossy(&e.levels[k]) || glossy(&e.levels[k + 1]) {
-            e.stats.glossy_swaps[k].add(a);
-        }
+        let glossy = |l: &Level<N, D>| has_glossy_vertex(&l.state.path);
+        let glossy = glossy(&e.levels[k]) || glossy(&e.levels[k + 1]);
+        e.stats.record_swap(k, accepted, a, glossy);
     }
 }
 
