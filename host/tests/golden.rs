@@ -80,7 +80,9 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// the same way forward and back. Every hash changed when the host's
 /// emitter sampling stopped reusing u[0] for the point (u[1], u[2] place it
 /// now, so that a point's draws can be inverted exactly: docs/method.md
-/// §9); the primary-space rows (`--space primary`) were added then.
+/// §9); the primary-space rows (`--space primary`) were added then. The
+/// reflector-room remlt one changed once since, when a swap that (4)
+/// refuses already stopped drawing the preimages' random numbers.
 /// Path-space MLT and REMLT agree on `cornell`, and so do their
 /// primary-space rows: without glossy material the ladder has one level,
 /// and a one-level ensemble is an MLT chain on the same stream.
@@ -195,7 +197,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "reflector-room",
         "remlt --space primary",
-        0xc15728dac0551b45,
+        0x49e3a317888cb49d,
     ),
     ("sphere-caustics", "pt", 0x3d45bde8da261b33),
     (

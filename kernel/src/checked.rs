@@ -857,7 +857,7 @@ impl<S: SceneQuery> SceneQuery for CheckedScene<S> {
         let in_cube = in_cube && (0.0..1.0).contains(&u2);
         let u0 = 0.5 * (lo + hi);
         let sampled = if in_cube {
-            self.inner.sample_emitter([u0.min(hi), u1, u2])
+            self.inner.sample_emitter([u0, u1, u2])
         } else {
             None
         };

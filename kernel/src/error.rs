@@ -24,11 +24,6 @@ pub enum Error {
     CameraFieldOfView,
     /// A camera with zero width or height.
     CameraResolution,
-    /// A configuration the chain does not implement, named.
-    Unsupported {
-        /// What was asked for.
-        what: &'static str,
-    },
 }
 
 impl fmt::Display for Error {
@@ -60,7 +55,6 @@ impl fmt::Display for Error {
             Error::CameraResolution => {
                 write!(f, "the image needs a width and height of at least 1")
             }
-            Error::Unsupported { what } => write!(f, "{what} is not implemented for this chain"),
         }
     }
 }

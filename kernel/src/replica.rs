@@ -564,10 +564,7 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
             &mut self.ratios,
         );
         let level0_steps = sweep(&mut self.replicas(scene, splat), swaps, parity as usize);
-        match self.estimator {
-            Estimator::Level0 => level0_steps,
-            Estimator::Mixture => 1,
-        }
+        self.estimator.steps_of_sweep(level0_steps)
     }
 
     /// Adds `n` independent samples of level 0's f*/p to b.

@@ -110,6 +110,8 @@ pub(crate) struct Emitters {
     cdf: Vec<f32>,
     /// Area density by primitive id, 0 for primitives that are never sampled.
     pdf_by_primitive: Vec<f32>,
+    /// Index into `emitters` by primitive id, `u32::MAX` for the others.
+    index_by_primitive: Vec<u32>,
 }
 
 impl Emitters {
@@ -134,6 +136,7 @@ impl Emitters {
             return Emitters::default();
         }
         let mut pdf_by_primitive = vec![0.0; primitive_count];
+        let mut index_by_primitive = vec![u32::MAX; primitive_count];
         let mut emitters = Vec::with_capacity(chosen.len());
         let mut cdf = Vec::with_capacity(chosen.len());
         let mut running = 0.0f64;
@@ -154,6 +157,7 @@ impl Emitters {
             let pdf_area = if pdf_area.is_finite() { pdf_area } else { 0.0 };
             if let Some(p) = pdf_by_primitive.get_mut(primitive as usize) {
                 *p = pdf_area;
+                index_by_primitive[primitive as usize] = i as u32;
             }
             emitters.push(Emitter {
                 shape,
@@ -168,6 +172,7 @@ impl Emitters {
             emitters,
             cdf,
             pdf_by_primitive,
+            index_by_primitive,
         }
     }
 
@@ -200,10 +205,10 @@ impl Emitters {
     /// `primitive`: `u[0]` in the primitive's interval of the CDF (exactly
     /// the one the binary search uses), `u[1]`, `u[2]` its point's.
     pub(crate) fn preimage(&self, primitive: u32, position: Vec3) -> Option<EmitterPreimage> {
-        let i = self
-            .emitters
-            .iter()
-            .position(|e| e.primitive == primitive)?;
+        let i = *self.index_by_primitive.get(primitive as usize)? as usize;
+        if i >= self.emitters.len() {
+            return None;
+        }
         let lower = if i == 0 { 0.0 } else { self.cdf[i - 1] };
         let upper = self.cdf[i];
         (self.emitters[i].pdf_area > 0.0 && lower < upper).then(|| EmitterPreimage {

@@ -393,8 +393,7 @@ impl Loader<'_> {
             ),
             KernelError::CameraResolution
             | KernelError::NoCandidates
-            | KernelError::NoLightCarryingPath { .. }
-            | KernelError::Unsupported { .. } => self.error(
+            | KernelError::NoLightCarryingPath { .. } => self.error(
                 resolution_value.span(),
                 "camera: `resolution` must be at least 1 × 1",
             ),

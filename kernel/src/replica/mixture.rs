@@ -45,6 +45,18 @@ pub enum Estimator {
     Mixture,
 }
 
+impl Estimator {
+    /// The steps of M a sweep that splatted `level0_steps` level-0 steps
+    /// makes: those with the paper's estimator, one with the mixture (it
+    /// splats every level's move once per sweep).
+    pub(crate) fn steps_of_sweep(self, level0_steps: u32) -> u32 {
+        match self {
+            Estimator::Level0 => level0_steps,
+            Estimator::Mixture => 1,
+        }
+    }
+}
+
 /// One path's values at every level of an ensemble.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LevelValues<const L: usize> {
@@ -77,7 +89,7 @@ impl<const L: usize> LevelValues<L> {
     ) {
         *self = LevelValues::default();
         self.film = path.film;
-        let glossy = path.vertices.iter().any(|v| v.material.has_glossy_lobe());
+        let glossy = super::has_glossy_vertex(path);
         for (i, config) in configs.iter().take(L).enumerate() {
             if i > 0 && !glossy {
                 self.targets[i] = self.targets[0];
@@ -124,7 +136,7 @@ pub fn pooled_weights<S: SceneQuery + ?Sized, const N: usize, const L: usize>(
     shares: &[f64],
     out: &mut [f64],
 ) {
-    let glossy = path.vertices.iter().any(|v| v.material.has_glossy_lobe());
+    let glossy = super::has_glossy_vertex(path);
     let mut p0 = 0.0;
     let mut mixture = 0.0;
     for (i, (config, share)) in configs.iter().zip(shares).enumerate() {

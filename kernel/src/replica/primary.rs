@@ -105,8 +105,8 @@ pub struct PrimaryEnsemble<
 }
 
 impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
-    fn empty(config: &EnsembleConfig<L>, seed: u64, stream: u64) -> Result<Self, Error> {
-        Ok(PrimaryEnsemble {
+    fn empty(config: &EnsembleConfig<L>, seed: u64, stream: u64) -> Self {
+        PrimaryEnsemble {
             configs: heapless::Vec::new(),
             swaps: config.swaps,
             small_step: SmallStep::default(),
@@ -126,7 +126,7 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
             values: [LevelValues::default(); L],
             proposal_values: LevelValues::default(),
             ratios: [0.0; L],
-        })
+        }
     }
 
     /// The numbers of a new level: a stream of their own, seeded from the
@@ -136,13 +136,11 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
         PrimarySamples::new(seed, stream)
     }
 
-    fn push_level(&mut self, config: &MltConfig, level: Level<N, D>) -> Result<(), Error> {
-        if self.configs.push(*config).is_err() || self.levels.push(level).is_err() {
-            return Err(Error::Unsupported {
-                what: "more levels than the ensemble's capacity",
-            });
-        }
-        Ok(())
+    /// The configurations come from an [`EnsembleConfig<L>`], whose
+    /// capacity is the ensemble's, so neither push can fail.
+    fn push_level(&mut self, config: &MltConfig, level: Level<N, D>) {
+        let _ = self.configs.push(*config);
+        let _ = self.levels.push(level);
     }
 
     /// Labels the top level's path and, for the mixture estimator,
@@ -214,7 +212,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         if candidates == 0 {
             return Err(Error::NoCandidates);
         }
-        let mut e = Self::empty(config, seed, stream)?;
+        let mut e = Self::empty(config, seed, stream);
         for (k, c) in config.levels.iter().enumerate() {
             let mut samples = e.level_samples(stream);
             let mut held = State::default();
@@ -246,7 +244,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
                     samples,
                     state: held,
                 },
-            )?;
+            );
         }
         e.finish_levels(scene);
         Ok(e)
@@ -261,10 +259,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         let levels = self.levels.len();
         mixture::ratios(&self.level_normalization[..levels], &mut self.ratios);
         let level0_steps = sweep(&mut self.replicas(scene, splat), swaps, parity as usize);
-        match self.estimator {
-            Estimator::Level0 => level0_steps,
-            Estimator::Mixture => 1,
-        }
+        self.estimator.steps_of_sweep(level0_steps)
     }
 
     /// Adds `n` independent samples of level 0's F to b.
@@ -318,7 +313,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         stream: u64,
         starts: &[PrimaryCandidate<N, D>],
     ) -> Result<Self, Error> {
-        let mut e = Self::empty(config, seed, stream)?;
+        let mut e = Self::empty(config, seed, stream);
         for (c, start) in config.levels.iter().zip(starts) {
             let mut state = start.state.clone();
             let f = state.evaluate_at(scene, c);
@@ -327,7 +322,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
             }
             let mut samples = e.level_samples(stream);
             samples.adopt(&start.numbers);
-            e.push_level(c, Level { samples, state })?;
+            e.push_level(c, Level { samples, state });
         }
         if e.levels.is_empty() || e.levels.len() < config.levels.len().min(L) {
             return Err(Error::NoLightCarryingPath { candidates: 0 });
@@ -465,6 +460,11 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
         e.exchanged[1].clone_from(&e.levels[k].state);
         let f_upper_at_lower = e.exchanged[0].evaluate_at(scene, lower_config);
         let f_lower_at_upper = e.exchanged[1].evaluate_at(scene, upper_config);
+        // (4) refuses these already: no numbers are needed (a sharp level's
+        // target is 0 on most of a rough level's glossy paths).
+        if !(f_upper_at_lower > 0.0 && f_lower_at_upper > 0.0) {
+            return [f_lower, f_upper, 0.0, 0.0];
+        }
         let invert = |state: &State<N>, c: &MltConfig, rng: &mut PcgSampler, out: &mut [u32]| {
             preimage(scene, &state.path, c.max_segments, c.relaxation, rng, out)
         };

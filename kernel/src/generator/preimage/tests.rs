@@ -77,8 +77,9 @@ fn the_generator_draws_the_path_again_from_its_preimage() {
         }
         std::println!("scale {scale}: {paths} paths, {inverted} inverted, {again} drawn again");
         assert!(paths > 2_000, "{paths}");
-        // Only draws beyond the Beckmann sampler's clamp of u₁, and choices
-        // within 2⁻²⁴ of their intervals' ends, have no exact preimage.
+        // Draws beyond the Beckmann sampler's clamp of u₁ have no preimage,
+        // and rounding to 24-bit numbers may move a path across an edge
+        // or a choice's boundary: rare, not never.
         assert!(
             inverted as f64 >= 0.999 * paths as f64,
             "{inverted} of {paths}"
