@@ -100,6 +100,8 @@ struct Input {
     large_step: u8,
     /// Multiplies every level's largest perturbation angle by 2^((a % 9) − 4).
     angle: u8,
+    /// Seeds the streams; its top two bits set level 0's moves per sweep,
+    /// 1 + seed / 64 (both ensembles' sweeps).
     seed: u8,
     ops: Vec<Op>,
 }
@@ -138,6 +140,7 @@ fuzz_target!(|input: Input| {
             c
         })
         .collect();
+    let level0_moves = 1 + u32::from(input.seed / 64);
     let mut splat = CheckingSplat::new(scene.camera());
     let mut b = NormalizationEstimate::default();
     let mut ensemble: Option<Ensemble<N, L>> = None;
@@ -300,8 +303,14 @@ fuzz_target!(|input: Input| {
             }
             Op::Sweep => {
                 if let Some(e) = ensemble.as_mut() {
+                    e.set_level0_moves(level0_moves);
                     let steps = e.step(&scene, &mut splat);
-                    assert!(steps == 1 || steps == 2, "sweep made {steps} level-0 steps");
+                    // Level 0's moves, and one more when a swap of (0, 1)
+                    // was tried.
+                    assert!(
+                        steps == level0_moves || steps == level0_moves + 1,
+                        "sweep with {level0_moves} level-0 moves made {steps} level-0 steps"
+                    );
                 }
             }
             Op::Step { level, count } => {
@@ -401,6 +410,7 @@ fuzz_target!(|input: Input| {
                         } else {
                             Estimator::Level0
                         },
+                        level0_moves,
                         ..EnsembleConfig::default()
                     };
                     primary = PrimaryEnsemble::bootstrap(&scene, &config, input.seed as u64, 3, 32)

@@ -75,7 +75,7 @@ impl ValueEnum for MethodArg {
 pub struct RenderArgs {
     /// Scene: a file (TOML) or a built-in name (paper, cornell, cornell-sphere,
     /// paper-small-light, paper-mirror, reflector-room, sphere-caustics,
-    /// door-ajar). Without it, the built-in paper's scene.
+    /// door-ajar, anchor-cornell). Without it, the built-in paper's scene.
     pub scene: Option<String>,
     #[arg(long, value_enum, default_value_t = MethodArg(Method::Remlt))]
     pub method: MethodArg,
@@ -128,6 +128,11 @@ pub struct RenderArgs {
     /// §8).
     #[arg(long, default_value = "level0", value_parser = parse_estimator)]
     pub estimator: Estimator,
+    /// Within-level moves of level 0 per replica sweep (remlt); every
+    /// relaxed level makes one. 1 is the paper's schedule; more puts more of
+    /// the work where the picture is made (docs/method.md §10).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub level0_moves: u32,
     /// Where the chains of mlt and remlt move: `path` (on the path's
     /// vertices, the paper's) or `primary` (on the random numbers of each
     /// level's path generator, by Kelemen's small steps; remlt's levels swap
@@ -265,8 +270,9 @@ pub struct ConvergenceArgs {
     pub scenes: Vec<String>,
     /// Methods, comma separated, each `METHOD[:PART+PART…]` with parts
     /// level-angle, per-vertex (--perturbation), level0, mixture
-    /// (--estimator), random, even-odd (--swaps): e.g.
-    /// `mlt:level-angle,remlt:mixture+even-odd`.
+    /// (--estimator), random, even-odd (--swaps), path, primary (--space),
+    /// level0-moves=R (--level0-moves): e.g.
+    /// `mlt:level-angle,remlt:mixture+even-odd,remlt:primary+level0-moves=36`.
     #[arg(
         long,
         value_delimiter = ',',
@@ -665,6 +671,7 @@ impl RenderArgs {
             (self.levels != Levels::Auto, "--levels"),
             (self.swaps != SwapSchedule::RandomPair, "--swaps"),
             (self.estimator != Estimator::Level0, "--estimator"),
+            (self.level0_moves != 1, "--level0-moves"),
         ];
         if method.is_metropolis() && method != Method::Remlt {
             for (given, option) in remlt_only {
@@ -733,6 +740,7 @@ impl RenderArgs {
                 (self.swaps != SwapSchedule::RandomPair, "--swaps"),
                 (self.perturbation.is_some(), "--perturbation"),
                 (self.estimator != Estimator::Level0, "--estimator"),
+                (self.level0_moves != 1, "--level0-moves"),
             ] {
                 if given {
                     return Err(Error::MetropolisOption { option });
@@ -792,6 +800,7 @@ impl RenderArgs {
                 }),
                 estimator: self.estimator,
                 space: self.space,
+                level0_moves: self.level0_moves,
             },
             shard: self.shard,
         })

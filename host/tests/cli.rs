@@ -45,6 +45,19 @@ fn bad_arguments_are_refused_with_the_option_named() {
             "--max-angle is only for",
         ),
         (&["render", "--swaps", "sometimes"], "--swaps"),
+        (
+            &["render", "--method", "mlt", "--level0-moves", "4"],
+            "--level0-moves is only for --method remlt",
+        ),
+        (&["render", "--level0-moves", "0"], "--level0-moves"),
+        (
+            &["convergence", "--methods", "remlt:level0-moves=zero"],
+            "level0-moves=zero",
+        ),
+        (
+            &["convergence", "--methods", "pssmlt:level0-moves=4"],
+            "level0-moves=4 is only for remlt",
+        ),
         (&["render", "--perturbation", "huge"], "--perturbation"),
         (&["render", "--space", "vector"], "--space"),
         (
@@ -203,6 +216,7 @@ fn metropolis_methods_render_and_report() {
         "remlt --space primary",
         "remlt --space primary --estimator mixture --swaps even-odd",
         "remlt --levels feedback:0.25",
+        "remlt --level0-moves 8 --estimator mixture",
     ] {
         let mut words = variant.split(' ');
         let method = words.next().unwrap();

@@ -245,15 +245,20 @@ pub struct EnsembleConfig<const L: usize = DEFAULT_MAX_LEVELS> {
     pub swaps: SwapSchedule,
     /// Which samples make the picture.
     pub estimator: Estimator,
+    /// Within-level moves level 0 makes per sweep; every other level makes
+    /// one (0 counts as 1, the paper's schedule). More moves where the
+    /// picture is made and fewer where it is not: docs/method.md §10.
+    pub level0_moves: u32,
 }
 
 impl<const L: usize> EnsembleConfig<L> {
-    /// `levels` with the paper's swap schedule and estimator.
+    /// `levels` with the paper's swap schedule, estimator and moves.
     pub fn new(levels: LevelConfigs<L>) -> Self {
         EnsembleConfig {
             levels,
             swaps: SwapSchedule::RandomPair,
             estimator: Estimator::Level0,
+            level0_moves: 1,
         }
     }
 }
@@ -269,6 +274,8 @@ pub struct Ensemble<const N: usize = DEFAULT_MAX_SEGMENTS, const L: usize = DEFA
     /// `states.len()`.
     configs: LevelConfigs<L>,
     swaps: SwapSchedule,
+    /// Level 0's moves per sweep, ≥ 1.
+    level0_moves: u32,
     /// Sweeps made since the bootstrap (their parity picks the pairs of an
     /// even/odd schedule).
     sweeps: u64,
@@ -325,6 +332,7 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         Ensemble {
             configs: heapless::Vec::new(),
             swaps: SwapSchedule::RandomPair,
+            level0_moves: 1,
             sweeps: 0,
             states: heapless::Vec::new(),
             from_top: [false; L],
@@ -448,6 +456,17 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         self.swaps = swaps;
     }
 
+    /// Level 0's within-level moves per sweep (1 unless set).
+    pub fn level0_moves(&self) -> u32 {
+        self.level0_moves
+    }
+
+    /// Sets level 0's moves per sweep for the sweeps to come (0 counts as
+    /// 1); [`EnsembleConfig::level0_moves`].
+    pub fn set_level0_moves(&mut self, moves: u32) {
+        self.level0_moves = moves.max(1);
+    }
+
     /// The states, level 0 first, each evaluated at its level.
     pub fn states(&self) -> &[State<N>] {
         &self.states
@@ -487,6 +506,7 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
             self.refresh_values(scene);
             mixture::ratios(
                 &self.level_normalization[..self.states.len()],
+                self.level0_moves,
                 &mut self.ratios,
             );
             Some(self.replicas(scene, splat).move_within(k))
@@ -553,18 +573,20 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
     }
 
     /// One sweep (see the module docs). Returns the steps of M it makes:
-    /// with the paper's estimator the level-0 steps splatted (1 or 2), with
-    /// the mixture estimator 1.
+    /// with the paper's estimator the level-0 steps splatted (its moves,
+    /// and one more when the pair (0, 1) was tried), with the mixture
+    /// estimator level 0's moves.
     fn step<S: SceneQuery + ?Sized, F: Splat + ?Sized>(&mut self, scene: &S, splat: &mut F) -> u32 {
-        let (swaps, parity) = (self.swaps, self.sweeps % 2);
+        let schedule = (self.swaps, self.sweeps, self.level0_moves, self.estimator);
         self.sweeps += 1;
         self.refresh_values(scene);
+        let levels = self.states.len();
         mixture::ratios(
-            &self.level_normalization[..self.states.len()],
+            &self.level_normalization[..levels],
+            schedule.2,
             &mut self.ratios,
         );
-        let level0_steps = sweep(&mut self.replicas(scene, splat), swaps, parity as usize);
-        self.estimator.steps_of_sweep(level0_steps)
+        counted_sweep(&mut self.replicas(scene, splat), schedule)
     }
 
     /// Adds `n` independent samples of level 0's f*/p to b.
@@ -624,6 +646,7 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
         let mut e = Ensemble::new(seed, stream);
         e.swaps = config.swaps;
         e.estimator = config.estimator;
+        e.set_level0_moves(config.level0_moves);
         for (config, start) in configs.iter().zip(starts) {
             let mut state = start.clone();
             // Drawn at this level already; evaluating again costs no ray
@@ -691,24 +714,36 @@ pub trait Replicas {
     fn record_swap(&mut self, k: usize, accepted: bool, a: f32);
 }
 
-/// One sweep: a within-level move per level from 0 up, then swap attempts
-/// accepted by (4): one uniformly chosen neighbouring pair
-/// ([`SwapSchedule::RandomPair`]), or every pair (k, k + 1) with k of the
-/// sweep's `parity` ([`SwapSchedule::EvenOdd`]). Returns the level-0 steps
-/// splatted: 2 when the pair (0, 1) was tried.
-pub fn sweep<R: Replicas + ?Sized>(r: &mut R, swaps: SwapSchedule, parity: usize) -> u32 {
+/// One sweep: `level0_moves` within-level moves at level 0 (at least one),
+/// one at every other level, then swap attempts accepted by (4): one
+/// uniformly chosen neighbouring pair ([`SwapSchedule::RandomPair`]), or
+/// every pair (k, k + 1) with k of the sweep's `parity`
+/// ([`SwapSchedule::EvenOdd`]). Every part keeps the product of the levels'
+/// targets invariant, so any fixed schedule of them does. Returns the
+/// level-0 steps splatted: the moves, one more when the pair (0, 1) was
+/// tried.
+pub fn sweep<R: Replicas + ?Sized>(
+    r: &mut R,
+    swaps: SwapSchedule,
+    parity: usize,
+    level0_moves: u32,
+) -> u32 {
     let m = r.levels();
-    for k in 0..m {
+    let moves = level0_moves.max(1);
+    for _ in 0..moves {
+        r.move_within(0);
+    }
+    for k in 1..m {
         r.move_within(k);
     }
     if m < 2 {
-        return 1;
+        return moves;
     }
-    match swaps {
+    let swapped_level0 = match swaps {
         SwapSchedule::RandomPair => {
             let pair = ((r.uniform() * (m - 1) as f32) as usize).min(m - 2);
             attempt_swap(r, pair);
-            if pair == 0 { 2 } else { 1 }
+            pair == 0
         }
         SwapSchedule::EvenOdd => {
             let mut pair = parity % 2;
@@ -716,9 +751,21 @@ pub fn sweep<R: Replicas + ?Sized>(r: &mut R, swaps: SwapSchedule, parity: usize
                 attempt_swap(r, pair);
                 pair += 2;
             }
-            if parity.is_multiple_of(2) { 2 } else { 1 }
+            parity.is_multiple_of(2)
         }
-    }
+    };
+    moves + u32::from(swapped_level0)
+}
+
+/// [`sweep`] number `sweeps` (its parity picks the even/odd pairs) of an
+/// ensemble with this schedule: (swap schedule, sweeps made before it,
+/// level-0 moves, estimator). Returns the steps of M it makes.
+pub(crate) fn counted_sweep<R: Replicas + ?Sized>(
+    r: &mut R,
+    (swaps, sweeps, level0_moves, estimator): (SwapSchedule, u64, u32, Estimator),
+) -> u32 {
+    let level0_steps = sweep(r, swaps, (sweeps % 2) as usize, level0_moves);
+    estimator.steps_of_sweep(level0_steps, level0_moves)
 }
 
 /// One attempt to swap levels `k` and `k + 1`, accepted by (4); level 0's
@@ -776,6 +823,7 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize>
                 &e.scratch,
                 &e.scratch_values,
                 &e.configs[..levels],
+                e.level0_moves,
                 &mut e.level_normalization,
                 &mut e.stats.normalization,
                 &mut e.normalization,

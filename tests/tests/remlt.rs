@@ -113,6 +113,36 @@ fn remlt_in_primary_sample_space_converges_to_the_path_tracer() {
     scene.assert_clean();
 }
 
+/// Level 0 moving several times per sweep, the relaxed levels once
+/// (docs/method.md §10), converges to the path tracer with both estimators
+/// and in both spaces: a sweep that miscounts its level-0 steps, or a
+/// mixture whose weights or pooled b_k ignore the levels' unequal move
+/// counts, would scale the image or its glossy parts.
+#[test]
+fn remlt_with_more_level0_moves_converges_to_the_path_tracer() {
+    let (scene, config, n_max) = scene("paper", 32, 32);
+    let base = EnsembleConfig {
+        level0_moves: 6,
+        ..paper_ensemble(&ladder_configs(n_max, &config))
+    };
+    assert_converges("paper (6 level-0 moves)", &scene, |seed| {
+        metropolis_image::<_, Ensemble>(&scene, &base, seed, 48)
+    });
+    let mixture = EnsembleConfig {
+        estimator: Estimator::Mixture,
+        ..base.clone()
+    };
+    assert_converges("paper (6 level-0 moves, mixture)", &scene, |seed| {
+        metropolis_image::<_, Ensemble>(&scene, &mixture, seed, 96)
+    });
+    assert_converges(
+        "paper (6 level-0 moves, mixture, primary space)",
+        &scene,
+        |seed| metropolis_image::<_, PrimaryEnsemble>(&scene, &mixture, seed, 96),
+    );
+    scene.assert_clean();
+}
+
 /// Per-vertex perturbation sizes at every level (each level's glossy
 /// widths at its own glossiness) converge to the path tracer too.
 #[test]

@@ -29,8 +29,9 @@ use std::time::Duration;
 /// A method with some of its options set: one column of the benchmark.
 /// Written `METHOD[:PART+PART…]`, the parts `level-angle`, `per-vertex`
 /// (`--perturbation`), `level0`, `mixture` (`--estimator`), `random`,
-/// `even-odd` (`--swaps`), `path`, `primary` (`--space`):
-/// `remlt:mixture+even-odd`. The name is the label
+/// `even-odd` (`--swaps`), `path`, `primary` (`--space`),
+/// `level0-moves=R` (`--level0-moves`): `remlt:mixture+even-odd`. The name
+/// is the label
 /// in every table.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Variant {
@@ -92,6 +93,19 @@ impl Variant {
                     };
                     "mlt, remlt"
                 }
+                _ if part.starts_with("level0-moves=") => {
+                    let r = &part["level0-moves=".len()..];
+                    o.level0_moves = r
+                        .parse::<u32>()
+                        .ok()
+                        .filter(|r| (1..=4096).contains(r))
+                        .ok_or_else(|| {
+                            Error::InvalidValue(format!(
+                                "{text:?}: level0-moves={r}: give a count from 1 to 4096"
+                            ))
+                        })?;
+                    "remlt"
+                }
                 "random" | "even-odd" => {
                     o.swaps = if part == "random" {
                         SwapSchedule::RandomPair
@@ -102,7 +116,7 @@ impl Variant {
                 }
                 _ => {
                     return Err(Error::InvalidValue(format!(
-                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, random, even-odd, path, primary)"
+                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, random, even-odd, path, primary, level0-moves=R)"
                     )));
                 }
             };

@@ -364,6 +364,7 @@ where
         levels,
         swaps: settings.metropolis.swaps,
         estimator: settings.metropolis.estimator,
+        level0_moves: settings.metropolis.level0_moves.max(1),
     };
     let mixture = settings.metropolis.estimator == Estimator::Mixture;
     let primary = settings.metropolis.space == Space::Primary;

@@ -786,6 +786,7 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
             .into(),
         );
         put("space", m.space.name().into());
+        put("level0-moves", m.level0_moves.max(1).to_string());
     }
     o
 }

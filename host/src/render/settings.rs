@@ -154,6 +154,8 @@ pub struct MetropolisOptions {
     pub estimator: Estimator,
     /// Where mlt's and remlt's chains move.
     pub space: Space,
+    /// Level 0's moves per replica sweep (remlt; 0 counts as 1).
+    pub level0_moves: u32,
 }
 
 /// One render: a method and everything it needs besides the scene.

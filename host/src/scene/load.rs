@@ -136,11 +136,12 @@ pub fn load_scene_str(text: &str, path: &Path) -> Result<SceneDescription, Scene
 
 /// The scenes shipped in `scenes/`, built into the binary so that the
 /// command line and the benchmarks work from any directory: the paper's
-/// scene and its variants, and three scenes built to be hard for a path
+/// scene and its variants, three scenes built to be hard for a path
 /// tracer (light reaching the room only through a glossy reflector, caustics
-/// of a small light in mirror balls, light through a door ajar; each file's
-/// header says which light paths it tests, docs/scene-format.md lists them).
-pub const BUILTIN_SCENES: [(&str, &str); 8] = [
+/// of a small light in mirror balls, light through a door ajar) and a
+/// Cornell box to compare with other renderers; each file's header says
+/// which light paths it tests, docs/scene-format.md lists them.
+pub const BUILTIN_SCENES: [(&str, &str); 9] = [
     ("paper", include_str!("../../../scenes/paper.toml")),
     ("cornell", include_str!("../../../scenes/cornell.toml")),
     (
@@ -164,6 +165,10 @@ pub const BUILTIN_SCENES: [(&str, &str); 8] = [
         include_str!("../../../scenes/sphere-caustics.toml"),
     ),
     ("door-ajar", include_str!("../../../scenes/door-ajar.toml")),
+    (
+        "anchor-cornell",
+        include_str!("../../../scenes/anchor-cornell.toml"),
+    ),
 ];
 
 /// A built-in scene by name (any of [`BUILTIN_SCENES`]), or

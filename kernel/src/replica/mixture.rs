@@ -2,16 +2,18 @@
 //! make the picture, weighted by the balance heuristic over the levels'
 //! target densities.
 //!
-//! Level j's chain samples π_j = f*_j / b_j. With every level making one
-//! move per sweep, a path z held at any level contributes
+//! Level j's chain samples π_j = f*_j / b_j and makes n_j moves per sweep
+//! (n_0 = the ensemble's level-0 moves, n_j = 1 above). A path z reached by
+//! any level's move contributes
 //!
-//!   h(z) f_0(z) / Σ_i (f*_i(z) / b_i)
+//!   h(z) f_0(z) / Σ_i n_i (f*_i(z) / b_i)
 //!
 //! per sweep, which is unbiased for the image given the b_i (the weights
-//! π_j / Σ_i π_i sum to one over the levels) and consistent with estimated
-//! b_i. Written as the chains' usual splat, N_pixels · b_0 / M · Σ splats
-//! with M the sweeps, the splat is f_0(z) / Σ_i r_i f*_i(z) with
-//! r_i = b_0 / b_i; with one level it is MLT's c = f/f* exactly.
+//! n_j π_j / Σ_i n_i π_i sum to one over the levels' moves) and consistent
+//! with estimated b_i. Written as the chains' usual splat,
+//! N_pixels · b_0 / M · Σ splats with M = n_0 · sweeps, the splat is
+//! f_0(z) / Σ_i r_i f*_i(z) with r_i = (n_i / n_0) (b_0 / b_i); with one
+//! level it is MLT's c = f/f* exactly.
 //!
 //! The b_i come from the independent paths of every level pooled (the
 //! balance heuristic again): a path y drawn by level k's generator adds
@@ -47,12 +49,13 @@ pub enum Estimator {
 
 impl Estimator {
     /// The steps of M a sweep that splatted `level0_steps` level-0 steps
-    /// makes: those with the paper's estimator, one with the mixture (it
-    /// splats every level's move once per sweep).
-    pub(crate) fn steps_of_sweep(self, level0_steps: u32) -> u32 {
+    /// and made `level0_moves` moves at level 0 makes: the splatted steps
+    /// with the paper's estimator, the moves with the mixture (its splats
+    /// are scaled to level 0's moves, see the module docs).
+    pub(crate) fn steps_of_sweep(self, level0_steps: u32, level0_moves: u32) -> u32 {
         match self {
             Estimator::Level0 => level0_steps,
-            Estimator::Mixture => 1,
+            Estimator::Mixture => level0_moves.max(1),
         }
     }
 }
@@ -161,33 +164,49 @@ pub fn pooled_weights<S: SceneQuery + ?Sized, const N: usize, const L: usize>(
     }
 }
 
-/// r_i = b_0 / b_i from the levels' estimates; a level whose estimate is
+/// r_i = (n_i / n_0) (b_0 / b_i) from the levels' estimates, with
+/// n_0 = `level0_moves` and n_i = 1 above; a level whose estimate is
 /// still 0 (it has seen no light-carrying independent path, which the
 /// bootstrap rules out) gets r_i = 0, dropping its term.
-pub fn ratios<const L: usize>(estimates: &[NormalizationEstimate], out: &mut [f64; L]) {
+pub fn ratios<const L: usize>(
+    estimates: &[NormalizationEstimate],
+    level0_moves: u32,
+    out: &mut [f64; L],
+) {
     let b0 = estimates.first().map_or(0.0, NormalizationEstimate::mean);
-    for (r, e) in out.iter_mut().zip(estimates) {
+    let n0 = f64::from(level0_moves.max(1));
+    for (i, (r, e)) in out.iter_mut().zip(estimates).enumerate() {
         let b = e.mean();
-        *r = if b > 0.0 { b0 / b } else { 0.0 };
+        let moves = if i == 0 { 1.0 } else { 1.0 / n0 };
+        *r = if b > 0.0 { moves * b0 / b } else { 0.0 };
     }
 }
 
 /// A large step's proposal (a path with its generator density, `values`
-/// at every level) as a sample of every level's b_j, pooled over levels that
-/// all make large steps at the same rate: adds its term to `levels[j]`
-/// and `stats[j]`, and level 0's to the image's `b0` (the splats divide by
-/// the pooled estimates, so the image's scale must be the pooled one too).
+/// at every level) as a sample of every level's b_j, pooled over levels
+/// that make large steps in proportion to their moves (`level0_moves` at
+/// level 0, one above): adds its term to `levels[j]` and `stats[j]`, and
+/// level 0's to the image's `b0` (the splats divide by the pooled
+/// estimates, so the image's scale must be the pooled one too).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn add_large_step<S: SceneQuery + ?Sized, const N: usize, const L: usize>(
     scene: &S,
     proposal: &State<N>,
     values: &LevelValues<L>,
     configs: &[MltConfig],
+    level0_moves: u32,
     levels: &mut [NormalizationEstimate; L],
     stats: &mut [NormalizationEstimate; L],
     b0: &mut NormalizationEstimate,
 ) {
     let m = configs.len().min(L);
-    let shares = [1.0 / m as f64; L];
+    if m == 0 {
+        return;
+    }
+    let n0 = f64::from(level0_moves.max(1));
+    let all = n0 + (m as f64 - 1.0);
+    let mut shares = [1.0 / all; L];
+    shares[0] = n0 / all;
     let mut weights = [0.0; L];
     if proposal.pdf > 0.0 {
         pooled_weights(

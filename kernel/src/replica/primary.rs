@@ -27,7 +27,7 @@
 //! moves in), and every level's large steps, independent draws of its
 //! generator, estimate every b_j pooled.
 
-use super::{EnsembleConfig, EnsembleStats, LevelConfigs, Replicas, SwapSchedule, sweep};
+use super::{EnsembleConfig, EnsembleStats, LevelConfigs, Replicas, SwapSchedule, counted_sweep};
 use super::{has_glossy_vertex, relabel_after_swap};
 use crate::chain::Chain;
 use crate::error::Error;
@@ -76,6 +76,8 @@ pub struct PrimaryEnsemble<
 > {
     configs: LevelConfigs<L>,
     swaps: SwapSchedule,
+    /// Level 0's moves per sweep, ≥ 1.
+    level0_moves: u32,
     small_step: SmallStep,
     sweeps: u64,
     levels: heapless::Vec<Level<N, D>, L>,
@@ -109,6 +111,7 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
         PrimaryEnsemble {
             configs: heapless::Vec::new(),
             swaps: config.swaps,
+            level0_moves: config.level0_moves.max(1),
             small_step: SmallStep::default(),
             sweeps: 0,
             levels: heapless::Vec::new(),
@@ -251,15 +254,18 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
     }
 
     /// One sweep (see [`super::sweep`]); returns the steps of M it makes:
-    /// the level-0 steps splatted with the paper's estimator, 1 with the
-    /// mixture.
+    /// the level-0 steps splatted with the paper's estimator, level 0's
+    /// moves with the mixture.
     fn step<S: SceneQuery + ?Sized, F: Splat + ?Sized>(&mut self, scene: &S, splat: &mut F) -> u32 {
-        let (swaps, parity) = (self.swaps, self.sweeps % 2);
+        let schedule = (self.swaps, self.sweeps, self.level0_moves, self.estimator);
         self.sweeps += 1;
         let levels = self.levels.len();
-        mixture::ratios(&self.level_normalization[..levels], &mut self.ratios);
-        let level0_steps = sweep(&mut self.replicas(scene, splat), swaps, parity as usize);
-        self.estimator.steps_of_sweep(level0_steps)
+        mixture::ratios(
+            &self.level_normalization[..levels],
+            schedule.2,
+            &mut self.ratios,
+        );
+        counted_sweep(&mut self.replicas(scene, splat), schedule)
     }
 
     /// Adds `n` independent samples of level 0's F to b.
@@ -422,6 +428,7 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
                         &e.proposal,
                         &e.proposal_values,
                         &e.configs[..levels],
+                        e.level0_moves,
                         &mut e.level_normalization,
                         &mut e.stats.normalization,
                         &mut e.normalization,

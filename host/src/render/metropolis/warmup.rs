@@ -98,6 +98,8 @@ pub fn feedback_ladder<S: SceneQuery + Sync + ?Sized>(
             levels: paper.level_configs(base, level0_max_angle),
             swaps: SwapSchedule::EvenOdd,
             estimator: Estimator::Level0,
+            // Swap rates do not depend on how often level 0 moves.
+            level0_moves: 1,
         };
         let threads = threads.clamp(1, WARMUP_ENSEMBLES);
         let seed = seed ^ WARMUP_SEED;
