@@ -141,6 +141,9 @@ fuzz_target!(|input: Input| {
         })
         .collect();
     let level0_moves = 1 + u32::from(input.seed / 64);
+    // Bit 7 of max_segments (read modulo N, a divisor of 128) turns on
+    // path-space moves in the primary-space ensemble.
+    let path_moves = if input.max_segments & 0x80 != 0 { 0.5 } else { 0.0 };
     let mut splat = CheckingSplat::new(scene.camera());
     let mut b = NormalizationEstimate::default();
     let mut ensemble: Option<Ensemble<N, L>> = None;
@@ -411,6 +414,7 @@ fuzz_target!(|input: Input| {
                             Estimator::Level0
                         },
                         level0_moves,
+                        path_moves,
                         ..EnsembleConfig::default()
                     };
                     primary = PrimaryEnsemble::bootstrap(&scene, &config, input.seed as u64, 3, 32)

@@ -133,6 +133,12 @@ pub struct RenderArgs {
     /// the work where the picture is made (docs/method.md §10).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub level0_moves: u32,
+    /// Probability that a within-level move of a primary-space chain (mlt
+    /// or remlt with --space primary) is a path-space perturbation, after
+    /// which the chain takes numbers that make the new path (docs/method.md
+    /// §11); 0, the default, never.
+    #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
+    pub path_moves: f32,
     /// Where the chains of mlt and remlt move: `path` (on the path's
     /// vertices, the paper's) or `primary` (on the random numbers of each
     /// level's path generator, by Kelemen's small steps; remlt's levels swap
@@ -683,6 +689,12 @@ impl RenderArgs {
                 }
             }
         }
+        if self.path_moves > 0.0 && self.space != Space::Primary {
+            return Err(Error::MethodOption {
+                option: "--path-moves",
+                methods: "--space primary (path-space chains make only path-space moves)",
+            });
+        }
         if self.space == Space::Primary {
             for (given, option, methods) in [
                 (
@@ -801,6 +813,7 @@ impl RenderArgs {
                 estimator: self.estimator,
                 space: self.space,
                 level0_moves: self.level0_moves,
+                path_moves: self.path_moves,
             },
             shard: self.shard,
         })

@@ -51,6 +51,18 @@ fn bad_arguments_are_refused_with_the_option_named() {
         ),
         (&["render", "--level0-moves", "0"], "--level0-moves"),
         (
+            &["render", "--method", "mlt", "--path-moves", "0.3"],
+            "--path-moves is only for --space primary",
+        ),
+        (
+            &["render", "--space", "primary", "--path-moves", "1.5"],
+            "--path-moves",
+        ),
+        (
+            &["convergence", "--methods", "mlt:path-moves=0.3"],
+            "path-moves is only for primary",
+        ),
+        (
             &["convergence", "--methods", "remlt:level0-moves=zero"],
             "level0-moves=zero",
         ),
@@ -217,6 +229,7 @@ fn metropolis_methods_render_and_report() {
         "remlt --space primary --estimator mixture --swaps even-odd",
         "remlt --levels feedback:0.25",
         "remlt --level0-moves 8 --estimator mixture",
+        "mlt --space primary --path-moves 0.3",
     ] {
         let mut words = variant.split(' ');
         let method = words.next().unwrap();

@@ -86,14 +86,19 @@ impl MltConfig {
 pub struct MltStats {
     /// Independent proposals.
     pub large_step: ProposalStats,
-    /// Chain perturbations.
+    /// Chain perturbations (in primary sample space: Kelemen's small
+    /// steps).
     pub perturbation: ProposalStats,
+    /// Path-space perturbations of a primary-space chain
+    /// ([`crate::EnsembleConfig::path_moves`]).
+    pub path_perturbation: ProposalStats,
 }
 
 impl ChainStats for MltStats {
     fn merge(&mut self, other: &MltStats) {
         self.large_step.merge(&other.large_step);
         self.perturbation.merge(&other.perturbation);
+        self.path_perturbation.merge(&other.path_perturbation);
     }
 }
 

@@ -267,6 +267,14 @@ impl<const D: usize> PrimarySamples<D> {
         self.cursor
     }
 
+    /// Stored coordinate `i` of the current state, brought up to date
+    /// (tests: the numbers a chain holds must make its path).
+    #[cfg(test)]
+    pub(crate) fn current(&mut self, i: usize) -> u32 {
+        self.catch_up(i);
+        self.values[i]
+    }
+
     /// A uniform from the mutation stream, for the chain's own decisions.
     pub(crate) fn uniform(&mut self) -> f32 {
         self.rng.next_f32()

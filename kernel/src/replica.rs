@@ -249,6 +249,11 @@ pub struct EnsembleConfig<const L: usize = DEFAULT_MAX_LEVELS> {
     /// one (0 counts as 1, the paper's schedule). More moves where the
     /// picture is made and fewer where it is not: docs/method.md §10.
     pub level0_moves: u32,
+    /// Primary-space levels only ([`PrimaryEnsemble`]): the probability
+    /// that a within-level move is a path-space perturbation (the level's
+    /// perturbation sizes, then fresh numbers for the new path) instead of
+    /// a move of the numbers; 0 is never (docs/method.md §11).
+    pub path_moves: f32,
 }
 
 impl<const L: usize> EnsembleConfig<L> {
@@ -259,6 +264,7 @@ impl<const L: usize> EnsembleConfig<L> {
             swaps: SwapSchedule::RandomPair,
             estimator: Estimator::Level0,
             level0_moves: 1,
+            path_moves: 0.0,
         }
     }
 }

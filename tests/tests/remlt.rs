@@ -143,6 +143,38 @@ fn remlt_with_more_level0_moves_converges_to_the_path_tracer() {
     scene.assert_clean();
 }
 
+/// Primary-space chains that also make path-space perturbations (the new
+/// path's numbers drawn by inverting the generator, docs/method.md §11)
+/// converge to the path tracer: one level with half its moves in path
+/// space, and the ladder with the mixture estimator. A move splatted with
+/// the wrong weight or accepted on the wrong ratio would show here as a
+/// bias. Keeping the old numbers after a move did not (measured: it passed
+/// this test); the kernel's `every_level_keeps_numbers_that_make_its_path`
+/// catches that.
+#[test]
+fn primary_space_chains_with_path_moves_converge_to_the_path_tracer() {
+    let (scene, config, n_max) = scene("paper", 32, 32);
+    let one_level = EnsembleConfig {
+        path_moves: 0.5,
+        ..paper_ensemble(&LevelConfigs::from_slice(&[config]).unwrap())
+    };
+    assert_converges("paper (primary space, path moves)", &scene, |seed| {
+        metropolis_image::<_, PrimaryEnsemble>(&scene, &one_level, seed, 48)
+    });
+    let mixture = EnsembleConfig {
+        estimator: Estimator::Mixture,
+        path_moves: 0.3,
+        level0_moves: 3,
+        ..paper_ensemble(&ladder_configs(n_max, &config))
+    };
+    assert_converges(
+        "paper (primary-space ladder, path moves, mixture)",
+        &scene,
+        |seed| metropolis_image::<_, PrimaryEnsemble>(&scene, &mixture, seed, 96),
+    );
+    scene.assert_clean();
+}
+
 /// Per-vertex perturbation sizes at every level (each level's glossy
 /// widths at its own glossiness) converge to the path tracer too.
 #[test]

@@ -22,6 +22,7 @@ use crate::scene::SceneDescription;
 use crate::{Error, Result};
 use std::fmt::Write as _;
 use std::io::Write as _;
+use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
@@ -30,7 +31,8 @@ use std::time::Duration;
 /// Written `METHOD[:PART+PART…]`, the parts `level-angle`, `per-vertex`
 /// (`--perturbation`), `level0`, `mixture` (`--estimator`), `random`,
 /// `even-odd` (`--swaps`), `path`, `primary` (`--space`),
-/// `level0-moves=R` (`--level0-moves`): `remlt:mixture+even-odd`. The name
+/// `level0-moves=R` (`--level0-moves`), `path-moves=P` (`--path-moves`):
+/// `remlt:mixture+even-odd`. The name
 /// is the label
 /// in every table.
 #[derive(Clone, Debug, PartialEq)]
@@ -93,17 +95,12 @@ impl Variant {
                     };
                     "mlt, remlt"
                 }
+                _ if part.starts_with("path-moves=") => {
+                    o.path_moves = part_value(text, part, 0.0..=1.0, "a probability from 0 to 1")?;
+                    "mlt, remlt"
+                }
                 _ if part.starts_with("level0-moves=") => {
-                    let r = &part["level0-moves=".len()..];
-                    o.level0_moves = r
-                        .parse::<u32>()
-                        .ok()
-                        .filter(|r| (1..=4096).contains(r))
-                        .ok_or_else(|| {
-                            Error::InvalidValue(format!(
-                                "{text:?}: level0-moves={r}: give a count from 1 to 4096"
-                            ))
-                        })?;
+                    o.level0_moves = part_value(text, part, 1..=4096, "a count from 1 to 4096")?;
                     "remlt"
                 }
                 "random" | "even-odd" => {
@@ -116,7 +113,7 @@ impl Variant {
                 }
                 _ => {
                     return Err(Error::InvalidValue(format!(
-                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, random, even-odd, path, primary, level0-moves=R)"
+                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, random, even-odd, path, primary, level0-moves=R, path-moves=P)"
                     )));
                 }
             };
@@ -126,6 +123,11 @@ impl Variant {
                 )));
             }
         }
+        if variant.options.path_moves > 0.0 && variant.options.space != Space::Primary {
+            return Err(Error::InvalidValue(format!(
+                "{text:?}: path-moves is only for primary (path-space chains make only path-space moves)"
+            )));
+        }
         if sized && variant.options.space == Space::Primary {
             return Err(Error::InvalidValue(format!(
                 "{text:?}: perturbation sizes are only for path space (primary-space chains take \
@@ -134,6 +136,19 @@ impl Variant {
         }
         Ok(variant)
     }
+}
+
+/// The value of a part `NAME=VALUE` of variant `text`, within `range`.
+fn part_value<T>(text: &str, part: &str, range: RangeInclusive<T>, what: &str) -> Result<T>
+where
+    T: std::str::FromStr + PartialOrd,
+{
+    let value = part.split_once('=').map_or("", |(_, v)| v);
+    value
+        .parse::<T>()
+        .ok()
+        .filter(|v| range.contains(v))
+        .ok_or_else(|| Error::InvalidValue(format!("{text:?}: {part}: give {what}")))
 }
 
 #[derive(Clone, Debug)]

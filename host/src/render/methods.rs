@@ -365,9 +365,11 @@ where
         swaps: settings.metropolis.swaps,
         estimator: settings.metropolis.estimator,
         level0_moves: settings.metropolis.level0_moves.max(1),
+        path_moves: settings.metropolis.path_moves,
     };
     let mixture = settings.metropolis.estimator == Estimator::Mixture;
     let primary = settings.metropolis.space == Space::Primary;
+    let path_moves = primary && settings.metropolis.path_moves > 0.0;
     let configs = &config.levels;
     let mut driver = metropolis_settings(settings);
     let warmup = feedback.as_ref().map_or(Duration::ZERO, |f| f.elapsed);
@@ -399,10 +401,14 @@ where
                     glossiness: ladder.max_glossiness.map(|_| ladder.glossiness[k]),
                     glossiness_scale: c.relaxation.glossiness_scale(),
                     max_angle: (!primary && c.lobe_sizes.is_none()).then_some(c.max_angle),
-                    proposals: vec![
+                    proposals: [
                         ("large step", stats.levels[k].large_step),
                         (chain_step, stats.levels[k].perturbation),
-                    ],
+                        ("path perturbation", stats.levels[k].path_perturbation),
+                    ]
+                    .into_iter()
+                    .take(if path_moves { 3 } else { 2 })
+                    .collect(),
                     b,
                 });
             }

@@ -138,9 +138,14 @@ fn proposal(v: [u64; 3]) -> ProposalStats {
 
 /// The report's names of proposals, which it holds as `&'static str`.
 fn proposal_name(name: &str) -> Option<&'static str> {
-    ["large step", "perturbation", "small step"]
-        .into_iter()
-        .find(|n| *n == name)
+    [
+        "large step",
+        "perturbation",
+        "small step",
+        "path perturbation",
+    ]
+    .into_iter()
+    .find(|n| *n == name)
 }
 
 impl PartStats {
@@ -787,6 +792,7 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
         );
         put("space", m.space.name().into());
         put("level0-moves", m.level0_moves.max(1).to_string());
+        put("path-moves", m.path_moves.to_string());
     }
     o
 }

@@ -254,7 +254,7 @@ impl MetropolisReport {
         let multi = self.levels.len() > 1;
         let _ = writeln!(
             s,
-            "{:>5} {:>12} {:>10} {:>11}  {:<13} {:>12} {:>12} {:>8} {:>13}",
+            "{:>5} {:>12} {:>10} {:>11}  {:<17} {:>12} {:>12} {:>8} {:>13}",
             "level",
             "glossiness",
             "scale",
@@ -279,7 +279,7 @@ impl MetropolisReport {
                 };
                 let _ = writeln!(
                     s,
-                    "{head}  {name:<13} {:>12} {:>12} {:>8} {:>13}",
+                    "{head}  {name:<17} {:>12} {:>12} {:>8} {:>13}",
                     p.proposed,
                     p.accepted,
                     rate(p),

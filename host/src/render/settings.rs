@@ -156,6 +156,8 @@ pub struct MetropolisOptions {
     pub space: Space,
     /// Level 0's moves per replica sweep (remlt; 0 counts as 1).
     pub level0_moves: u32,
+    /// Probability of a path-space move per move of a primary-space chain.
+    pub path_moves: f32,
 }
 
 /// One render: a method and everything it needs besides the scene.

@@ -33,7 +33,9 @@ use crate::chain::Chain;
 use crate::error::Error;
 use crate::generator::{generator_dimension, preimage};
 use crate::mh::{NormalizationEstimate, Reservoir, Splat, acceptance};
-use crate::mlt::{DEFAULT_MAX_SEGMENTS, MltConfig, State, draw_independent, splat_expected};
+use crate::mlt::{
+    DEFAULT_MAX_SEGMENTS, MltConfig, State, draw_independent, propose_perturbation, splat_expected,
+};
 use crate::pssmlt::{PrimarySamples, Recording, SmallStep};
 use crate::replica::mixture::{self, LevelValues};
 use crate::replica::{DEFAULT_MAX_LEVELS, Estimator};
@@ -78,6 +80,8 @@ pub struct PrimaryEnsemble<
     swaps: SwapSchedule,
     /// Level 0's moves per sweep, ≥ 1.
     level0_moves: u32,
+    /// Probability of a path-space perturbation per within-level move.
+    path_moves: f32,
     small_step: SmallStep,
     sweeps: u64,
     levels: heapless::Vec<Level<N, D>, L>,
@@ -112,6 +116,11 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
             configs: heapless::Vec::new(),
             swaps: config.swaps,
             level0_moves: config.level0_moves.max(1),
+            path_moves: if config.path_moves > 0.0 {
+                config.path_moves.min(1.0)
+            } else {
+                0.0
+            },
             small_step: SmallStep::default(),
             sweeps: 0,
             levels: heapless::Vec::new(),
@@ -372,6 +381,80 @@ struct PrimaryReplicas<'a, S: ?Sized, F: ?Sized, const N: usize, const L: usize,
 }
 
 impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, const D: usize>
+    PrimaryReplicas<'_, S, F, N, L, D>
+{
+    /// A path-space perturbation of level k's path (the path-space chains'
+    /// move, accepted on f*_k with its proposal densities), after which the
+    /// level draws numbers that make the new path ([`preimage`]): a move on
+    /// the path's marginal f*_k followed by a draw of the numbers from
+    /// their distribution given the path, so the joint target is kept as by
+    /// a swap (docs/method.md §11). Refused unless both paths invert at the
+    /// level, a condition symmetric in the two.
+    fn move_in_path_space(&mut self, k: usize) -> f32 {
+        let e = &mut *self.ensemble;
+        let scene = self.scene;
+        let levels = e.levels.len();
+        let config = &e.configs[k];
+        let current = &e.levels[k].state;
+        let mut a = propose_perturbation(scene, config, &mut e.sampler, current, &mut e.proposal);
+        if a > 0.0 {
+            let (segments, relaxation) = (config.max_segments, config.relaxation);
+            let moved = preimage(
+                scene,
+                &e.proposal.path,
+                segments,
+                relaxation,
+                &mut e.sampler,
+                &mut e.preimages[0],
+            );
+            let staying = preimage(
+                scene,
+                &current.path,
+                segments,
+                relaxation,
+                &mut e.sampler,
+                &mut e.check,
+            );
+            match (moved, staying) {
+                (Some(n), Some(_)) => e.preimage_lengths[0] = n,
+                _ => a = 0.0,
+            }
+        }
+        let stats = &mut e.stats.levels[k].path_perturbation;
+        stats.proposed += 1;
+        stats.rejected_zero += u64::from(a == 0.0);
+        match e.estimator {
+            Estimator::Level0 => {
+                if k == 0 {
+                    splat_expected(self.splat, &e.proposal.path, a);
+                    splat_expected(self.splat, &current.path, 1.0 - a);
+                }
+            }
+            Estimator::Mixture => {
+                if a > 0.0 {
+                    e.proposal_values
+                        .evaluate(scene, &e.proposal.path, &e.configs[..levels]);
+                }
+                let ratios = &e.ratios[..levels];
+                mixture::splat_move(self.splat, &e.values[k], &e.proposal_values, ratios, a);
+            }
+        }
+        if a > 0.0 && e.sampler.next_f32() < a {
+            let level = &mut e.levels[k];
+            core::mem::swap(&mut level.state, &mut e.proposal);
+            level
+                .samples
+                .adopt(&e.preimages[0][..e.preimage_lengths[0].min(D)]);
+            if e.estimator == Estimator::Mixture {
+                core::mem::swap(&mut e.values[k], &mut e.proposal_values);
+            }
+            e.stats.levels[k].path_perturbation.accepted += 1;
+        }
+        a
+    }
+}
+
+impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, const D: usize>
     Replicas for PrimaryReplicas<'_, S, F, N, L, D>
 {
     fn levels(&self) -> usize {
@@ -383,8 +466,14 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
     }
 
     /// A large step (all numbers afresh) or a small one (each number moved
-    /// by Kelemen's kernel), accepted on F; both are symmetric in u.
+    /// by Kelemen's kernel), accepted on F; both are symmetric in u. With
+    /// probability `path_moves`, a path-space perturbation instead
+    /// ([`PrimaryReplicas::move_in_path_space`]).
     fn move_within(&mut self, k: usize) -> f32 {
+        let path_moves = self.ensemble.path_moves;
+        if path_moves > 0.0 && self.ensemble.sampler.next_f32() < path_moves {
+            return self.move_in_path_space(k);
+        }
         let e = &mut *self.ensemble;
         let levels = e.levels.len();
         let config = &e.configs[k];
@@ -543,6 +632,50 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
         let glossy = |l: &Level<N, D>| has_glossy_vertex(&l.state.path);
         let glossy = glossy(&e.levels[k]) || glossy(&e.levels[k + 1]);
         e.stats.record_swap(k, accepted, a, glossy);
+    }
+}
+
+#[cfg(test)]
+impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
+    /// Whether level k's numbers make its path again (the generator run on
+    /// the current numbers, fresh uniforms past the stored ones): every
+    /// vertex within `tolerance` of the state's.
+    pub(crate) fn numbers_make_path<S: SceneQuery + ?Sized>(
+        &mut self,
+        scene: &S,
+        k: usize,
+        tolerance: f32,
+    ) -> bool {
+        struct Replay<'a, const D: usize> {
+            samples: &'a mut PrimarySamples<D>,
+            rng: PcgSampler,
+            cursor: usize,
+        }
+        impl<const D: usize> Sampler for Replay<'_, D> {
+            fn next_f32(&mut self) -> f32 {
+                let i = self.cursor;
+                self.cursor += 1;
+                if i < D {
+                    crate::math::u32_to_unit_f32(self.samples.current(i))
+                } else {
+                    self.rng.next_f32()
+                }
+            }
+        }
+        let config = self.configs[k];
+        let level = &mut self.levels[k];
+        let mut replay = Replay {
+            samples: &mut level.samples,
+            rng: PcgSampler::new(0, 0),
+            cursor: 0,
+        };
+        let mut again = State::<N>::default();
+        draw_independent(scene, &config, &mut replay, &mut again);
+        let (a, b) = (&again.path.vertices, &level.state.path.vertices);
+        a.len() == b.len()
+            && a.iter()
+                .zip(b)
+                .all(|(p, q)| p.position.distance(q.position) <= tolerance)
     }
 }
 

@@ -100,6 +100,8 @@ pub fn feedback_ladder<S: SceneQuery + Sync + ?Sized>(
             estimator: Estimator::Level0,
             // Swap rates do not depend on how often level 0 moves.
             level0_moves: 1,
+            // The warm-up's ensemble lives in path space.
+            path_moves: 0.0,
         };
         let threads = threads.clamp(1, WARMUP_ENSEMBLES);
         let seed = seed ^ WARMUP_SEED;
