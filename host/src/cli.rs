@@ -277,8 +277,8 @@ pub struct ConvergenceArgs {
     /// Methods, comma separated, each `METHOD[:PART+PART…]` with parts
     /// level-angle, per-vertex (--perturbation), level0, mixture
     /// (--estimator), random, even-odd (--swaps), path, primary (--space),
-    /// level0-moves=R (--level0-moves): e.g.
-    /// `mlt:level-angle,remlt:mixture+even-odd,remlt:primary+level0-moves=36`.
+    /// level0-moves=R (--level0-moves), path-moves=P (--path-moves): e.g.
+    /// `mlt:level-angle,remlt:mixture+even-odd,remlt:primary+level0-moves=36+path-moves=0.3`.
     #[arg(
         long,
         value_delimiter = ',',

@@ -18,6 +18,12 @@
 //! condition that does not change when the two paths trade places, so it
 //! keeps detailed balance.
 //!
+//! A level may also move its path in path space
+//! ([`EnsembleConfig::path_moves`]): a path-space perturbation accepted on
+//! f*_k, then numbers for the new path drawn as a swap draws them, which
+//! keeps the same joint distribution for the same reason (docs/method.md
+//! §11).
+//!
 //! The estimators are [`super::Ensemble`]'s. With the paper's
 //! ([`Estimator::Level0`]) level 0 is splatted: expected values of its
 //! moves and of swaps with level 1, b from level 0's large steps (F_0 of
@@ -68,8 +74,9 @@ impl<const N: usize, const D: usize> Level<N, D> {
 
 /// A replica ensemble whose levels run in primary sample space. The
 /// configuration is [`EnsembleConfig`]'s: each level's `relaxation`,
-/// `max_segments` and `large_step_probability` are used (the perturbation
-/// sizes are not: a small step is Kelemen's, [`SmallStep::default`]).
+/// `max_segments` and `large_step_probability` are used; its perturbation
+/// sizes only by the path-space moves ([`EnsembleConfig::path_moves`]),
+/// since a small step is Kelemen's ([`SmallStep::default`]).
 #[derive(Clone, Debug)]
 pub struct PrimaryEnsemble<
     const N: usize = DEFAULT_MAX_SEGMENTS,
