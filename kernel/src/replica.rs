@@ -583,15 +583,12 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
     /// and one more when the pair (0, 1) was tried), with the mixture
     /// estimator level 0's moves.
     fn step<S: SceneQuery + ?Sized, F: Splat + ?Sized>(&mut self, scene: &S, splat: &mut F) -> u32 {
-        let schedule = (self.swaps, self.sweeps, self.level0_moves, self.estimator);
+        let moves = self.level0_moves;
+        let schedule = (self.swaps, self.sweeps, moves, self.estimator);
         self.sweeps += 1;
         self.refresh_values(scene);
         let levels = self.states.len();
-        mixture::ratios(
-            &self.level_normalization[..levels],
-            schedule.2,
-            &mut self.ratios,
-        );
+        mixture::ratios(&self.level_normalization[..levels], moves, &mut self.ratios);
         counted_sweep(&mut self.replicas(scene, splat), schedule)
     }
 

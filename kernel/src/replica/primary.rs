@@ -273,14 +273,11 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
     /// the level-0 steps splatted with the paper's estimator, level 0's
     /// moves with the mixture.
     fn step<S: SceneQuery + ?Sized, F: Splat + ?Sized>(&mut self, scene: &S, splat: &mut F) -> u32 {
-        let schedule = (self.swaps, self.sweeps, self.level0_moves, self.estimator);
+        let moves = self.level0_moves;
+        let schedule = (self.swaps, self.sweeps, moves, self.estimator);
         self.sweeps += 1;
         let levels = self.levels.len();
-        mixture::ratios(
-            &self.level_normalization[..levels],
-            schedule.2,
-            &mut self.ratios,
-        );
+        mixture::ratios(&self.level_normalization[..levels], moves, &mut self.ratios);
         counted_sweep(&mut self.replicas(scene, splat), schedule)
     }
 
@@ -380,6 +377,20 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
     }
 }
 
+/// Numbers that make `state`'s path at the level of `config`, drawn into
+/// `out` ([`preimage`]); their count, or `None` when the path does not
+/// invert there.
+fn invert<S: SceneQuery + ?Sized, const N: usize>(
+    scene: &S,
+    state: &State<N>,
+    config: &MltConfig,
+    rng: &mut PcgSampler,
+    out: &mut [u32],
+) -> Option<usize> {
+    let (segments, relaxation) = (config.max_segments, config.relaxation);
+    preimage(scene, &state.path, segments, relaxation, rng, out)
+}
+
 /// An ensemble in the middle of a sweep.
 struct PrimaryReplicas<'a, S: ?Sized, F: ?Sized, const N: usize, const L: usize, const D: usize> {
     ensemble: &'a mut PrimaryEnsemble<N, L, D>,
@@ -405,23 +416,14 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
         let current = &e.levels[k].state;
         let mut a = propose_perturbation(scene, config, &mut e.sampler, current, &mut e.proposal);
         if a > 0.0 {
-            let (segments, relaxation) = (config.max_segments, config.relaxation);
-            let moved = preimage(
+            let moved = invert(
                 scene,
-                &e.proposal.path,
-                segments,
-                relaxation,
+                &e.proposal,
+                config,
                 &mut e.sampler,
                 &mut e.preimages[0],
             );
-            let staying = preimage(
-                scene,
-                &current.path,
-                segments,
-                relaxation,
-                &mut e.sampler,
-                &mut e.check,
-            );
+            let staying = invert(scene, current, config, &mut e.sampler, &mut e.check);
             match (moved, staying) {
                 (Some(n), Some(_)) => e.preimage_lengths[0] = n,
                 _ => a = 0.0,
@@ -568,17 +570,16 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
         if !(f_upper_at_lower > 0.0 && f_lower_at_upper > 0.0) {
             return [f_lower, f_upper, 0.0, 0.0];
         }
-        let invert = |state: &State<N>, c: &MltConfig, rng: &mut PcgSampler, out: &mut [u32]| {
-            preimage(scene, &state.path, c.max_segments, c.relaxation, rng, out)
-        };
         let given = [
             invert(
+                scene,
                 &e.exchanged[0],
                 lower_config,
                 &mut e.sampler,
                 &mut e.preimages[0],
             ),
             invert(
+                scene,
                 &e.exchanged[1],
                 upper_config,
                 &mut e.sampler,
@@ -586,6 +587,7 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
             ),
         ];
         let staying = invert(
+            scene,
             &e.levels[k].state,
             lower_config,
             &mut e.sampler,
@@ -593,6 +595,7 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
         )
         .and_then(|_| {
             invert(
+                scene,
                 &e.levels[k + 1].state,
                 upper_config,
                 &mut e.sampler,
