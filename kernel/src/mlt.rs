@@ -56,6 +56,11 @@ pub struct MltConfig {
     /// The level's relaxation of the materials ([`Relaxation::NONE`]: the
     /// real scene).
     pub relaxation: Relaxation,
+    /// Probability that an independent proposal is drawn by light tracing
+    /// (from a point on the emitters, connected to the camera) instead of
+    /// from the camera; its density is the mixture of both generators'
+    /// (docs/method.md §12). 0 is the camera generator alone, the paper's.
+    pub light_tracing: f32,
 }
 
 impl MltConfig {
@@ -67,6 +72,7 @@ impl MltConfig {
             max_angle: max_angle_for_glossiness(max_glossiness),
             lobe_sizes: None,
             relaxation: Relaxation::NONE,
+            light_tracing: 0.0,
         }
     }
 
