@@ -127,6 +127,9 @@ fuzz_target!(|input: Input| {
     let mut base = MltConfig::for_scene(n_max);
     base.max_segments = 1 + input.max_segments as usize % N;
     base.large_step_probability = input.large_step as f32 / 255.0;
+    // Bit 6 of max_segments (read modulo N, a divisor of 64) draws half the
+    // independent paths by light tracing, in every path-space chain.
+    base.light_tracing = if input.max_segments & 0x40 != 0 { 0.5 } else { 0.0 };
     let ladder = if input.levels == 0 {
         Ladder::<L>::paper(n_max)
     } else {
@@ -429,7 +432,13 @@ fuzz_target!(|input: Input| {
                         }
                         for k in 0..e.levels() {
                             let s = e.state(k).expect("a state per level");
-                            check::state(&format!("primary level {k}"), &scene, s, &configs[k]);
+                            // A primary-space level draws from the camera
+                            // generator alone, light tracing or not.
+                            let camera_only = MltConfig {
+                                light_tracing: 0.0,
+                                ..configs[k]
+                            };
+                            check::state(&format!("primary level {k}"), &scene, s, &camera_only);
                         }
                     }
                 }

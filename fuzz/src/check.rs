@@ -7,7 +7,7 @@ use tempera_kernel::MltConfig;
 use tempera_kernel::luminance;
 use tempera_kernel::path_space::State;
 use tempera_kernel::path_space::is_finite3;
-use tempera_kernel::path_space::path_pdf;
+use tempera_kernel::path_space::independent_pdf;
 use tempera_kernel::path_space::{Vertex, measurement_contribution};
 use tempera_kernel::{Camera, SceneQuery};
 use tempera_kernel::{NormalizationEstimate, Splat};
@@ -121,12 +121,7 @@ pub fn state<S: SceneQuery + ?Sized, const N: usize>(
         fresh.film, path.film,
         "{what}: cached film position is stale"
     );
-    let pdf = path_pdf(
-        scene,
-        &path.vertices,
-        config.max_segments,
-        config.relaxation,
-    );
+    let pdf = independent_pdf(scene, &path.vertices, config);
     assert!(
         pdf.to_bits() == state.pdf.to_bits(),
         "{what}: cached generator pdf {} differs from a fresh one {pdf}",

@@ -20,8 +20,10 @@
 //! f/p bounded where either technique alone is poor (small lights, glossy
 //! surfaces).
 
+mod light;
 mod preimage;
 
+pub use light::{generate_light, light_path_pdf};
 pub use preimage::{generator_dimension, preimage};
 
 use crate::material::Relaxation;

@@ -11,7 +11,7 @@
 
 use crate::chain::{Chain, ChainStats};
 use crate::error::Error;
-use crate::generator::{generate, path_pdf};
+use crate::generator::{generate, generate_light, light_path_pdf, path_pdf};
 use crate::material::Relaxation;
 use crate::mh::{NormalizationEstimate, ProposalStats, Reservoir, Splat, acceptance};
 use crate::path::Path;
@@ -39,6 +39,10 @@ pub fn max_angle_for_glossiness(n: Option<f32>) -> f32 {
         _ => DIFFUSE_MAX_ANGLE,
     }
 }
+
+/// Largest share of independent proposals drawn by light tracing
+/// ([`MltConfig::light_tracing_share`]).
+pub const MAX_LIGHT_TRACING: f32 = 0.95;
 
 /// How a chain moves at its level.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -73,6 +77,19 @@ impl MltConfig {
             lobe_sizes: None,
             relaxation: Relaxation::NONE,
             light_tracing: 0.0,
+        }
+    }
+
+    /// The share of independent proposals drawn by light tracing:
+    /// `light_tracing` clamped to [0, [`MAX_LIGHT_TRACING`]] (0 when not a
+    /// number), so that the camera generator, the only one that draws paths
+    /// seeing an emitter directly, always keeps a share (else their
+    /// density would be 0 and b would miss them).
+    pub fn light_tracing_share(&self) -> f32 {
+        if self.light_tracing > 0.0 {
+            self.light_tracing.min(MAX_LIGHT_TRACING)
+        } else {
+            0.0
         }
     }
 
@@ -121,12 +138,7 @@ pub struct State<const N: usize> {
 impl<const N: usize> State<N> {
     /// Re-evaluates f, f* and p at another level (after a swap).
     pub fn evaluate_at<S: SceneQuery + ?Sized>(&mut self, scene: &S, config: &MltConfig) -> f64 {
-        self.pdf = path_pdf(
-            scene,
-            &self.path.vertices,
-            config.max_segments,
-            config.relaxation,
-        );
+        self.pdf = independent_pdf(scene, &self.path.vertices, config);
         self.path.evaluate_at(scene, config.relaxation)
     }
 }
@@ -297,29 +309,56 @@ pub fn bootstrap_state<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
     }
 }
 
-/// Draws an independent path into `out`; returns f*/p (0 on failure).
+/// Density with which [`draw_independent`] draws exactly `vertices` at
+/// `config`'s level: the camera generator's [`path_pdf`], mixed with light
+/// tracing's [`light_path_pdf`] by [`MltConfig::light_tracing_share`].
+pub fn independent_pdf<S: SceneQuery + ?Sized>(
+    scene: &S,
+    vertices: &[crate::path::Vertex],
+    config: &MltConfig,
+) -> f64 {
+    let camera = path_pdf(scene, vertices, config.max_segments, config.relaxation);
+    let q = config.light_tracing_share();
+    if q > 0.0 {
+        let light = light_path_pdf(scene, vertices, config.max_segments, config.relaxation);
+        (1.0 - q as f64) * camera + q as f64 * light
+    } else {
+        camera
+    }
+}
+
+/// Draws an independent path into `out` (from the camera or, with
+/// probability [`MltConfig::light_tracing_share`], by light tracing);
+/// returns f*/p (0 on failure).
 pub fn draw_independent<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
     scene: &S,
     config: &MltConfig,
     sampler: &mut R,
     out: &mut State<N>,
 ) -> f64 {
-    if !generate(
-        scene,
-        sampler,
-        config.max_segments,
-        config.relaxation,
-        &mut out.path,
-    ) {
+    let light_tracing = config.light_tracing_share();
+    let drawn = if light_tracing > 0.0 && sampler.next_f32() < light_tracing {
+        generate_light(
+            scene,
+            sampler,
+            config.max_segments,
+            config.relaxation,
+            &mut out.path,
+        )
+    } else {
+        generate(
+            scene,
+            sampler,
+            config.max_segments,
+            config.relaxation,
+            &mut out.path,
+        )
+    };
+    if !drawn {
         out.pdf = 0.0;
         return 0.0;
     }
-    out.pdf = path_pdf(
-        scene,
-        &out.path.vertices,
-        config.max_segments,
-        config.relaxation,
-    );
+    out.pdf = independent_pdf(scene, &out.path.vertices, config);
     let w = out.path.target / out.pdf;
     if out.pdf > 0.0 && w.is_finite() {
         w
@@ -462,12 +501,7 @@ pub fn propose_perturbation<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
     );
     match built {
         Some(p) if out.path.target > 0.0 => {
-            out.pdf = path_pdf(
-                scene,
-                &out.path.vertices,
-                config.max_segments,
-                config.relaxation,
-            );
+            out.pdf = independent_pdf(scene, &out.path.vertices, config);
             acceptance(
                 current.path.target,
                 1.0,

@@ -17,10 +17,12 @@ use tempera_kernel::PssmltConfig;
 use tempera_kernel::Relaxation;
 use tempera_kernel::path_space::{Path, measurement_contribution};
 use tempera_kernel::path_space::{
+    State, draw_independent, generate, generate_light, light_path_pdf, path_pdf,
+};
+use tempera_kernel::path_space::{
     angle_between, base_direction, material_at, propose, trace_origin, traced_segment,
     transition_density,
 };
-use tempera_kernel::path_space::{generate, path_pdf};
 use tempera_kernel::{LobeSizes, PerturbationSizes, SceneQuery, Vec3};
 use tempera_kernel::{MltChain, MltConfig, PssmltChain, acceptance};
 use tempera_kernel::{PathTracer, PcgSampler, luminance};
@@ -92,6 +94,87 @@ fn generator_density_matches_the_path_tracer() {
             "{name}: b = {} ± {}, path tracer {pt} (σ {sigma})",
             b.mean(),
             b.standard_error()
+        );
+        scene.assert_clean();
+    }
+}
+
+/// Light tracing's density against the camera generator's, both ways
+/// round: over paths of two segments or more (light tracing never draws a
+/// path that sees an emitter directly) whose first vertex has no glossy
+/// lobe, E[f*/p_light] over light-traced paths must equal E[f*/p_camera]
+/// over camera paths. (A light path that ends on a glossy vertex seen by
+/// the camera, L … G E, is found only when its connection falls in the
+/// lobe: at n = 500 its f*/p has a tail that 300 000 draws do not reach,
+/// and the light estimate came out 2.6× low on `paper` with a standard
+/// error that did not show it. Caustics L … G D E stay in.) And the mixture that
+/// the large step draws from (half of each, its density the mixture of
+/// both) must give the camera generator's b over all paths. A wrong factor
+/// in `light_path_pdf` (the emission cosine, a Jacobian, the connect
+/// probability at the longest length) moves the first; a density that is
+/// not the mixture's, the second.
+#[test]
+fn light_tracing_density_matches_the_camera_generator() {
+    const DRAWS: usize = 300_000;
+    let compared = |p: &Path<16>| p.segments() >= 2 && !p.vertices[0].material.has_glossy_lobe();
+    for name in SCENES {
+        let (scene, config, _) = scene(name, 16, 16);
+        let max = config.max_segments;
+        let mut rng = PcgSampler::new(23, 0);
+        let mut path = Path::<16>::new();
+        let (mut camera, mut camera_long, mut light) = Default::default();
+        let (camera, camera_long, light): (
+            &mut NormalizationEstimate,
+            &mut NormalizationEstimate,
+            &mut NormalizationEstimate,
+        ) = (&mut camera, &mut camera_long, &mut light);
+        for _ in 0..DRAWS {
+            let w = if generate(&scene, &mut rng, max, Relaxation::NONE, &mut path) {
+                path.target / path_pdf(&scene, &path.vertices, max, Relaxation::NONE)
+            } else {
+                0.0
+            };
+            camera.add(w);
+            camera_long.add(if compared(&path) { w } else { 0.0 });
+            let w = if generate_light(&scene, &mut rng, max, Relaxation::NONE, &mut path) {
+                assert!(path.segments() >= 2, "{name}: a light path of one segment");
+                path.target / light_path_pdf(&scene, &path.vertices, max, Relaxation::NONE)
+            } else {
+                0.0
+            };
+            light.add(if compared(&path) { w } else { 0.0 });
+        }
+        let sigma = (camera_long.standard_error().powi(2) + light.standard_error().powi(2)).sqrt();
+        assert!(
+            (light.mean() - camera_long.mean()).abs() < 5.0 * sigma,
+            "{name}: light tracing b = {} ± {}, camera generator {} ± {} (both over the paths compared)",
+            light.mean(),
+            light.standard_error(),
+            camera_long.mean(),
+            camera_long.standard_error()
+        );
+        let mixed_config = MltConfig {
+            light_tracing: 0.5,
+            ..config
+        };
+        let mut mixed = NormalizationEstimate::default();
+        let mut state = State::<16>::default();
+        for _ in 0..DRAWS {
+            mixed.add(draw_independent(
+                &scene,
+                &mixed_config,
+                &mut rng,
+                &mut state,
+            ));
+        }
+        let sigma = (camera.standard_error().powi(2) + mixed.standard_error().powi(2)).sqrt();
+        assert!(
+            (mixed.mean() - camera.mean()).abs() < 5.0 * sigma,
+            "{name}: mixture b = {} ± {}, camera generator {} ± {}",
+            mixed.mean(),
+            mixed.standard_error(),
+            camera.mean(),
+            camera.standard_error()
         );
         scene.assert_clean();
     }
@@ -281,6 +364,25 @@ fn mlt_converges_to_the_path_tracer() {
     for name in SCENES {
         let (scene, config, _) = scene(name, 32, 32);
         assert_converges(name, &scene, |seed| {
+            metropolis_image::<_, MltChain>(&scene, &config, seed, 128)
+        });
+        scene.assert_clean();
+    }
+}
+
+/// Large steps drawn half by light tracing (docs/method.md §12): the
+/// acceptance and b weigh every independent path by the mixture of both
+/// generators' densities; a path weighed by the generator that drew it
+/// alone, or a light path whose density misses a factor, is a bias here.
+#[test]
+fn mlt_with_light_tracing_converges_to_the_path_tracer() {
+    for name in ["cornell-sphere", "paper"] {
+        let (scene, config, _) = scene(name, 32, 32);
+        let config = MltConfig {
+            light_tracing: 0.5,
+            ..config
+        };
+        assert_converges(&format!("{name} (light tracing)"), &scene, |seed| {
             metropolis_image::<_, MltChain>(&scene, &config, seed, 128)
         });
         scene.assert_clean();

@@ -8,7 +8,7 @@ use convergence::{assert_converges, metropolis_image, scene};
 use std::sync::atomic::AtomicBool;
 use tempera::render::metropolis::{MetropolisSettings, render_metropolis};
 use tempera::render::{Budget, Controls};
-use tempera_kernel::path_space::{measurement_contribution, path_pdf};
+use tempera_kernel::path_space::{independent_pdf, measurement_contribution};
 use tempera_kernel::{
     Chain, Ensemble, EnsembleConfig, Estimator, Ladder, LevelConfigs, LobeSizes, MltChain,
     MltConfig, NoSplat, PrimaryEnsemble, SceneQuery, SwapSchedule,
@@ -177,6 +177,30 @@ fn primary_space_chains_with_path_moves_converge_to_the_path_tracer() {
 
 /// Per-vertex perturbation sizes at every level (each level's glossy
 /// widths at its own glossiness) converge to the path tracer too.
+/// Light-traced large steps at every level (docs/method.md §12): each
+/// level draws half its independent paths from the emitters at its own
+/// glossiness and weighs them by the mixture density, in the large steps'
+/// acceptance, in b and (with the mixture estimator) in every level's
+/// pooled b_j and the balance heuristic's generator terms.
+#[test]
+fn remlt_with_light_tracing_converges_to_the_path_tracer() {
+    let (scene, config, n_max) = scene("paper", 32, 32);
+    let config = MltConfig {
+        light_tracing: 0.5,
+        ..config
+    };
+    // The mixture estimator uses every density the paper's does and more
+    // (one run of it: the convergence renders are the suite's slowest).
+    let ensemble = EnsembleConfig {
+        estimator: Estimator::Mixture,
+        ..paper_ensemble(&ladder_configs(n_max, &config))
+    };
+    assert_converges("paper (light tracing, mixture)", &scene, |seed| {
+        metropolis_image::<_, Ensemble>(&scene, &ensemble, seed, 48)
+    });
+    scene.assert_clean();
+}
+
 #[test]
 fn remlt_with_per_vertex_sizes_converges_to_the_path_tracer() {
     let (scene, config, n_max) = scene("paper", 32, 32);
@@ -243,12 +267,7 @@ fn check_levels<S: SceneQuery>(scene: &S, e: &Ensemble, configs: &[MltConfig]) {
             (fresh - f).abs() <= 1e-5 * f,
             "level {k}: cached {f}, fresh {fresh}"
         );
-        let p = path_pdf(
-            scene,
-            &state.path.vertices,
-            configs[k].max_segments,
-            configs[k].relaxation,
-        );
+        let p = independent_pdf(scene, &state.path.vertices, &configs[k]);
         assert!(
             (p - state.pdf).abs() <= 1e-5 * p,
             "level {k}: cached pdf {}, fresh {p}",
@@ -259,19 +278,31 @@ fn check_levels<S: SceneQuery>(scene: &S, e: &Ensemble, configs: &[MltConfig]) {
 
 /// A swap exchanges two levels' paths and nothing else: the multiset of
 /// paths is unchanged, and each path's cached f and p are its new level's.
+/// (Also with light-traced large steps, whose density every level caches
+/// as the mixture of both generators' at its glossiness.)
 #[test]
 fn swaps_only_permute_and_keep_evaluations_right() {
     let (scene, config, n_max) = scene("paper", 16, 16);
-    let configs = ladder_configs(n_max, &config);
-    let mut e: Ensemble = Ensemble::bootstrap_with(&scene, &configs, 3, 0, 2000, 2000).unwrap();
+    for light_tracing in [0.0, 0.5] {
+        let config = MltConfig {
+            light_tracing,
+            ..config
+        };
+        swaps_only_permute(&scene, &ladder_configs(n_max, &config));
+    }
+    scene.assert_clean();
+}
+
+fn swaps_only_permute<S: SceneQuery>(scene: &S, configs: &LevelConfigs) {
+    let mut e: Ensemble = Ensemble::bootstrap_with(scene, configs, 3, 0, 2000, 2000).unwrap();
     let mut accepted = 0;
     for i in 0..3000 {
         let k = i % configs.len();
-        e.move_level(&scene, k, &mut NoSplat);
-        check_levels(&scene, &e, &configs);
+        e.move_level(scene, k, &mut NoSplat);
+        check_levels(scene, &e, configs);
         let pair = (i * 7) % (configs.len() - 1);
         let before: Vec<_> = e.states().iter().map(|s| s.path.vertices.clone()).collect();
-        let (a, ok) = e.swap_levels(&scene, pair, &mut NoSplat).unwrap();
+        let (a, ok) = e.swap_levels(scene, pair, &mut NoSplat).unwrap();
         assert!((0.0..=1.0).contains(&a));
         let after: Vec<_> = e.states().iter().map(|s| s.path.vertices.clone()).collect();
         let mut expected = before.clone();
@@ -285,13 +316,12 @@ fn swaps_only_permute_and_keep_evaluations_right() {
             "sweep {i}: a swap may only exchange levels {pair} and {}",
             pair + 1
         );
-        check_levels(&scene, &e, &configs);
+        check_levels(scene, &e, configs);
     }
     assert!(
         accepted > 300,
         "only {accepted} swaps accepted: the test exercised too few"
     );
-    scene.assert_clean();
 }
 
 /// A splat that records everything, to compare two runs exactly.

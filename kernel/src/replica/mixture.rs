@@ -30,8 +30,8 @@
 //! travel with it through swaps and acceptances, and only a new proposal's
 //! are computed.
 
-use crate::generator::path_pdf;
 use crate::mh::{NormalizationEstimate, Splat};
+use crate::mlt::independent_pdf;
 use crate::mlt::{MltConfig, State};
 use crate::path::{Path, measurement_contribution};
 use crate::scene::SceneQuery;
@@ -146,12 +146,7 @@ pub fn pooled_weights<S: SceneQuery + ?Sized, const N: usize, const L: usize>(
         let p = if i > 0 && !glossy {
             p0
         } else {
-            path_pdf(
-                scene,
-                &path.vertices,
-                config.max_segments,
-                config.relaxation,
-            )
+            independent_pdf(scene, &path.vertices, config)
         };
         if i == 0 {
             p0 = p;

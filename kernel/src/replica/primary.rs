@@ -158,7 +158,7 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
     /// The configurations come from an [`EnsembleConfig<L>`], whose
     /// capacity is the ensemble's, so neither push can fail.
     fn push_level(&mut self, config: &MltConfig, level: Level<N, D>) {
-        let _ = self.configs.push(*config);
+        let _ = self.configs.push(camera_generator(config));
         let _ = self.levels.push(level);
     }
 
@@ -232,7 +232,8 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
             return Err(Error::NoCandidates);
         }
         let mut e = Self::empty(config, seed, stream);
-        for (k, c) in config.levels.iter().enumerate() {
+        for (k, c) in config.levels.iter().map(camera_generator).enumerate() {
+            let c = &c;
             let mut samples = e.level_samples(stream);
             let mut held = State::default();
             let mut reservoir = Reservoir::default();
@@ -310,14 +311,14 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         out: &mut PrimaryCandidate<N, D>,
     ) -> f64 {
         out.numbers.clear();
-        let Some(c) = config.levels.get(level) else {
+        let Some(c) = config.levels.get(level).map(camera_generator) else {
             return 0.0;
         };
         let mut recording = Recording {
             rng: sampler,
             kept: &mut out.numbers,
         };
-        draw_independent(scene, c, &mut recording, &mut out.state)
+        draw_independent(scene, &c, &mut recording, &mut out.state)
     }
 
     fn start_levels(config: &EnsembleConfig<L>) -> usize {
@@ -333,7 +334,8 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         starts: &[PrimaryCandidate<N, D>],
     ) -> Result<Self, Error> {
         let mut e = Self::empty(config, seed, stream);
-        for (c, start) in config.levels.iter().zip(starts) {
+        for (c, start) in config.levels.iter().map(camera_generator).zip(starts) {
+            let c = &c;
             let mut state = start.state.clone();
             let f = state.evaluate_at(scene, c);
             if !(f > 0.0 && f.is_finite() && state.pdf > 0.0) {
@@ -686,6 +688,17 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
             && a.iter()
                 .zip(b)
                 .all(|(p, q)| p.position.distance(q.position) <= tolerance)
+    }
+}
+
+/// A primary-space level's configuration: its numbers map to a path
+/// through the camera generator alone, whatever `light_tracing` says, since
+/// swaps and path moves invert that map and light tracing has no inverse
+/// here yet (docs/method.md §12).
+fn camera_generator(config: &MltConfig) -> MltConfig {
+    MltConfig {
+        light_tracing: 0.0,
+        ..*config
     }
 }
 
