@@ -139,6 +139,12 @@ pub struct RenderArgs {
     /// §11); 0, the default, never.
     #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
     pub path_moves: f32,
+    /// Share of large steps drawn by light tracing (from the emitters,
+    /// connected to the camera) instead of from the camera; path-space
+    /// chains only (mlt or remlt with --space path; docs/method.md §12).
+    /// 0, the default, draws every large step from the camera.
+    #[arg(long, default_value_t = 0.0, value_parser = parse_probability, allow_negative_numbers = true)]
+    pub light_tracing: f32,
     /// Where the chains of mlt and remlt move: `path` (on the path's
     /// vertices, the paper's) or `primary` (on the random numbers of each
     /// level's path generator, by Kelemen's small steps; remlt's levels swap
@@ -277,8 +283,9 @@ pub struct ConvergenceArgs {
     /// Methods, comma separated, each `METHOD[:PART+PART…]` with parts
     /// level-angle, per-vertex (--perturbation), level0, mixture
     /// (--estimator), random, even-odd (--swaps), path, primary (--space),
-    /// level0-moves=R (--level0-moves), path-moves=P (--path-moves): e.g.
-    /// `mlt:level-angle,remlt:mixture+even-odd,remlt:primary+level0-moves=36+path-moves=0.3`.
+    /// level0-moves=R (--level0-moves), path-moves=P (--path-moves),
+    /// light-tracing=Q (--light-tracing): e.g.
+    /// `mlt:level-angle,remlt:mixture+even-odd,remlt:primary+level0-moves=36+path-moves=0.3,mlt:light-tracing=0.5`.
     #[arg(
         long,
         value_delimiter = ',',
@@ -695,6 +702,21 @@ impl RenderArgs {
                 methods: "--space primary (path-space chains make only path-space moves)",
             });
         }
+        if self.light_tracing > 0.0 {
+            if !matches!(method, Method::Mlt | Method::Remlt) {
+                return Err(Error::MethodOption {
+                    option: "--light-tracing",
+                    methods: "--method mlt or remlt (the path-space Metropolis methods)",
+                });
+            }
+            if self.space != Space::Path {
+                return Err(Error::MethodOption {
+                    option: "--light-tracing",
+                    methods: "--space path (primary-space chains invert their generator for \
+                              swaps and path moves, and the light tracer has no inverse yet)",
+                });
+            }
+        }
         if self.space == Space::Primary {
             for (given, option, methods) in [
                 (
@@ -814,6 +836,7 @@ impl RenderArgs {
                 space: self.space,
                 level0_moves: self.level0_moves,
                 path_moves: self.path_moves,
+                light_tracing: self.light_tracing,
             },
             shard: self.shard,
         })

@@ -62,6 +62,51 @@ fn bad_arguments_are_refused_with_the_option_named() {
             &["convergence", "--methods", "mlt:path-moves=0.3"],
             "path-moves is only for primary",
         ),
+        // Light tracing draws large steps of path-space chains only.
+        (
+            &["render", "--method", "pt", "--light-tracing", "0.5"],
+            "--light-tracing is only for --method mlt or remlt",
+        ),
+        (
+            &["render", "--method", "pssmlt", "--light-tracing", "0.5"],
+            "--light-tracing is only for --method mlt or remlt",
+        ),
+        (
+            &[
+                "render",
+                "--method",
+                "remlt",
+                "--space",
+                "primary",
+                "--light-tracing",
+                "0.5",
+            ],
+            "--light-tracing is only for --space path",
+        ),
+        (
+            &["render", "--method", "mlt", "--light-tracing", "1.5"],
+            "'1.5' for '--light-tracing",
+        ),
+        (
+            &["render", "--method", "mlt", "--light-tracing", "-0.1"],
+            "'-0.1' for '--light-tracing",
+        ),
+        (
+            &["render", "--method", "mlt", "--light-tracing", "nan"],
+            "'nan' for '--light-tracing",
+        ),
+        (
+            &["convergence", "--methods", "mlt:primary+light-tracing=0.5"],
+            "light-tracing is only for path",
+        ),
+        (
+            &["convergence", "--methods", "pssmlt:light-tracing=0.5"],
+            "light-tracing=0.5 is only for mlt, remlt",
+        ),
+        (
+            &["convergence", "--methods", "mlt:light-tracing=1.5"],
+            "light-tracing=1.5: give a probability",
+        ),
         (
             &["convergence", "--methods", "remlt:level0-moves=zero"],
             "level0-moves=zero",
@@ -230,6 +275,8 @@ fn metropolis_methods_render_and_report() {
         "remlt --levels feedback:0.25",
         "remlt --level0-moves 8 --estimator mixture",
         "mlt --space primary --path-moves 0.3",
+        "mlt --light-tracing 0.5",
+        "remlt --light-tracing 0.5",
     ] {
         let mut words = variant.split(' ');
         let method = words.next().unwrap();
@@ -612,6 +659,36 @@ fn convergence_quick_writes_every_output() {
         assert!(out.join(format!("crop-{scene}-remlt.png")).exists());
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The convergence command takes `light-tracing=Q` as a part of mlt's and
+/// remlt's variants (path space). With --shards it prints the reference
+/// commands and stops, so the variants are parsed and nothing is rendered.
+#[test]
+fn convergence_takes_light_tracing_variants() {
+    let dir = scratch("convergence-light");
+    let refs = dir.join("refs");
+    let o = tempera(&[
+        "convergence",
+        "--quick",
+        "--scenes",
+        "cornell",
+        "--methods",
+        "mlt:light-tracing=0.5,remlt:mixture+light-tracing=0.5,remlt:path+light-tracing=0",
+        "--shards",
+        "2",
+        "--references",
+        refs.to_str().unwrap(),
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("--shard 0/2"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// A reference extended in a second call keeps its samples and adds new

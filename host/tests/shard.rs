@@ -115,7 +115,8 @@ fn shards_merged_are_the_single_run_to_the_byte_for_every_method() {
         "mlt",
         "pssmlt",
         "remlt",
-        "remlt --estimator mixture --perturbation per-vertex --swaps even-odd",
+        "remlt --estimator mixture --perturbation per-vertex --swaps even-odd --light-tracing 0.5",
+        "mlt --light-tracing 0.5",
         "remlt --space primary --estimator mixture --level0-moves 5 --path-moves 0.3",
         // Every shard runs the same warm-up, so chooses the same ladder.
         "remlt --levels feedback",
@@ -160,6 +161,7 @@ fn parts_of_other_renders_duplicates_and_missing_shards_are_refused_by_name() {
     let out = dir.join("out.exr");
     let other_seed = shards(&dir, "mlt", "8", 3);
     let other_method = shards(&dir, "pssmlt", "7", 3);
+    let other_light_tracing = shards(&dir, "mlt --light-tracing 0.5", "7", 3);
     let split_in_two = shards(&dir, "mlt", "7", 2);
     let other_scene = dir.join("cornell.part");
     let mut cornell = render_args("mlt", "7");
@@ -174,6 +176,10 @@ fn parts_of_other_renders_duplicates_and_missing_shards_are_refused_by_name() {
         (
             p(&[&parts[0], &other_method[1], &parts[2]]),
             "option method mlt",
+        ),
+        (
+            p(&[&parts[0], &other_light_tracing[1], &parts[2]]),
+            "option light-tracing 0",
         ),
         (
             p(&[&parts[0], &other_scene, &parts[2]]),

@@ -31,8 +31,8 @@ use std::time::Duration;
 /// Written `METHOD[:PART+PART…]`, the parts `level-angle`, `per-vertex`
 /// (`--perturbation`), `level0`, `mixture` (`--estimator`), `random`,
 /// `even-odd` (`--swaps`), `path`, `primary` (`--space`),
-/// `level0-moves=R` (`--level0-moves`), `path-moves=P` (`--path-moves`):
-/// `remlt:mixture+even-odd`. The name
+/// `level0-moves=R` (`--level0-moves`), `path-moves=P` (`--path-moves`),
+/// `light-tracing=Q` (`--light-tracing`): `remlt:mixture+even-odd`. The name
 /// is the label
 /// in every table.
 #[derive(Clone, Debug, PartialEq)]
@@ -99,6 +99,11 @@ impl Variant {
                     o.path_moves = part_value(text, part, 0.0..=1.0, "a probability from 0 to 1")?;
                     "mlt, remlt"
                 }
+                _ if part.starts_with("light-tracing=") => {
+                    o.light_tracing =
+                        part_value(text, part, 0.0..=1.0, "a probability from 0 to 1")?;
+                    "mlt, remlt"
+                }
                 _ if part.starts_with("level0-moves=") => {
                     o.level0_moves = part_value(text, part, 1..=4096, "a count from 1 to 4096")?;
                     "remlt"
@@ -113,7 +118,7 @@ impl Variant {
                 }
                 _ => {
                     return Err(Error::InvalidValue(format!(
-                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, random, even-odd, path, primary, level0-moves=R, path-moves=P)"
+                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q)"
                     )));
                 }
             };
@@ -126,6 +131,12 @@ impl Variant {
         if variant.options.path_moves > 0.0 && variant.options.space != Space::Primary {
             return Err(Error::InvalidValue(format!(
                 "{text:?}: path-moves is only for primary (path-space chains make only path-space moves)"
+            )));
+        }
+        if variant.options.light_tracing > 0.0 && variant.options.space != Space::Path {
+            return Err(Error::InvalidValue(format!(
+                "{text:?}: light-tracing is only for path (primary-space chains invert their \
+                 generator, and the light tracer has no inverse yet)"
             )));
         }
         if sized && variant.options.space == Space::Primary {
@@ -624,4 +635,35 @@ pub fn build_references_in_shards(
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `light-tracing=Q` sets the option for mlt and remlt in path space,
+    /// as `--light-tracing Q` does, and is refused where render refuses it.
+    #[test]
+    fn light_tracing_parts_set_the_option_where_render_takes_it() {
+        for text in [
+            "mlt:light-tracing=0.5",
+            "remlt:path+mixture+light-tracing=0.5",
+        ] {
+            let v = Variant::parse(text).unwrap();
+            assert_eq!(v.options.light_tracing, 0.5, "{text}");
+            assert_eq!(v.label, text);
+        }
+        assert_eq!(Variant::parse("mlt").unwrap().options.light_tracing, 0.0);
+        for text in [
+            "pt:light-tracing=0.5",
+            "pssmlt:light-tracing=0.5",
+            "mlt:primary+light-tracing=0.5",
+            "remlt:light-tracing=0.5+primary",
+            "mlt:light-tracing=-0.1",
+            "mlt:light-tracing=nan",
+            "mlt:light-tracing=",
+        ] {
+            assert!(Variant::parse(text).is_err(), "{text}");
+        }
+    }
 }

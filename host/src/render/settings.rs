@@ -158,6 +158,9 @@ pub struct MetropolisOptions {
     pub level0_moves: u32,
     /// Probability of a path-space move per move of a primary-space chain.
     pub path_moves: f32,
+    /// Probability that a large step of a path-space chain is drawn by
+    /// light tracing instead of from the camera (mlt, remlt; every level).
+    pub light_tracing: f32,
 }
 
 /// One render: a method and everything it needs besides the scene.
