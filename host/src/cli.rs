@@ -15,7 +15,7 @@ use tempera::render::{
     SwapSchedule,
 };
 use tempera::{Error, Result};
-use tempera_kernel::DEFAULT_MAX_SEGMENTS;
+use tempera_kernel::{DEFAULT_MAX_SEGMENTS, MAX_LIGHT_TRACING};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -142,8 +142,9 @@ pub struct RenderArgs {
     /// Share of large steps drawn by light tracing (from the emitters,
     /// connected to the camera) instead of from the camera; path-space
     /// chains only (mlt or remlt with --space path; docs/method.md §12).
-    /// 0, the default, draws every large step from the camera.
-    #[arg(long, default_value_t = 0.0, value_parser = parse_probability, allow_negative_numbers = true)]
+    /// 0, the default, draws every large step from the camera; at most
+    /// 0.95, since only the camera draws paths that see an emitter directly.
+    #[arg(long, default_value_t = 0.0, value_parser = parse_light_tracing, allow_negative_numbers = true)]
     pub light_tracing: f32,
     /// Where the chains of mlt and remlt move: `path` (on the path's
     /// vertices, the paper's) or `primary` (on the random numbers of each
@@ -516,6 +517,18 @@ pub fn parse_probability(s: &str) -> Result<f32> {
         "a probability",
         |p: f32| (0.0..=1.0).contains(&p),
         "a probability in [0, 1]",
+    )
+}
+
+/// A light-tracing share: a probability up to the kernel's
+/// [`MAX_LIGHT_TRACING`], because light tracing never draws a path that sees
+/// an emitter directly and the camera generator must keep a share for them.
+pub fn parse_light_tracing(s: &str) -> Result<f32> {
+    parse_number(
+        s,
+        "a share of large steps",
+        |p: f32| (0.0..=MAX_LIGHT_TRACING).contains(&p),
+        "a probability in [0, 0.95] (the camera generator keeps the rest: it alone draws paths that see an emitter directly)",
     )
 }
 

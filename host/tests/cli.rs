@@ -88,6 +88,10 @@ fn bad_arguments_are_refused_with_the_option_named() {
             "'1.5' for '--light-tracing",
         ),
         (
+            &["render", "--method", "mlt", "--light-tracing", "1"],
+            "paths that see an emitter directly",
+        ),
+        (
             &["render", "--method", "mlt", "--light-tracing", "-0.1"],
             "'-0.1' for '--light-tracing",
         ),
@@ -106,6 +110,10 @@ fn bad_arguments_are_refused_with_the_option_named() {
         (
             &["convergence", "--methods", "mlt:light-tracing=1.5"],
             "light-tracing=1.5: give a probability",
+        ),
+        (
+            &["convergence", "--methods", "mlt:light-tracing=0.96"],
+            "light-tracing=0.96: give a probability from 0 to 0.95",
         ),
         (
             &["convergence", "--methods", "remlt:level0-moves=zero"],

@@ -54,7 +54,7 @@ pub use material::{Material, MaterialSample, Relaxation};
 pub use math::{Ray, luminance};
 pub use mh::{NoSplat, NormalizationEstimate, ProposalStats, Splat, acceptance};
 pub use mlt::{
-    DEFAULT_MAX_SEGMENTS, DIFFUSE_MAX_ANGLE, MltChain, MltConfig, MltStats,
+    DEFAULT_MAX_SEGMENTS, DIFFUSE_MAX_ANGLE, MAX_LIGHT_TRACING, MltChain, MltConfig, MltStats,
     max_angle_for_glossiness,
 };
 pub use perturb::{LobeSizes, PerturbationSizes};

@@ -100,8 +100,12 @@ impl Variant {
                     "mlt, remlt"
                 }
                 _ if part.starts_with("light-tracing=") => {
-                    o.light_tracing =
-                        part_value(text, part, 0.0..=1.0, "a probability from 0 to 1")?;
+                    o.light_tracing = part_value(
+                        text,
+                        part,
+                        0.0..=tempera_kernel::MAX_LIGHT_TRACING,
+                        "a probability from 0 to 0.95",
+                    )?;
                     "mlt, remlt"
                 }
                 _ if part.starts_with("level0-moves=") => {
