@@ -142,10 +142,11 @@ pub struct RenderArgs {
     /// Share of large steps drawn by light tracing (from the emitters,
     /// connected to the camera) instead of from the camera; path-space
     /// chains only (mlt or remlt with --space path; docs/method.md §12).
-    /// 0, the default, draws every large step from the camera; at most
-    /// 0.95, since only the camera draws paths that see an emitter directly.
-    #[arg(long, default_value_t = 0.0, value_parser = parse_light_tracing, allow_negative_numbers = true)]
-    pub light_tracing: f32,
+    /// Default 0.25 (README, "Light-traced large steps"); 0 draws every
+    /// large step from the camera, as the paper does; at most 0.95, since
+    /// only the camera draws paths that see an emitter directly.
+    #[arg(long, value_parser = parse_light_tracing, allow_negative_numbers = true)]
+    pub light_tracing: Option<f32>,
     /// Where the chains of mlt and remlt move: `path` (on the path's
     /// vertices, the paper's) or `primary` (on the random numbers of each
     /// level's path generator, by Kelemen's small steps; remlt's levels swap
@@ -715,7 +716,7 @@ impl RenderArgs {
                 methods: "--space primary (path-space chains make only path-space moves)",
             });
         }
-        if self.light_tracing > 0.0 {
+        if self.light_tracing.is_some_and(|q| q > 0.0) {
             if !matches!(method, Method::Mlt | Method::Remlt) {
                 return Err(Error::MethodOption {
                     option: "--light-tracing",

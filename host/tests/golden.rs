@@ -82,7 +82,11 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// now, so that a point's draws can be inverted exactly: docs/method.md
 /// §9); the primary-space rows (`--space primary`) were added then. The
 /// reflector-room remlt one changed once since, when a swap that (4)
-/// refuses already stopped drawing the preimages' random numbers.
+/// refuses already stopped drawing the preimages' random numbers. When a
+/// quarter of the path-space methods' large steps became light-traced by
+/// default (issue 13, docs/method.md §12) their default rows changed; the
+/// paper's rule is pinned with `--light-tracing 0` as well, and those rows
+/// kept their hashes (light tracing off draws no extra random number).
 /// Path-space MLT and REMLT agree on `cornell`, and so do their
 /// primary-space rows: without glossy material the ladder has one level,
 /// and a one-level ensemble is an MLT chain on the same stream.
@@ -90,49 +94,49 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper", "pt", 0xb7fc4666f2a8460d),
     (
         "paper",
-        "mlt --perturbation level-angle",
+        "mlt --perturbation level-angle --light-tracing 0",
         0x67948a0eaf7d4ec5,
     ),
     ("paper", "pssmlt", 0x2056d0da0a7a318f),
     (
         "paper",
-        "remlt --perturbation level-angle",
+        "remlt --perturbation level-angle --light-tracing 0",
         0x4840b5bf5f01e49e,
     ),
-    ("paper", "mlt", 0x01348d70705de69c),
-    ("paper", "remlt", 0xa55a95bbe17a9fb0),
+    ("paper", "mlt", 0x110129ba32ba9be5),
+    ("paper", "remlt", 0x718a56e1463336c9),
     ("paper", "mlt --space primary", 0x39ee9ec38f61da98),
     ("paper", "remlt --space primary", 0xf913afe1b318652e),
     ("cornell", "pt", 0x0e4f05c4cc16b163),
     (
         "cornell",
-        "mlt --perturbation level-angle",
+        "mlt --perturbation level-angle --light-tracing 0",
         0xb9a3d1031beb70a2,
     ),
     ("cornell", "pssmlt", 0xa859cfbe74219721),
     (
         "cornell",
-        "remlt --perturbation level-angle",
+        "remlt --perturbation level-angle --light-tracing 0",
         0xb9a3d1031beb70a2,
     ),
-    ("cornell", "mlt", 0x5fb7b1666d7dd348),
-    ("cornell", "remlt", 0x5fb7b1666d7dd348),
+    ("cornell", "mlt", 0xaa5a8278d9ecbcd9),
+    ("cornell", "remlt", 0xaa5a8278d9ecbcd9),
     ("cornell", "mlt --space primary", 0xc82b6e44d2fd36cf),
     ("cornell", "remlt --space primary", 0xc82b6e44d2fd36cf),
     ("cornell-sphere", "pt", 0x8a345894cc705664),
     (
         "cornell-sphere",
-        "mlt --perturbation level-angle",
+        "mlt --perturbation level-angle --light-tracing 0",
         0x708872a7c73a87b4,
     ),
     ("cornell-sphere", "pssmlt", 0xf3d63cb8eaa89406),
     (
         "cornell-sphere",
-        "remlt --perturbation level-angle",
+        "remlt --perturbation level-angle --light-tracing 0",
         0x08b764b1eaac4068,
     ),
-    ("cornell-sphere", "mlt", 0xb2521b96e7876cd2),
-    ("cornell-sphere", "remlt", 0x60588cbdea0d8088),
+    ("cornell-sphere", "mlt", 0xd768316789eb0fc8),
+    ("cornell-sphere", "remlt", 0x3d1078ff2265328e),
     ("cornell-sphere", "mlt --space primary", 0xbe9e0c2c68dd3659),
     (
         "cornell-sphere",
@@ -142,17 +146,17 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper-small-light", "pt", 0x095d06aa28aecb62),
     (
         "paper-small-light",
-        "mlt --perturbation level-angle",
+        "mlt --perturbation level-angle --light-tracing 0",
         0x452ac92dc455d686,
     ),
     ("paper-small-light", "pssmlt", 0x55e31e891ef54153),
     (
         "paper-small-light",
-        "remlt --perturbation level-angle",
+        "remlt --perturbation level-angle --light-tracing 0",
         0xd6b23b12c2e66280,
     ),
-    ("paper-small-light", "mlt", 0x49f830a2d2b3c0a4),
-    ("paper-small-light", "remlt", 0xb38fd9f18dbdc0ea),
+    ("paper-small-light", "mlt", 0x08e25021ec8444d9),
+    ("paper-small-light", "remlt", 0x149f8b5ca9faeb3f),
     (
         "paper-small-light",
         "mlt --space primary",
@@ -166,33 +170,33 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper-mirror", "pt", 0xd9bfa966761b41a5),
     (
         "paper-mirror",
-        "mlt --perturbation level-angle",
+        "mlt --perturbation level-angle --light-tracing 0",
         0x01948d9c6e55fcfc,
     ),
     ("paper-mirror", "pssmlt", 0xeb91d0515fd731e5),
     (
         "paper-mirror",
-        "remlt --perturbation level-angle",
+        "remlt --perturbation level-angle --light-tracing 0",
         0xf7efa8d40b70341e,
     ),
-    ("paper-mirror", "mlt", 0xe19556bae92a5348),
-    ("paper-mirror", "remlt", 0xdb2d6d64400bcc1c),
+    ("paper-mirror", "mlt", 0xec12d98043390072),
+    ("paper-mirror", "remlt", 0x024f22cda47c33f9),
     ("paper-mirror", "mlt --space primary", 0xe5a5cd7d49f64409),
     ("paper-mirror", "remlt --space primary", 0x813fab53bdc07e2a),
     ("reflector-room", "pt", 0x97b91da7fb029cb8),
     (
         "reflector-room",
-        "mlt --perturbation level-angle",
+        "mlt --perturbation level-angle --light-tracing 0",
         0xdd15e48414150a39,
     ),
     ("reflector-room", "pssmlt", 0x133508f1a7d23ad3),
     (
         "reflector-room",
-        "remlt --perturbation level-angle",
+        "remlt --perturbation level-angle --light-tracing 0",
         0xfeaf3819f0dca5aa,
     ),
-    ("reflector-room", "mlt", 0xd1a98ae0bedb13d9),
-    ("reflector-room", "remlt", 0x81a82efa06d06569),
+    ("reflector-room", "mlt", 0x777cc82f49dff5fe),
+    ("reflector-room", "remlt", 0xcfa7f4ce02c2c134),
     ("reflector-room", "mlt --space primary", 0xcf3c06978d60bb09),
     (
         "reflector-room",
@@ -202,17 +206,17 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("sphere-caustics", "pt", 0x3d45bde8da261b33),
     (
         "sphere-caustics",
-        "mlt --perturbation level-angle",
+        "mlt --perturbation level-angle --light-tracing 0",
         0xd26af5a1b1213167,
     ),
     ("sphere-caustics", "pssmlt", 0x9cec1599cc173c29),
     (
         "sphere-caustics",
-        "remlt --perturbation level-angle",
+        "remlt --perturbation level-angle --light-tracing 0",
         0xa4bbf8f3bd6fca37,
     ),
-    ("sphere-caustics", "mlt", 0x1e5001ba372b46c9),
-    ("sphere-caustics", "remlt", 0x2bd200c3162c6800),
+    ("sphere-caustics", "mlt", 0x7375dc48e027c6bf),
+    ("sphere-caustics", "remlt", 0xcc213cdb5e23a2e0),
     ("sphere-caustics", "mlt --space primary", 0xf4e8a4fcffa71014),
     (
         "sphere-caustics",
@@ -222,17 +226,17 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("door-ajar", "pt", 0x46f0f78f4dc5c706),
     (
         "door-ajar",
-        "mlt --perturbation level-angle",
+        "mlt --perturbation level-angle --light-tracing 0",
         0x9255e7da99f74160,
     ),
     ("door-ajar", "pssmlt", 0x3fc13ca07f9c199f),
     (
         "door-ajar",
-        "remlt --perturbation level-angle",
+        "remlt --perturbation level-angle --light-tracing 0",
         0x10f3a7bab638301e,
     ),
-    ("door-ajar", "mlt", 0xa58fe2e9f43c7d9f),
-    ("door-ajar", "remlt", 0x5686ee03be1a4757),
+    ("door-ajar", "mlt", 0x4aee687ab52331d5),
+    ("door-ajar", "remlt", 0xa288850c681bf944),
     ("door-ajar", "mlt --space primary", 0xe3e3a26cc9484b63),
     ("door-ajar", "remlt --space primary", 0x09964e9c6a9fe3dd),
 ];
@@ -252,9 +256,9 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
     ] {
         for method in [
             "pt",
-            "mlt --perturbation level-angle",
+            "mlt --perturbation level-angle --light-tracing 0",
             "pssmlt",
-            "remlt --perturbation level-angle",
+            "remlt --perturbation level-angle --light-tracing 0",
             "mlt",
             "remlt",
             "mlt --space primary",

@@ -100,12 +100,12 @@ impl Variant {
                     "mlt, remlt"
                 }
                 _ if part.starts_with("light-tracing=") => {
-                    o.light_tracing = part_value(
+                    o.light_tracing = Some(part_value(
                         text,
                         part,
                         0.0..=tempera_kernel::MAX_LIGHT_TRACING,
                         "a probability from 0 to 0.95",
-                    )?;
+                    )?);
                     "mlt, remlt"
                 }
                 _ if part.starts_with("level0-moves=") => {
@@ -137,7 +137,9 @@ impl Variant {
                 "{text:?}: path-moves is only for primary (path-space chains make only path-space moves)"
             )));
         }
-        if variant.options.light_tracing > 0.0 && variant.options.space != Space::Path {
+        if variant.options.light_tracing.is_some_and(|q| q > 0.0)
+            && variant.options.space != Space::Path
+        {
             return Err(Error::InvalidValue(format!(
                 "{text:?}: light-tracing is only for path (primary-space chains invert their \
                  generator, and the light tracer has no inverse yet)"
@@ -654,10 +656,10 @@ mod tests {
             "remlt:path+mixture+light-tracing=0.5",
         ] {
             let v = Variant::parse(text).unwrap();
-            assert_eq!(v.options.light_tracing, 0.5, "{text}");
+            assert_eq!(v.options.light_tracing, Some(0.5), "{text}");
             assert_eq!(v.label, text);
         }
-        assert_eq!(Variant::parse("mlt").unwrap().options.light_tracing, 0.0);
+        assert_eq!(Variant::parse("mlt").unwrap().options.light_tracing, None);
         for text in [
             "pt:light-tracing=0.5",
             "pssmlt:light-tracing=0.5",

@@ -495,7 +495,11 @@ pub fn check_parts(parts: &mut [(PathBuf, Part)], allow_missing: bool) -> Result
                 &format!("{}x{}", b.width, b.height),
             ));
         }
-        for key in a.options.keys().chain(b.options.keys()) {
+        // The method first: parts of two methods differ in the options each
+        // method defaults differently too, and the method is the news.
+        let method = "method".to_string();
+        let keys = std::iter::once(&method).chain(a.options.keys());
+        for key in keys.chain(b.options.keys()) {
             let (x, y) = (a.options.get(key), b.options.get(key));
             if x != y {
                 let show = |v: Option<&String>| v.cloned().unwrap_or_else(|| "(none)".into());
@@ -793,7 +797,10 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
         put("space", m.space.name().into());
         put("level0-moves", m.level0_moves.max(1).to_string());
         put("path-moves", m.path_moves.to_string());
-        put("light-tracing", m.light_tracing.to_string());
+        put(
+            "light-tracing",
+            m.light_tracing_share(settings.method).to_string(),
+        );
     }
     o
 }
