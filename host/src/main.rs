@@ -191,8 +191,15 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
             mine.start, mine.end
         )
     });
+    // Said because it is a default the paper does not have (docs/method.md §12).
+    let light_tracing = settings.metropolis.light_tracing_share(settings.method);
+    let light_text = if light_tracing > 0.0 {
+        format!(", light tracing {light_tracing}")
+    } else {
+        String::new()
+    };
     eprintln!(
-        "rendering {} at {}x{}: method {}, {budget_text}, {}, seed {}, max length {}{shard_text}",
+        "rendering {} at {}x{}: method {}, {budget_text}, {}, seed {}, max length {}{light_text}{shard_text}",
         args.scene
             .as_deref()
             .unwrap_or("the built-in paper's scene"),

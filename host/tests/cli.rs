@@ -285,6 +285,7 @@ fn metropolis_methods_render_and_report() {
         "mlt --space primary --path-moves 0.3",
         "mlt --light-tracing 0.5",
         "remlt --light-tracing 0.5",
+        "mlt --light-tracing 0",
     ] {
         let mut words = variant.split(' ');
         let method = words.next().unwrap();
@@ -310,6 +311,23 @@ fn metropolis_methods_render_and_report() {
         let e = String::from_utf8_lossy(&o.stdout);
         assert!(e.contains("b = ") && e.contains("rate"), "{method}: {e}");
         assert!(!stderr(&o).contains("b = "), "{method}: {}", stderr(&o));
+        // The header says the light-tracing share when there is one: the
+        // path-space chains' default, or the one given.
+        let light = if variant.contains("--light-tracing") {
+            variant.rsplit(' ').next().filter(|q| *q != "0")
+        } else if method != "pssmlt" && !variant.contains("primary") {
+            Some("0.25")
+        } else {
+            None
+        };
+        let header = stderr(&o);
+        match light {
+            Some(q) => assert!(
+                header.contains(&format!("max length 16, light tracing {q}")),
+                "{variant}: {header}"
+            ),
+            None => assert!(!header.contains("light tracing"), "{variant}: {header}"),
+        }
         let j = std::fs::read_to_string(&json).unwrap();
         assert!(j.contains(&format!("\"method\": \"{method}\"")), "{j}");
         if method == "remlt" {
