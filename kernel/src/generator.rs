@@ -153,13 +153,19 @@ fn connect<S: SceneQuery + ?Sized>(
     let origin = offset_point(v.position, v.normal, wi, eps);
     let dist = libm::sqrtf(d2);
     let hit = scene.intersect(&Ray::new(origin, wi), dist + 4.0 * eps)?;
-    if hit.primitive != primitive || (hit.position - target).length() > 8.0 * eps {
+    if !lands_at(&hit, primitive, target, eps) {
         return None;
     }
     Some(Vertex {
         position: target,
         ..Vertex::from_hit(&hit)?
     })
+}
+
+/// True when `hit` is on `primitive` at `target` (within 8ε): a traced
+/// connection reached the point it aimed at, unoccluded.
+fn lands_at(hit: &crate::scene::Hit, primitive: u32, target: Vec3, eps: f32) -> bool {
+    hit.primitive == primitive && (hit.position - target).length() <= 8.0 * eps
 }
 
 /// Area-measure density with which [`generate`] produces exactly these

@@ -122,12 +122,9 @@ fn light_tracing_density_matches_the_camera_generator() {
         let max = config.max_segments;
         let mut rng = PcgSampler::new(23, 0);
         let mut path = Path::<16>::new();
-        let (mut camera, mut camera_long, mut light) = Default::default();
-        let (camera, camera_long, light): (
-            &mut NormalizationEstimate,
-            &mut NormalizationEstimate,
-            &mut NormalizationEstimate,
-        ) = (&mut camera, &mut camera_long, &mut light);
+        let mut camera = NormalizationEstimate::default();
+        let mut camera_long = NormalizationEstimate::default();
+        let mut light = NormalizationEstimate::default();
         for _ in 0..DRAWS {
             let w = if generate(&scene, &mut rng, max, Relaxation::NONE, &mut path) {
                 path.target / path_pdf(&scene, &path.vertices, max, Relaxation::NONE)

@@ -138,9 +138,7 @@ fn camera_sees<S: SceneQuery + ?Sized>(scene: &S, v: &Vertex) -> bool {
     let dist = libm::sqrtf(d2);
     scene
         .intersect(&Ray::new(camera.position, dir), dist + 4.0 * eps)
-        .is_some_and(|hit| {
-            hit.primitive == v.primitive && (hit.position - v.position).length() <= 8.0 * eps
-        })
+        .is_some_and(|hit| super::lands_at(&hit, v.primitive, v.position, eps))
 }
 
 /// Area-measure density with which [`generate_light`] produces exactly
