@@ -24,9 +24,10 @@ use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
 use tempera_fuzz::check::{self, CheckingSplat, vertex_key};
 use tempera_fuzz::scene::{FuzzScene, SceneSpec};
-use tempera_kernel::path_space::{State, generator_dimension, level_step, measurement_contribution};
+use tempera_kernel::path_space::{State, level_dimension, level_step, measurement_contribution};
 use tempera_kernel::{Chain, Ensemble, EnsembleConfig, Ladder, LevelConfigs, acceptance};
 use tempera_kernel::{Estimator, PrimaryEnsemble};
+
 use tempera_kernel::{MltChain, MltConfig, MltStats, NormalizationEstimate};
 use tempera_kernel::{PathTracer, PcgSampler, SceneQuery, luminance};
 use tempera_kernel::{PssmltChain, PssmltConfig, SmallStep};
@@ -36,7 +37,7 @@ use tempera_kernel::{PssmltChain, PssmltConfig, SmallStep};
 /// stores for such paths.
 const N: usize = 8;
 const L: usize = 8;
-const D: usize = generator_dimension(N);
+const D: usize = level_dimension(N);
 
 #[derive(Arbitrary, Debug)]
 enum Op {
@@ -128,7 +129,7 @@ fuzz_target!(|input: Input| {
     base.max_segments = 1 + input.max_segments as usize % N;
     base.large_step_probability = input.large_step as f32 / 255.0;
     // Bit 6 of max_segments (read modulo N, a divisor of 64) draws half the
-    // independent paths by light tracing, in every path-space chain.
+    // independent paths by light tracing, in every chain but PSSMLT's.
     base.light_tracing = if input.max_segments & 0x40 != 0 { 0.5 } else { 0.0 };
     let ladder = if input.levels == 0 {
         Ladder::<L>::paper(n_max)
@@ -432,13 +433,7 @@ fuzz_target!(|input: Input| {
                         }
                         for k in 0..e.levels() {
                             let s = e.state(k).expect("a state per level");
-                            // A primary-space level draws from the camera
-                            // generator alone, light tracing or not.
-                            let camera_only = MltConfig {
-                                light_tracing: 0.0,
-                                ..configs[k]
-                            };
-                            check::state(&format!("primary level {k}"), &scene, s, &camera_only);
+                            check::state(&format!("primary level {k}"), &scene, s, &configs[k]);
                         }
                     }
                 }

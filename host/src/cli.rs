@@ -140,8 +140,9 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
     pub path_moves: f32,
     /// Share of large steps drawn by light tracing (from the emitters,
-    /// connected to the camera) instead of from the camera; path-space
-    /// chains only (mlt or remlt with --space path; docs/method.md §12).
+    /// connected to the camera) instead of from the camera (mlt and remlt,
+    /// in either space: a primary-space chain's first number chooses the
+    /// technique; docs/method.md §12).
     /// Default 0.25 (README, "Light-traced large steps"); 0 draws every
     /// large step from the camera, as the paper does; at most 0.95, since
     /// only the camera draws paths that see an emitter directly.
@@ -716,20 +717,13 @@ impl RenderArgs {
                 methods: "--space primary (path-space chains make only path-space moves)",
             });
         }
-        if self.light_tracing.is_some_and(|q| q > 0.0) {
-            if !matches!(method, Method::Mlt | Method::Remlt) {
-                return Err(Error::MethodOption {
-                    option: "--light-tracing",
-                    methods: "--method mlt or remlt (the path-space Metropolis methods)",
-                });
-            }
-            if self.space != Space::Path {
-                return Err(Error::MethodOption {
-                    option: "--light-tracing",
-                    methods: "--space path (primary-space chains invert their generator for \
-                              swaps and path moves, and the light tracer has no inverse yet)",
-                });
-            }
+        if self.light_tracing.is_some_and(|q| q > 0.0)
+            && !matches!(method, Method::Mlt | Method::Remlt)
+        {
+            return Err(Error::MethodOption {
+                option: "--light-tracing",
+                methods: "--method mlt or remlt (pssmlt's path tracer and pt have no large steps to share)",
+            });
         }
         if self.space == Space::Primary {
             for (given, option, methods) in [

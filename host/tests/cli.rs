@@ -62,7 +62,7 @@ fn bad_arguments_are_refused_with_the_option_named() {
             &["convergence", "--methods", "mlt:path-moves=0.3"],
             "path-moves is only for primary",
         ),
-        // Light tracing draws large steps of path-space chains only.
+        // Light tracing draws large steps of the mlt and remlt chains only.
         (
             &["render", "--method", "pt", "--light-tracing", "0.5"],
             "--light-tracing is only for --method mlt or remlt",
@@ -70,18 +70,6 @@ fn bad_arguments_are_refused_with_the_option_named() {
         (
             &["render", "--method", "pssmlt", "--light-tracing", "0.5"],
             "--light-tracing is only for --method mlt or remlt",
-        ),
-        (
-            &[
-                "render",
-                "--method",
-                "remlt",
-                "--space",
-                "primary",
-                "--light-tracing",
-                "0.5",
-            ],
-            "--light-tracing is only for --space path",
         ),
         (
             &["render", "--method", "mlt", "--light-tracing", "1.5"],
@@ -98,10 +86,6 @@ fn bad_arguments_are_refused_with_the_option_named() {
         (
             &["render", "--method", "mlt", "--light-tracing", "nan"],
             "'nan' for '--light-tracing",
-        ),
-        (
-            &["convergence", "--methods", "mlt:primary+light-tracing=0.5"],
-            "light-tracing is only for path",
         ),
         (
             &["convergence", "--methods", "pssmlt:light-tracing=0.5"],
@@ -286,6 +270,7 @@ fn metropolis_methods_render_and_report() {
         "mlt --light-tracing 0.5",
         "remlt --light-tracing 0.5",
         "mlt --light-tracing 0",
+        "remlt --space primary --path-moves 0.3 --light-tracing 0.5",
     ] {
         let mut words = variant.split(' ');
         let method = words.next().unwrap();
@@ -315,7 +300,7 @@ fn metropolis_methods_render_and_report() {
         // path-space chains' default, or the one given.
         let light = if variant.contains("--light-tracing") {
             variant.rsplit(' ').next().filter(|q| *q != "0")
-        } else if method != "pssmlt" && !variant.contains("primary") {
+        } else if method != "pssmlt" {
             Some("0.25")
         } else {
             None
@@ -700,7 +685,8 @@ fn convergence_takes_light_tracing_variants() {
         "--scenes",
         "cornell",
         "--methods",
-        "mlt:light-tracing=0.5,remlt:mixture+light-tracing=0.5,remlt:path+light-tracing=0",
+        "mlt:light-tracing=0.5,remlt:mixture+light-tracing=0.5,remlt:path+light-tracing=0,\
+         remlt:primary+light-tracing=0.5",
         "--shards",
         "2",
         "--references",

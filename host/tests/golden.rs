@@ -87,6 +87,10 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// default (issue 13, docs/method.md §12) their default rows changed; the
 /// paper's rule is pinned with `--light-tracing 0` as well, and those rows
 /// kept their hashes (light tracing off draws no extra random number).
+/// Light tracing then became the primary-space chains' default too (their
+/// numbers' first one chooses the technique, docs/method.md §12): their
+/// rows are pinned with `--light-tracing 0` and kept their hashes, and
+/// the defaults' were added then.
 /// Path-space MLT and REMLT agree on `cornell`, and so do their
 /// primary-space rows: without glossy material the ladder has one level,
 /// and a one-level ensemble is an MLT chain on the same stream.
@@ -105,8 +109,18 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     ("paper", "mlt", 0x110129ba32ba9be5),
     ("paper", "remlt", 0x718a56e1463336c9),
-    ("paper", "mlt --space primary", 0x39ee9ec38f61da98),
-    ("paper", "remlt --space primary", 0xf913afe1b318652e),
+    (
+        "paper",
+        "mlt --space primary --light-tracing 0",
+        0x39ee9ec38f61da98,
+    ),
+    (
+        "paper",
+        "remlt --space primary --light-tracing 0",
+        0xf913afe1b318652e,
+    ),
+    ("paper", "mlt --space primary", 0x28aa1339db0d9abc),
+    ("paper", "remlt --space primary", 0xae5db8bb9c73fdb3),
     ("cornell", "pt", 0x0e4f05c4cc16b163),
     (
         "cornell",
@@ -121,8 +135,18 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     ("cornell", "mlt", 0xaa5a8278d9ecbcd9),
     ("cornell", "remlt", 0xaa5a8278d9ecbcd9),
-    ("cornell", "mlt --space primary", 0xc82b6e44d2fd36cf),
-    ("cornell", "remlt --space primary", 0xc82b6e44d2fd36cf),
+    (
+        "cornell",
+        "mlt --space primary --light-tracing 0",
+        0xc82b6e44d2fd36cf,
+    ),
+    (
+        "cornell",
+        "remlt --space primary --light-tracing 0",
+        0xc82b6e44d2fd36cf,
+    ),
+    ("cornell", "mlt --space primary", 0x8a45c1a123ae8596),
+    ("cornell", "remlt --space primary", 0x8a45c1a123ae8596),
     ("cornell-sphere", "pt", 0x8a345894cc705664),
     (
         "cornell-sphere",
@@ -137,11 +161,21 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     ("cornell-sphere", "mlt", 0xd768316789eb0fc8),
     ("cornell-sphere", "remlt", 0x3d1078ff2265328e),
-    ("cornell-sphere", "mlt --space primary", 0xbe9e0c2c68dd3659),
+    (
+        "cornell-sphere",
+        "mlt --space primary --light-tracing 0",
+        0xbe9e0c2c68dd3659,
+    ),
+    (
+        "cornell-sphere",
+        "remlt --space primary --light-tracing 0",
+        0xaa11c9149a1e3409,
+    ),
+    ("cornell-sphere", "mlt --space primary", 0x0deb29b32db40908),
     (
         "cornell-sphere",
         "remlt --space primary",
-        0xaa11c9149a1e3409,
+        0x250bdf117d720baf,
     ),
     ("paper-small-light", "pt", 0x095d06aa28aecb62),
     (
@@ -159,13 +193,23 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper-small-light", "remlt", 0x149f8b5ca9faeb3f),
     (
         "paper-small-light",
-        "mlt --space primary",
+        "mlt --space primary --light-tracing 0",
         0xde5f088b8be17bf9,
     ),
     (
         "paper-small-light",
-        "remlt --space primary",
+        "remlt --space primary --light-tracing 0",
         0x13fb587c1ef92b8b,
+    ),
+    (
+        "paper-small-light",
+        "mlt --space primary",
+        0x386d0b5f94570dfc,
+    ),
+    (
+        "paper-small-light",
+        "remlt --space primary",
+        0xfda752cccce2b3b1,
     ),
     ("paper-mirror", "pt", 0xd9bfa966761b41a5),
     (
@@ -181,8 +225,18 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     ("paper-mirror", "mlt", 0xec12d98043390072),
     ("paper-mirror", "remlt", 0x024f22cda47c33f9),
-    ("paper-mirror", "mlt --space primary", 0xe5a5cd7d49f64409),
-    ("paper-mirror", "remlt --space primary", 0x813fab53bdc07e2a),
+    (
+        "paper-mirror",
+        "mlt --space primary --light-tracing 0",
+        0xe5a5cd7d49f64409,
+    ),
+    (
+        "paper-mirror",
+        "remlt --space primary --light-tracing 0",
+        0x813fab53bdc07e2a,
+    ),
+    ("paper-mirror", "mlt --space primary", 0xf51336cc25662bae),
+    ("paper-mirror", "remlt --space primary", 0xb64420692348c958),
     ("reflector-room", "pt", 0x97b91da7fb029cb8),
     (
         "reflector-room",
@@ -197,11 +251,21 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     ("reflector-room", "mlt", 0x777cc82f49dff5fe),
     ("reflector-room", "remlt", 0xcfa7f4ce02c2c134),
-    ("reflector-room", "mlt --space primary", 0xcf3c06978d60bb09),
+    (
+        "reflector-room",
+        "mlt --space primary --light-tracing 0",
+        0xcf3c06978d60bb09,
+    ),
+    (
+        "reflector-room",
+        "remlt --space primary --light-tracing 0",
+        0x49e3a317888cb49d,
+    ),
+    ("reflector-room", "mlt --space primary", 0x15255c465fae1bf6),
     (
         "reflector-room",
         "remlt --space primary",
-        0x49e3a317888cb49d,
+        0x2a6df4b57014e0bb,
     ),
     ("sphere-caustics", "pt", 0x3d45bde8da261b33),
     (
@@ -217,11 +281,21 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     ("sphere-caustics", "mlt", 0x7375dc48e027c6bf),
     ("sphere-caustics", "remlt", 0xcc213cdb5e23a2e0),
-    ("sphere-caustics", "mlt --space primary", 0xf4e8a4fcffa71014),
+    (
+        "sphere-caustics",
+        "mlt --space primary --light-tracing 0",
+        0xf4e8a4fcffa71014,
+    ),
+    (
+        "sphere-caustics",
+        "remlt --space primary --light-tracing 0",
+        0x32ed97c4b2d5297d,
+    ),
+    ("sphere-caustics", "mlt --space primary", 0x1baff9062e15d369),
     (
         "sphere-caustics",
         "remlt --space primary",
-        0x32ed97c4b2d5297d,
+        0x6a60a7a613f26435,
     ),
     ("door-ajar", "pt", 0x46f0f78f4dc5c706),
     (
@@ -237,8 +311,18 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     ("door-ajar", "mlt", 0x4aee687ab52331d5),
     ("door-ajar", "remlt", 0xa288850c681bf944),
-    ("door-ajar", "mlt --space primary", 0xe3e3a26cc9484b63),
-    ("door-ajar", "remlt --space primary", 0x09964e9c6a9fe3dd),
+    (
+        "door-ajar",
+        "mlt --space primary --light-tracing 0",
+        0xe3e3a26cc9484b63,
+    ),
+    (
+        "door-ajar",
+        "remlt --space primary --light-tracing 0",
+        0x09964e9c6a9fe3dd,
+    ),
+    ("door-ajar", "mlt --space primary", 0xcb27c12da16c0862),
+    ("door-ajar", "remlt --space primary", 0x38016aaa17f60af9),
 ];
 
 #[test]
@@ -261,6 +345,8 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
             "remlt --perturbation level-angle --light-tracing 0",
             "mlt",
             "remlt",
+            "mlt --space primary --light-tracing 0",
+            "remlt --space primary --light-tracing 0",
             "mlt --space primary",
             "remlt --space primary",
         ] {

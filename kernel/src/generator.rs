@@ -24,7 +24,8 @@ mod light;
 mod preimage;
 
 pub use light::{generate_light, light_path_pdf};
-pub use preimage::{generator_dimension, preimage};
+pub(crate) use preimage::within;
+pub use preimage::{generator_dimension, light_preimage, preimage};
 
 use crate::material::Relaxation;
 use crate::math::{Ray, luminance};

@@ -76,7 +76,7 @@ pub use scene::{EmitterPreimage, EmitterSample, Hit, SceneQuery};
 pub mod path_space {
     pub use crate::generator::{
         extend_probability, generate, generate_light, generator_dimension, light_path_pdf,
-        path_pdf, preimage,
+        light_preimage, path_pdf, preimage,
     };
     pub use crate::material::{SamplePreimage, beckmann_d, sample_beckmann_half_vector};
     pub use crate::math::{Frame, is_finite3, try_normalize};
@@ -92,6 +92,6 @@ pub mod path_space {
         trace_origin, traced_segment, transition_density,
     };
     pub use crate::pssmlt::PrimarySamples;
-    pub use crate::replica::{Replicas, attempt_swap, sweep};
+    pub use crate::replica::{Replicas, attempt_swap, level_dimension, sweep};
     pub use crate::scene::{area_unit, offset_point, ray_origin};
 }

@@ -34,7 +34,7 @@ use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
 pub use feedback::GlossySwapStats;
 pub use mixture::{Estimator, LevelValues};
-pub use primary::{PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble};
+pub use primary::{PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble, level_dimension};
 
 /// Default capacity of the ladder: n_M up to 2^24 ≈ 1.7·10⁷ fits.
 pub const DEFAULT_MAX_LEVELS: usize = 24;
@@ -974,14 +974,15 @@ mod size {
         // A primary-space level adds its stored numbers (value, proposal,
         // and iteration of each: 16 B per number) to a path-space level.
         let primary = core::mem::size_of::<super::PrimaryEnsemble>();
-        let numbers = core::mem::size_of::<crate::pssmlt::PrimarySamples<82>>();
-        std::println!("PrimaryEnsemble<16, 24, 82>: {primary} B, a level's numbers {numbers} B");
-        assert!(numbers <= 16 * 82 + 64, "{numbers}");
+        const D: usize = super::PRIMARY_DIMENSION;
+        let numbers = core::mem::size_of::<crate::pssmlt::PrimarySamples<D>>();
+        std::println!("PrimaryEnsemble<16, 24, {D}>: {primary} B, a level's numbers {numbers} B");
+        assert!(numbers <= 16 * D + 64, "{numbers}");
         assert!(
             primary
                 <= 24 * (state + numbers)
                     + 3 * state
-                    + 3 * 4 * 82
+                    + 3 * 4 * D
                     + stats
                     + configs
                     + values

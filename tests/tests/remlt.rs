@@ -201,6 +201,31 @@ fn remlt_with_light_tracing_converges_to_the_path_tracer() {
     scene.assert_clean();
 }
 
+/// Light tracing in primary sample space: each level's numbers map
+/// through the one-sample mixture of the two generators (the first number
+/// chooses), and a path handed to a level by a swap or a path-space move
+/// gets numbers of the technique chosen by its density share. A technique
+/// chosen in any other proportion, or numbers that make another path,
+/// would show here as a bias (the paper's estimator: level 0's chain and
+/// its swaps alone make the image).
+#[test]
+fn remlt_in_primary_space_with_light_tracing_converges_to_the_path_tracer() {
+    let (scene, config, n_max) = scene("paper", 32, 32);
+    let config = MltConfig {
+        light_tracing: 0.5,
+        ..config
+    };
+    let ensemble = EnsembleConfig {
+        path_moves: 0.3,
+        ..paper_ensemble(&ladder_configs(n_max, &config))
+    };
+    assert!(ensemble.levels.iter().all(|c| c.light_tracing == 0.5));
+    assert_converges("paper (primary space, light tracing)", &scene, |seed| {
+        metropolis_image::<_, PrimaryEnsemble>(&scene, &ensemble, seed, 48)
+    });
+    scene.assert_clean();
+}
+
 #[test]
 fn remlt_with_per_vertex_sizes_converges_to_the_path_tracer() {
     let (scene, config, n_max) = scene("paper", 32, 32);

@@ -137,14 +137,6 @@ impl Variant {
                 "{text:?}: path-moves is only for primary (path-space chains make only path-space moves)"
             )));
         }
-        if variant.options.light_tracing.is_some_and(|q| q > 0.0)
-            && variant.options.space != Space::Path
-        {
-            return Err(Error::InvalidValue(format!(
-                "{text:?}: light-tracing is only for path (primary-space chains invert their \
-                 generator, and the light tracer has no inverse yet)"
-            )));
-        }
         if sized && variant.options.space == Space::Primary {
             return Err(Error::InvalidValue(format!(
                 "{text:?}: perturbation sizes are only for path space (primary-space chains take \
@@ -647,13 +639,15 @@ pub fn build_references_in_shards(
 mod tests {
     use super::*;
 
-    /// `light-tracing=Q` sets the option for mlt and remlt in path space,
+    /// `light-tracing=Q` sets the option for mlt and remlt in either space,
     /// as `--light-tracing Q` does, and is refused where render refuses it.
     #[test]
     fn light_tracing_parts_set_the_option_where_render_takes_it() {
         for text in [
             "mlt:light-tracing=0.5",
             "remlt:path+mixture+light-tracing=0.5",
+            "mlt:primary+light-tracing=0.5",
+            "remlt:light-tracing=0.5+primary",
         ] {
             let v = Variant::parse(text).unwrap();
             assert_eq!(v.options.light_tracing, Some(0.5), "{text}");
@@ -663,8 +657,6 @@ mod tests {
         for text in [
             "pt:light-tracing=0.5",
             "pssmlt:light-tracing=0.5",
-            "mlt:primary+light-tracing=0.5",
-            "remlt:light-tracing=0.5+primary",
             "mlt:light-tracing=-0.1",
             "mlt:light-tracing=nan",
             "mlt:light-tracing=",

@@ -195,16 +195,7 @@ fn mlt_config(max_glossiness: Option<f32>, settings: &RenderSettings) -> Result<
     }
     // Every level's configuration, the bootstrap pool's and the warm-up's
     // come from this one, so b is estimated with the render's generator.
-    // (Also refused by the command line, before the scene is loaded.)
-    let light_tracing = settings.metropolis.light_tracing_share(settings.method);
-    if light_tracing > 0.0 && settings.metropolis.space != Space::Path {
-        return Err(Error::MethodOption {
-            option: "--light-tracing",
-            methods: "--space path (primary-space chains invert their generator for swaps and \
-                      path moves, and the light tracer has no inverse yet)",
-        });
-    }
-    config.light_tracing = light_tracing;
+    config.light_tracing = settings.metropolis.light_tracing_share(settings.method);
     Ok(config)
 }
 

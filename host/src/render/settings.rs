@@ -158,28 +158,29 @@ pub struct MetropolisOptions {
     pub level0_moves: u32,
     /// Probability of a path-space move per move of a primary-space chain.
     pub path_moves: f32,
-    /// Probability that a large step of a path-space chain is drawn by
-    /// light tracing instead of from the camera (mlt, remlt; every level);
+    /// Probability that a large step of an mlt or remlt chain (every level,
+    /// either space) is drawn by light tracing instead of from the camera;
     /// `None` is [`DEFAULT_LIGHT_TRACING`] ([`MetropolisOptions::light_tracing_share`]).
     pub light_tracing: Option<f32>,
 }
 
-/// The light-tracing share of mlt's and remlt's large steps in path space
-/// when none is given: on the paper scenes and the two scenes lit through
-/// glossy reflection it lowered plain MLT's error 1.0–1.8× and was never
-/// measurably worse (README, "Light-traced large steps").
+/// The light-tracing share of mlt's and remlt's large steps when none is
+/// given. In path space it lowered plain MLT's error 1.0–1.8× on the paper
+/// scenes and the two scenes lit through glossy reflection; in primary
+/// space it lowered the replica method's 1.4–2.8× on the same four scenes
+/// and MLT's 1.3–1.7× on three of them (README, "Light-traced large
+/// steps").
 pub const DEFAULT_LIGHT_TRACING: f32 = 0.25;
 
 impl MetropolisOptions {
     /// The light-tracing share `method`'s large steps use: the one given,
-    /// or [`DEFAULT_LIGHT_TRACING`] for mlt and remlt in path space, and 0
-    /// for every other method and for primary-space chains (whose
-    /// generator must be invertible, which light tracing is not yet).
+    /// or [`DEFAULT_LIGHT_TRACING`] for mlt and remlt, and 0 for the
+    /// methods without such large steps (pt, pssmlt).
     pub fn light_tracing_share(&self, method: Method) -> f32 {
-        let path_space = matches!(method, Method::Mlt | Method::Remlt) && self.space == Space::Path;
+        let chains = matches!(method, Method::Mlt | Method::Remlt);
         match self.light_tracing {
             Some(q) => q,
-            None if path_space => DEFAULT_LIGHT_TRACING,
+            None if chains => DEFAULT_LIGHT_TRACING,
             None => 0.0,
         }
     }

@@ -19,9 +19,11 @@
 
 use super::{can_continue, extend_probability, stop_probability};
 use crate::material::Relaxation;
-use crate::path::{Path, segment};
+use crate::math::{Frame, try_normalize, turn_fraction, u32_to_unit_f32};
+use crate::path::{Path, Vertex, segment};
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::{SceneQuery, area_unit, ray_origin};
+use glam::Vec3;
 
 /// Numbers the generator reads for paths of at most `max_segments`
 /// segments, in the layout of the module documentation.
@@ -47,7 +49,7 @@ fn nearest(u: f32, rng: &mut PcgSampler) -> u32 {
 
 /// A stored number uniform among those whose value lies in [lo, hi) (a
 /// choice), or `None` when no 24-bit value does.
-fn within(lo: f32, hi: f32, rng: &mut PcgSampler) -> Option<u32> {
+pub(crate) fn within(lo: f32, hi: f32, rng: &mut PcgSampler) -> Option<u32> {
     let first = libm::ceilf(lo.max(0.0) * STEPS as f32) as u64;
     let end = (libm::ceilf(hi.min(1.0) * STEPS as f32) as u64).min(STEPS as u64);
     if !(lo <= hi) || end <= first {
@@ -55,6 +57,26 @@ fn within(lo: f32, hi: f32, rng: &mut PcgSampler) -> Option<u32> {
     }
     let j = first + (((end - first) * rng.next_u32() as u64) >> 32);
     Some(((j as u32) << 8) | (rng.next_u32() & 0xff))
+}
+
+/// The three numbers with which `v`'s material sample turns `wo` into `wi`
+/// (lobe choice, then the lobe's two), into `out[..3]`.
+fn material_numbers(
+    v: &Vertex,
+    wo: Vec3,
+    wi: Vec3,
+    relaxation: Relaxation,
+    rng: &mut PcgSampler,
+    out: &mut [u32],
+) -> Option<()> {
+    let choose = rng.next_f32();
+    let s = v
+        .material
+        .sample_preimage(v.normal, wo, wi, relaxation, choose)?;
+    out[0] = within(s.lobe.0, s.lobe.1, rng)?;
+    out[1] = nearest(s.u[0], rng);
+    out[2] = nearest(s.u[1], rng);
+    Some(())
 }
 
 /// Writes into `out` numbers with which [`super::generate`] at `relaxation`
@@ -129,13 +151,92 @@ pub fn preimage<S: SceneQuery + ?Sized, const N: usize>(
             }
         }
         out[base + 1] = within(0.0, p_extend, rng)?;
-        let choose = rng.next_f32();
-        let s = v
-            .material
-            .sample_preimage(v.normal, wo, wi, relaxation, choose)?;
-        out[base + 2] = within(s.lobe.0, s.lobe.1, rng)?;
-        out[base + 3] = nearest(s.u[0], rng);
-        out[base + 4] = nearest(s.u[1], rng);
+        material_numbers(v, wo, wi, relaxation, rng, &mut out[base + 2..base + 5])?;
+        previous = origin;
+    }
+    None
+}
+
+/// Writes into `out` numbers with which [`super::generate_light`] at
+/// `relaxation` (and `max_segments`) draws `path`, as their distribution
+/// given the path has them; returns how many leading numbers the path
+/// determines, or `None` when light tracing cannot draw the path or a step
+/// cannot be inverted (as [`preimage`]).
+///
+/// The walk reads, in order: three numbers for the emitter point, two for
+/// the cosine-weighted emission, then at each vertex from the light the
+/// extend-or-connect choice (only where the vertex could continue) and,
+/// where it extends, three for the material sample. The path is stored eye
+/// first, so the walk's vertices are read from its end.
+pub fn light_preimage<S: SceneQuery + ?Sized, const N: usize>(
+    scene: &S,
+    path: &Path<N>,
+    max_segments: usize,
+    relaxation: Relaxation,
+    rng: &mut PcgSampler,
+    out: &mut [u32],
+) -> Option<usize> {
+    let vertices = &path.vertices;
+    let n = vertices.len();
+    let max_segments = max_segments.min(N);
+    if n < 2 || n > max_segments || out.len() < generator_dimension(n) {
+        return None;
+    }
+    let y = |j: usize| &vertices[n - 1 - j];
+    let emitter = y(0);
+    let light = scene.emitter_preimage(emitter.primitive, emitter.position)?;
+    out[0] = within(light.select.0, light.select.1, rng)?;
+    out[1] = nearest(light.point[0], rng);
+    out[2] = nearest(light.point[1], rng);
+    // The emitter sample the walk will make from these numbers: its normal
+    // and its point (to 2⁻²⁴) are the geometry the emission is inverted in.
+    let sample = scene.sample_emitter([
+        u32_to_unit_f32(out[0]),
+        u32_to_unit_f32(out[1]),
+        u32_to_unit_f32(out[2]),
+    ])?;
+    if sample.primitive != emitter.primitive {
+        return None;
+    }
+    let normal = try_normalize(sample.normal)?;
+    let eps = scene.ray_epsilon();
+    let origin = ray_origin(sample.position, normal, y(1).position, eps)?;
+    let (w, _) = segment(origin, y(1).position)?;
+    let local = Frame::from_normal(normal).to_local(w);
+    if !(local.z > 0.0) {
+        return None;
+    }
+    // cosine_hemisphere: r = √u₁, φ = 2πu₂.
+    out[3] = nearest((local.x * local.x + local.y * local.y).min(1.0), rng);
+    out[4] = nearest(turn_fraction(local.y, local.x), rng);
+    let mut used = 5;
+    let mut previous = origin;
+    for j in 1..n {
+        let v = y(j);
+        if !v.material.reflects() {
+            return None;
+        }
+        let last = j + 1 == n;
+        if can_continue(v, j + 1, max_segments) {
+            let p_extend = extend_probability(v);
+            out[used] = if last {
+                within(p_extend, 1.0, rng)?
+            } else {
+                within(0.0, p_extend, rng)?
+            };
+            used += 1;
+        } else if !last {
+            return None;
+        }
+        if last {
+            return Some(used);
+        }
+        let next = y(j + 1);
+        let (wo, _) = segment(v.position, previous)?;
+        let origin = ray_origin(v.position, v.normal, next.position, eps)?;
+        let (wi, _) = segment(origin, next.position)?;
+        material_numbers(v, wo, wi, relaxation, rng, &mut out[used..used + 3])?;
+        used += 3;
         previous = origin;
     }
     None

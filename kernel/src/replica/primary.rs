@@ -1,8 +1,10 @@
 //! The replica method with each level's chain in primary sample space
 //! (docs/method.md §9): level k runs Kelemen-style Metropolis on the random
-//! numbers u of its own generator (the path-tracing generator of
-//! [`crate::generator`] at level k's glossiness), with target
-//! F_k(u) = f*_k(x̄)/p_k(x̄) for the path x̄ the numbers make; neighbouring
+//! numbers u of its own generator (the large steps' generator of
+//! [`crate::mlt::draw_independent`] at level k's glossiness: the camera
+//! generator, mixed with light tracing when the level's share is above 0,
+//! §12), with target F_k(u) = f*_k(x̄)/p_k(x̄) for the path x̄ the numbers
+//! make and p_k that generator's density; neighbouring
 //! levels swap *paths*, as the paper's method requires, by inverting the
 //! receiving level's generator ([`crate::generator::preimage`]; Otsu,
 //! Kaplanyan, Hanika, Dachsbacher & Hachisuka 2017, "Fusing state spaces
@@ -37,7 +39,8 @@ use super::{EnsembleConfig, EnsembleStats, LevelConfigs, Replicas, SwapSchedule,
 use super::{has_glossy_vertex, relabel_after_swap};
 use crate::chain::Chain;
 use crate::error::Error;
-use crate::generator::{generator_dimension, preimage};
+use crate::generator::within;
+use crate::generator::{generator_dimension, light_path_pdf, light_preimage, path_pdf, preimage};
 use crate::mh::{NormalizationEstimate, Reservoir, Splat, acceptance};
 use crate::mlt::{
     DEFAULT_MAX_SEGMENTS, MltConfig, State, draw_independent, propose_perturbation, splat_expected,
@@ -48,9 +51,15 @@ use crate::replica::{DEFAULT_MAX_LEVELS, Estimator};
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
 
-/// Numbers stored per level: all the generator reads for
-/// [`DEFAULT_MAX_SEGMENTS`]-segment paths.
-pub const PRIMARY_DIMENSION: usize = generator_dimension(DEFAULT_MAX_SEGMENTS);
+/// Numbers a primary-space level reads for paths of at most `max_segments`
+/// segments: the technique choice (read only with light tracing), then
+/// the camera generator's numbers, which are at least light tracing's.
+pub const fn level_dimension(max_segments: usize) -> usize {
+    1 + generator_dimension(max_segments)
+}
+
+/// Numbers stored per level for [`DEFAULT_MAX_SEGMENTS`]-segment paths.
+pub const PRIMARY_DIMENSION: usize = level_dimension(DEFAULT_MAX_SEGMENTS);
 
 /// One level's chain: the numbers, and the path they make evaluated at the
 /// level (f, f*, and the generator's density p there).
@@ -158,7 +167,7 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
     /// The configurations come from an [`EnsembleConfig<L>`], whose
     /// capacity is the ensemble's, so neither push can fail.
     fn push_level(&mut self, config: &MltConfig, level: Level<N, D>) {
-        let _ = self.configs.push(camera_generator(config));
+        let _ = self.configs.push(*config);
         let _ = self.levels.push(level);
     }
 
@@ -232,8 +241,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
             return Err(Error::NoCandidates);
         }
         let mut e = Self::empty(config, seed, stream);
-        for (k, c) in config.levels.iter().map(camera_generator).enumerate() {
-            let c = &c;
+        for (k, c) in config.levels.iter().enumerate() {
             let mut samples = e.level_samples(stream);
             let mut held = State::default();
             let mut reservoir = Reservoir::default();
@@ -311,14 +319,14 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         out: &mut PrimaryCandidate<N, D>,
     ) -> f64 {
         out.numbers.clear();
-        let Some(c) = config.levels.get(level).map(camera_generator) else {
+        let Some(c) = config.levels.get(level) else {
             return 0.0;
         };
         let mut recording = Recording {
             rng: sampler,
             kept: &mut out.numbers,
         };
-        draw_independent(scene, &c, &mut recording, &mut out.state)
+        draw_independent(scene, c, &mut recording, &mut out.state)
     }
 
     fn start_levels(config: &EnsembleConfig<L>) -> usize {
@@ -334,8 +342,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         starts: &[PrimaryCandidate<N, D>],
     ) -> Result<Self, Error> {
         let mut e = Self::empty(config, seed, stream);
-        for (c, start) in config.levels.iter().map(camera_generator).zip(starts) {
-            let c = &c;
+        for (c, start) in config.levels.iter().zip(starts) {
             let mut state = start.state.clone();
             let f = state.evaluate_at(scene, c);
             if !(f > 0.0 && f.is_finite() && state.pdf > 0.0) {
@@ -380,8 +387,18 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
 }
 
 /// Numbers that make `state`'s path at the level of `config`, drawn into
-/// `out` ([`preimage`]); their count, or `None` when the path does not
-/// invert there.
+/// `out` from their distribution given the path; their count, or `None`
+/// when the path does not invert there.
+///
+/// With light tracing the level's numbers map through
+/// [`draw_independent`]'s one-sample mixture: the first number chooses the
+/// technique (below the share: light tracing), the rest are that
+/// technique's. Given the path, the technique that made it is light tracing
+/// with probability q·p_light / ((1 − q)·p_camera + q·p_light), as Bayes
+/// has it; the first number is then drawn uniform within that technique's
+/// interval and the rest by the technique's own inverse ([`preimage`],
+/// [`light_preimage`]). Without light tracing no choice is read and the
+/// numbers are the camera generator's alone.
 fn invert<S: SceneQuery + ?Sized, const N: usize>(
     scene: &S,
     state: &State<N>,
@@ -390,7 +407,26 @@ fn invert<S: SceneQuery + ?Sized, const N: usize>(
     out: &mut [u32],
 ) -> Option<usize> {
     let (segments, relaxation) = (config.max_segments, config.relaxation);
-    preimage(scene, &state.path, segments, relaxation, rng, out)
+    let q = config.light_tracing_share();
+    if !(q > 0.0) {
+        return preimage(scene, &state.path, segments, relaxation, rng, out);
+    }
+    let vertices = &state.path.vertices;
+    let camera = (1.0 - q as f64) * path_pdf(scene, vertices, segments, relaxation);
+    let light = q as f64 * light_path_pdf(scene, vertices, segments, relaxation);
+    let total = camera + light;
+    if !(total > 0.0 && total.is_finite()) {
+        return None;
+    }
+    let (first, rest) = out.split_first_mut()?;
+    let n = if (rng.next_f32() as f64) * total < light {
+        *first = within(0.0, q, rng)?;
+        light_preimage(scene, &state.path, segments, relaxation, rng, rest)?
+    } else {
+        *first = within(q, 1.0, rng)?;
+        preimage(scene, &state.path, segments, relaxation, rng, rest)?
+    };
+    Some(n + 1)
 }
 
 /// An ensemble in the middle of a sweep.
@@ -688,17 +724,6 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
             && a.iter()
                 .zip(b)
                 .all(|(p, q)| p.position.distance(q.position) <= tolerance)
-    }
-}
-
-/// A primary-space level's configuration: its numbers map to a path
-/// through the camera generator alone, whatever `light_tracing` says, since
-/// swaps and path moves invert that map and light tracing has no inverse
-/// here yet (docs/method.md §12).
-fn camera_generator(config: &MltConfig) -> MltConfig {
-    MltConfig {
-        light_tracing: 0.0,
-        ..*config
     }
 }
 

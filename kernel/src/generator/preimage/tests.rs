@@ -1,13 +1,50 @@
 //! The preimage is the generator's inverse, and its numbers have the
 //! distribution the generator's own numbers have given the path.
 
-use super::{generator_dimension, preimage};
+use super::{generator_dimension, light_preimage, preimage};
 use crate::analytic::glossy_box;
-use crate::generator::generate;
+use crate::generator::{generate, generate_light};
 use crate::material::Relaxation;
 use crate::math::u32_to_unit_f32;
 use crate::path::Path;
 use crate::sampler::{PcgSampler, Sampler};
+use crate::scene::SceneQuery;
+
+/// The two independent generators, each with its inverse.
+#[derive(Clone, Copy, Debug)]
+enum Technique {
+    Camera,
+    Light,
+}
+
+impl Technique {
+    fn generate<S: SceneQuery, R: Sampler>(
+        self,
+        scene: &S,
+        sampler: &mut R,
+        relaxation: Relaxation,
+        out: &mut Path<MAX>,
+    ) -> bool {
+        match self {
+            Technique::Camera => generate(scene, sampler, MAX, relaxation, out),
+            Technique::Light => generate_light(scene, sampler, MAX, relaxation, out),
+        }
+    }
+
+    fn preimage<S: SceneQuery>(
+        self,
+        scene: &S,
+        path: &Path<MAX>,
+        relaxation: Relaxation,
+        rng: &mut PcgSampler,
+        out: &mut [u32],
+    ) -> Option<usize> {
+        match self {
+            Technique::Camera => preimage(scene, path, MAX, relaxation, rng, out),
+            Technique::Light => light_preimage(scene, path, MAX, relaxation, rng, out),
+        }
+    }
+}
 
 const MAX: usize = 8;
 const DIM: usize = generator_dimension(MAX);
@@ -45,6 +82,12 @@ fn same_path(a: &Path<MAX>, b: &Path<MAX>) -> bool {
 
 #[test]
 fn the_generator_draws_the_path_again_from_its_preimage() {
+    for technique in [Technique::Camera, Technique::Light] {
+        draws_again(technique);
+    }
+}
+
+fn draws_again(technique: Technique) {
     let scene = glossy_box::scene(32, 32).unwrap();
     for scale in [1.0, 0.05, 0.001] {
         let relaxation = Relaxation::with_glossiness_scale(scale);
@@ -53,11 +96,11 @@ fn the_generator_draws_the_path_again_from_its_preimage() {
         let mut numbers = [0u32; DIM];
         for _ in 0..20_000 {
             let mut path = Path::<MAX>::new();
-            if !generate(&scene, &mut rng, MAX, relaxation, &mut path) {
+            if !technique.generate(&scene, &mut rng, relaxation, &mut path) {
                 continue;
             }
             paths += 1;
-            let Some(known) = preimage(&scene, &path, MAX, relaxation, &mut rng, &mut numbers)
+            let Some(known) = technique.preimage(&scene, &path, relaxation, &mut rng, &mut numbers)
             else {
                 continue;
             };
@@ -69,17 +112,22 @@ fn the_generator_draws_the_path_again_from_its_preimage() {
                 rng: PcgSampler::new(9, 2),
             };
             let mut drawn = Path::<MAX>::new();
-            if generate(&scene, &mut replay, MAX, relaxation, &mut drawn)
+            if technique.generate(&scene, &mut replay, relaxation, &mut drawn)
                 && same_path(&path, &drawn)
             {
                 again += 1;
             }
         }
-        std::println!("scale {scale}: {paths} paths, {inverted} inverted, {again} drawn again");
+        std::println!(
+            "{technique:?}, scale {scale}: {paths} paths, {inverted} inverted, {again} drawn again"
+        );
         assert!(paths > 2_000, "{paths}");
         // Draws beyond the Beckmann sampler's clamp of u₁ have no preimage,
         // and rounding to 24-bit numbers may move a path across an edge
-        // or a choice's boundary: rare, not never.
+        // or a choice's boundary, or (light tracing, whose rounding errors
+        // grow along the walk toward the camera) move the eye end of a long
+        // path through the glossy sphere by more than 10⁻³: rare, not never
+        // (light tracing: 10 of 10 928 at scale 1).
         assert!(
             inverted as f64 >= 0.999 * paths as f64,
             "{inverted} of {paths}"
@@ -96,14 +144,25 @@ fn the_generator_draws_the_path_again_from_its_preimage() {
 /// coordinate on 8 bins, their χ² stays within what chance gives.
 #[test]
 fn preimage_numbers_are_distributed_as_the_generators_own() {
+    // Camera: film, then stop, extend and lobe of the first two vertices.
+    // Light: emitter choice and point, emission, then extend, lobe and
+    // direction at the first vertex and the next one's extend.
+    for (technique, coords) in [
+        (Technique::Camera, [0, 1, 2, 3, 4, 7, 8, 9]),
+        (Technique::Light, [0, 1, 3, 4, 5, 6, 7, 9]),
+    ] {
+        distributed_as_own(technique, coords);
+    }
+}
+
+fn distributed_as_own(technique: Technique, coords: [usize; 8]) {
     let scene = glossy_box::scene(16, 16).unwrap();
     let relaxation = Relaxation::with_glossiness_scale(0.05);
     let mut rng = PcgSampler::new(11, 3);
     const BINS: usize = 8;
-    // Film, then stop, extend and lobe of the first two vertices.
-    const COORDS: [usize; 8] = [0, 1, 2, 3, 4, 7, 8, 9];
-    let mut own = [[0u32; BINS]; COORDS.len()];
-    let mut inverse = [[0u32; BINS]; COORDS.len()];
+
+    let mut own = [[0u32; BINS]; 8];
+    let mut inverse = [[0u32; BINS]; 8];
     let mut numbers = [0u32; DIM];
     let mut inverted = [0u32; DIM];
     let mut used = 0;
@@ -115,15 +174,16 @@ fn preimage_numbers_are_distributed_as_the_generators_own() {
             rng: PcgSampler::new(rng.next_u32() as u64, 5),
         };
         let mut path = Path::<MAX>::new();
-        if !generate(&scene, &mut replay, MAX, relaxation, &mut path) {
+        if !technique.generate(&scene, &mut replay, relaxation, &mut path) {
             continue;
         }
         let read = replay.cursor.min(DIM);
-        let Some(known) = preimage(&scene, &path, MAX, relaxation, &mut rng, &mut inverted) else {
+        let Some(known) = technique.preimage(&scene, &path, relaxation, &mut rng, &mut inverted)
+        else {
             continue;
         };
         used += 1;
-        for (c, &k) in COORDS.iter().enumerate() {
+        for (c, &k) in coords.iter().enumerate() {
             if k < read.min(known) {
                 let bin = |x: u32| (u32_to_unit_f32(x) * BINS as f32) as usize;
                 own[c][bin(numbers[k]).min(BINS - 1)] += 1;
@@ -131,7 +191,7 @@ fn preimage_numbers_are_distributed_as_the_generators_own() {
             }
         }
     }
-    for c in 0..COORDS.len() {
+    for c in 0..coords.len() {
         // Two-sample χ² with BINS − 1 degrees of freedom; 40 is far past
         // its 1 − 10⁻⁵ quantile (≈ 33.1 for 7).
         let chi2: f64 = (0..BINS)
@@ -142,11 +202,11 @@ fn preimage_numbers_are_distributed_as_the_generators_own() {
             })
             .sum();
         std::println!(
-            "coordinate {}: χ² {chi2:.1} {:?} {:?}",
-            COORDS[c],
+            "{technique:?} coordinate {}: χ² {chi2:.1} {:?} {:?}",
+            coords[c],
             own[c],
             inverse[c]
         );
-        assert!(chi2 < 40.0, "coordinate {}: χ² {chi2}", COORDS[c]);
+        assert!(chi2 < 40.0, "coordinate {}: χ² {chi2}", coords[c]);
     }
 }

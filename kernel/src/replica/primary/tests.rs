@@ -5,30 +5,37 @@ use crate::mh::NoSplat;
 use crate::mlt::MltConfig;
 use crate::replica::{EnsembleConfig, Estimator, Ladder};
 
-fn config(levels: usize) -> EnsembleConfig {
+/// Every level drawing a share `light_tracing` of its large steps (and of
+/// the numbers it is handed) by light tracing.
+fn config_with_light_tracing(levels: usize, light_tracing: f32) -> EnsembleConfig {
     let ladder: Ladder = Ladder::with_levels(Some(glossy_box::MAX_GLOSSINESS), levels);
-    let base = MltConfig::for_scene(Some(glossy_box::MAX_GLOSSINESS));
+    let base = MltConfig {
+        light_tracing,
+        ..MltConfig::for_scene(Some(glossy_box::MAX_GLOSSINESS))
+    };
     EnsembleConfig::new(ladder.level_configs(&base, None))
 }
 
 /// Swaps are accepted (paths are inverted at the other level), and every
 /// level's path stays light-carrying at its level, with and without
-/// path-space moves (which are accepted too).
+/// path-space moves (which are accepted too) and light tracing.
 #[test]
 fn levels_swap_paths_and_keep_them_valid() {
     for estimator in [Estimator::Level0, Estimator::Mixture] {
         for path_moves in [0.0, 0.5] {
-            swap_and_check(estimator, path_moves);
+            for light_tracing in [0.0, 0.5] {
+                swap_and_check(estimator, path_moves, light_tracing);
+            }
         }
     }
 }
 
-fn swap_and_check(estimator: Estimator, path_moves: f32) {
+fn swap_and_check(estimator: Estimator, path_moves: f32, light_tracing: f32) {
     let scene = glossy_box::scene(16, 16).unwrap();
     let c = EnsembleConfig {
         estimator,
         path_moves,
-        ..config(4)
+        ..config_with_light_tracing(4, light_tracing)
     };
     let mut e = PrimaryEnsemble::<16, 24>::bootstrap(&scene, &c, 3, 1, 1024).unwrap();
     for _ in 0..4000 {
@@ -70,10 +77,10 @@ fn swap_and_check(estimator: Estimator, path_moves: f32) {
 #[test]
 fn every_level_keeps_numbers_that_make_its_path() {
     let scene = glossy_box::scene(16, 16).unwrap();
-    for path_moves in [0.0, 0.5] {
+    for (path_moves, light_tracing) in [(0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.5, 0.5)] {
         let c = EnsembleConfig {
             path_moves,
-            ..config(4)
+            ..config_with_light_tracing(4, light_tracing)
         };
         let mut e = PrimaryEnsemble::<16, 24>::bootstrap(&scene, &c, 5, 1, 1024).unwrap();
         let (mut checked, mut failed) = (0, 0);
@@ -86,7 +93,77 @@ fn every_level_keeps_numbers_that_make_its_path() {
         }
         // The inverse is exact to the stored numbers' 2^-24 but for rare
         // paths near a sampler's clamp (docs/method.md §9).
-        std::println!("path moves {path_moves}: {failed} of {checked} levels off");
+        std::println!(
+            "path moves {path_moves}, light tracing {light_tracing}: {failed} of {checked} levels off"
+        );
         assert!(failed * 100 <= checked, "{failed} of {checked}");
+    }
+}
+
+/// With light tracing, the numbers a level is handed for a path (the
+/// technique chosen by its density share, then that technique's inverse)
+/// have the distribution of the numbers the level's own draws read for
+/// it: the technique choice and the next few numbers, compared on 8 bins
+/// by a two-sample χ². Choosing the technique in any other proportion
+/// moves the first coordinate's mass across q.
+#[test]
+fn handed_numbers_are_distributed_as_a_levels_own() {
+    use super::invert;
+    use crate::math::u32_to_unit_f32;
+    use crate::mlt::{State, draw_independent};
+    use crate::pssmlt::Recording;
+    use crate::sampler::PcgSampler;
+    const D: usize = super::level_dimension(8);
+    const BINS: usize = 8;
+    const COORDS: [usize; 6] = [0, 1, 2, 3, 4, 6];
+    let scene = glossy_box::scene(16, 16).unwrap();
+    let c = config_with_light_tracing(3, 0.5);
+    let config = MltConfig {
+        max_segments: 8,
+        ..c.levels[1]
+    };
+    let mut rng = PcgSampler::new(13, 4);
+    let mut own = [[0u32; BINS]; COORDS.len()];
+    let mut handed = [[0u32; BINS]; COORDS.len()];
+    let mut inverted = [0u32; D];
+    let (mut used, mut light) = (0, 0);
+    let bin = |x: u32| ((u32_to_unit_f32(x) * BINS as f32) as usize).min(BINS - 1);
+    while used < 40_000 {
+        let mut numbers = heapless::Vec::<u32, D>::new();
+        let mut state = State::<16>::default();
+        let mut draw_rng = PcgSampler::new(rng.next_u32() as u64, 5);
+        let mut recording = Recording {
+            rng: &mut draw_rng,
+            kept: &mut numbers,
+        };
+        if !(draw_independent(&scene, &config, &mut recording, &mut state) > 0.0) {
+            continue;
+        }
+        let Some(known) = invert(&scene, &state, &config, &mut rng, &mut inverted) else {
+            continue;
+        };
+        used += 1;
+        light += usize::from(u32_to_unit_f32(numbers[0]) < 0.5);
+        for (i, &k) in COORDS.iter().enumerate() {
+            if k < numbers.len().min(known) {
+                own[i][bin(numbers[k])] += 1;
+                handed[i][bin(inverted[k])] += 1;
+            }
+        }
+    }
+    std::println!("{light} of {used} light-traced");
+    assert!(light > used / 10 && light < used * 9 / 10);
+    for (i, &k) in COORDS.iter().enumerate() {
+        // 40 is far past the 1 − 10⁻⁵ quantile of χ² with 7 degrees of
+        // freedom (≈ 33.1).
+        let chi2: f64 = (0..BINS)
+            .filter(|&b| own[i][b] + handed[i][b] > 0)
+            .map(|b| {
+                let (x, y) = (own[i][b] as f64, handed[i][b] as f64);
+                (x - y) * (x - y) / (x + y)
+            })
+            .sum();
+        std::println!("coordinate {k}: χ² {chi2:.1} {:?} {:?}", own[i], handed[i]);
+        assert!(chi2 < 40.0, "coordinate {k}: χ² {chi2}");
     }
 }
