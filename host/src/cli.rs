@@ -82,7 +82,8 @@ pub struct RenderArgs {
     /// Samples per pixel, for --method pt (default 64 when --time is not given).
     #[arg(long, conflicts_with_all = ["time", "mutations_per_pixel"], allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
     pub spp: Option<u32>,
-    /// Mutations per pixel, for the Metropolis methods (default 64 when --time is not given).
+    /// Mutations per pixel, for the Metropolis methods (default 64 when --time is not given;
+    /// a replica sweep counts as its --level0-moves).
     #[arg(long, conflicts_with = "time", allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
     pub mutations_per_pixel: Option<u32>,
     /// Independent Metropolis chains in all (default: 64, at least 4 per thread).
@@ -94,7 +95,7 @@ pub struct RenderArgs {
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1 << 32))]
     pub bootstrap: Option<u64>,
     /// Largest perturbation angle in radians at level 0 (default: 2√(ln 2)/n_M, docs/method.md §4),
-    /// for the paper's rule (`--perturbation level-angle`, which it implies).
+    /// for the paper's rule (`--perturbation level-angle`, which it implies; with --space path).
     #[arg(long, value_parser = parse_angle)]
     pub max_angle: Option<f32>,
     /// Probability of an independent proposal (large step) per mutation, for
@@ -114,7 +115,7 @@ pub struct RenderArgs {
     /// non-reversible parallel tempering).
     #[arg(long, default_value = "random", value_parser = parse_swaps)]
     pub swaps: SwapSchedule,
-    /// How the path-space methods (remlt, mlt) size a perturbation's moves:
+    /// How remlt and mlt with --space path size a perturbation's moves:
     /// `level-angle` (the paper's: every vertex of a level by up to the
     /// level's angle, --max-angle at level 0) or `per-vertex` (each vertex by
     /// its own lobes at the level, the camera in pixels, log-uniform radii;
@@ -129,10 +130,11 @@ pub struct RenderArgs {
     #[arg(long, default_value = "level0", value_parser = parse_estimator)]
     pub estimator: Estimator,
     /// Within-level moves of level 0 per replica sweep (remlt); every
-    /// relaxed level makes one. 1 is the paper's schedule; more puts more of
-    /// the work where the picture is made (docs/method.md §10).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4096))]
-    pub level0_moves: u32,
+    /// relaxed level makes one. Default 36 (measured best, README "Light
+    /// tracing in primary sample space"); 1 is the paper's schedule
+    /// (docs/method.md §10).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub level0_moves: Option<u32>,
     /// Probability that a within-level move of a primary-space chain (mlt
     /// or remlt with --space primary) is a path-space perturbation, after
     /// which the chain takes numbers that make the new path (docs/method.md
@@ -148,12 +150,12 @@ pub struct RenderArgs {
     /// only the camera draws paths that see an emitter directly.
     #[arg(long, value_parser = parse_light_tracing, allow_negative_numbers = true)]
     pub light_tracing: Option<f32>,
-    /// Where the chains of mlt and remlt move: `path` (on the path's
-    /// vertices, the paper's) or `primary` (on the random numbers of each
-    /// level's path generator, by Kelemen's small steps; remlt's levels swap
-    /// paths by inverting the generator; docs/method.md §9).
-    #[arg(long, default_value = "path", value_parser = parse_space)]
-    pub space: Space,
+    /// Where the chains of mlt and remlt move: `primary` (the default: on
+    /// the random numbers of each level's path generator, by Kelemen's
+    /// small steps; remlt's levels swap paths by inverting the generator;
+    /// docs/method.md §9) or `path` (on the path's vertices, the paper's).
+    #[arg(long, value_parser = parse_space)]
+    pub space: Option<Space>,
     /// Write the ladder and the acceptance statistics as JSON (Metropolis methods).
     #[arg(long)]
     pub stats_json: Option<PathBuf>,
@@ -699,7 +701,7 @@ impl RenderArgs {
             (self.levels != Levels::Auto, "--levels"),
             (self.swaps != SwapSchedule::RandomPair, "--swaps"),
             (self.estimator != Estimator::Level0, "--estimator"),
-            (self.level0_moves != 1, "--level0-moves"),
+            (self.level0_moves.is_some(), "--level0-moves"),
         ];
         if method.is_metropolis() && method != Method::Remlt {
             for (given, option) in remlt_only {
@@ -711,7 +713,8 @@ impl RenderArgs {
                 }
             }
         }
-        if self.path_moves > 0.0 && self.space != Space::Primary {
+        let space = self.space.unwrap_or_default();
+        if self.path_moves > 0.0 && space != Space::Primary {
             return Err(Error::MethodOption {
                 option: "--path-moves",
                 methods: "--space primary (path-space chains make only path-space moves)",
@@ -725,22 +728,23 @@ impl RenderArgs {
                 methods: "--method mlt or remlt (pssmlt's path tracer and pt have no large steps to share)",
             });
         }
-        if self.space == Space::Primary {
+        if self.space.is_some() && !matches!(method, Method::Mlt | Method::Remlt) {
+            return Err(Error::MethodOption {
+                option: "--space",
+                methods: "--method mlt or remlt (pssmlt always moves in primary sample space)",
+            });
+        }
+        if space == Space::Primary && matches!(method, Method::Mlt | Method::Remlt) {
             for (given, option, methods) in [
-                (
-                    !matches!(method, Method::Mlt | Method::Remlt),
-                    "--space",
-                    "--method mlt or remlt (pssmlt always moves in primary sample space)",
-                ),
                 (
                     self.max_angle.is_some(),
                     "--max-angle",
-                    "--space path (primary-space chains take Kelemen's small steps)",
+                    "--space path (primary-space chains, the default, take Kelemen's small steps)",
                 ),
                 (
                     self.perturbation.is_some(),
                     "--perturbation",
-                    "--space path (primary-space chains take Kelemen's small steps)",
+                    "--space path (primary-space chains, the default, take Kelemen's small steps)",
                 ),
             ] {
                 if given {
@@ -782,7 +786,7 @@ impl RenderArgs {
                 (self.swaps != SwapSchedule::RandomPair, "--swaps"),
                 (self.perturbation.is_some(), "--perturbation"),
                 (self.estimator != Estimator::Level0, "--estimator"),
-                (self.level0_moves != 1, "--level0-moves"),
+                (self.level0_moves.is_some(), "--level0-moves"),
             ] {
                 if given {
                     return Err(Error::MetropolisOption { option });
@@ -841,7 +845,7 @@ impl RenderArgs {
                     PerturbationRule::default()
                 }),
                 estimator: self.estimator,
-                space: self.space,
+                space: self.space.unwrap_or_default(),
                 level0_moves: self.level0_moves,
                 path_moves: self.path_moves,
                 light_tracing: self.light_tracing,

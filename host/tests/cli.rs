@@ -51,7 +51,15 @@ fn bad_arguments_are_refused_with_the_option_named() {
         ),
         (&["render", "--level0-moves", "0"], "--level0-moves"),
         (
-            &["render", "--method", "mlt", "--path-moves", "0.3"],
+            &[
+                "render",
+                "--method",
+                "mlt",
+                "--space",
+                "path",
+                "--path-moves",
+                "0.3",
+            ],
             "--path-moves is only for --space primary",
         ),
         (
@@ -59,7 +67,7 @@ fn bad_arguments_are_refused_with_the_option_named() {
             "--path-moves",
         ),
         (
-            &["convergence", "--methods", "mlt:path-moves=0.3"],
+            &["convergence", "--methods", "mlt:path+path-moves=0.3"],
             "path-moves is only for primary",
         ),
         // Light tracing draws large steps of the mlt and remlt chains only.
@@ -157,12 +165,20 @@ fn bad_arguments_are_refused_with_the_option_named() {
         (
             &[
                 "render",
+                "--space",
+                "path",
                 "--perturbation",
                 "per-vertex",
                 "--max-angle",
                 "0.1",
             ],
             "--max-angle is only for --perturbation level-angle",
+        ),
+        // Primary sample space is the default: the path-space chains'
+        // options ask for it by name.
+        (
+            &["render", "--perturbation", "level-angle"],
+            "--perturbation is only for --space path",
         ),
         // A NaN exposure gave a black preview; -inf was read as a flag.
         (&["render", "--exposure", "nan"], "--exposure"),

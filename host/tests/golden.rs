@@ -90,25 +90,34 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// Light tracing then became the primary-space chains' default too (their
 /// numbers' first one chooses the technique, docs/method.md §12): their
 /// rows are pinned with `--light-tracing 0` and kept their hashes, and
-/// the defaults' were added then.
-/// Path-space MLT and REMLT agree on `cornell`, and so do their
-/// primary-space rows: without glossy material the ladder has one level,
-/// and a one-level ensemble is an MLT chain on the same stream.
+/// the defaults' were added then. Primary sample space and 36 level-0
+/// moves per sweep then became the defaults: every older row is pinned
+/// with `--space path` or `--level0-moves 1` and kept its hash (`mlt` is
+/// the old `mlt --space primary`), and the new `remlt` rows were added
+/// (a mutation budget counting a sweep as its R level-0 moves).
+/// Path-space MLT and REMLT agree on `cornell` at one level-0 move per
+/// sweep, and so do their primary-space rows: without glossy material the
+/// ladder has one level, and a one-level ensemble is an MLT chain on the
+/// same stream.
 const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper", "pt", 0xb7fc4666f2a8460d),
     (
         "paper",
-        "mlt --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0",
         0x67948a0eaf7d4ec5,
     ),
     ("paper", "pssmlt", 0x2056d0da0a7a318f),
     (
         "paper",
-        "remlt --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0x4840b5bf5f01e49e,
     ),
-    ("paper", "mlt", 0x110129ba32ba9be5),
-    ("paper", "remlt", 0x718a56e1463336c9),
+    ("paper", "mlt --space path", 0x110129ba32ba9be5),
+    (
+        "paper",
+        "remlt --space path --level0-moves 1",
+        0x718a56e1463336c9,
+    ),
     (
         "paper",
         "mlt --space primary --light-tracing 0",
@@ -116,25 +125,34 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper",
-        "remlt --space primary --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0",
         0xf913afe1b318652e,
     ),
-    ("paper", "mlt --space primary", 0x28aa1339db0d9abc),
-    ("paper", "remlt --space primary", 0xae5db8bb9c73fdb3),
+    ("paper", "mlt", 0x28aa1339db0d9abc),
+    (
+        "paper",
+        "remlt --space primary --level0-moves 1",
+        0xae5db8bb9c73fdb3,
+    ),
+    ("paper", "remlt", 0xa1367c186b11624e),
     ("cornell", "pt", 0x0e4f05c4cc16b163),
     (
         "cornell",
-        "mlt --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0",
         0xb9a3d1031beb70a2,
     ),
     ("cornell", "pssmlt", 0xa859cfbe74219721),
     (
         "cornell",
-        "remlt --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0xb9a3d1031beb70a2,
     ),
-    ("cornell", "mlt", 0xaa5a8278d9ecbcd9),
-    ("cornell", "remlt", 0xaa5a8278d9ecbcd9),
+    ("cornell", "mlt --space path", 0xaa5a8278d9ecbcd9),
+    (
+        "cornell",
+        "remlt --space path --level0-moves 1",
+        0xaa5a8278d9ecbcd9,
+    ),
     (
         "cornell",
         "mlt --space primary --light-tracing 0",
@@ -142,25 +160,34 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell",
-        "remlt --space primary --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0",
         0xc82b6e44d2fd36cf,
     ),
-    ("cornell", "mlt --space primary", 0x8a45c1a123ae8596),
-    ("cornell", "remlt --space primary", 0x8a45c1a123ae8596),
+    ("cornell", "mlt", 0x8a45c1a123ae8596),
+    (
+        "cornell",
+        "remlt --space primary --level0-moves 1",
+        0x8a45c1a123ae8596,
+    ),
+    ("cornell", "remlt", 0x545b704c34386368),
     ("cornell-sphere", "pt", 0x8a345894cc705664),
     (
         "cornell-sphere",
-        "mlt --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0",
         0x708872a7c73a87b4,
     ),
     ("cornell-sphere", "pssmlt", 0xf3d63cb8eaa89406),
     (
         "cornell-sphere",
-        "remlt --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0x08b764b1eaac4068,
     ),
-    ("cornell-sphere", "mlt", 0xd768316789eb0fc8),
-    ("cornell-sphere", "remlt", 0x3d1078ff2265328e),
+    ("cornell-sphere", "mlt --space path", 0xd768316789eb0fc8),
+    (
+        "cornell-sphere",
+        "remlt --space path --level0-moves 1",
+        0x3d1078ff2265328e,
+    ),
     (
         "cornell-sphere",
         "mlt --space primary --light-tracing 0",
@@ -168,29 +195,34 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "remlt --space primary --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0",
         0xaa11c9149a1e3409,
     ),
-    ("cornell-sphere", "mlt --space primary", 0x0deb29b32db40908),
+    ("cornell-sphere", "mlt", 0x0deb29b32db40908),
     (
         "cornell-sphere",
-        "remlt --space primary",
+        "remlt --space primary --level0-moves 1",
         0x250bdf117d720baf,
     ),
+    ("cornell-sphere", "remlt", 0x363cfb67c82cf471),
     ("paper-small-light", "pt", 0x095d06aa28aecb62),
     (
         "paper-small-light",
-        "mlt --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0",
         0x452ac92dc455d686,
     ),
     ("paper-small-light", "pssmlt", 0x55e31e891ef54153),
     (
         "paper-small-light",
-        "remlt --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0xd6b23b12c2e66280,
     ),
-    ("paper-small-light", "mlt", 0x08e25021ec8444d9),
-    ("paper-small-light", "remlt", 0x149f8b5ca9faeb3f),
+    ("paper-small-light", "mlt --space path", 0x08e25021ec8444d9),
+    (
+        "paper-small-light",
+        "remlt --space path --level0-moves 1",
+        0x149f8b5ca9faeb3f,
+    ),
     (
         "paper-small-light",
         "mlt --space primary --light-tracing 0",
@@ -198,33 +230,34 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "remlt --space primary --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0",
         0x13fb587c1ef92b8b,
     ),
+    ("paper-small-light", "mlt", 0x386d0b5f94570dfc),
     (
         "paper-small-light",
-        "mlt --space primary",
-        0x386d0b5f94570dfc,
-    ),
-    (
-        "paper-small-light",
-        "remlt --space primary",
+        "remlt --space primary --level0-moves 1",
         0xfda752cccce2b3b1,
     ),
+    ("paper-small-light", "remlt", 0x5a832bb5e59825e9),
     ("paper-mirror", "pt", 0xd9bfa966761b41a5),
     (
         "paper-mirror",
-        "mlt --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0",
         0x01948d9c6e55fcfc,
     ),
     ("paper-mirror", "pssmlt", 0xeb91d0515fd731e5),
     (
         "paper-mirror",
-        "remlt --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0xf7efa8d40b70341e,
     ),
-    ("paper-mirror", "mlt", 0xec12d98043390072),
-    ("paper-mirror", "remlt", 0x024f22cda47c33f9),
+    ("paper-mirror", "mlt --space path", 0xec12d98043390072),
+    (
+        "paper-mirror",
+        "remlt --space path --level0-moves 1",
+        0x024f22cda47c33f9,
+    ),
     (
         "paper-mirror",
         "mlt --space primary --light-tracing 0",
@@ -232,25 +265,34 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "remlt --space primary --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0",
         0x813fab53bdc07e2a,
     ),
-    ("paper-mirror", "mlt --space primary", 0xf51336cc25662bae),
-    ("paper-mirror", "remlt --space primary", 0xb64420692348c958),
+    ("paper-mirror", "mlt", 0xf51336cc25662bae),
+    (
+        "paper-mirror",
+        "remlt --space primary --level0-moves 1",
+        0xb64420692348c958,
+    ),
+    ("paper-mirror", "remlt", 0x7ad2702e2f937413),
     ("reflector-room", "pt", 0x97b91da7fb029cb8),
     (
         "reflector-room",
-        "mlt --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0",
         0xdd15e48414150a39,
     ),
     ("reflector-room", "pssmlt", 0x133508f1a7d23ad3),
     (
         "reflector-room",
-        "remlt --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0xfeaf3819f0dca5aa,
     ),
-    ("reflector-room", "mlt", 0x777cc82f49dff5fe),
-    ("reflector-room", "remlt", 0xcfa7f4ce02c2c134),
+    ("reflector-room", "mlt --space path", 0x777cc82f49dff5fe),
+    (
+        "reflector-room",
+        "remlt --space path --level0-moves 1",
+        0xcfa7f4ce02c2c134,
+    ),
     (
         "reflector-room",
         "mlt --space primary --light-tracing 0",
@@ -258,29 +300,34 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "remlt --space primary --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0",
         0x49e3a317888cb49d,
     ),
-    ("reflector-room", "mlt --space primary", 0x15255c465fae1bf6),
+    ("reflector-room", "mlt", 0x15255c465fae1bf6),
     (
         "reflector-room",
-        "remlt --space primary",
+        "remlt --space primary --level0-moves 1",
         0x2a6df4b57014e0bb,
     ),
+    ("reflector-room", "remlt", 0x0917a8c76202a2a4),
     ("sphere-caustics", "pt", 0x3d45bde8da261b33),
     (
         "sphere-caustics",
-        "mlt --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0",
         0xd26af5a1b1213167,
     ),
     ("sphere-caustics", "pssmlt", 0x9cec1599cc173c29),
     (
         "sphere-caustics",
-        "remlt --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0xa4bbf8f3bd6fca37,
     ),
-    ("sphere-caustics", "mlt", 0x7375dc48e027c6bf),
-    ("sphere-caustics", "remlt", 0xcc213cdb5e23a2e0),
+    ("sphere-caustics", "mlt --space path", 0x7375dc48e027c6bf),
+    (
+        "sphere-caustics",
+        "remlt --space path --level0-moves 1",
+        0xcc213cdb5e23a2e0,
+    ),
     (
         "sphere-caustics",
         "mlt --space primary --light-tracing 0",
@@ -288,29 +335,34 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "remlt --space primary --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0",
         0x32ed97c4b2d5297d,
     ),
-    ("sphere-caustics", "mlt --space primary", 0x1baff9062e15d369),
+    ("sphere-caustics", "mlt", 0x1baff9062e15d369),
     (
         "sphere-caustics",
-        "remlt --space primary",
+        "remlt --space primary --level0-moves 1",
         0x6a60a7a613f26435,
     ),
+    ("sphere-caustics", "remlt", 0x8b692895b9e3159d),
     ("door-ajar", "pt", 0x46f0f78f4dc5c706),
     (
         "door-ajar",
-        "mlt --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0",
         0x9255e7da99f74160,
     ),
     ("door-ajar", "pssmlt", 0x3fc13ca07f9c199f),
     (
         "door-ajar",
-        "remlt --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0x10f3a7bab638301e,
     ),
-    ("door-ajar", "mlt", 0x4aee687ab52331d5),
-    ("door-ajar", "remlt", 0xa288850c681bf944),
+    ("door-ajar", "mlt --space path", 0x4aee687ab52331d5),
+    (
+        "door-ajar",
+        "remlt --space path --level0-moves 1",
+        0xa288850c681bf944,
+    ),
     (
         "door-ajar",
         "mlt --space primary --light-tracing 0",
@@ -318,11 +370,16 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "door-ajar",
-        "remlt --space primary --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0",
         0x09964e9c6a9fe3dd,
     ),
-    ("door-ajar", "mlt --space primary", 0xcb27c12da16c0862),
-    ("door-ajar", "remlt --space primary", 0x38016aaa17f60af9),
+    ("door-ajar", "mlt", 0xcb27c12da16c0862),
+    (
+        "door-ajar",
+        "remlt --space primary --level0-moves 1",
+        0x38016aaa17f60af9,
+    ),
+    ("door-ajar", "remlt", 0xaeba96125aa52f32),
 ];
 
 #[test]
@@ -340,15 +397,16 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
     ] {
         for method in [
             "pt",
-            "mlt --perturbation level-angle --light-tracing 0",
+            "mlt --space path --perturbation level-angle --light-tracing 0",
             "pssmlt",
-            "remlt --perturbation level-angle --light-tracing 0",
-            "mlt",
-            "remlt",
+            "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
+            "mlt --space path",
+            "remlt --space path --level0-moves 1",
             "mlt --space primary --light-tracing 0",
-            "remlt --space primary --light-tracing 0",
-            "mlt --space primary",
-            "remlt --space primary",
+            "remlt --space primary --level0-moves 1 --light-tracing 0",
+            "mlt",
+            "remlt --space primary --level0-moves 1",
+            "remlt",
         ] {
             let got = render_hash(scene, method);
             println!("(\"{scene}\", \"{method}\", 0x{got:016x}),");

@@ -115,7 +115,7 @@ fn shards_merged_are_the_single_run_to_the_byte_for_every_method() {
         "mlt",
         "pssmlt",
         "remlt",
-        "remlt --estimator mixture --perturbation per-vertex --swaps even-odd --light-tracing 0.5",
+        "remlt --space path --estimator mixture --perturbation per-vertex --swaps even-odd --light-tracing 0.5",
         "mlt --light-tracing 0.5",
         "remlt --space primary --estimator mixture --level0-moves 5 --path-moves 0.3",
         // Every shard runs the same warm-up, so chooses the same ladder.

@@ -54,6 +54,14 @@ pub trait Chain {
     /// The chain's acceptance statistics so far.
     fn stats(&self) -> &Self::Stats;
 
+    /// The mutations one [`Chain::step`] counts for in a per-pixel budget:
+    /// 1 for a single chain; a replica sweep counts its level-0 moves, so
+    /// that a budget buys level 0 the same work however the sweep is
+    /// scheduled.
+    fn mutations_per_step(&self) -> u32 {
+        1
+    }
+
     // Starting from a render-wide bootstrap pool (docs/method.md §6,
     // "Start-up bias"): a driver draws independent candidates at every
     // level on streams of its own, estimates b from level 0's, resamples

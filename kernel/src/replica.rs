@@ -615,6 +615,11 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
         &self.stats
     }
 
+    /// Level 0's moves per sweep.
+    fn mutations_per_step(&self) -> u32 {
+        self.level0_moves.max(1)
+    }
+
     type Candidate = State<N>;
 
     /// An independent path of level `level`'s generator, weighted

@@ -109,7 +109,8 @@ impl Variant {
                     "mlt, remlt"
                 }
                 _ if part.starts_with("level0-moves=") => {
-                    o.level0_moves = part_value(text, part, 1..=4096, "a count from 1 to 4096")?;
+                    o.level0_moves =
+                        Some(part_value(text, part, 1..=4096, "a count from 1 to 4096")?);
                     "remlt"
                 }
                 "random" | "even-odd" => {
@@ -139,8 +140,8 @@ impl Variant {
         }
         if sized && variant.options.space == Space::Primary {
             return Err(Error::InvalidValue(format!(
-                "{text:?}: perturbation sizes are only for path space (primary-space chains take \
-                 Kelemen's small steps)"
+                "{text:?}: perturbation sizes are only for path space (add `path`: primary-space \
+                 chains, the default, take Kelemen's small steps)"
             )));
         }
         Ok(variant)

@@ -367,7 +367,7 @@ where
         levels,
         swaps: settings.metropolis.swaps,
         estimator: settings.metropolis.estimator,
-        level0_moves: settings.metropolis.level0_moves.max(1),
+        level0_moves: settings.metropolis.level0_moves(settings.method),
         path_moves: settings.metropolis.path_moves,
     };
     let mixture = settings.metropolis.estimator == Estimator::Mixture;

@@ -795,7 +795,7 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
             .into(),
         );
         put("space", m.space.name().into());
-        put("level0-moves", m.level0_moves.max(1).to_string());
+        put("level0-moves", m.level0_moves(settings.method).to_string());
         put("path-moves", m.path_moves.to_string());
         put(
             "light-tracing",

@@ -49,7 +49,7 @@ impl Method {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Budget {
     /// This many samples per pixel (path tracing) or mutations per pixel
-    /// (the Metropolis methods; a replica ensemble's mutation is a sweep).
+    /// (the Metropolis methods; a replica sweep counts its level-0 moves).
     /// The image then depends only on the seed and the thread count.
     PerPixel(u32),
     /// This much wall time, a Metropolis method's bootstrap included.
@@ -109,15 +109,18 @@ impl PerturbationRule {
 }
 
 /// Where the path-space methods' chains (mlt, remlt) move
-/// (docs/method.md §9).
+/// (docs/method.md §9). Primary sample space is the default: with light
+/// tracing it had the lower error for mlt on five scenes of six, and with
+/// 36 level-0 moves as well for remlt on all six (against the paper's path
+/// space and one move; README, "Light tracing in primary sample space").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Space {
     /// On the path's vertices, by the perturbations of docs/method.md §6
     /// (the paper's).
-    #[default]
     Path,
     /// On the random numbers of each level's generator, by Kelemen's small
     /// steps; the replica levels swap paths by inverting the generator.
+    #[default]
     Primary,
 }
 
@@ -154,8 +157,9 @@ pub struct MetropolisOptions {
     pub estimator: Estimator,
     /// Where mlt's and remlt's chains move.
     pub space: Space,
-    /// Level 0's moves per replica sweep (remlt; 0 counts as 1).
-    pub level0_moves: u32,
+    /// Level 0's moves per replica sweep (remlt); `None` is
+    /// [`DEFAULT_LEVEL0_MOVES`] ([`MetropolisOptions::level0_moves`]).
+    pub level0_moves: Option<u32>,
     /// Probability of a path-space move per move of a primary-space chain.
     pub path_moves: f32,
     /// Probability that a large step of an mlt or remlt chain (every level,
@@ -172,7 +176,27 @@ pub struct MetropolisOptions {
 /// steps").
 pub const DEFAULT_LIGHT_TRACING: f32 = 0.25;
 
+/// Level 0's moves per replica sweep when none is given: the paper's
+/// schedule (1) spends most of a sweep on the relaxed levels, whose samples
+/// its estimator does not use; 36 lowered the replica method's error on
+/// every scene measured (docs/method.md §10; README, "Light tracing in
+/// primary sample space").
+pub const DEFAULT_LEVEL0_MOVES: u32 = 36;
+
 impl MetropolisOptions {
+    /// Level 0's moves per replica sweep of `method`: the one given (at
+    /// least 1), else [`DEFAULT_LEVEL0_MOVES`] for remlt and 1 for the
+    /// others (mlt in primary space runs as a one-level ensemble, whose
+    /// schedule is one move per sweep).
+    pub fn level0_moves(&self, method: Method) -> u32 {
+        let default = if method == Method::Remlt {
+            DEFAULT_LEVEL0_MOVES
+        } else {
+            1
+        };
+        self.level0_moves.unwrap_or(default).max(1)
+    }
+
     /// The light-tracing share `method`'s large steps use: the one given,
     /// or [`DEFAULT_LIGHT_TRACING`] for mlt and remlt, and 0 for the
     /// methods without such large steps (pt, pssmlt).

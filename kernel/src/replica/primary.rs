@@ -309,6 +309,11 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         &self.stats
     }
 
+    /// Level 0's moves per sweep.
+    fn mutations_per_step(&self) -> u32 {
+        self.level0_moves.max(1)
+    }
+
     type Candidate = PrimaryCandidate<N, D>;
 
     fn draw_candidate<S: SceneQuery + ?Sized>(

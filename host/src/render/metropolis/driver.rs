@@ -180,15 +180,22 @@ where
                         let mut any = false;
                         for (k, (i, chain)) in mine.iter_mut().enumerate() {
                             let limit = share(*i).unwrap_or(u64::MAX);
-                            let n = BATCH.min(limit - counts[k]);
-                            if n == 0 {
+                            // A replica sweep counts its level-0 moves; the
+                            // last one may take a chain up to R − 1 past
+                            // its share.
+                            let per_step = u64::from(chain.mutations_per_step().max(1));
+                            let steps = BATCH
+                                .min(limit.saturating_sub(counts[k]))
+                                .div_ceil(per_step);
+                            if steps == 0 {
                                 continue;
                             }
+                            let n = steps * per_step;
                             any = true;
                             {
                                 let mut t = tally.lock().expect("tally lock");
                                 let t = &mut *t;
-                                for _ in 0..n {
+                                for _ in 0..steps {
                                     t.steps += chain.step(scene, &mut t.film) as u64;
                                 }
                                 t.b[k].1 = *chain.normalization();

@@ -18,7 +18,7 @@ use tempera_kernel::{Chain, SceneQuery};
 /// How a Metropolis render is run, whatever the method.
 #[derive(Clone, Copy, Debug)]
 pub struct MetropolisSettings {
-    /// Per pixel: mutations (sweeps, for a replica ensemble).
+    /// Per pixel: mutations (a replica sweep counts its level-0 moves).
     pub budget: Budget,
     pub threads: usize,
     pub seed: u64,
