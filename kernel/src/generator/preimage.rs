@@ -22,7 +22,7 @@ use crate::material::Relaxation;
 use crate::math::{Frame, try_normalize, turn_fraction, u32_to_unit_f32};
 use crate::path::{Path, Vertex, segment};
 use crate::sampler::{PcgSampler, Sampler};
-use crate::scene::{SceneQuery, area_unit, ray_origin};
+use crate::scene::{EmitterPreimage, SceneQuery, area_unit, ray_origin};
 use glam::Vec3;
 
 /// Numbers the generator reads for paths of at most `max_segments`
@@ -57,6 +57,16 @@ pub(crate) fn within(lo: f32, hi: f32, rng: &mut PcgSampler) -> Option<u32> {
     }
     let j = first + (((end - first) * rng.next_u32() as u64) >> 32);
     Some(((j as u32) << 8) | (rng.next_u32() & 0xff))
+}
+
+/// The three numbers with which [`SceneQuery::sample_emitter`] makes the
+/// point `light` inverts (emitter choice, then the point's two), into
+/// `out[..3]`.
+fn emitter_numbers(light: &EmitterPreimage, rng: &mut PcgSampler, out: &mut [u32]) -> Option<()> {
+    out[0] = within(light.select.0, light.select.1, rng)?;
+    out[1] = nearest(light.point[0], rng);
+    out[2] = nearest(light.point[1], rng);
+    Some(())
 }
 
 /// The three numbers with which `v`'s material sample turns `wo` into `wi`
@@ -144,9 +154,7 @@ pub fn preimage<S: SceneQuery + ?Sized, const N: usize>(
             if (rng.next_f32() as f64) * total >= traced {
                 let light = scene.emitter_preimage(next.primitive, next.position)?;
                 out[base + 1] = within(p_extend, 1.0, rng)?;
-                out[base + 2] = within(light.select.0, light.select.1, rng)?;
-                out[base + 3] = nearest(light.point[0], rng);
-                out[base + 4] = nearest(light.point[1], rng);
+                emitter_numbers(&light, rng, &mut out[base + 2..base + 5])?;
                 return Some(base + 5);
             }
         }
@@ -185,9 +193,7 @@ pub fn light_preimage<S: SceneQuery + ?Sized, const N: usize>(
     let y = |j: usize| &vertices[n - 1 - j];
     let emitter = y(0);
     let light = scene.emitter_preimage(emitter.primitive, emitter.position)?;
-    out[0] = within(light.select.0, light.select.1, rng)?;
-    out[1] = nearest(light.point[0], rng);
-    out[2] = nearest(light.point[1], rng);
+    emitter_numbers(&light, rng, &mut out[..3])?;
     // The emitter sample the walk will make from these numbers: its normal
     // and its point (to 2⁻²⁴) are the geometry the emission is inverted in.
     let sample = scene.sample_emitter([

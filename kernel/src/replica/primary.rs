@@ -40,7 +40,7 @@ use super::{has_glossy_vertex, relabel_after_swap};
 use crate::chain::Chain;
 use crate::error::Error;
 use crate::generator::within;
-use crate::generator::{generator_dimension, light_path_pdf, light_preimage, path_pdf, preimage};
+use crate::generator::{generator_dimension, light_path_pdf, light_preimage, preimage};
 use crate::mh::{NormalizationEstimate, Reservoir, Splat, acceptance};
 use crate::mlt::{
     DEFAULT_MAX_SEGMENTS, MltConfig, State, draw_independent, propose_perturbation, splat_expected,
@@ -416,10 +416,11 @@ fn invert<S: SceneQuery + ?Sized, const N: usize>(
     if !(q > 0.0) {
         return preimage(scene, &state.path, segments, relaxation, rng, out);
     }
+    // `state` is evaluated at this level, so its cached density is the
+    // mixture's total there ([`State::evaluate_at`]).
     let vertices = &state.path.vertices;
-    let camera = (1.0 - q as f64) * path_pdf(scene, vertices, segments, relaxation);
     let light = q as f64 * light_path_pdf(scene, vertices, segments, relaxation);
-    let total = camera + light;
+    let total = state.pdf;
     if !(total > 0.0 && total.is_finite()) {
         return None;
     }
