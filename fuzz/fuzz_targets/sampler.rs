@@ -104,6 +104,9 @@ struct Input {
     /// Seeds the streams; its top two bits set level 0's moves per sweep,
     /// 1 + seed / 64 (both ensembles' sweeps).
     seed: u8,
+    /// Bit 0 draws 0.3 of the independent paths by the connection
+    /// technique, in every chain but PSSMLT's.
+    connections: u8,
     ops: Vec<Op>,
 }
 
@@ -131,6 +134,7 @@ fuzz_target!(|input: Input| {
     // Bit 6 of max_segments (read modulo N, a divisor of 64) draws half the
     // independent paths by light tracing, in every chain but PSSMLT's.
     base.light_tracing = if input.max_segments & 0x40 != 0 { 0.5 } else { 0.0 };
+    base.bidirectional = if input.connections & 1 != 0 { 0.3 } else { 0.0 };
     let ladder = if input.levels == 0 {
         Ladder::<L>::paper(n_max)
     } else {

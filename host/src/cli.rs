@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 use tempera::bench::convergence::{BenchSettings, Variant};
 use tempera::bench::reference::ReferenceSettings;
+use tempera::render::settings::DEFAULT_LIGHT_TRACING;
 use tempera::render::shard::Shard;
 use tempera::render::{
     Budget, Estimator, Levels, Method, MetropolisOptions, PerturbationRule, RenderSettings, Space,
@@ -150,6 +151,15 @@ pub struct RenderArgs {
     /// only the camera draws paths that see an emitter directly.
     #[arg(long, value_parser = parse_light_tracing, allow_negative_numbers = true)]
     pub light_tracing: Option<f32>,
+    /// Share of large steps drawn by the connection technique: a camera
+    /// subpath joined to a light subpath by one traced segment, as
+    /// bidirectional path tracing joins them, its density summed over the
+    /// ways to split the path (mlt and remlt, in either space;
+    /// docs/method.md §13). Default 0; with --light-tracing at most 0.95
+    /// in all, since only the camera draws paths that see an emitter
+    /// directly.
+    #[arg(long, default_value_t = 0.0, value_parser = parse_light_tracing)]
+    pub bidirectional: f32,
     /// Where the chains of mlt and remlt move: `primary` (the default: on
     /// the random numbers of each level's path generator, by Kelemen's
     /// small steps; remlt's levels swap paths by inverting the generator;
@@ -289,7 +299,7 @@ pub struct ConvergenceArgs {
     /// level-angle, per-vertex (--perturbation), level0, mixture
     /// (--estimator), random, even-odd (--swaps), path, primary (--space),
     /// level0-moves=R (--level0-moves), path-moves=P (--path-moves),
-    /// light-tracing=Q (--light-tracing): e.g.
+    /// light-tracing=Q (--light-tracing), bidirectional=Q (--bidirectional): e.g.
     /// `mlt:level-angle,remlt:mixture+even-odd,remlt:primary+level0-moves=36+path-moves=0.3,mlt:light-tracing=0.5`.
     #[arg(
         long,
@@ -728,6 +738,21 @@ impl RenderArgs {
                 methods: "--method mlt or remlt (pssmlt's path tracer and pt have no large steps to share)",
             });
         }
+        if self.bidirectional > 0.0 {
+            if !matches!(method, Method::Mlt | Method::Remlt) {
+                return Err(Error::MethodOption {
+                    option: "--bidirectional",
+                    methods: "--method mlt or remlt (pssmlt's path tracer and pt have no large steps to share)",
+                });
+            }
+            let light = self.light_tracing.unwrap_or(DEFAULT_LIGHT_TRACING);
+            if light + self.bidirectional > MAX_LIGHT_TRACING {
+                return Err(Error::InvalidValue(format!(
+                    "--bidirectional {} with light tracing {light}: the two shares add up to more than {MAX_LIGHT_TRACING} (the camera generator keeps the rest: it alone draws paths that see an emitter directly)",
+                    self.bidirectional
+                )));
+            }
+        }
         if self.space.is_some() && !matches!(method, Method::Mlt | Method::Remlt) {
             return Err(Error::MethodOption {
                 option: "--space",
@@ -849,6 +874,7 @@ impl RenderArgs {
                 level0_moves: self.level0_moves,
                 path_moves: self.path_moves,
                 light_tracing: self.light_tracing,
+                bidirectional: self.bidirectional,
             },
             shard: self.shard,
         })

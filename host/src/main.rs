@@ -198,6 +198,12 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
     } else {
         String::new()
     };
+    let bidirectional = settings.metropolis.bidirectional_share(settings.method);
+    let light_text = if bidirectional > 0.0 {
+        format!("{light_text}, connections {bidirectional}")
+    } else {
+        light_text
+    };
     eprintln!(
         "rendering {} at {}x{}: method {}, {budget_text}, {}, seed {}, max length {}{light_text}{shard_text}",
         args.scene

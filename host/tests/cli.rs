@@ -107,6 +107,48 @@ fn bad_arguments_are_refused_with_the_option_named() {
             &["convergence", "--methods", "mlt:light-tracing=0.96"],
             "light-tracing=0.96: give a probability from 0 to 0.95",
         ),
+        // The connection technique, likewise; its share and light tracing's
+        // leave the camera generator at least 0.05.
+        (
+            &["render", "--method", "pt", "--bidirectional", "0.3"],
+            "--bidirectional is only for --method mlt or remlt",
+        ),
+        (
+            &["render", "--method", "pssmlt", "--bidirectional", "0.3"],
+            "--bidirectional is only for --method mlt or remlt",
+        ),
+        (
+            &["render", "--method", "mlt", "--bidirectional", "0.8"],
+            "--bidirectional 0.8 with light tracing 0.25: the two shares add up to more than 0.95",
+        ),
+        (
+            &[
+                "render",
+                "--method",
+                "remlt",
+                "--light-tracing",
+                "0.5",
+                "--bidirectional",
+                "0.5",
+            ],
+            "add up to more than 0.95",
+        ),
+        (
+            &["render", "--method", "mlt", "--bidirectional", "nan"],
+            "'nan' for '--bidirectional",
+        ),
+        (
+            &["convergence", "--methods", "pt:bidirectional=0.3"],
+            "bidirectional=0.3 is only for mlt, remlt",
+        ),
+        (
+            &[
+                "convergence",
+                "--methods",
+                "mlt:light-tracing=0.5+bidirectional=0.5",
+            ],
+            "add up to more than 0.95",
+        ),
         (
             &["convergence", "--methods", "remlt:level0-moves=zero"],
             "level0-moves=zero",
@@ -287,6 +329,8 @@ fn metropolis_methods_render_and_report() {
         "remlt --light-tracing 0.5",
         "mlt --light-tracing 0",
         "remlt --space primary --path-moves 0.3 --light-tracing 0.5",
+        "mlt --bidirectional 0.3",
+        "remlt --space path --bidirectional 0.3",
     ] {
         let mut words = variant.split(' ');
         let method = words.next().unwrap();

@@ -94,7 +94,10 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// moves per sweep then became the defaults: every older row is pinned
 /// with `--space path` or `--level0-moves 1` and kept its hash (`mlt` is
 /// the old `mlt --space primary`), and the new `remlt` rows were added
-/// (a mutation budget counting a sweep as its R level-0 moves).
+/// (a mutation budget counting a sweep as its R level-0 moves). The
+/// connection technique's rows (`--bidirectional 0.3`, docs/method.md §13)
+/// were added with it; with its share 0 no number is drawn for it, and
+/// every older row kept its hash.
 /// Path-space MLT and REMLT agree on `cornell` at one level-0 move per
 /// sweep, and so do their primary-space rows: without glossy material the
 /// ladder has one level, and a one-level ensemble is an MLT chain on the
@@ -135,6 +138,8 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         0xae5db8bb9c73fdb3,
     ),
     ("paper", "remlt", 0xa1367c186b11624e),
+    ("paper", "mlt --bidirectional 0.3", 0x02e210b16753da91),
+    ("paper", "remlt --bidirectional 0.3", 0xb12e3e6ea95e8d0e),
     ("cornell", "pt", 0x0e4f05c4cc16b163),
     (
         "cornell",
@@ -170,6 +175,8 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         0x8a45c1a123ae8596,
     ),
     ("cornell", "remlt", 0x545b704c34386368),
+    ("cornell", "mlt --bidirectional 0.3", 0xae49080da9e9317c),
+    ("cornell", "remlt --bidirectional 0.3", 0x293bd41251c3014f),
     ("cornell-sphere", "pt", 0x8a345894cc705664),
     (
         "cornell-sphere",
@@ -205,6 +212,16 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         0x250bdf117d720baf,
     ),
     ("cornell-sphere", "remlt", 0x363cfb67c82cf471),
+    (
+        "cornell-sphere",
+        "mlt --bidirectional 0.3",
+        0x7f639fe71e625a56,
+    ),
+    (
+        "cornell-sphere",
+        "remlt --bidirectional 0.3",
+        0x80b532e93c370e84,
+    ),
     ("paper-small-light", "pt", 0x095d06aa28aecb62),
     (
         "paper-small-light",
@@ -240,6 +257,16 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         0xfda752cccce2b3b1,
     ),
     ("paper-small-light", "remlt", 0x5a832bb5e59825e9),
+    (
+        "paper-small-light",
+        "mlt --bidirectional 0.3",
+        0xba0481824a2df07b,
+    ),
+    (
+        "paper-small-light",
+        "remlt --bidirectional 0.3",
+        0x13ef33e1cbd3c509,
+    ),
     ("paper-mirror", "pt", 0xd9bfa966761b41a5),
     (
         "paper-mirror",
@@ -275,6 +302,16 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         0xb64420692348c958,
     ),
     ("paper-mirror", "remlt", 0x7ad2702e2f937413),
+    (
+        "paper-mirror",
+        "mlt --bidirectional 0.3",
+        0xd88a759d4bd3e6b6,
+    ),
+    (
+        "paper-mirror",
+        "remlt --bidirectional 0.3",
+        0x4bf53a75bd20ec8c,
+    ),
     ("reflector-room", "pt", 0x97b91da7fb029cb8),
     (
         "reflector-room",
@@ -310,6 +347,16 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         0x2a6df4b57014e0bb,
     ),
     ("reflector-room", "remlt", 0x0917a8c76202a2a4),
+    (
+        "reflector-room",
+        "mlt --bidirectional 0.3",
+        0x19787c0c3ac00e3a,
+    ),
+    (
+        "reflector-room",
+        "remlt --bidirectional 0.3",
+        0x66db01b94f626242,
+    ),
     ("sphere-caustics", "pt", 0x3d45bde8da261b33),
     (
         "sphere-caustics",
@@ -345,6 +392,16 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         0x6a60a7a613f26435,
     ),
     ("sphere-caustics", "remlt", 0x8b692895b9e3159d),
+    (
+        "sphere-caustics",
+        "mlt --bidirectional 0.3",
+        0xeaaeb685b902b5b2,
+    ),
+    (
+        "sphere-caustics",
+        "remlt --bidirectional 0.3",
+        0x8df0c61fa6ebd26f,
+    ),
     ("door-ajar", "pt", 0x46f0f78f4dc5c706),
     (
         "door-ajar",
@@ -380,6 +437,8 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         0x38016aaa17f60af9,
     ),
     ("door-ajar", "remlt", 0xaeba96125aa52f32),
+    ("door-ajar", "mlt --bidirectional 0.3", 0xf0df0b34aad54e99),
+    ("door-ajar", "remlt --bidirectional 0.3", 0xf787e0d47b7dd5d9),
 ];
 
 #[test]
@@ -407,6 +466,8 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
             "mlt",
             "remlt --space primary --level0-moves 1",
             "remlt",
+            "mlt --bidirectional 0.3",
+            "remlt --bidirectional 0.3",
         ] {
             let got = render_hash(scene, method);
             println!("(\"{scene}\", \"{method}\", 0x{got:016x}),");

@@ -20,12 +20,16 @@
 //! f/p bounded where either technique alone is poor (small lights, glossy
 //! surfaces).
 
+mod bidirectional;
 mod light;
 mod preimage;
 
+pub use bidirectional::{
+    MAX_BIDIRECTIONAL_SEGMENTS, bidirectional_path_pdf, generate_bidirectional,
+};
 pub use light::{generate_light, light_path_pdf};
 pub(crate) use preimage::within;
-pub use preimage::{generator_dimension, light_preimage, preimage};
+pub use preimage::{bidirectional_preimage, generator_dimension, light_preimage, preimage};
 
 use crate::material::Relaxation;
 use crate::math::{Ray, luminance};
@@ -83,23 +87,12 @@ where
     S: SceneQuery + ?Sized,
     R: Sampler,
 {
-    out.vertices.clear();
-    out.target = 0.0;
-    out.color = Vec3::ZERO;
+    out.clear();
     let max_segments = max_segments.min(N);
-    let camera = scene.camera();
     let eps = scene.ray_epsilon();
-    let film = Vec2::new(
-        sampler.next_f32() * camera.width() as f32,
-        sampler.next_f32() * camera.height() as f32,
-    );
-    let mut ray = camera.ray(film);
+    let mut ray = camera_ray(scene, sampler);
     loop {
-        let Some(v) = scene
-            .intersect(&ray, f32::INFINITY)
-            .as_ref()
-            .and_then(Vertex::from_hit)
-        else {
+        let Some(v) = trace(scene, &ray) else {
             return false;
         };
         if out.vertices.push(v).is_err() {
@@ -138,6 +131,25 @@ where
         ray = Ray::new(offset_point(v.position, v.normal, s.wi, eps), s.wi);
     }
     out.evaluate_at(scene, relaxation) > 0.0
+}
+
+/// The pinhole's ray through a film position drawn uniformly (two numbers).
+fn camera_ray<S: SceneQuery + ?Sized, R: Sampler>(scene: &S, sampler: &mut R) -> Ray {
+    let camera = scene.camera();
+    let film = Vec2::new(
+        sampler.next_f32() * camera.width() as f32,
+        sampler.next_f32() * camera.height() as f32,
+    );
+    camera.ray(film)
+}
+
+/// The vertex `ray` first hits, `None` when it leaves the scene or the hit
+/// is degenerate.
+fn trace<S: SceneQuery + ?Sized>(scene: &S, ray: &Ray) -> Option<Vertex> {
+    scene
+        .intersect(ray, f32::INFINITY)
+        .as_ref()
+        .and_then(Vertex::from_hit)
 }
 
 /// The vertex at `target` on `primitive` as seen from `v`, when the ray from

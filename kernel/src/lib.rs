@@ -75,15 +75,17 @@ pub use scene::{EmitterPreimage, EmitterSample, Hit, SceneQuery};
 /// research on estimators; an embedder needs none of them.
 pub mod path_space {
     pub use crate::generator::{
-        extend_probability, generate, generate_light, generator_dimension, light_path_pdf,
-        light_preimage, path_pdf, preimage,
+        MAX_BIDIRECTIONAL_SEGMENTS, bidirectional_path_pdf, bidirectional_preimage,
+        extend_probability, generate, generate_bidirectional, generate_light, generator_dimension,
+        light_path_pdf, light_preimage, path_pdf, preimage,
     };
     pub use crate::material::{SamplePreimage, beckmann_d, sample_beckmann_half_vector};
     pub use crate::math::{Frame, is_finite3, try_normalize};
     pub use crate::mh::{Reservoir, ratio_of_products};
     pub use crate::mlt::{
-        ProposedStep, State, accept_step, bootstrap_state, draw_independent, independent_pdf,
-        level_step, propose_perturbation, propose_step, splat_expected,
+        ProposedStep, State, Technique, accept_step, bootstrap_state, chooses_technique,
+        draw_independent, independent_pdf, level_step, propose_perturbation, propose_step,
+        splat_expected,
     };
     pub use crate::path::{Evaluation, Path, Vertex, measurement_contribution, segment};
     pub use crate::perturb::{

@@ -11,7 +11,10 @@
 
 use crate::chain::{Chain, ChainStats};
 use crate::error::Error;
-use crate::generator::{generate, generate_light, light_path_pdf, path_pdf};
+use crate::generator::{
+    bidirectional_path_pdf, generate, generate_bidirectional, generate_light, light_path_pdf,
+    path_pdf,
+};
 use crate::material::Relaxation;
 use crate::mh::{NormalizationEstimate, ProposalStats, Reservoir, Splat, acceptance};
 use crate::path::Path;
@@ -65,6 +68,11 @@ pub struct MltConfig {
     /// from the camera; its density is the mixture of both generators'
     /// (docs/method.md §12). 0 is the camera generator alone, the paper's.
     pub light_tracing: f32,
+    /// Probability that an independent proposal is drawn by the connection
+    /// technique (a camera subpath joined to a light subpath), its density
+    /// summed over the splits and mixed with the others' (docs/method.md
+    /// §13). 0: not used.
+    pub bidirectional: f32,
 }
 
 impl MltConfig {
@@ -77,6 +85,7 @@ impl MltConfig {
             lobe_sizes: None,
             relaxation: Relaxation::NONE,
             light_tracing: 0.0,
+            bidirectional: 0.0,
         }
     }
 
@@ -88,6 +97,19 @@ impl MltConfig {
     pub fn light_tracing_share(&self) -> f32 {
         if self.light_tracing > 0.0 {
             self.light_tracing.min(MAX_LIGHT_TRACING)
+        } else {
+            0.0
+        }
+    }
+
+    /// The share of independent proposals drawn by the connection
+    /// technique: `bidirectional` clamped to what light tracing leaves below
+    /// [`MAX_LIGHT_TRACING`] (0 when not a number), so that the camera
+    /// generator keeps its share.
+    pub fn bidirectional_share(&self) -> f32 {
+        let room = MAX_LIGHT_TRACING - self.light_tracing_share();
+        if self.bidirectional > 0.0 {
+            self.bidirectional.min(room)
         } else {
             0.0
         }
@@ -311,48 +333,98 @@ pub fn bootstrap_state<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
 
 /// Density with which [`draw_independent`] draws exactly `vertices` at
 /// `config`'s level: the camera generator's [`path_pdf`], mixed with light
-/// tracing's [`light_path_pdf`] by [`MltConfig::light_tracing_share`].
+/// tracing's [`light_path_pdf`] by [`MltConfig::light_tracing_share`] and
+/// with the connection technique's [`bidirectional_path_pdf`] by
+/// [`MltConfig::bidirectional_share`].
 pub fn independent_pdf<S: SceneQuery + ?Sized>(
     scene: &S,
     vertices: &[crate::path::Vertex],
     config: &MltConfig,
 ) -> f64 {
-    let camera = path_pdf(scene, vertices, config.max_segments, config.relaxation);
-    let q = config.light_tracing_share();
-    if q > 0.0 {
-        let light = light_path_pdf(scene, vertices, config.max_segments, config.relaxation);
-        (1.0 - q as f64) * camera + q as f64 * light
+    let (segments, relaxation) = (config.max_segments, config.relaxation);
+    let camera = path_pdf(scene, vertices, segments, relaxation);
+    let (q, qb) = (config.light_tracing_share(), config.bidirectional_share());
+    if q > 0.0 || qb > 0.0 {
+        let light = if q > 0.0 {
+            light_path_pdf(scene, vertices, segments, relaxation)
+        } else {
+            0.0
+        };
+        let mut pdf = (1.0 - q as f64 - qb as f64) * camera + q as f64 * light;
+        if qb > 0.0 {
+            pdf += qb as f64 * bidirectional_path_pdf(scene, vertices, segments, relaxation);
+        }
+        pdf
     } else {
         camera
     }
 }
 
-/// Draws an independent path into `out` (from the camera or, with
-/// probability [`MltConfig::light_tracing_share`], by light tracing);
-/// returns f*/p (0 on failure).
+/// The technique an independent proposal is drawn with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Technique {
+    /// From the camera, ending by next-event estimation or at an emitter.
+    Camera,
+    /// From the emitters, connected to the camera.
+    Light,
+    /// A camera subpath connected to a light subpath.
+    Bidirectional,
+}
+
+impl Technique {
+    /// The technique that `u`, the first number of a draw, chooses at
+    /// `config`'s shares: light tracing below its share, the connection
+    /// technique in the next interval, the camera generator above.
+    pub fn chosen(config: &MltConfig, u: f32) -> Technique {
+        let (q, qb) = (config.light_tracing_share(), config.bidirectional_share());
+        if u < q {
+            Technique::Light
+        } else if u < q + qb {
+            Technique::Bidirectional
+        } else {
+            Technique::Camera
+        }
+    }
+
+    /// The interval of first numbers that choose this technique.
+    pub fn interval(self, config: &MltConfig) -> (f32, f32) {
+        let (q, qb) = (config.light_tracing_share(), config.bidirectional_share());
+        match self {
+            Technique::Light => (0.0, q),
+            Technique::Bidirectional => (q, q + qb),
+            Technique::Camera => (q + qb, 1.0),
+        }
+    }
+}
+
+/// Whether a draw at `config` reads a first number for its technique
+/// (only when there is a choice, so that the camera generator alone reads
+/// the paper's numbers).
+pub fn chooses_technique(config: &MltConfig) -> bool {
+    config.light_tracing_share() > 0.0 || config.bidirectional_share() > 0.0
+}
+
+/// Draws an independent path into `out` with the technique its first
+/// number chooses ([`Technique::chosen`]); returns f*/p (0 on failure).
 pub fn draw_independent<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
     scene: &S,
     config: &MltConfig,
     sampler: &mut R,
     out: &mut State<N>,
 ) -> f64 {
-    let light_tracing = config.light_tracing_share();
-    let drawn = if light_tracing > 0.0 && sampler.next_f32() < light_tracing {
-        generate_light(
-            scene,
-            sampler,
-            config.max_segments,
-            config.relaxation,
-            &mut out.path,
-        )
+    let technique = if chooses_technique(config) {
+        Technique::chosen(config, sampler.next_f32())
     } else {
-        generate(
-            scene,
-            sampler,
-            config.max_segments,
-            config.relaxation,
-            &mut out.path,
-        )
+        Technique::Camera
+    };
+    let (segments, relaxation) = (config.max_segments, config.relaxation);
+    let path = &mut out.path;
+    let drawn = match technique {
+        Technique::Camera => generate(scene, sampler, segments, relaxation, path),
+        Technique::Light => generate_light(scene, sampler, segments, relaxation, path),
+        Technique::Bidirectional => {
+            generate_bidirectional(scene, sampler, segments, relaxation, path)
+        }
     };
     if !drawn {
         out.pdf = 0.0;

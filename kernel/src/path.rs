@@ -106,6 +106,13 @@ impl<const N: usize> Path<N> {
         }
     }
 
+    /// Empties the path for a generator to draw into (no vertices, f = 0).
+    pub fn clear(&mut self) {
+        self.vertices.clear();
+        self.target = 0.0;
+        self.color = Vec3::ZERO;
+    }
+
     /// Number of segments (camera to light).
     pub fn segments(&self) -> usize {
         self.vertices.len()

@@ -17,7 +17,8 @@ use tempera_kernel::PssmltConfig;
 use tempera_kernel::Relaxation;
 use tempera_kernel::path_space::{Path, measurement_contribution};
 use tempera_kernel::path_space::{
-    State, draw_independent, generate, generate_light, light_path_pdf, path_pdf,
+    State, bidirectional_path_pdf, draw_independent, generate, generate_bidirectional,
+    generate_light, light_path_pdf, path_pdf,
 };
 use tempera_kernel::path_space::{
     angle_between, base_direction, material_at, propose, trace_origin, traced_segment,
@@ -150,29 +151,104 @@ fn light_tracing_density_matches_the_camera_generator() {
             camera_long.mean(),
             camera_long.standard_error()
         );
-        let mixed_config = MltConfig {
+        let mixed = MltConfig {
             light_tracing: 0.5,
             ..config
         };
-        let mut mixed = NormalizationEstimate::default();
-        let mut state = State::<16>::default();
+        assert_mixture_gives(name, &scene, &mixed, &camera, DRAWS, &mut rng);
+        scene.assert_clean();
+    }
+}
+
+/// b over `draws` independent paths of `config`'s mixture of techniques
+/// equals the camera generator's estimate `camera` (within 5σ): the
+/// mixture density must be the one the draws have.
+fn assert_mixture_gives<S: SceneQuery>(
+    name: &str,
+    scene: &S,
+    config: &MltConfig,
+    camera: &NormalizationEstimate,
+    draws: usize,
+    rng: &mut PcgSampler,
+) {
+    let mut mixed = NormalizationEstimate::default();
+    let mut state = State::<16>::default();
+    for _ in 0..draws {
+        mixed.add(draw_independent(scene, config, rng, &mut state));
+    }
+    let sigma = (camera.standard_error().powi(2) + mixed.standard_error().powi(2)).sqrt();
+    assert!(
+        (mixed.mean() - camera.mean()).abs() < 5.0 * sigma,
+        "{name}: mixture b = {} ± {}, camera generator {} ± {}",
+        mixed.mean(),
+        mixed.standard_error(),
+        camera.mean(),
+        camera.standard_error()
+    );
+}
+
+/// The connection technique's density against the camera generator's
+/// (docs/method.md §13): over paths of three segments or more without a
+/// glossy vertex and with every vertex but the last reflecting (the paths
+/// it can draw, less those whose connection may land in a narrow lobe,
+/// whose f*/p has a tail these draws do not reach, as in
+/// `light_tracing_density_matches_the_camera_generator`), E[f*/p] over its
+/// draws must equal E[f*/p_camera] over camera paths. A split missing from
+/// the sum, a stop probability where the walk had no choice, or a wrong
+/// Jacobian on either side moves it. And the mixture of all three
+/// techniques must give the camera generator's b over all paths.
+#[test]
+fn connection_density_matches_the_camera_generator() {
+    const DRAWS: usize = 300_000;
+    let compared = |p: &Path<16>| {
+        let n = p.segments();
+        n >= 3
+            && p.vertices.iter().all(|v| !v.material.has_glossy_lobe())
+            && p.vertices[..n - 1].iter().all(|v| v.material.reflects())
+    };
+    for name in SCENES {
+        let (scene, config, _) = scene(name, 16, 16);
+        let max = config.max_segments;
+        let mut rng = PcgSampler::new(29, 0);
+        let mut path = Path::<16>::new();
+        let mut camera = NormalizationEstimate::default();
+        let mut camera_long = NormalizationEstimate::default();
+        let mut connected = NormalizationEstimate::default();
         for _ in 0..DRAWS {
-            mixed.add(draw_independent(
-                &scene,
-                &mixed_config,
-                &mut rng,
-                &mut state,
-            ));
+            let w = if generate(&scene, &mut rng, max, Relaxation::NONE, &mut path) {
+                path.target / path_pdf(&scene, &path.vertices, max, Relaxation::NONE)
+            } else {
+                0.0
+            };
+            camera.add(w);
+            camera_long.add(if compared(&path) { w } else { 0.0 });
+            let w = if generate_bidirectional(&scene, &mut rng, max, Relaxation::NONE, &mut path) {
+                assert!(
+                    path.segments() >= 3,
+                    "{name}: a connected path of < 3 segments"
+                );
+                path.target / bidirectional_path_pdf(&scene, &path.vertices, max, Relaxation::NONE)
+            } else {
+                0.0
+            };
+            connected.add(if compared(&path) { w } else { 0.0 });
         }
-        let sigma = (camera.standard_error().powi(2) + mixed.standard_error().powi(2)).sqrt();
+        let sigma =
+            (camera_long.standard_error().powi(2) + connected.standard_error().powi(2)).sqrt();
         assert!(
-            (mixed.mean() - camera.mean()).abs() < 5.0 * sigma,
-            "{name}: mixture b = {} ± {}, camera generator {} ± {}",
-            mixed.mean(),
-            mixed.standard_error(),
-            camera.mean(),
-            camera.standard_error()
+            (connected.mean() - camera_long.mean()).abs() < 5.0 * sigma,
+            "{name}: connection b = {} ± {}, camera generator {} ± {} (both over the paths compared)",
+            connected.mean(),
+            connected.standard_error(),
+            camera_long.mean(),
+            camera_long.standard_error()
         );
+        let mixed = MltConfig {
+            light_tracing: 0.25,
+            bidirectional: 0.35,
+            ..config
+        };
+        assert_mixture_gives(name, &scene, &mixed, &camera, DRAWS, &mut rng);
         scene.assert_clean();
     }
 }
@@ -380,6 +456,25 @@ fn mlt_with_light_tracing_converges_to_the_path_tracer() {
             ..config
         };
         assert_converges(&format!("{name} (light tracing)"), &scene, |seed| {
+            metropolis_image::<_, MltChain>(&scene, &config, seed, 128)
+        });
+        scene.assert_clean();
+    }
+}
+
+/// Large steps from all three techniques, the connection technique's
+/// density summed over its splits (docs/method.md §13): a split left out
+/// of the sum or a path weighed by its own technique alone is a bias here.
+#[test]
+fn mlt_with_connections_converges_to_the_path_tracer() {
+    for name in ["cornell-sphere", "paper"] {
+        let (scene, config, _) = scene(name, 32, 32);
+        let config = MltConfig {
+            light_tracing: 0.25,
+            bidirectional: 0.35,
+            ..config
+        };
+        assert_converges(&format!("{name} (connections)"), &scene, |seed| {
             metropolis_image::<_, MltChain>(&scene, &config, seed, 128)
         });
         scene.assert_clean();

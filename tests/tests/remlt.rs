@@ -226,6 +226,30 @@ fn remlt_in_primary_space_with_light_tracing_converges_to_the_path_tracer() {
     scene.assert_clean();
 }
 
+/// The connection technique in primary sample space: a level's first
+/// number chooses among three techniques, and a handed path's numbers are
+/// the connection technique's, with its split drawn by its share of the
+/// summed density, in proportion to that technique's share of the
+/// mixture's.
+#[test]
+fn remlt_in_primary_space_with_connections_converges_to_the_path_tracer() {
+    let (scene, config, n_max) = scene("paper", 32, 32);
+    let config = MltConfig {
+        light_tracing: 0.25,
+        bidirectional: 0.35,
+        ..config
+    };
+    let ensemble = EnsembleConfig {
+        path_moves: 0.3,
+        ..paper_ensemble(&ladder_configs(n_max, &config))
+    };
+    assert!(ensemble.levels.iter().all(|c| c.bidirectional == 0.35));
+    assert_converges("paper (primary space, connections)", &scene, |seed| {
+        metropolis_image::<_, PrimaryEnsemble>(&scene, &ensemble, seed, 48)
+    });
+    scene.assert_clean();
+}
+
 #[test]
 fn remlt_with_per_vertex_sizes_converges_to_the_path_tracer() {
     let (scene, config, n_max) = scene("paper", 32, 32);

@@ -32,7 +32,8 @@ use std::time::Duration;
 /// (`--perturbation`), `level0`, `mixture` (`--estimator`), `random`,
 /// `even-odd` (`--swaps`), `path`, `primary` (`--space`),
 /// `level0-moves=R` (`--level0-moves`), `path-moves=P` (`--path-moves`),
-/// `light-tracing=Q` (`--light-tracing`): `remlt:mixture+even-odd`. The name
+/// `light-tracing=Q` (`--light-tracing`), `bidirectional=Q` (`--bidirectional`):
+/// `remlt:mixture+even-odd`. The name
 /// is the label
 /// in every table.
 #[derive(Clone, Debug, PartialEq)]
@@ -108,6 +109,15 @@ impl Variant {
                     )?);
                     "mlt, remlt"
                 }
+                _ if part.starts_with("bidirectional=") => {
+                    o.bidirectional = part_value(
+                        text,
+                        part,
+                        0.0..=tempera_kernel::MAX_LIGHT_TRACING,
+                        "a probability from 0 to 0.95",
+                    )?;
+                    "mlt, remlt"
+                }
                 _ if part.starts_with("level0-moves=") => {
                     o.level0_moves =
                         Some(part_value(text, part, 1..=4096, "a count from 1 to 4096")?);
@@ -123,7 +133,7 @@ impl Variant {
                 }
                 _ => {
                     return Err(Error::InvalidValue(format!(
-                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q)"
+                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q)"
                     )));
                 }
             };
@@ -136,6 +146,18 @@ impl Variant {
         if variant.options.path_moves > 0.0 && variant.options.space != Space::Primary {
             return Err(Error::InvalidValue(format!(
                 "{text:?}: path-moves is only for primary (path-space chains make only path-space moves)"
+            )));
+        }
+        let light = variant
+            .options
+            .light_tracing
+            .unwrap_or(crate::render::settings::DEFAULT_LIGHT_TRACING);
+        if variant.options.bidirectional > 0.0
+            && light + variant.options.bidirectional > tempera_kernel::MAX_LIGHT_TRACING
+        {
+            return Err(Error::InvalidValue(format!(
+                "{text:?}: light-tracing and bidirectional shares add up to more than 0.95 (the \
+                 camera generator keeps the rest)"
             )));
         }
         if sized && variant.options.space == Space::Primary {

@@ -9,7 +9,7 @@ use super::metropolis::{
     BootstrapReport, MetropolisResult, MetropolisSettings, render_metropolis_lanes,
 };
 use super::path_traced::{Passes, merge_lanes, render_path_traced_lanes};
-use super::report::{LevelReport, MetropolisReport, PathTracedReport, Report};
+use super::report::{LargeStepShares, LevelReport, MetropolisReport, PathTracedReport, Report};
 use super::{Budget, Controls, Levels, Method, PathTracedSettings, RenderSettings};
 use super::{Estimator, PerturbationRule, Space};
 use crate::image::Image;
@@ -99,12 +99,26 @@ pub fn render<S: SceneQuery + Sync + ?Sized>(
     controls: Controls<'_>,
 ) -> Result<Rendered> {
     check_shard(settings)?;
-    match settings.method {
-        Method::Pt => Ok(path_traced(scene, settings, controls)),
-        Method::Mlt => mlt(scene, max_glossiness, settings, controls),
-        Method::Remlt => remlt(scene, max_glossiness, settings, controls),
-        Method::Pssmlt => pssmlt(scene, settings, controls),
+    let mut rendered = match settings.method {
+        Method::Pt => path_traced(scene, settings, controls),
+        Method::Mlt => mlt(scene, max_glossiness, settings, controls)?,
+        Method::Remlt => remlt(scene, max_glossiness, settings, controls)?,
+        Method::Pssmlt => pssmlt(scene, settings, controls)?,
+    };
+    if let Report::Metropolis(report) = &mut rendered.report {
+        report.large_steps = large_step_shares(settings);
     }
+    Ok(rendered)
+}
+
+/// The large-step shares `settings` give the kernel (as [`mlt_config`]
+/// sets them), `None` for the methods without such large steps.
+pub fn large_step_shares(settings: &RenderSettings) -> Option<LargeStepShares> {
+    let m = &settings.metropolis;
+    matches!(settings.method, Method::Mlt | Method::Remlt).then(|| LargeStepShares {
+        light_tracing: m.light_tracing_share(settings.method),
+        bidirectional: m.bidirectional_share(settings.method),
+    })
 }
 
 fn path_traced<S: SceneQuery + Sync + ?Sized>(
@@ -196,6 +210,7 @@ fn mlt_config(max_glossiness: Option<f32>, settings: &RenderSettings) -> Result<
     // Every level's configuration, the bootstrap pool's and the warm-up's
     // come from this one, so b is estimated with the render's generator.
     config.light_tracing = settings.metropolis.light_tracing_share(settings.method);
+    config.bidirectional = settings.metropolis.bidirectional_share(settings.method);
     Ok(config)
 }
 
@@ -225,6 +240,7 @@ fn metropolis_rendered<C, St>(
         round_trips: None,
         ladder_feedback: None,
         dropped_non_finite: 0,
+        large_steps: None,
     };
     levels(&result.stats, &mut report, &bootstrap);
     let c = scene.camera();

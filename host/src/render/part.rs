@@ -637,6 +637,7 @@ pub fn merge_render(parts: &[(PathBuf, Part)]) -> Result<(crate::image::Image, R
                 round_trips: m0.round_trips.map(|_| 0),
                 ladder_feedback: None,
                 dropped_non_finite: 0,
+                large_steps: large_step_shares(&first.options),
             };
             for l in &m0.levels {
                 let mut proposals = Vec::new();
@@ -713,6 +714,19 @@ pub fn merge_render(parts: &[(PathBuf, Part)]) -> Result<(crate::image::Image, R
             parts[0].0.display()
         ))),
     }
+}
+
+/// The large-step shares a part's options record (`light-tracing`, and
+/// `bidirectional` where used), `None` for a method without them.
+fn large_step_shares(options: &BTreeMap<String, String>) -> Option<super::report::LargeStepShares> {
+    let light_tracing = options.get("light-tracing")?.parse().ok()?;
+    let bidirectional = options
+        .get("bidirectional")
+        .map_or(Some(0.0), |q| q.parse().ok())?;
+    Some(super::report::LargeStepShares {
+        light_tracing,
+        bidirectional,
+    })
 }
 
 /// A shard's header for a render with `options`, from its report.
@@ -801,6 +815,12 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
             "light-tracing",
             m.light_tracing_share(settings.method).to_string(),
         );
+        // Only when used, so that parts written before the option existed
+        // still merge with parts that do not use it.
+        let bidirectional = m.bidirectional_share(settings.method);
+        if bidirectional > 0.0 {
+            put("bidirectional", bidirectional.to_string());
+        }
     }
     o
 }

@@ -157,6 +157,25 @@ pub struct MetropolisReport {
     pub ladder_feedback: Option<Box<LadderFeedback>>,
     /// Summarized, not in the JSON (whose fields scripts already read).
     pub dropped_non_finite: u64,
+    /// The techniques' shares of the large steps (mlt, remlt; `None` for
+    /// PSSMLT, whose large steps are path-traced vectors).
+    pub large_steps: Option<LargeStepShares>,
+}
+
+/// How an mlt or remlt chain draws its large steps: the shares of light
+/// tracing and of the connection technique; the camera generator draws
+/// the rest.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LargeStepShares {
+    pub light_tracing: f32,
+    pub bidirectional: f32,
+}
+
+impl LargeStepShares {
+    /// The camera generator's share.
+    pub fn camera(&self) -> f32 {
+        1.0 - self.light_tracing - self.bidirectional
+    }
 }
 
 /// `n` and `noun`, plural unless n is 1 ("1 thread", "64 chains").
@@ -251,6 +270,15 @@ impl MetropolisReport {
             boot.mean(),
             100.0 * boot.relative_standard_error(),
         );
+        if let Some(l) = &self.large_steps {
+            let _ = writeln!(
+                s,
+                "large steps drawn from the camera {:.2}, by light tracing {:.2}, by connections {:.2} (each level; the large-step rows count all three)",
+                l.camera(),
+                l.light_tracing,
+                l.bidirectional,
+            );
+        }
         let multi = self.levels.len() > 1;
         let _ = writeln!(
             s,
@@ -370,6 +398,11 @@ impl MetropolisReport {
                 })
                 .collect(),
             round_trips: self.round_trips,
+            large_steps: self.large_steps.map(|l| JsonLargeSteps {
+                camera: l.camera().into(),
+                light_tracing: l.light_tracing.into(),
+                bidirectional: l.bidirectional.into(),
+            }),
             ladder_feedback: self.ladder_feedback.as_ref().map(|f| JsonFeedback {
                 target: f.target,
                 sweeps: f.sweeps,
@@ -404,7 +437,17 @@ struct JsonReport<'a> {
     swaps: Vec<JsonSwap>,
     round_trips: Option<u64>,
     #[serde(skip_serializing_if = "Option::is_none")]
+    large_steps: Option<JsonLargeSteps>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     ladder_feedback: Option<JsonFeedback>,
+}
+
+/// The techniques' shares of the large steps.
+#[derive(Serialize)]
+struct JsonLargeSteps {
+    camera: f64,
+    light_tracing: f64,
+    bidirectional: f64,
 }
 
 #[derive(Serialize)]
@@ -568,8 +611,14 @@ mod tests {
                 elapsed: Duration::from_millis(20),
             })),
             dropped_non_finite: 0,
+            large_steps: Some(LargeStepShares {
+                light_tracing: 0.25,
+                bidirectional: 0.5,
+            }),
         };
         let j: Value = serde_json::from_str(&r.json()).expect("valid JSON");
+        assert_eq!(j["large_steps"]["camera"], 0.25);
+        assert_eq!(j["large_steps"]["bidirectional"], 0.5);
         assert_eq!(j["method"], "remlt");
         assert_eq!(j["seconds"], 1.5);
         assert_eq!(j["b"]["standard_error"], Value::Null);
@@ -592,6 +641,10 @@ mod tests {
         assert_eq!(f["glossy_swaps"][1]["mean_acceptance"], Value::Null);
         let summary = r.summary();
         assert!(summary.contains("0<->1"));
+        assert!(
+            summary.contains("from the camera 0.25, by light tracing 0.25, by connections 0.50"),
+            "{summary}"
+        );
         assert!(
             summary.contains("chose 2 levels n = 1000.0000 2.0000"),
             "{summary}"

@@ -166,6 +166,10 @@ pub struct MetropolisOptions {
     /// either space) is drawn by light tracing instead of from the camera;
     /// `None` is [`DEFAULT_LIGHT_TRACING`] ([`MetropolisOptions::light_tracing_share`]).
     pub light_tracing: Option<f32>,
+    /// Probability that a large step of an mlt or remlt chain is drawn by
+    /// the connection technique (a camera subpath joined to a light
+    /// subpath); 0, the default, never.
+    pub bidirectional: f32,
 }
 
 /// The light-tracing share of mlt's and remlt's large steps when none is
@@ -206,6 +210,16 @@ impl MetropolisOptions {
             Some(q) => q,
             None if chains => DEFAULT_LIGHT_TRACING,
             None => 0.0,
+        }
+    }
+
+    /// The connection technique's share of `method`'s large steps: the one
+    /// given for mlt and remlt, 0 for the others.
+    pub fn bidirectional_share(&self, method: Method) -> f32 {
+        if matches!(method, Method::Mlt | Method::Remlt) {
+            self.bidirectional
+        } else {
+            0.0
         }
     }
 }

@@ -45,13 +45,40 @@ where
     S: SceneQuery + ?Sized,
     R: Sampler,
 {
-    out.vertices.clear();
-    out.target = 0.0;
-    out.color = glam::Vec3::ZERO;
+    out.clear();
     let max_segments = max_segments.min(N);
     if max_segments < 2 {
         return false;
     }
+    if !light_subpath(scene, sampler, max_segments, relaxation, &mut out.vertices) {
+        return false;
+    }
+    if !out.vertices.last().is_some_and(|v| camera_sees(scene, v)) {
+        return false;
+    }
+    out.vertices.reverse();
+    out.evaluate_at(scene, relaxation) > 0.0
+}
+
+/// The light tracer's walk, which the connection technique shares
+/// ([`super::generate_bidirectional`]): pushes onto `vertices`, after those
+/// already there, a point on the emitters and the vertices traced from it
+/// (light order), at most `max_vertices` of them and at least 2. At each
+/// traced vertex, which must reflect, it extends with probability ρ while
+/// it can continue, else stops there: true when it stopped, the last vertex
+/// pushed being the one to connect.
+pub(super) fn light_subpath<S, R, const N: usize>(
+    scene: &S,
+    sampler: &mut R,
+    max_vertices: usize,
+    relaxation: Relaxation,
+    vertices: &mut heapless::Vec<Vertex, N>,
+) -> bool
+where
+    S: SceneQuery + ?Sized,
+    R: Sampler,
+{
+    let start = vertices.len();
     let eps = scene.ray_epsilon();
     let Some(light) = scene.sample_emitter(sampler.next_3()) else {
         return false;
@@ -65,11 +92,7 @@ where
         return false;
     };
     let origin = offset_point(light.position, normal, w, eps);
-    let Some(first) = scene
-        .intersect(&Ray::new(origin, w), f32::INFINITY)
-        .as_ref()
-        .and_then(Vertex::from_hit)
-    else {
+    let Some(first) = super::trace(scene, &Ray::new(origin, w)) else {
         return false;
     };
     // The emitter vertex carries the material the camera generator's
@@ -78,25 +101,22 @@ where
     let Some(emitter) = super::connect(scene, &first, light.position, light.primitive) else {
         return false;
     };
-    if out.vertices.push(emitter).is_err() || out.vertices.push(first).is_err() {
+    if vertices.push(emitter).is_err() || vertices.push(first).is_err() {
         return false;
     }
     let mut previous = origin;
     loop {
-        let Some(&v) = out.vertices.last() else {
+        let Some(&v) = vertices.last() else {
             return false;
         };
-        let count = out.vertices.len();
+        let count = vertices.len() - start;
         if !v.material.reflects() {
             return false;
         }
         let extend =
-            can_continue(&v, count, max_segments) && sampler.next_f32() < extend_probability(&v);
+            can_continue(&v, count, max_vertices) && sampler.next_f32() < extend_probability(&v);
         if !extend {
-            if !camera_sees(scene, &v) {
-                return false;
-            }
-            break;
+            return true;
         }
         let Some((wo, _)) = segment(v.position, previous) else {
             return false;
@@ -108,20 +128,14 @@ where
             return false;
         };
         let origin = offset_point(v.position, v.normal, s.wi, eps);
-        let Some(next) = scene
-            .intersect(&Ray::new(origin, s.wi), f32::INFINITY)
-            .as_ref()
-            .and_then(Vertex::from_hit)
-        else {
+        let Some(next) = super::trace(scene, &Ray::new(origin, s.wi)) else {
             return false;
         };
-        if out.vertices.push(next).is_err() {
+        if vertices.push(next).is_err() {
             return false;
         }
         previous = origin;
     }
-    out.vertices.reverse();
-    out.evaluate_at(scene, relaxation) > 0.0
 }
 
 /// True when the ray from the pinhole toward `v` lands on `v`'s primitive
@@ -165,24 +179,9 @@ pub fn light_path_pdf<S: SceneQuery + ?Sized>(
     let eps = scene.ray_epsilon();
     // Light order: y_j = vertices[n - 1 - j]; y_0 is on the emitter.
     let y = |j: usize| &vertices[n - 1 - j];
-    let emitter = y(0);
-    let Some(origin) = ray_origin(emitter.position, emitter.normal, y(1).position, eps) else {
+    let Some((mut pdf, origin)) = emission_pdf(scene, y(0), y(1)) else {
         return 0.0;
     };
-    let Some((w, d2)) = segment(origin, y(1).position) else {
-        return 0.0;
-    };
-    let cos_emit = emitter.normal.dot(w);
-    if !(cos_emit > 0.0) {
-        return 0.0;
-    }
-    let mut pdf = scene.emitter_pdf(emitter.primitive, emitter.position) as f64
-        * area
-        * cos_emit as f64
-        * FRAC_1_PI
-        * y(1).normal.dot(w).abs() as f64
-        / d2 as f64
-        * area;
     // The same geometry as the walk: each segment from its vertex's offset
     // origin, wo toward the previous segment's origin (see `super::path_pdf`).
     let mut previous = origin;
@@ -219,4 +218,33 @@ pub fn light_path_pdf<S: SceneQuery + ?Sized>(
         previous = origin;
     }
     if pdf.is_finite() { pdf } else { 0.0 }
+}
+
+/// The density of a light subpath's first segment: the point `emitter` on
+/// the emitters, the cosine-weighted emission toward `first` and the
+/// Jacobian to `first`'s area (per unit area of the scene's length unit),
+/// with the emission's offset origin, from which the next direction's wo
+/// is measured. `None` for a degenerate segment; density 0 when the
+/// emitter faces away.
+pub(super) fn emission_pdf<S: SceneQuery + ?Sized>(
+    scene: &S,
+    emitter: &Vertex,
+    first: &Vertex,
+) -> Option<(f64, glam::Vec3)> {
+    let area = area_unit(scene) as f64;
+    let eps = scene.ray_epsilon();
+    let origin = ray_origin(emitter.position, emitter.normal, first.position, eps)?;
+    let (w, d2) = segment(origin, first.position)?;
+    let cos_emit = emitter.normal.dot(w);
+    if !(cos_emit > 0.0) {
+        return Some((0.0, origin));
+    }
+    let pdf = scene.emitter_pdf(emitter.primitive, emitter.position) as f64
+        * area
+        * cos_emit as f64
+        * FRAC_1_PI
+        * first.normal.dot(w).abs() as f64
+        / d2 as f64
+        * area;
+    Some((pdf, origin))
 }

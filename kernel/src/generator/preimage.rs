@@ -17,6 +17,7 @@
 //! would have made it. Numbers the path does not read stay free: the chain
 //! draws them afresh.
 
+use super::bidirectional::{MAX_BIDIRECTIONAL_SEGMENTS, camera_may_extend, split_densities};
 use super::{can_continue, extend_probability, stop_probability};
 use crate::material::Relaxation;
 use crate::math::{Frame, try_normalize, turn_fraction, u32_to_unit_f32};
@@ -69,6 +70,18 @@ fn emitter_numbers(light: &EmitterPreimage, rng: &mut PcgSampler, out: &mut [u32
     Some(())
 }
 
+/// The two numbers of `path`'s film position, into `out[..2]`.
+fn film_numbers<S: SceneQuery + ?Sized, const N: usize>(
+    scene: &S,
+    path: &Path<N>,
+    rng: &mut PcgSampler,
+    out: &mut [u32],
+) {
+    let camera = scene.camera();
+    out[0] = nearest(path.film.x / camera.width() as f32, rng);
+    out[1] = nearest(path.film.y / camera.height() as f32, rng);
+}
+
 /// The three numbers with which `v`'s material sample turns `wo` into `wi`
 /// (lobe choice, then the lobe's two), into `out[..3]`.
 fn material_numbers(
@@ -111,8 +124,7 @@ pub fn preimage<S: SceneQuery + ?Sized, const N: usize>(
         return None;
     }
     let camera = scene.camera();
-    out[0] = nearest(path.film.x / camera.width() as f32, rng);
-    out[1] = nearest(path.film.y / camera.height() as f32, rng);
+    film_numbers(scene, path, rng, out);
     let eps = scene.ray_epsilon();
     let area = area_unit(scene) as f64;
     let mut previous = camera.position;
@@ -190,6 +202,26 @@ pub fn light_preimage<S: SceneQuery + ?Sized, const N: usize>(
     if n < 2 || n > max_segments || out.len() < generator_dimension(n) {
         return None;
     }
+    light_walk_numbers(scene, vertices, max_segments, relaxation, rng, out)
+}
+
+/// The light walk's numbers ([`super::light::light_subpath`]) for the
+/// light subpath `vertices` (eye first, so read from the end), walked with
+/// room for `max_vertices`: three for the emitter point, two for the
+/// emission, then per vertex the extend-or-connect choice where it could
+/// continue and three for each material sample. Returns their count.
+fn light_walk_numbers<S: SceneQuery + ?Sized>(
+    scene: &S,
+    vertices: &[Vertex],
+    max_vertices: usize,
+    relaxation: Relaxation,
+    rng: &mut PcgSampler,
+    out: &mut [u32],
+) -> Option<usize> {
+    let n = vertices.len();
+    if n < 2 {
+        return None;
+    }
     let y = |j: usize| &vertices[n - 1 - j];
     let emitter = y(0);
     let light = scene.emitter_preimage(emitter.primitive, emitter.position)?;
@@ -223,7 +255,7 @@ pub fn light_preimage<S: SceneQuery + ?Sized, const N: usize>(
             return None;
         }
         let last = j + 1 == n;
-        if can_continue(v, j + 1, max_segments) {
+        if can_continue(v, j + 1, max_vertices) {
             let p_extend = extend_probability(v);
             out[used] = if last {
                 within(p_extend, 1.0, rng)?
@@ -246,6 +278,86 @@ pub fn light_preimage<S: SceneQuery + ?Sized, const N: usize>(
         previous = origin;
     }
     None
+}
+
+/// Writes into `out` numbers with which [`super::generate_bidirectional`]
+/// at `relaxation` (and `max_segments`) draws `path`, as their distribution
+/// given the path has them; returns how many leading numbers the path
+/// determines, or `None` when the connection technique cannot draw the path
+/// or a step cannot be inverted (as [`preimage`]).
+///
+/// The split (how many vertices the camera subpath had) is drawn in
+/// proportion to its share of the density; then the camera walk's numbers
+/// (film, then per vertex the extend-or-stop choice where it could extend
+/// and three for each material sample) and the light walk's.
+pub fn bidirectional_preimage<S: SceneQuery + ?Sized, const N: usize>(
+    scene: &S,
+    path: &Path<N>,
+    max_segments: usize,
+    relaxation: Relaxation,
+    rng: &mut PcgSampler,
+    out: &mut [u32],
+) -> Option<usize> {
+    let vertices = &path.vertices;
+    let n = vertices.len();
+    let max_segments = max_segments.min(N).min(MAX_BIDIRECTIONAL_SEGMENTS);
+    if n < 3 || n > max_segments || out.len() < generator_dimension(n) {
+        return None;
+    }
+    let mut terms = [0.0; MAX_BIDIRECTIONAL_SEGMENTS];
+    split_densities(scene, vertices, max_segments, relaxation, &mut terms)?;
+    let total: f64 = terms.iter().sum();
+    if !(total > 0.0 && total.is_finite()) {
+        return None;
+    }
+    let mut u = rng.next_f32() as f64 * total;
+    // The last split with a density, should rounding carry u past them all.
+    let mut s = (1..n - 1).rev().find(|&s| terms[s] > 0.0)?;
+    for (k, &term) in terms.iter().enumerate().take(n - 1).skip(1) {
+        if u < term {
+            s = k;
+            break;
+        }
+        u -= term;
+    }
+    let camera = scene.camera();
+    film_numbers(scene, path, rng, out);
+    let eps = scene.ray_epsilon();
+    let mut used = 2;
+    let mut previous = camera.position;
+    for i in 0..s {
+        let v = &vertices[i];
+        let extends = i + 1 < s;
+        if camera_may_extend(i + 1, max_segments) {
+            let p_extend = extend_probability(v);
+            out[used] = if extends {
+                within(0.0, p_extend, rng)?
+            } else {
+                within(p_extend, 1.0, rng)?
+            };
+            used += 1;
+        } else if extends {
+            return None;
+        }
+        if extends {
+            let next = &vertices[i + 1];
+            let (wo, _) = segment(v.position, previous)?;
+            let origin = ray_origin(v.position, v.normal, next.position, eps)?;
+            let (wi, _) = segment(origin, next.position)?;
+            material_numbers(v, wo, wi, relaxation, rng, &mut out[used..used + 3])?;
+            used += 3;
+            previous = origin;
+        }
+    }
+    let light = light_walk_numbers(
+        scene,
+        &vertices[s..],
+        max_segments - s,
+        relaxation,
+        rng,
+        &mut out[used..],
+    )?;
+    Some(used + light)
 }
 
 #[cfg(test)]

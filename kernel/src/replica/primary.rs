@@ -2,9 +2,10 @@
 //! (docs/method.md §9): level k runs Kelemen-style Metropolis on the random
 //! numbers u of its own generator (the large steps' generator of
 //! [`crate::mlt::draw_independent`] at level k's glossiness: the camera
-//! generator, mixed with light tracing when the level's share is above 0,
-//! §12), with target F_k(u) = f*_k(x̄)/p_k(x̄) for the path x̄ the numbers
-//! make and p_k that generator's density; neighbouring
+//! generator, mixed with light tracing and the connection technique where
+//! the level's shares are above 0, §12–13), with target
+//! F_k(u) = f*_k(x̄)/p_k(x̄) for the path x̄ the numbers make and p_k that
+//! generator's density; neighbouring
 //! levels swap *paths*, as the paper's method requires, by inverting the
 //! receiving level's generator ([`crate::generator::preimage`]; Otsu,
 //! Kaplanyan, Hanika, Dachsbacher & Hachisuka 2017, "Fusing state spaces
@@ -40,10 +41,14 @@ use super::{has_glossy_vertex, relabel_after_swap};
 use crate::chain::Chain;
 use crate::error::Error;
 use crate::generator::within;
-use crate::generator::{generator_dimension, light_path_pdf, light_preimage, preimage};
+use crate::generator::{
+    bidirectional_path_pdf, bidirectional_preimage, generator_dimension, light_path_pdf,
+    light_preimage, preimage,
+};
 use crate::mh::{NormalizationEstimate, Reservoir, Splat, acceptance};
 use crate::mlt::{
-    DEFAULT_MAX_SEGMENTS, MltConfig, State, draw_independent, propose_perturbation, splat_expected,
+    DEFAULT_MAX_SEGMENTS, MltConfig, State, Technique, chooses_technique, draw_independent,
+    propose_perturbation, splat_expected,
 };
 use crate::pssmlt::{PrimarySamples, Recording, SmallStep};
 use crate::replica::mixture::{self, LevelValues};
@@ -52,8 +57,9 @@ use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
 
 /// Numbers a primary-space level reads for paths of at most `max_segments`
-/// segments: the technique choice (read only with light tracing), then
-/// the camera generator's numbers, which are at least light tracing's.
+/// segments: the technique choice (read only with light tracing or the
+/// connection technique), then the camera generator's numbers, which are
+/// at least either other technique's.
 pub const fn level_dimension(max_segments: usize) -> usize {
     1 + generator_dimension(max_segments)
 }
@@ -395,15 +401,16 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
 /// `out` from their distribution given the path; their count, or `None`
 /// when the path does not invert there.
 ///
-/// With light tracing the level's numbers map through
-/// [`draw_independent`]'s one-sample mixture: the first number chooses the
-/// technique (below the share: light tracing), the rest are that
-/// technique's. Given the path, the technique that made it is light tracing
-/// with probability q·p_light / ((1 − q)·p_camera + q·p_light), as Bayes
-/// has it; the first number is then drawn uniform within that technique's
-/// interval and the rest by the technique's own inverse ([`preimage`],
-/// [`light_preimage`]). Without light tracing no choice is read and the
-/// numbers are the camera generator's alone.
+/// With light tracing or the connection technique the level's numbers map
+/// through [`draw_independent`]'s one-sample mixture: the first number
+/// chooses the technique ([`Technique::chosen`]), the rest are that
+/// technique's. Given the path, the technique that made it is each with
+/// probability q_t·p_t / Σ q·p (its share of the mixture density), as
+/// Bayes has it; the first number is then drawn uniform within that
+/// technique's interval and the rest by the technique's own inverse
+/// ([`preimage`], [`light_preimage`], [`bidirectional_preimage`]). Without
+/// either no choice is read and the numbers are the camera generator's
+/// alone.
 fn invert<S: SceneQuery + ?Sized, const N: usize>(
     scene: &S,
     state: &State<N>,
@@ -412,25 +419,41 @@ fn invert<S: SceneQuery + ?Sized, const N: usize>(
     out: &mut [u32],
 ) -> Option<usize> {
     let (segments, relaxation) = (config.max_segments, config.relaxation);
-    let q = config.light_tracing_share();
-    if !(q > 0.0) {
+    if !chooses_technique(config) {
         return preimage(scene, &state.path, segments, relaxation, rng, out);
     }
+    let (q, qb) = (config.light_tracing_share(), config.bidirectional_share());
     // `state` is evaluated at this level, so its cached density is the
     // mixture's total there ([`State::evaluate_at`]).
     let vertices = &state.path.vertices;
-    let light = q as f64 * light_path_pdf(scene, vertices, segments, relaxation);
     let total = state.pdf;
     if !(total > 0.0 && total.is_finite()) {
         return None;
     }
-    let (first, rest) = out.split_first_mut()?;
-    let n = if (rng.next_f32() as f64) * total < light {
-        *first = within(0.0, q, rng)?;
-        light_preimage(scene, &state.path, segments, relaxation, rng, rest)?
+    let u = rng.next_f32() as f64 * total;
+    let light = if q > 0.0 {
+        q as f64 * light_path_pdf(scene, vertices, segments, relaxation)
     } else {
-        *first = within(q, 1.0, rng)?;
-        preimage(scene, &state.path, segments, relaxation, rng, rest)?
+        0.0
+    };
+    let technique = if u < light {
+        Technique::Light
+    } else if qb > 0.0
+        && u < light + qb as f64 * bidirectional_path_pdf(scene, vertices, segments, relaxation)
+    {
+        Technique::Bidirectional
+    } else {
+        Technique::Camera
+    };
+    let (first, rest) = out.split_first_mut()?;
+    let (lo, hi) = technique.interval(config);
+    *first = within(lo, hi, rng)?;
+    let n = match technique {
+        Technique::Light => light_preimage(scene, &state.path, segments, relaxation, rng, rest)?,
+        Technique::Bidirectional => {
+            bidirectional_preimage(scene, &state.path, segments, relaxation, rng, rest)?
+        }
+        Technique::Camera => preimage(scene, &state.path, segments, relaxation, rng, rest)?,
     };
     Some(n + 1)
 }

@@ -1,20 +1,21 @@
 //! The preimage is the generator's inverse, and its numbers have the
 //! distribution the generator's own numbers have given the path.
 
-use super::{generator_dimension, light_preimage, preimage};
+use super::{bidirectional_preimage, generator_dimension, light_preimage, preimage};
 use crate::analytic::glossy_box;
-use crate::generator::{generate, generate_light};
+use crate::generator::{generate, generate_bidirectional, generate_light};
 use crate::material::Relaxation;
 use crate::math::u32_to_unit_f32;
 use crate::path::Path;
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
 
-/// The two independent generators, each with its inverse.
+/// The three independent generators, each with its inverse.
 #[derive(Clone, Copy, Debug)]
 enum Technique {
     Camera,
     Light,
+    Bidirectional,
 }
 
 impl Technique {
@@ -28,6 +29,9 @@ impl Technique {
         match self {
             Technique::Camera => generate(scene, sampler, MAX, relaxation, out),
             Technique::Light => generate_light(scene, sampler, MAX, relaxation, out),
+            Technique::Bidirectional => {
+                generate_bidirectional(scene, sampler, MAX, relaxation, out)
+            }
         }
     }
 
@@ -42,6 +46,9 @@ impl Technique {
         match self {
             Technique::Camera => preimage(scene, path, MAX, relaxation, rng, out),
             Technique::Light => light_preimage(scene, path, MAX, relaxation, rng, out),
+            Technique::Bidirectional => {
+                bidirectional_preimage(scene, path, MAX, relaxation, rng, out)
+            }
         }
     }
 }
@@ -82,7 +89,11 @@ fn same_path(a: &Path<MAX>, b: &Path<MAX>) -> bool {
 
 #[test]
 fn the_generator_draws_the_path_again_from_its_preimage() {
-    for technique in [Technique::Camera, Technique::Light] {
+    for technique in [
+        Technique::Camera,
+        Technique::Light,
+        Technique::Bidirectional,
+    ] {
         draws_again(technique);
     }
 }
@@ -147,9 +158,13 @@ fn preimage_numbers_are_distributed_as_the_generators_own() {
     // Camera: film, then stop, extend and lobe of the first two vertices.
     // Light: emitter choice and point, emission, then extend, lobe and
     // direction at the first vertex and the next one's extend.
+    // Connection: film, then the first camera vertex's choice and material
+    // sample, and what follows (the second vertex's choice or the light
+    // walk's first numbers, whichever the split makes them).
     for (technique, coords) in [
         (Technique::Camera, [0, 1, 2, 3, 4, 7, 8, 9]),
         (Technique::Light, [0, 1, 3, 4, 5, 6, 7, 9]),
+        (Technique::Bidirectional, [0, 1, 2, 3, 4, 5, 6, 7]),
     ] {
         distributed_as_own(technique, coords);
     }

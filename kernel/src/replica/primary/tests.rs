@@ -5,12 +5,14 @@ use crate::mh::NoSplat;
 use crate::mlt::MltConfig;
 use crate::replica::{EnsembleConfig, Estimator, Ladder};
 
-/// Every level drawing a share `light_tracing` of its large steps (and of
-/// the numbers it is handed) by light tracing.
-fn config_with_light_tracing(levels: usize, light_tracing: f32) -> EnsembleConfig {
+/// Every level drawing shares `light_tracing` and `bidirectional` of its
+/// large steps (and of the numbers it is handed) by light tracing and by
+/// the connection technique.
+fn config_with_shares(levels: usize, light_tracing: f32, bidirectional: f32) -> EnsembleConfig {
     let ladder: Ladder = Ladder::with_levels(Some(glossy_box::MAX_GLOSSINESS), levels);
     let base = MltConfig {
         light_tracing,
+        bidirectional,
         ..MltConfig::for_scene(Some(glossy_box::MAX_GLOSSINESS))
     };
     EnsembleConfig::new(ladder.level_configs(&base, None))
@@ -23,19 +25,19 @@ fn config_with_light_tracing(levels: usize, light_tracing: f32) -> EnsembleConfi
 fn levels_swap_paths_and_keep_them_valid() {
     for estimator in [Estimator::Level0, Estimator::Mixture] {
         for path_moves in [0.0, 0.5] {
-            for light_tracing in [0.0, 0.5] {
-                swap_and_check(estimator, path_moves, light_tracing);
+            for (light_tracing, bidirectional) in [(0.0, 0.0), (0.5, 0.0), (0.25, 0.375)] {
+                swap_and_check(estimator, path_moves, light_tracing, bidirectional);
             }
         }
     }
 }
 
-fn swap_and_check(estimator: Estimator, path_moves: f32, light_tracing: f32) {
+fn swap_and_check(estimator: Estimator, path_moves: f32, light_tracing: f32, bidirectional: f32) {
     let scene = glossy_box::scene(16, 16).unwrap();
     let c = EnsembleConfig {
         estimator,
         path_moves,
-        ..config_with_light_tracing(4, light_tracing)
+        ..config_with_shares(4, light_tracing, bidirectional)
     };
     let mut e = PrimaryEnsemble::<16, 24>::bootstrap(&scene, &c, 3, 1, 1024).unwrap();
     for _ in 0..4000 {
@@ -77,10 +79,17 @@ fn swap_and_check(estimator: Estimator, path_moves: f32, light_tracing: f32) {
 #[test]
 fn every_level_keeps_numbers_that_make_its_path() {
     let scene = glossy_box::scene(16, 16).unwrap();
-    for (path_moves, light_tracing) in [(0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.5, 0.5)] {
+    for (path_moves, light_tracing, bidirectional) in [
+        (0.0, 0.0, 0.0),
+        (0.5, 0.0, 0.0),
+        (0.0, 0.5, 0.0),
+        (0.5, 0.5, 0.0),
+        (0.0, 0.25, 0.375),
+        (0.5, 0.25, 0.375),
+    ] {
         let c = EnsembleConfig {
             path_moves,
-            ..config_with_light_tracing(4, light_tracing)
+            ..config_with_shares(4, light_tracing, bidirectional)
         };
         let mut e = PrimaryEnsemble::<16, 24>::bootstrap(&scene, &c, 5, 1, 1024).unwrap();
         let (mut checked, mut failed) = (0, 0);
@@ -94,7 +103,7 @@ fn every_level_keeps_numbers_that_make_its_path() {
         // The inverse is exact to the stored numbers' 2^-24 but for rare
         // paths near a sampler's clamp (docs/method.md §9).
         std::println!(
-            "path moves {path_moves}, light tracing {light_tracing}: {failed} of {checked} levels off"
+            "path moves {path_moves}, light tracing {light_tracing}, connections {bidirectional}: {failed} of {checked} levels off"
         );
         assert!(failed * 100 <= checked, "{failed} of {checked}");
     }
@@ -108,6 +117,14 @@ fn every_level_keeps_numbers_that_make_its_path() {
 /// moves the first coordinate's mass across q.
 #[test]
 fn handed_numbers_are_distributed_as_a_levels_own() {
+    // Light tracing alone, and with the connection technique (the
+    // first number's intervals [0, ¼), [¼, ⅝), [⅝, 1) fall on bin edges).
+    for (light_tracing, bidirectional) in [(0.5, 0.0), (0.25, 0.375)] {
+        handed_as_own(light_tracing, bidirectional);
+    }
+}
+
+fn handed_as_own(light_tracing: f32, bidirectional: f32) {
     use super::invert;
     use crate::math::u32_to_unit_f32;
     use crate::mlt::{State, draw_independent};
@@ -117,7 +134,7 @@ fn handed_numbers_are_distributed_as_a_levels_own() {
     const BINS: usize = 8;
     const COORDS: [usize; 6] = [0, 1, 2, 3, 4, 6];
     let scene = glossy_box::scene(16, 16).unwrap();
-    let c = config_with_light_tracing(3, 0.5);
+    let c = config_with_shares(3, light_tracing, bidirectional);
     let config = MltConfig {
         max_segments: 8,
         ..c.levels[1]
@@ -143,7 +160,7 @@ fn handed_numbers_are_distributed_as_a_levels_own() {
             continue;
         };
         used += 1;
-        light += usize::from(u32_to_unit_f32(numbers[0]) < 0.5);
+        light += usize::from(u32_to_unit_f32(numbers[0]) < light_tracing);
         for (i, &k) in COORDS.iter().enumerate() {
             if k < numbers.len().min(known) {
                 own[i][bin(numbers[k])] += 1;
