@@ -419,6 +419,30 @@ fn metropolis_methods_render_and_report() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Sends `signal` (a name such as TERM) to `child`.
+fn signal_child(child: &std::process::Child, signal: &str) {
+    let status = Command::new("kill")
+        .args([&format!("-{signal}"), &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
+/// Waits for `child` to exit; fails the test if it has not within 20 s.
+fn exit_within_20_s(child: &mut std::process::Child, what: &str) -> std::process::ExitStatus {
+    let start = Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "did not stop: {what}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 /// Starts a 60 s render, sends `signals` (with `gap` between them) after
 /// 1.5 s, and returns its exit status, its stderr and the image it wrote
 /// (if any).
@@ -447,23 +471,9 @@ fn interrupted_render(
         if i > 0 {
             std::thread::sleep(gap);
         }
-        let status = Command::new("kill")
-            .args([&format!("-{signal}"), &child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(status.success());
+        signal_child(&child, signal);
     }
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "did not stop after {signals:?}"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let status = exit_within_20_s(&mut child, &format!("after {signals:?}"));
     let mut err = String::new();
     std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
     let image = tempera::image::io::read_image(&exr).ok();
@@ -729,6 +739,136 @@ fn convergence_quick_writes_every_output() {
         assert!(out.join(format!("crop-{scene}-reference.png")).exists());
         assert!(out.join(format!("crop-{scene}-remlt.png")).exists());
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A benchmark whose reference cannot be made 10× more converged than its
+/// runs within --reference-max-time fails, and says so, but keeps the
+/// finished runs' images (their time was spent): here a 0.2 s reference
+/// cannot judge a 0.3 s path-traced run.
+#[test]
+fn convergence_keeps_the_runs_a_short_reference_cannot_judge() {
+    let dir = scratch("convergence-short-reference");
+    let out = dir.join("out");
+    let o = tempera(&[
+        "convergence",
+        "--scenes",
+        "cornell",
+        "--methods",
+        "pt,mlt",
+        "--budgets",
+        "0.3",
+        "--seeds",
+        "2",
+        "--resolution",
+        "16x16",
+        "--reference-time",
+        "0.2",
+        "--reference-max-time",
+        "0.3",
+        "--out",
+        out.to_str().unwrap(),
+        "--references",
+        dir.join("refs").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains("10× needed") && err.contains("unjudged-cornell"),
+        "{err}"
+    );
+    for run in [
+        "pt-0.3s-seed0",
+        "pt-0.3s-seed1",
+        "mlt-0.3s-seed0",
+        "mlt-0.3s-seed1",
+    ] {
+        let image = out.join("unjudged-cornell").join(format!("{run}.exr"));
+        assert!(image.exists(), "{run}: {err}");
+        // Each is an image `tempera compare` takes.
+        let c = tempera(&[
+            "compare",
+            dir.join("refs/cornell-16x16.exr").to_str().unwrap(),
+            image.to_str().unwrap(),
+        ]);
+        assert!(c.status.success(), "{}", stderr(&c));
+    }
+    assert!(
+        !out.join("runs.csv").exists() || {
+            let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+            csv.lines().count() == 1
+        }
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// SIGTERM while the benchmark extends a reference stops it at once (the
+/// judging loop used to start the next extension, which the stop flag
+/// ended at once, forever), keeps the reference's samples so far and the
+/// finished runs' images.
+#[test]
+fn convergence_stops_while_extending_its_reference() {
+    use std::io::BufRead as _;
+    let dir = scratch("convergence-interrupted");
+    let out = dir.join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tempera"))
+        .args([
+            "convergence",
+            "--scenes",
+            "cornell",
+            "--methods",
+            "pt",
+            "--budgets",
+            "0.3",
+            "--seeds",
+            "1",
+            "--resolution",
+            "16x16",
+            "--reference-time",
+            "0.2",
+            "--reference-max-time",
+            "600",
+            "--out",
+            out.to_str().unwrap(),
+            "--references",
+            dir.join("refs").to_str().unwrap(),
+        ])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            let _ = tx.send(line);
+        }
+    });
+    let mut lines = Vec::new();
+    while !lines
+        .iter()
+        .any(|l: &String| l.contains("extending the reference"))
+    {
+        lines.push(
+            rx.recv_timeout(Duration::from_secs(60))
+                .unwrap_or_else(|_| panic!("no extension began: {lines:?}")),
+        );
+    }
+    signal_child(&child, "TERM");
+    let status = exit_within_20_s(&mut child, &format!("{lines:?}"));
+    lines.extend(rx.try_iter());
+    let text = lines.join("\n");
+    assert!(!status.success(), "{text}");
+    let extensions = lines.iter().filter(|l| l.contains("extending")).count();
+    assert_eq!(extensions, 1, "{text}");
+    assert!(text.contains("unjudged-cornell"), "{text}");
+    assert!(
+        out.join("unjudged-cornell/pt-0.3s-seed0.exr").exists(),
+        "{text}"
+    );
+    assert!(dir.join("refs/cornell-16x16.exr").exists(), "{text}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

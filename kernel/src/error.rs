@@ -24,6 +24,16 @@ pub enum Error {
     CameraFieldOfView,
     /// A camera with zero width or height.
     CameraResolution,
+    /// A chain configuration's longest path (`max_segments`) is 0 or more
+    /// segments than the chain's path capacity N holds. Refused rather than
+    /// cut: the generators would stop at N segments while the densities
+    /// allow more, a silently biased picture.
+    PathCapacity {
+        /// The configuration's `max_segments`.
+        max_segments: u64,
+        /// The chain's capacity N.
+        capacity: u64,
+    },
 }
 
 impl fmt::Display for Error {
@@ -55,6 +65,14 @@ impl fmt::Display for Error {
             Error::CameraResolution => {
                 write!(f, "the image needs a width and height of at least 1")
             }
+            Error::PathCapacity {
+                max_segments,
+                capacity,
+            } => write!(
+                f,
+                "a longest path of {max_segments} segments does not fit chains that hold \
+                 paths of 1 to {capacity} segments"
+            ),
         }
     }
 }

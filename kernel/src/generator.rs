@@ -24,12 +24,13 @@ mod bidirectional;
 mod light;
 mod preimage;
 
+pub(crate) use bidirectional::SplitDensities;
 pub use bidirectional::{
     MAX_BIDIRECTIONAL_SEGMENTS, bidirectional_path_pdf, generate_bidirectional,
 };
 pub use light::{generate_light, light_path_pdf};
-pub(crate) use preimage::within;
 pub use preimage::{bidirectional_preimage, generator_dimension, light_preimage, preimage};
+pub(crate) use preimage::{bidirectional_preimage_of, within};
 
 use crate::material::Relaxation;
 use crate::math::{Ray, luminance};

@@ -76,6 +76,20 @@ pub struct MltConfig {
 }
 
 impl MltConfig {
+    /// Whether paths of this configuration fit a chain of capacity `N`
+    /// (`1 ≤ max_segments ≤ N`); [`Error::PathCapacity`] if not. Every
+    /// chain's and ensemble's start checks it.
+    pub fn check_capacity<const N: usize>(&self) -> Result<(), Error> {
+        if (1..=N).contains(&self.max_segments) {
+            Ok(())
+        } else {
+            Err(Error::PathCapacity {
+                max_segments: self.max_segments as u64,
+                capacity: N as u64,
+            })
+        }
+    }
+
     /// Level 0 of a scene whose largest glossiness is `max_glossiness`.
     pub fn for_scene(max_glossiness: Option<f32>) -> MltConfig {
         MltConfig {
@@ -220,6 +234,7 @@ impl<const N: usize> Chain for MltChain<N> {
         stream: u64,
         candidates: u32,
     ) -> Result<Self, Error> {
+        config.check_capacity::<N>()?;
         let mut chain = MltChain {
             config: *config,
             current: State::default(),
@@ -283,6 +298,7 @@ impl<const N: usize> Chain for MltChain<N> {
         stream: u64,
         starts: &[State<N>],
     ) -> Result<Self, Error> {
+        config.check_capacity::<N>()?;
         match starts.first() {
             Some(start) if start.path.target > 0.0 && start.path.target.is_finite() => {
                 Ok(MltChain {

@@ -39,7 +39,7 @@ use tempera_kernel::{
     Camera, EmitterSample, Hit, Material, PathTracer, PcgSampler, Ray, SceneQuery, Vec2, Vec3,
 };
 use tempera_kernel::{Chain, MltChain, MltConfig};
-use tempera_kernel::{Ensemble, Ladder};
+use tempera_kernel::{Ensemble, EnsembleConfig, Error, Ladder, LevelConfigs, PrimaryEnsemble};
 use tempera_kernel::{LobeSizes, PerturbationSizes};
 use tempera_kernel::{NormalizationEstimate, Splat, acceptance};
 
@@ -956,7 +956,11 @@ fn swaps_across_thirty_orders_of_magnitude() {
     let n = 1e5f32;
     let shapes = mirror_floor_scene(n);
     let scene = shapes.scene();
-    let base = MltConfig::for_scene(Some(n));
+    // The ensemble below holds paths of 4 segments.
+    let base = MltConfig {
+        max_segments: 4,
+        ..MltConfig::for_scene(Some(n))
+    };
     let ladder = Ladder::<24>::with_levels(Some(n), 2);
     let configs = ladder.level_configs(&base, None);
     assert_eq!(configs[1].relaxation.glossiness_scale(), 2.0 / n);
@@ -1220,4 +1224,56 @@ fn check_near_mirror_normalization(n: f32) {
         b.standard_error()
     );
     scene.assert_clean();
+}
+
+/// A longest path the chains cannot hold is refused at every start, not
+/// cut: a generator of capacity N stops at N segments where the densities
+/// would let the path go on, so the picture would be biased without a
+/// word. 0 segments is refused too.
+#[test]
+fn a_longest_path_beyond_the_chain_capacity_is_refused() {
+    let scene = scaled_paper(1.0);
+    for max_segments in [0, 5, 16] {
+        let config = MltConfig {
+            max_segments,
+            ..MltConfig::for_scene(Some(1000.0))
+        };
+        let want = Error::PathCapacity {
+            max_segments: max_segments as u64,
+            capacity: 4,
+        };
+        let levels: LevelConfigs<2> = [config, config].into_iter().collect();
+        let ensemble = EnsembleConfig::new(levels.clone());
+        assert_eq!(
+            MltChain::<4>::bootstrap(&scene, &config, 1, 0, 64).unwrap_err(),
+            want
+        );
+        assert_eq!(
+            MltChain::<4>::start_from(&scene, &config, 1, 0, &[]).unwrap_err(),
+            want
+        );
+        assert_eq!(
+            Ensemble::<4, 2>::bootstrap_with(&scene, &levels, 1, 0, 64, 64).unwrap_err(),
+            want
+        );
+        assert_eq!(
+            Ensemble::<4, 2>::start_from(&scene, &ensemble, 1, 0, &[]).unwrap_err(),
+            want
+        );
+        assert_eq!(
+            PrimaryEnsemble::<4, 2, 23>::bootstrap(&scene, &ensemble, 1, 0, 64).unwrap_err(),
+            want
+        );
+        assert_eq!(
+            PrimaryEnsemble::<4, 2, 23>::start_from(&scene, &ensemble, 1, 0, &[]).unwrap_err(),
+            want
+        );
+        assert!(want.to_string().contains("1 to 4 segments"));
+    }
+    // At the capacity the chains start.
+    let config = MltConfig {
+        max_segments: 4,
+        ..MltConfig::for_scene(Some(1000.0))
+    };
+    assert!(MltChain::<4>::bootstrap(&scene, &config, 1, 0, 4096).is_ok());
 }

@@ -317,6 +317,7 @@ pub fn run_bench(
                 for method in &settings.methods {
                     let controls = Controls::new(stop);
                     if controls.stopped() {
+                        log(&save_unjudged(settings, &stem, &runs)?);
                         return Err(Error::Interrupted);
                     }
                     let run = RenderSettings {
@@ -325,7 +326,18 @@ pub fn run_bench(
                         metropolis: method.options,
                         ..RenderSettings::new(method.method, settings.threads)
                     };
-                    let rendered = render(&scene, desc.max_glossiness(), &run, controls)?;
+                    let rendered = match render(&scene, desc.max_glossiness(), &run, controls) {
+                        Ok(rendered) => rendered,
+                        Err(e) => {
+                            log(&save_unjudged(settings, &stem, &runs)?);
+                            return Err(e);
+                        }
+                    };
+                    if Controls::new(stop).stopped() {
+                        // Cut short: not a run of this budget.
+                        log(&save_unjudged(settings, &stem, &runs)?);
+                        return Err(Error::Interrupted);
+                    }
                     let seconds = rendered.report.elapsed().as_secs_f64();
                     log(&format!(
                         "{stem}: {} {budget} s seed {seed}: {seconds:.2} s",
@@ -360,27 +372,34 @@ pub fn run_bench(
             if info.estimated_rel_mse * 10.0 <= best {
                 break (reference, info);
             }
-            let factor = info.estimated_rel_mse * 10.0 / best;
-            if info.seconds * 2.0 > settings.reference_max_seconds {
+            // The runs' relMSE against the reference includes the
+            // reference's own, which shrinks as it is extended: aim at the
+            // best run's relMSE without it, and a fifth beyond.
+            let own = (best - info.estimated_rel_mse).max(best * 0.5);
+            let factor = info.estimated_rel_mse * 9.0 * 1.2 / own;
+            let room = settings.reference_max_seconds - info.seconds;
+            if room < 1.0 {
                 let msg = format!(
                     "{stem}: the reference {} has relMSE {:.2e}, only {:.1}× below the best run's {best:.2e} (10× needed); \
                      extend it with `tempera reference {name} --resolution {w}x{h} --time {:.0} -o {}` or raise --reference-max-time",
                     ref_path.display(),
                     info.estimated_rel_mse,
                     best / info.estimated_rel_mse,
-                    info.seconds * factor,
+                    info.seconds * (factor - 1.0),
                     ref_path.display(),
                 );
                 if settings.require_converged_reference {
-                    return Err(Error::Reference(msg));
+                    let saved = save_unjudged(settings, &stem, &runs)?;
+                    return Err(Error::Reference(format!("{msg}\n{saved}")));
                 }
                 log(&format!("warning: {msg}"));
                 break (reference, info);
             }
-            let more = (info.seconds * (factor - 1.0)).clamp(
-                info.seconds * 0.5,
-                settings.reference_max_seconds - info.seconds,
-            );
+            // At least a quarter more (the estimates are noisy), at most
+            // what --reference-max-time leaves: then it is judged again.
+            let more = (info.seconds * (factor - 1.0))
+                .max(info.seconds * 0.25)
+                .min(room);
             log(&format!(
                 "{stem}: extending the reference by {more:.0} s (it must be 10× more converged than relMSE {best:.2e})"
             ));
@@ -392,6 +411,10 @@ pub fn run_bench(
                 &reference_settings(more),
                 Controls::new(stop),
             )?;
+            if Controls::new(stop).stopped() {
+                log(&save_unjudged(settings, &stem, &runs)?);
+                return Err(Error::Interrupted);
+            }
         };
         for r in &runs {
             csv.write_all(csv_line(r, &info).as_bytes())
@@ -403,6 +426,28 @@ pub fn run_bench(
     let table_path = settings.out_dir.join("table.md");
     std::fs::write(&table_path, &table).map_err(Error::io(&table_path))?;
     Ok(all)
+}
+
+/// Writes the images of `runs` (one scene's, not yet judged) into
+/// `OUT/unjudged-SCENE/`, so that an interrupted benchmark or one whose
+/// reference fell short loses none of its measured time; returns the
+/// sentence that says where they are.
+fn save_unjudged(settings: &BenchSettings, stem: &str, runs: &[Run]) -> Result<String> {
+    if runs.is_empty() {
+        return Ok(format!("{stem}: no run had finished"));
+    }
+    let dir = settings.out_dir.join(format!("unjudged-{stem}"));
+    std::fs::create_dir_all(&dir).map_err(Error::io(&dir))?;
+    for r in runs {
+        let label = r.method.label.replace([':', '+'], "-");
+        let path = dir.join(format!("{label}-{}s-seed{}.exr", r.budget, r.seed));
+        io::write_exr(&path, &r.image)?;
+    }
+    Ok(format!(
+        "{stem}: the {} finished runs' images are in {} (METHOD-BUDGETs-seedN.exr; `tempera compare REFERENCE IMAGE` judges one)",
+        runs.len(),
+        dir.display()
+    ))
 }
 
 fn geometric_mean(xs: impl Iterator<Item = f64>) -> f64 {

@@ -398,7 +398,8 @@ impl Loader<'_> {
             ),
             KernelError::CameraResolution
             | KernelError::NoCandidates
-            | KernelError::NoLightCarryingPath { .. } => self.error(
+            | KernelError::NoLightCarryingPath { .. }
+            | KernelError::PathCapacity { .. } => self.error(
                 resolution_value.span(),
                 "camera: `resolution` must be at least 1 × 1",
             ),

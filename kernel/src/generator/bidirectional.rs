@@ -119,69 +119,80 @@ pub fn bidirectional_path_pdf<S: SceneQuery + ?Sized>(
     max_segments: usize,
     relaxation: Relaxation,
 ) -> f64 {
-    let mut terms = [0.0; MAX_BIDIRECTIONAL_SEGMENTS];
-    if split_densities(scene, vertices, max_segments, relaxation, &mut terms).is_none() {
-        return 0.0;
-    }
-    let total: f64 = terms.iter().sum();
-    if total.is_finite() { total } else { 0.0 }
+    SplitDensities::of(scene, vertices, max_segments, relaxation).map_or(0.0, |d| d.total())
 }
 
-/// `terms[s]`: the density of drawing `vertices` with a camera subpath of
-/// `s` vertices (1 ≤ s ≤ n − 2; every other entry 0). `None` when the
-/// technique cannot draw the path at all.
-pub(super) fn split_densities<S: SceneQuery + ?Sized>(
-    scene: &S,
-    vertices: &[Vertex],
-    max_segments: usize,
-    relaxation: Relaxation,
-    terms: &mut [f64; MAX_BIDIRECTIONAL_SEGMENTS],
-) -> Option<()> {
-    *terms = [0.0; MAX_BIDIRECTIONAL_SEGMENTS];
-    let n = vertices.len();
-    let max_segments = max_segments.min(MAX_BIDIRECTIONAL_SEGMENTS);
-    if n < 3 || n > max_segments || vertices[..n - 1].iter().any(|v| !v.material.reflects()) {
-        return None;
+/// A path's density under the connection technique split by split:
+/// `terms[s]` is the density of drawing it with a camera subpath of `s`
+/// vertices (1 ≤ s ≤ n − 2; every other entry 0). Kept whole so that an
+/// inversion which has chosen the technique by its total can draw the split
+/// from the same terms without a second pass over the path.
+pub(crate) struct SplitDensities {
+    pub(super) terms: [f64; MAX_BIDIRECTIONAL_SEGMENTS],
+}
+
+impl SplitDensities {
+    /// The total, [`bidirectional_path_pdf`]: 0 where it is not finite.
+    pub(crate) fn total(&self) -> f64 {
+        let total: f64 = self.terms.iter().sum();
+        if total.is_finite() { total } else { 0.0 }
     }
-    let camera = scene.camera();
-    let rho = |v: &Vertex| extend_probability(v) as f64;
-    // light[t]: the light walk's density of y_0 … y_{t−1} (y_j =
-    // vertices[n − 1 − j]), extended at y_1 … y_{t−2}, for t = 2 … n − 1.
-    let mut light = [0.0; MAX_BIDIRECTIONAL_SEGMENTS];
-    let y = |j: usize| &vertices[n - 1 - j];
-    let (emission, mut previous) = emission_pdf(scene, y(0), y(1))?;
-    light[2] = emission;
-    for t in 2..n - 1 {
-        let (step, origin) = extension_pdf(scene, y(t - 1), previous, y(t), relaxation)?;
-        light[t + 1] = light[t] * rho(y(t - 1)) * step;
-        previous = origin;
-    }
-    // The light walk stops at its last vertex by choice only where it
-    // could have gone on: with s + t = n, that is n < max_segments.
-    let light_stops = |v: &Vertex| {
-        if n < max_segments { 1.0 - rho(v) } else { 1.0 }
-    };
-    let area = area_unit(scene) as f64;
-    let (dir0, d2) = segment(camera.position, vertices[0].position)?;
-    let mut prefix = camera.direction_pdf(dir0) as f64 * vertices[0].normal.dot(dir0).abs() as f64
-        / d2 as f64
-        * area;
-    let mut previous = camera.position;
-    for s in 1..=n - 2 {
-        let x = &vertices[s - 1];
-        let camera_stops = if camera_may_extend(s, max_segments) {
-            1.0 - rho(x)
-        } else {
-            1.0
-        };
-        terms[s] = prefix * camera_stops * light[n - s] * light_stops(&vertices[s]);
-        if s < n - 2 {
-            let (step, origin) = extension_pdf(scene, x, previous, &vertices[s], relaxation)?;
-            prefix *= rho(x) * step;
+
+    /// The terms of `vertices` at `relaxation`; `None` when the technique
+    /// cannot draw the path at all.
+    pub(crate) fn of<S: SceneQuery + ?Sized>(
+        scene: &S,
+        vertices: &[Vertex],
+        max_segments: usize,
+        relaxation: Relaxation,
+    ) -> Option<Self> {
+        let mut terms = [0.0; MAX_BIDIRECTIONAL_SEGMENTS];
+        let n = vertices.len();
+        let max_segments = max_segments.min(MAX_BIDIRECTIONAL_SEGMENTS);
+        if n < 3 || n > max_segments || vertices[..n - 1].iter().any(|v| !v.material.reflects()) {
+            return None;
+        }
+        let camera = scene.camera();
+        let rho = |v: &Vertex| extend_probability(v) as f64;
+        // light[t]: the light walk's density of y_0 … y_{t−1} (y_j =
+        // vertices[n − 1 − j]), extended at y_1 … y_{t−2}, for t = 2 … n − 1.
+        let mut light = [0.0; MAX_BIDIRECTIONAL_SEGMENTS];
+        let y = |j: usize| &vertices[n - 1 - j];
+        let (emission, mut previous) = emission_pdf(scene, y(0), y(1))?;
+        light[2] = emission;
+        for t in 2..n - 1 {
+            let (step, origin) = extension_pdf(scene, y(t - 1), previous, y(t), relaxation)?;
+            light[t + 1] = light[t] * rho(y(t - 1)) * step;
             previous = origin;
         }
+        // The light walk stops at its last vertex by choice only where it
+        // could have gone on: with s + t = n, that is n < max_segments.
+        let light_stops = |v: &Vertex| {
+            if n < max_segments { 1.0 - rho(v) } else { 1.0 }
+        };
+        let area = area_unit(scene) as f64;
+        let (dir0, d2) = segment(camera.position, vertices[0].position)?;
+        let mut prefix = camera.direction_pdf(dir0) as f64
+            * vertices[0].normal.dot(dir0).abs() as f64
+            / d2 as f64
+            * area;
+        let mut previous = camera.position;
+        for s in 1..=n - 2 {
+            let x = &vertices[s - 1];
+            let camera_stops = if camera_may_extend(s, max_segments) {
+                1.0 - rho(x)
+            } else {
+                1.0
+            };
+            terms[s] = prefix * camera_stops * light[n - s] * light_stops(&vertices[s]);
+            if s < n - 2 {
+                let (step, origin) = extension_pdf(scene, x, previous, &vertices[s], relaxation)?;
+                prefix *= rho(x) * step;
+                previous = origin;
+            }
+        }
+        Some(Self { terms })
     }
-    Some(())
 }
 
 /// The density of sampling `next` from `v` (its material's direction

@@ -17,7 +17,7 @@
 //! would have made it. Numbers the path does not read stay free: the chain
 //! draws them afresh.
 
-use super::bidirectional::{MAX_BIDIRECTIONAL_SEGMENTS, camera_may_extend, split_densities};
+use super::bidirectional::{MAX_BIDIRECTIONAL_SEGMENTS, SplitDensities, camera_may_extend};
 use super::{can_continue, extend_probability, stop_probability};
 use crate::material::Relaxation;
 use crate::math::{Frame, try_normalize, turn_fraction, u32_to_unit_f32};
@@ -247,15 +247,44 @@ fn light_walk_numbers<S: SceneQuery + ?Sized>(
     // cosine_hemisphere: r = √u₁, φ = 2πu₂.
     out[3] = nearest((local.x * local.x + local.y * local.y).min(1.0), rng);
     out[4] = nearest(turn_fraction(local.y, local.x), rng);
-    let mut used = 5;
-    let mut previous = origin;
-    for j in 1..n {
-        let v = y(j);
+    let walked = walk_numbers(
+        y,
+        1..n,
+        |j| can_continue(y(j), j + 1, max_vertices),
+        origin,
+        relaxation,
+        eps,
+        rng,
+        &mut out[5..],
+    )?;
+    Some(5 + walked)
+}
+
+/// The numbers a walk reads at its vertices `walk(k)`, k in `range` (a
+/// vertex reached from the ray origin `previous` first, the walk's last
+/// vertex last), into `out` from its start: at each the extend-or-stop
+/// choice where `may_extend(k)` lets the walk go on, then, where it
+/// extends, three for the material sample. `None` where a vertex does not
+/// reflect or the walk goes on where it could not. Returns their count.
+#[allow(clippy::too_many_arguments)]
+fn walk_numbers<'v>(
+    walk: impl Fn(usize) -> &'v Vertex,
+    range: core::ops::Range<usize>,
+    may_extend: impl Fn(usize) -> bool,
+    mut previous: Vec3,
+    relaxation: Relaxation,
+    eps: f32,
+    rng: &mut PcgSampler,
+    out: &mut [u32],
+) -> Option<usize> {
+    let mut used = 0;
+    for k in range.clone() {
+        let v = walk(k);
         if !v.material.reflects() {
             return None;
         }
-        let last = j + 1 == n;
-        if can_continue(v, j + 1, max_vertices) {
+        let last = k + 1 == range.end;
+        if may_extend(k) {
             let p_extend = extend_probability(v);
             out[used] = if last {
                 within(p_extend, 1.0, rng)?
@@ -269,7 +298,7 @@ fn light_walk_numbers<S: SceneQuery + ?Sized>(
         if last {
             return Some(used);
         }
-        let next = y(j + 1);
+        let next = walk(k + 1);
         let (wo, _) = segment(v.position, previous)?;
         let origin = ray_origin(v.position, v.normal, next.position, eps)?;
         let (wi, _) = segment(origin, next.position)?;
@@ -298,16 +327,30 @@ pub fn bidirectional_preimage<S: SceneQuery + ?Sized, const N: usize>(
     rng: &mut PcgSampler,
     out: &mut [u32],
 ) -> Option<usize> {
+    let splits = SplitDensities::of(scene, &path.vertices, max_segments.min(N), relaxation)?;
+    bidirectional_preimage_of(scene, path, &splits, max_segments, relaxation, rng, out)
+}
+
+/// [`bidirectional_preimage`] given the path's split densities at
+/// `relaxation` (the caller has them when it chose the technique by them).
+pub(crate) fn bidirectional_preimage_of<S: SceneQuery + ?Sized, const N: usize>(
+    scene: &S,
+    path: &Path<N>,
+    splits: &SplitDensities,
+    max_segments: usize,
+    relaxation: Relaxation,
+    rng: &mut PcgSampler,
+    out: &mut [u32],
+) -> Option<usize> {
     let vertices = &path.vertices;
     let n = vertices.len();
     let max_segments = max_segments.min(N).min(MAX_BIDIRECTIONAL_SEGMENTS);
     if n < 3 || n > max_segments || out.len() < generator_dimension(n) {
         return None;
     }
-    let mut terms = [0.0; MAX_BIDIRECTIONAL_SEGMENTS];
-    split_densities(scene, vertices, max_segments, relaxation, &mut terms)?;
-    let total: f64 = terms.iter().sum();
-    if !(total > 0.0 && total.is_finite()) {
+    let terms = &splits.terms;
+    let total = splits.total();
+    if !(total > 0.0) {
         return None;
     }
     let mut u = rng.next_f32() as f64 * total;
@@ -320,35 +363,19 @@ pub fn bidirectional_preimage<S: SceneQuery + ?Sized, const N: usize>(
         }
         u -= term;
     }
-    let camera = scene.camera();
     film_numbers(scene, path, rng, out);
     let eps = scene.ray_epsilon();
-    let mut used = 2;
-    let mut previous = camera.position;
-    for i in 0..s {
-        let v = &vertices[i];
-        let extends = i + 1 < s;
-        if camera_may_extend(i + 1, max_segments) {
-            let p_extend = extend_probability(v);
-            out[used] = if extends {
-                within(0.0, p_extend, rng)?
-            } else {
-                within(p_extend, 1.0, rng)?
-            };
-            used += 1;
-        } else if extends {
-            return None;
-        }
-        if extends {
-            let next = &vertices[i + 1];
-            let (wo, _) = segment(v.position, previous)?;
-            let origin = ray_origin(v.position, v.normal, next.position, eps)?;
-            let (wi, _) = segment(origin, next.position)?;
-            material_numbers(v, wo, wi, relaxation, rng, &mut out[used..used + 3])?;
-            used += 3;
-            previous = origin;
-        }
-    }
+    let camera = walk_numbers(
+        |i| &vertices[i],
+        0..s,
+        |i| camera_may_extend(i + 1, max_segments),
+        scene.camera().position,
+        relaxation,
+        eps,
+        rng,
+        &mut out[2..],
+    )?;
+    let used = 2 + camera;
     let light = light_walk_numbers(
         scene,
         &vertices[s..],

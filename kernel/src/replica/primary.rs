@@ -40,10 +40,9 @@ use super::{EnsembleConfig, EnsembleStats, LevelConfigs, Replicas, SwapSchedule,
 use super::{has_glossy_vertex, relabel_after_swap};
 use crate::chain::Chain;
 use crate::error::Error;
-use crate::generator::within;
 use crate::generator::{
-    bidirectional_path_pdf, bidirectional_preimage, generator_dimension, light_path_pdf,
-    light_preimage, preimage,
+    SplitDensities, bidirectional_preimage_of, generator_dimension, light_path_pdf, light_preimage,
+    preimage, within,
 };
 use crate::mh::{NormalizationEstimate, Reservoir, Splat, acceptance};
 use crate::mlt::{
@@ -246,6 +245,9 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         if candidates == 0 {
             return Err(Error::NoCandidates);
         }
+        for c in config.levels.iter() {
+            c.check_capacity::<N>()?;
+        }
         let mut e = Self::empty(config, seed, stream);
         for (k, c) in config.levels.iter().enumerate() {
             let mut samples = e.level_samples(stream);
@@ -352,6 +354,9 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         stream: u64,
         starts: &[PrimaryCandidate<N, D>],
     ) -> Result<Self, Error> {
+        for c in config.levels.iter() {
+            c.check_capacity::<N>()?;
+        }
         let mut e = Self::empty(config, seed, stream);
         for (c, start) in config.levels.iter().zip(starts) {
             let mut state = start.state.clone();
@@ -408,9 +413,9 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
 /// probability q_t·p_t / Σ q·p (its share of the mixture density), as
 /// Bayes has it; the first number is then drawn uniform within that
 /// technique's interval and the rest by the technique's own inverse
-/// ([`preimage`], [`light_preimage`], [`bidirectional_preimage`]). Without
-/// either no choice is read and the numbers are the camera generator's
-/// alone.
+/// ([`preimage`], [`light_preimage`],
+/// [`crate::generator::bidirectional_preimage`]). Without either no choice
+/// is read and the numbers are the camera generator's alone.
 fn invert<S: SceneQuery + ?Sized, const N: usize>(
     scene: &S,
     state: &State<N>,
@@ -436,11 +441,17 @@ fn invert<S: SceneQuery + ?Sized, const N: usize>(
     } else {
         0.0
     };
+    // The split densities are needed only past light tracing's share, and
+    // then again to draw the split if the connection technique is chosen.
+    let splits = if qb > 0.0 && u >= light {
+        SplitDensities::of(scene, vertices, segments, relaxation)
+    } else {
+        None
+    };
+    let connections = qb as f64 * splits.as_ref().map_or(0.0, SplitDensities::total);
     let technique = if u < light {
         Technique::Light
-    } else if qb > 0.0
-        && u < light + qb as f64 * bidirectional_path_pdf(scene, vertices, segments, relaxation)
-    {
+    } else if u < light + connections {
         Technique::Bidirectional
     } else {
         Technique::Camera
@@ -450,9 +461,15 @@ fn invert<S: SceneQuery + ?Sized, const N: usize>(
     *first = within(lo, hi, rng)?;
     let n = match technique {
         Technique::Light => light_preimage(scene, &state.path, segments, relaxation, rng, rest)?,
-        Technique::Bidirectional => {
-            bidirectional_preimage(scene, &state.path, segments, relaxation, rng, rest)?
-        }
+        Technique::Bidirectional => bidirectional_preimage_of(
+            scene,
+            &state.path,
+            splits.as_ref()?,
+            segments,
+            relaxation,
+            rng,
+            rest,
+        )?,
         Technique::Camera => preimage(scene, &state.path, segments, relaxation, rng, rest)?,
     };
     Some(n + 1)
