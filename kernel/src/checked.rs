@@ -656,13 +656,19 @@ impl<S> CheckedScene<S> {
     }
 
     fn check_camera(&self, camera: &Camera) {
+        let print = fingerprint(camera);
+        // The camera is asked for many times per path: one that prints as
+        // the first did is the camera checked (and, if invalid, reported)
+        // then.
+        if self.camera.load(Relaxed) == print {
+            return;
+        }
         let valid = camera.width() > 0
             && camera.height() > 0
             && is_finite3(camera.position)
             && is_unit(camera.forward())
             && camera.film_area() > 0.0
             && camera.film_area().is_finite();
-        let print = fingerprint(camera);
         let same = first_stored(&self.camera, 0, print) == print;
         self.check(valid && same, Contract::Camera, || {
             let size = [camera.width(), camera.height()].map(Value::U32);
@@ -706,7 +712,8 @@ fn material_is_valid(m: &Material) -> bool {
         && (!m.has_glossy_lobe() || (m.glossiness > 0.0 && m.glossiness.is_finite()))
 }
 
-/// A non-zero FNV-1a hash of everything the kernel reads from a camera.
+/// A non-zero FNV-1a hash (a word at a time) of everything the kernel reads
+/// from a camera.
 fn fingerprint(camera: &Camera) -> u32 {
     let words = [
         camera.width(),
@@ -719,11 +726,9 @@ fn fingerprint(camera: &Camera) -> u32 {
         camera.forward().y.to_bits(),
         camera.forward().z.to_bits(),
     ];
-    let hash = words.iter().fold(0x811c_9dc5u32, |h, w| {
-        w.to_le_bytes()
-            .iter()
-            .fold(h, |h, &b| (h ^ b as u32).wrapping_mul(0x0100_0193))
-    });
+    let hash = words
+        .iter()
+        .fold(0x811c_9dc5u32, |h, &w| (h ^ w).wrapping_mul(0x0100_0193));
     hash | 1
 }
 

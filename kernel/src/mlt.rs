@@ -90,6 +90,11 @@ impl MltConfig {
         }
     }
 
+    /// [`check_capacity`](Self::check_capacity) of every level of a ladder.
+    pub fn check_capacities<const N: usize>(levels: &[MltConfig]) -> Result<(), Error> {
+        levels.iter().try_for_each(MltConfig::check_capacity::<N>)
+    }
+
     /// Level 0 of a scene whose largest glossiness is `max_glossiness`.
     pub fn for_scene(max_glossiness: Option<f32>) -> MltConfig {
         MltConfig {

@@ -380,9 +380,7 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         self.normalization = NormalizationEstimate::default();
         self.level_normalization = [NormalizationEstimate::default(); L];
         self.values_fresh = false;
-        for config in configs.iter().take(L) {
-            config.check_capacity::<N>()?;
-        }
+        MltConfig::check_capacities::<N>(&configs[..configs.len().min(L)])?;
         for (k, config) in configs.iter().take(L).enumerate() {
             if self.states.push(State::default()).is_err() || self.configs.push(*config).is_err() {
                 break;
@@ -654,9 +652,7 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
         starts: &[State<N>],
     ) -> Result<Self, Error> {
         let configs = &config.levels;
-        for c in configs.iter() {
-            c.check_capacity::<N>()?;
-        }
+        MltConfig::check_capacities::<N>(configs)?;
         let mut e = Ensemble::new(seed, stream);
         e.swaps = config.swaps;
         e.estimator = config.estimator;

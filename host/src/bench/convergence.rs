@@ -311,14 +311,15 @@ pub fn run_bench(
                 Controls::new(stop),
             )?;
         }
+        let interrupted =
+            |runs: &[Run]| keep_unjudged(settings, &stem, runs, log, Error::Interrupted);
         let mut runs: Vec<Run> = Vec::new();
         for &budget in &settings.budgets {
             for seed in 0..settings.seeds as u64 {
                 for method in &settings.methods {
                     let controls = Controls::new(stop);
                     if controls.stopped() {
-                        log(&save_unjudged(settings, &stem, &runs)?);
-                        return Err(Error::Interrupted);
+                        return Err(interrupted(&runs));
                     }
                     let run = RenderSettings {
                         budget: Budget::Time(Duration::from_secs_f64(budget)),
@@ -328,15 +329,11 @@ pub fn run_bench(
                     };
                     let rendered = match render(&scene, desc.max_glossiness(), &run, controls) {
                         Ok(rendered) => rendered,
-                        Err(e) => {
-                            log(&save_unjudged(settings, &stem, &runs)?);
-                            return Err(e);
-                        }
+                        Err(e) => return Err(keep_unjudged(settings, &stem, &runs, log, e)),
                     };
                     if Controls::new(stop).stopped() {
                         // Cut short: not a run of this budget.
-                        log(&save_unjudged(settings, &stem, &runs)?);
-                        return Err(Error::Interrupted);
+                        return Err(interrupted(&runs));
                     }
                     let seconds = rendered.report.elapsed().as_secs_f64();
                     log(&format!(
@@ -372,11 +369,7 @@ pub fn run_bench(
             if info.estimated_rel_mse * 10.0 <= best {
                 break (reference, info);
             }
-            // The runs' relMSE against the reference includes the
-            // reference's own, which shrinks as it is extended: aim at the
-            // best run's relMSE without it, and a fifth beyond.
-            let own = (best - info.estimated_rel_mse).max(best * 0.5);
-            let factor = info.estimated_rel_mse * 9.0 * 1.2 / own;
+            let wanted = extension_seconds(info.estimated_rel_mse, info.seconds, best);
             let room = settings.reference_max_seconds - info.seconds;
             if room < 1.0 {
                 let msg = format!(
@@ -385,7 +378,7 @@ pub fn run_bench(
                     ref_path.display(),
                     info.estimated_rel_mse,
                     best / info.estimated_rel_mse,
-                    info.seconds * (factor - 1.0),
+                    wanted,
                     ref_path.display(),
                 );
                 if settings.require_converged_reference {
@@ -395,11 +388,9 @@ pub fn run_bench(
                 log(&format!("warning: {msg}"));
                 break (reference, info);
             }
-            // At least a quarter more (the estimates are noisy), at most
-            // what --reference-max-time leaves: then it is judged again.
-            let more = (info.seconds * (factor - 1.0))
-                .max(info.seconds * 0.25)
-                .min(room);
+            // At most what --reference-max-time leaves: then it is judged
+            // again.
+            let more = wanted.min(room);
             log(&format!(
                 "{stem}: extending the reference by {more:.0} s (it must be 10× more converged than relMSE {best:.2e})"
             ));
@@ -412,8 +403,7 @@ pub fn run_bench(
                 Controls::new(stop),
             )?;
             if Controls::new(stop).stopped() {
-                log(&save_unjudged(settings, &stem, &runs)?);
-                return Err(Error::Interrupted);
+                return Err(interrupted(&runs));
             }
         };
         for r in &runs {
@@ -428,6 +418,42 @@ pub fn run_bench(
     Ok(all)
 }
 
+/// Seconds of path tracing to add to a reference of estimated relMSE
+/// `reference` after `seconds` so that it is 10× more converged than the
+/// best run, whose relMSE against it is `best`. That relMSE includes the
+/// reference's own, which shrinks as the reference is extended: the aim is
+/// the best run's relMSE without it (at least half of `best`: the estimates
+/// are noisy), with a fifth to spare, and at least a quarter more time.
+fn extension_seconds(reference: f64, seconds: f64, best: f64) -> f64 {
+    let own = (best - reference).max(best * 0.5);
+    let factor = reference * 9.0 * 1.2 / own;
+    (seconds * (factor - 1.0)).max(seconds * 0.25)
+}
+
+/// A method's label as part of a file name (`mlt:bidirectional=0.5` →
+/// `mlt-bidirectional=0.5`): `:` is not allowed in a Windows file name.
+fn file_label(label: &str) -> String {
+    label.replace([':', '+'], "-")
+}
+
+/// Ends a scene's measurement early: its finished runs are saved by
+/// [`save_unjudged`] and logged, and `error` (or the saving's) is returned.
+fn keep_unjudged(
+    settings: &BenchSettings,
+    stem: &str,
+    runs: &[Run],
+    log: &dyn Fn(&str),
+    error: Error,
+) -> Error {
+    match save_unjudged(settings, stem, runs) {
+        Ok(saved) => {
+            log(&saved);
+            error
+        }
+        Err(e) => e,
+    }
+}
+
 /// Writes the images of `runs` (one scene's, not yet judged) into
 /// `OUT/unjudged-SCENE/`, so that an interrupted benchmark or one whose
 /// reference fell short loses none of its measured time; returns the
@@ -439,8 +465,12 @@ fn save_unjudged(settings: &BenchSettings, stem: &str, runs: &[Run]) -> Result<S
     let dir = settings.out_dir.join(format!("unjudged-{stem}"));
     std::fs::create_dir_all(&dir).map_err(Error::io(&dir))?;
     for r in runs {
-        let label = r.method.label.replace([':', '+'], "-");
-        let path = dir.join(format!("{label}-{}s-seed{}.exr", r.budget, r.seed));
+        let path = dir.join(format!(
+            "{}-{}s-seed{}.exr",
+            file_label(&r.method.label),
+            r.budget,
+            r.seed
+        ));
         io::write_exr(&path, &r.image)?;
     }
     Ok(format!(
@@ -557,7 +587,7 @@ fn write_scene_outputs(
             .iter()
             .find(|r| r.method == *m && r.budget == last && r.seed == 0)
         {
-            save(&r.image, &m.label.replace([':', '+'], "-"))?;
+            save(&r.image, &file_label(&m.label))?;
         }
     }
     Ok(())
@@ -706,6 +736,60 @@ pub fn build_references_in_shards(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Judges a reference extended by [`extension_seconds`] as the loop in
+    /// [`run_bench`] does, with the reference's relMSE falling as 1/time
+    /// and the runs' own error `own` fixed: the extensions needed until it
+    /// is 10× more converged than the best run.
+    fn extensions_needed(own: f64, reference: f64) -> u32 {
+        let (mut reference, mut seconds) = (reference, 100.0);
+        for extensions in 0..10 {
+            let best = own + reference;
+            if reference * 10.0 <= best {
+                return extensions;
+            }
+            let more = extension_seconds(reference, seconds, best);
+            assert!(more >= seconds * 0.25, "{more} after {seconds} s");
+            reference *= seconds / (seconds + more);
+            seconds += more;
+        }
+        panic!("own {own}, reference {reference}: not converged in 10 extensions");
+    }
+
+    /// A reference short of 10× by any factor up to its being as noisy as
+    /// the runs is extended once; one far noisier (its error most of what
+    /// the runs measure) within two or three, and the aim overshoots by
+    /// little.
+    #[test]
+    fn one_extension_brings_the_reference_to_ten_times_the_best_run() {
+        for own in [1e-3, 2e-2, 0.5] {
+            // 10× of a best run that includes the reference's error is
+            // 9× of the runs' own.
+            for ratio in [8.9, 8.0, 5.0, 2.0, 1.0] {
+                assert_eq!(
+                    extensions_needed(own, own / ratio),
+                    1,
+                    "own {own}, ratio {ratio}"
+                );
+            }
+            for ratio in [0.5, 0.1] {
+                assert!(
+                    extensions_needed(own, own / ratio) <= 2,
+                    "own {own}, ratio {ratio}"
+                );
+            }
+            // 100× noisier: the floor on the runs' own error (half the
+            // best's) makes each aim about 20× short until it binds no more.
+            assert_eq!(extensions_needed(own, own * 100.0), 3, "own {own}");
+            assert_eq!(extensions_needed(own, own / 9.1), 0);
+        }
+        // The aim's spare fifth is not a large overshoot: a reference at 5×
+        // the runs' own error needs 9/5 of its time (80% more) and gets
+        // 10.8/5 (116% more).
+        let (own, reference) = (1e-2, 2e-3);
+        let more = extension_seconds(reference, 100.0, own + reference);
+        assert!((100.0..130.0).contains(&more), "{more}");
+    }
 
     /// `light-tracing=Q` sets the option for mlt and remlt in either space,
     /// as `--light-tracing Q` does, and is refused where render refuses it.

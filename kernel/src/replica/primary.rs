@@ -245,9 +245,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         if candidates == 0 {
             return Err(Error::NoCandidates);
         }
-        for c in config.levels.iter() {
-            c.check_capacity::<N>()?;
-        }
+        MltConfig::check_capacities::<N>(&config.levels)?;
         let mut e = Self::empty(config, seed, stream);
         for (k, c) in config.levels.iter().enumerate() {
             let mut samples = e.level_samples(stream);
@@ -354,9 +352,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         stream: u64,
         starts: &[PrimaryCandidate<N, D>],
     ) -> Result<Self, Error> {
-        for c in config.levels.iter() {
-            c.check_capacity::<N>()?;
-        }
+        MltConfig::check_capacities::<N>(&config.levels)?;
         let mut e = Self::empty(config, seed, stream);
         for (c, start) in config.levels.iter().zip(starts) {
             let mut state = start.state.clone();
