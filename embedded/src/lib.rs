@@ -104,6 +104,12 @@ impl Splat for Film {
             px[2] += value.z;
         }
     }
+
+    /// The firmware renders with the paper's estimator
+    /// ([`tempera_kernel::Estimator::Level0`]), which splats no independent
+    /// sample; the combined estimator would need a second film resolved
+    /// without b (kernel/src/combined.rs).
+    fn splat_independent(&mut self, _film: Vec2, _value: Vec3) {}
 }
 
 // ---------------------------------------------------------------------------

@@ -26,7 +26,7 @@ use tempera_fuzz::check::{self, CheckingSplat, vertex_key};
 use tempera_fuzz::scene::{FuzzScene, SceneSpec};
 use tempera_kernel::path_space::{State, level_dimension, level_step, measurement_contribution};
 use tempera_kernel::{Chain, Ensemble, EnsembleConfig, Ladder, LevelConfigs, acceptance};
-use tempera_kernel::{Estimator, PrimaryEnsemble};
+use tempera_kernel::{CombinedWeights, Estimator, PrimaryEnsemble};
 
 use tempera_kernel::{MltChain, MltConfig, MltStats, NormalizationEstimate};
 use tempera_kernel::{PathTracer, PcgSampler, SceneQuery, luminance};
@@ -105,7 +105,9 @@ struct Input {
     /// 1 + seed / 64 (both ensembles' sweeps).
     seed: u8,
     /// Bit 0 draws 0.3 of the independent paths by the connection
-    /// technique, in every chain but PSSMLT's.
+    /// technique, in every chain but PSSMLT's; bit 1 makes every chain
+    /// whose estimator is not the mixture's combine its large steps with
+    /// its chain (`Estimator::Combined`).
     connections: u8,
     ops: Vec<Op>,
 }
@@ -161,10 +163,23 @@ fuzz_target!(|input: Input| {
     let mut scratch = State::<N>::default();
     let mut step_rng = PcgSampler::new(input.seed as u64, 99);
     let tracer = PathTracer::with_max_segments(base.max_segments as u32);
+    let combined = input.connections & 2 != 0;
+    let one_level_estimator = if combined {
+        Estimator::Combined
+    } else {
+        Estimator::Level0
+    };
     let pss_config = PssmltConfig {
         tracer,
         large_step_probability: base.large_step_probability,
         small_step: SmallStep::default(),
+        estimator: one_level_estimator,
+    };
+    // `level_step`'s weights when it is called directly.
+    let step_weights = if combined {
+        CombinedWeights::new(f64::from(base.large_step_probability), 0.1)
+    } else {
+        CombinedWeights::NONE
     };
 
     for op in input.ops.iter().take(24) {
@@ -197,9 +212,10 @@ fuzz_target!(|input: Input| {
                         candidates,
                     );
                     match bootstrapped {
-                        Ok(e) => {
+                        Ok(mut e) => {
                             check::normalization(e.normalization());
                             assert_eq!(e.levels(), configs.len().min(L));
+                            e.set_estimator(one_level_estimator);
                             ensemble = Some(e);
                         }
                         Err(_) => ensemble = None,
@@ -330,7 +346,7 @@ fuzz_target!(|input: Input| {
                     let mut stats = MltStats::default();
                     for _ in 0..1 + count % 8 {
                         let before = e.states()[k].clone();
-                        let output = (k == 0).then_some((&mut splat, &mut b));
+                        let output = (k == 0).then_some((&mut splat, &mut b, &step_weights));
                         let a = level_step(
                             &scene,
                             &configs[k],
@@ -419,7 +435,7 @@ fuzz_target!(|input: Input| {
                         estimator: if mixture {
                             Estimator::Mixture
                         } else {
-                            Estimator::Level0
+                            one_level_estimator
                         },
                         level0_moves,
                         path_moves,

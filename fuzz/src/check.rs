@@ -47,6 +47,10 @@ impl Splat for CheckingSplat {
         self.count += 1;
         self.sum += value;
     }
+
+    fn splat_independent(&mut self, film: Vec2, value: Vec3) {
+        self.splat(film, value);
+    }
 }
 
 /// An acceptance probability: in [0, 1], not NaN.

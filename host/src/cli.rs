@@ -124,10 +124,12 @@ pub struct RenderArgs {
     /// --max-angle is given.
     #[arg(long, value_parser = parse_perturbation)]
     pub perturbation: Option<PerturbationRule>,
-    /// Which samples make the picture (remlt): `level0` (level 0's chain
-    /// only, the paper's) or `mixture` (every level's chain, weighted by the
-    /// balance heuristic over the levels' targets f*_k/b_k; docs/method.md
-    /// §8).
+    /// Which samples make the picture: `level0` (level 0's chain only, the
+    /// paper's), `combined` (pssmlt, mlt, remlt: level 0's chain and its
+    /// large steps as independent samples, weighted by the balance
+    /// heuristic between the two, Kelemen et al. 2002; docs/method.md §14)
+    /// or `mixture` (remlt: every level's chain, weighted by the balance
+    /// heuristic over the levels' targets f*_k/b_k; docs/method.md §8).
     #[arg(long, default_value = "level0", value_parser = parse_estimator)]
     pub estimator: Estimator,
     /// Within-level moves of level 0 per replica sweep (remlt); every
@@ -296,7 +298,7 @@ pub struct ConvergenceArgs {
     )]
     pub scenes: Vec<String>,
     /// Methods, comma separated, each `METHOD[:PART+PART…]` with parts
-    /// level-angle, per-vertex (--perturbation), level0, mixture
+    /// level-angle, per-vertex (--perturbation), level0, combined, mixture
     /// (--estimator), random, even-odd (--swaps), path, primary (--space),
     /// level0-moves=R (--level0-moves), path-moves=P (--path-moves),
     /// light-tracing=Q (--light-tracing), bidirectional=Q (--bidirectional): e.g.
@@ -454,8 +456,9 @@ pub fn parse_estimator(s: &str) -> Result<Estimator> {
     match s {
         "level0" => Ok(Estimator::Level0),
         "mixture" => Ok(Estimator::Mixture),
+        "combined" => Ok(Estimator::Combined),
         _ => Err(Error::InvalidValue(format!(
-            "{s:?} must be `level0` or `mixture`"
+            "{s:?} must be `level0`, `combined` or `mixture`"
         ))),
     }
 }
@@ -710,7 +713,7 @@ impl RenderArgs {
         let remlt_only = [
             (self.levels != Levels::Auto, "--levels"),
             (self.swaps != SwapSchedule::RandomPair, "--swaps"),
-            (self.estimator != Estimator::Level0, "--estimator"),
+            (self.estimator == Estimator::Mixture, "--estimator mixture"),
             (self.level0_moves.is_some(), "--level0-moves"),
         ];
         if method.is_metropolis() && method != Method::Remlt {

@@ -204,6 +204,15 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
     } else {
         light_text
     };
+    // Which samples make the picture, when not the chain's alone.
+    let light_text = match settings.metropolis.estimator {
+        tempera::render::Estimator::Level0 => light_text,
+        tempera::render::Estimator::Combined if settings.method.is_metropolis() => {
+            format!("{light_text}, large steps combined with the chain")
+        }
+        tempera::render::Estimator::Combined => light_text,
+        tempera::render::Estimator::Mixture => format!("{light_text}, mixture estimator"),
+    };
     eprintln!(
         "rendering {} at {}x{}: method {}, {budget_text}, {}, seed {}, max length {}{light_text}{shard_text}",
         args.scene

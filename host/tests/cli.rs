@@ -46,6 +46,15 @@ fn bad_arguments_are_refused_with_the_option_named() {
         ),
         (&["render", "--swaps", "sometimes"], "--swaps"),
         (
+            &["render", "--method", "mlt", "--estimator", "mixture"],
+            "--estimator mixture is only for --method remlt",
+        ),
+        (
+            &["render", "--method", "pt", "--estimator", "combined"],
+            "--estimator",
+        ),
+        (&["render", "--estimator", "both"], "--estimator"),
+        (
             &["render", "--method", "mlt", "--level0-moves", "4"],
             "--level0-moves is only for --method remlt",
         ),
@@ -331,6 +340,10 @@ fn metropolis_methods_render_and_report() {
         "remlt --space primary --path-moves 0.3 --light-tracing 0.5",
         "mlt --bidirectional 0.3",
         "remlt --space path --bidirectional 0.3",
+        "pssmlt --estimator combined",
+        "mlt --estimator combined",
+        "mlt --space path --estimator combined",
+        "remlt --estimator combined --space path",
     ] {
         let mut words = variant.split(' ');
         let method = words.next().unwrap();

@@ -98,6 +98,10 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// connection technique's rows (`--bidirectional 0.3`, docs/method.md §13)
 /// were added with it; with its share 0 no number is drawn for it, and
 /// every older row kept its hash.
+/// The combined estimator's rows (`--estimator combined`, large steps
+/// also splatted as independent samples, docs/method.md §14) were added
+/// with it; every older row kept its hash (the paper's estimator weighs
+/// every splat by exactly 1).
 /// Path-space MLT and REMLT agree on `cornell` at one level-0 move per
 /// sweep, and so do their primary-space rows: without glossy material the
 /// ladder has one level, and a one-level ensemble is an MLT chain on the
@@ -140,6 +144,14 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper", "remlt", 0xa1367c186b11624e),
     ("paper", "mlt --bidirectional 0.3", 0x02e210b16753da91),
     ("paper", "remlt --bidirectional 0.3", 0xb12e3e6ea95e8d0e),
+    ("paper", "pssmlt --estimator combined", 0x44368d6ae49d7943),
+    ("paper", "mlt --estimator combined", 0x6f3d6bc67e82d0a0),
+    (
+        "paper",
+        "mlt --space path --estimator combined",
+        0x8fbbda0aee547eec,
+    ),
+    ("paper", "remlt --estimator combined", 0x29a939e6c5226aa6),
     ("cornell", "pt", 0x0e4f05c4cc16b163),
     (
         "cornell",
@@ -177,6 +189,14 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("cornell", "remlt", 0x545b704c34386368),
     ("cornell", "mlt --bidirectional 0.3", 0xae49080da9e9317c),
     ("cornell", "remlt --bidirectional 0.3", 0x293bd41251c3014f),
+    ("cornell", "pssmlt --estimator combined", 0xf48ed1ebad091be8),
+    ("cornell", "mlt --estimator combined", 0x307eafa46cda058b),
+    (
+        "cornell",
+        "mlt --space path --estimator combined",
+        0x75ac5003983d0374,
+    ),
+    ("cornell", "remlt --estimator combined", 0x77919e2c29a8cf4b),
     ("cornell-sphere", "pt", 0x8a345894cc705664),
     (
         "cornell-sphere",
@@ -221,6 +241,26 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "cornell-sphere",
         "remlt --bidirectional 0.3",
         0x80b532e93c370e84,
+    ),
+    (
+        "cornell-sphere",
+        "pssmlt --estimator combined",
+        0x535542f6ee87081c,
+    ),
+    (
+        "cornell-sphere",
+        "mlt --estimator combined",
+        0xab1085714c002395,
+    ),
+    (
+        "cornell-sphere",
+        "mlt --space path --estimator combined",
+        0xbb8f12309e881b2d,
+    ),
+    (
+        "cornell-sphere",
+        "remlt --estimator combined",
+        0xc2e6c8c6154bd75a,
     ),
     ("paper-small-light", "pt", 0x095d06aa28aecb62),
     (
@@ -267,6 +307,26 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --bidirectional 0.3",
         0x13ef33e1cbd3c509,
     ),
+    (
+        "paper-small-light",
+        "pssmlt --estimator combined",
+        0x83370a82f2bbbd55,
+    ),
+    (
+        "paper-small-light",
+        "mlt --estimator combined",
+        0xe699c8eb84cf67d8,
+    ),
+    (
+        "paper-small-light",
+        "mlt --space path --estimator combined",
+        0x111484b8203d9e96,
+    ),
+    (
+        "paper-small-light",
+        "remlt --estimator combined",
+        0x075267eb80534c8f,
+    ),
     ("paper-mirror", "pt", 0xd9bfa966761b41a5),
     (
         "paper-mirror",
@@ -311,6 +371,26 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "paper-mirror",
         "remlt --bidirectional 0.3",
         0x4bf53a75bd20ec8c,
+    ),
+    (
+        "paper-mirror",
+        "pssmlt --estimator combined",
+        0x0497b8d119945cfb,
+    ),
+    (
+        "paper-mirror",
+        "mlt --estimator combined",
+        0x87ee98d536415962,
+    ),
+    (
+        "paper-mirror",
+        "mlt --space path --estimator combined",
+        0xd0df560473355f9c,
+    ),
+    (
+        "paper-mirror",
+        "remlt --estimator combined",
+        0x737bb575277028d3,
     ),
     ("reflector-room", "pt", 0x97b91da7fb029cb8),
     (
@@ -357,6 +437,26 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --bidirectional 0.3",
         0x66db01b94f626242,
     ),
+    (
+        "reflector-room",
+        "pssmlt --estimator combined",
+        0xd2486bf0420f86d3,
+    ),
+    (
+        "reflector-room",
+        "mlt --estimator combined",
+        0x9288572c3cb813bd,
+    ),
+    (
+        "reflector-room",
+        "mlt --space path --estimator combined",
+        0x8d3eac6a4b538ee0,
+    ),
+    (
+        "reflector-room",
+        "remlt --estimator combined",
+        0xcb60cf97cb4d9ac2,
+    ),
     ("sphere-caustics", "pt", 0x3d45bde8da261b33),
     (
         "sphere-caustics",
@@ -402,6 +502,26 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --bidirectional 0.3",
         0x8df0c61fa6ebd26f,
     ),
+    (
+        "sphere-caustics",
+        "pssmlt --estimator combined",
+        0x87b803fee52053cb,
+    ),
+    (
+        "sphere-caustics",
+        "mlt --estimator combined",
+        0xbdc5d48a3667912a,
+    ),
+    (
+        "sphere-caustics",
+        "mlt --space path --estimator combined",
+        0x9da5dcdca27d4729,
+    ),
+    (
+        "sphere-caustics",
+        "remlt --estimator combined",
+        0x8e9f1818e2a8c48b,
+    ),
     ("door-ajar", "pt", 0x46f0f78f4dc5c706),
     (
         "door-ajar",
@@ -439,6 +559,22 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("door-ajar", "remlt", 0xaeba96125aa52f32),
     ("door-ajar", "mlt --bidirectional 0.3", 0xf0df0b34aad54e99),
     ("door-ajar", "remlt --bidirectional 0.3", 0xf787e0d47b7dd5d9),
+    (
+        "door-ajar",
+        "pssmlt --estimator combined",
+        0x008215cfc22a29f0,
+    ),
+    ("door-ajar", "mlt --estimator combined", 0x87506139e89b04c6),
+    (
+        "door-ajar",
+        "mlt --space path --estimator combined",
+        0x0a8720df75f57d57,
+    ),
+    (
+        "door-ajar",
+        "remlt --estimator combined",
+        0xfffd71f8b8170ffa,
+    ),
 ];
 
 #[test]
@@ -468,6 +604,10 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
             "remlt",
             "mlt --bidirectional 0.3",
             "remlt --bidirectional 0.3",
+            "pssmlt --estimator combined",
+            "mlt --estimator combined",
+            "mlt --space path --estimator combined",
+            "remlt --estimator combined",
         ] {
             let got = render_hash(scene, method);
             println!("(\"{scene}\", \"{method}\", 0x{got:016x}),");

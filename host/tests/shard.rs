@@ -120,6 +120,11 @@ fn shards_merged_are_the_single_run_to_the_byte_for_every_method() {
         "remlt --space primary --estimator mixture --level0-moves 5 --path-moves 0.3",
         // Every shard runs the same warm-up, so chooses the same ladder.
         "remlt --levels feedback",
+        // The films' second accumulator (independent samples) travels in
+        // the parts too.
+        "pssmlt --estimator combined",
+        "mlt --space path --estimator combined",
+        "remlt --estimator combined --path-moves 0.3",
     ] {
         let single = dir.join(format!("{}-single.exr", method.replace(' ', "")));
         ok(

@@ -29,6 +29,7 @@ mod camera;
 mod chain;
 #[cfg(target_has_atomic = "32")]
 mod checked;
+mod combined;
 mod error;
 mod generator;
 mod material;
@@ -48,6 +49,7 @@ pub use camera::Camera;
 pub use chain::{Chain, ChainStats};
 #[cfg(target_has_atomic = "32")]
 pub use checked::CheckedScene;
+pub use combined::CombinedWeights;
 pub use error::Error;
 pub use glam::{Vec2, Vec3};
 pub use material::{Material, MaterialSample, Relaxation};

@@ -13,6 +13,13 @@ use glam::{Vec2, Vec3};
 pub trait Splat {
     /// Adds `value` at raster position `film`.
     fn splat(&mut self, film: Vec2, value: Vec3);
+
+    /// Adds `value`, an independent sample's, at raster position `film` to
+    /// a second accumulator: its pixels are N_pixels / M times its sums,
+    /// without the factor b of [`Splat::splat`]'s (large steps combined
+    /// with the chain, [`crate::Estimator::Combined`]; a driver that never
+    /// asks for that estimator receives none).
+    fn splat_independent(&mut self, film: Vec2, value: Vec3);
 }
 
 /// A `Splat` that throws everything away (bootstrap, burn-in, tests).
@@ -20,6 +27,7 @@ pub struct NoSplat;
 
 impl Splat for NoSplat {
     fn splat(&mut self, _film: Vec2, _value: Vec3) {}
+    fn splat_independent(&mut self, _film: Vec2, _value: Vec3) {}
 }
 
 /// `min(1, ratio)` for a Metropolis–Hastings ratio

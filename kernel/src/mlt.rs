@@ -10,6 +10,7 @@
 //! independent proposals ([`NormalizationEstimate`]).
 
 use crate::chain::{Chain, ChainStats};
+use crate::combined::{CombinedWeights, splat_chain, splat_large_step};
 use crate::error::Error;
 use crate::generator::{
     bidirectional_path_pdf, generate, generate_bidirectional, generate_light, light_path_pdf,
@@ -222,7 +223,7 @@ impl<const N: usize> MltChain<N> {
             &mut self.current,
             &mut self.proposal,
             &mut self.stats,
-            Some((splat, &mut self.normalization)),
+            Some((splat, &mut self.normalization, &CombinedWeights::NONE)),
         )
     }
 }
@@ -463,7 +464,9 @@ pub fn draw_independent<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
 /// One Metropolis–Hastings move of `current` at `config`'s level: a large
 /// step with probability `large_step_probability`, else a chain
 /// perturbation, proposed into `scratch`. With `output`, expected values are
-/// splatted and large steps add their f*/p to b (level 0); without, the move
+/// splatted, weighed by its [`CombinedWeights`] (which also splat the
+/// large steps as independent samples; [`CombinedWeights::NONE`]: the
+/// chain alone), and large steps add their f*/p to b (level 0); without, the move
 /// is silent (the relaxed levels of the replica method). Returns the
 /// acceptance probability used. [`propose_step`] and [`accept_step`] are
 /// its two halves, for estimators that splat otherwise.
@@ -474,7 +477,7 @@ pub fn level_step<S, R, F, const N: usize>(
     current: &mut State<N>,
     scratch: &mut State<N>,
     stats: &mut MltStats,
-    output: Option<(&mut F, &mut NormalizationEstimate)>,
+    output: Option<(&mut F, &mut NormalizationEstimate, &CombinedWeights)>,
 ) -> f32
 where
     S: SceneQuery + ?Sized,
@@ -482,12 +485,13 @@ where
     F: Splat + ?Sized,
 {
     let step = propose_step(scene, config, sampler, current, scratch);
-    if let Some((splat, b)) = output {
+    if let Some((splat, b, weights)) = output {
         if step.large {
             b.add(step.weight);
+            splat_large_step(splat, weights, &scratch.path, scratch.pdf);
         }
-        splat_expected(splat, &current.path, 1.0 - step.a);
-        splat_expected(splat, &scratch.path, step.a);
+        splat_chain(splat, weights, current, 1.0 - step.a);
+        splat_chain(splat, weights, scratch, step.a);
     }
     accept_step(sampler, current, scratch, stats, &step);
     step.a

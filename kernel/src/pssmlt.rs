@@ -29,10 +29,12 @@
 //! path tracer reads it.
 
 use crate::chain::{Chain, ChainStats};
+use crate::combined::CombinedWeights;
 use crate::error::Error;
 use crate::math::{is_finite3, luminance, u32_to_unit_f32};
 use crate::mh::{NormalizationEstimate, ProposalStats, Reservoir, Splat, acceptance};
 use crate::pt::{PathTracer, Radiance};
+use crate::replica::Estimator;
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
 use glam::{Vec2, Vec3};
@@ -329,6 +331,11 @@ pub struct PssmltConfig {
     pub large_step_probability: f32,
     /// The small step's kernel.
     pub small_step: SmallStep,
+    /// Which samples make the picture: the chain's alone
+    /// ([`Estimator::Level0`], the default) or with its large steps
+    /// ([`Estimator::Combined`]); [`Estimator::Mixture`] needs levels and is
+    /// not valid here.
+    pub estimator: Estimator,
 }
 
 impl Default for PssmltConfig {
@@ -337,14 +344,30 @@ impl Default for PssmltConfig {
             tracer: PathTracer::default(),
             large_step_probability: 0.3,
             small_step: SmallStep::default(),
+            estimator: Estimator::Level0,
         }
     }
 }
 
 impl PssmltConfig {
-    /// True when the probability is in [0, 1] and the step sizes are valid.
+    /// True when the probability is in [0, 1], the step sizes are valid
+    /// and the estimator has one level.
     pub fn is_valid(&self) -> bool {
-        (0.0..=1.0).contains(&self.large_step_probability) && self.small_step.is_valid()
+        (0.0..=1.0).contains(&self.large_step_probability)
+            && self.small_step.is_valid()
+            && self.estimator != Estimator::Mixture
+    }
+
+    /// The weights of [`Estimator::Combined`] with b estimated as `b` (a
+    /// large step's density in the numbers is 1, so F = f*).
+    fn combined_weights(&self, b: &NormalizationEstimate) -> CombinedWeights {
+        match self.estimator {
+            Estimator::Combined => {
+                let p = self.large_step_probability;
+                CombinedWeights::new(if p > 0.0 { p.min(1.0) as f64 } else { 0.0 }, b.mean())
+            }
+            _ => CombinedWeights::NONE,
+        }
     }
 }
 
@@ -444,8 +467,9 @@ pub struct StepOutcome {
 /// # Size
 ///
 /// Three arrays of `D` coordinates (two `u32`, one `u64`): 16·D bytes plus
-/// 184 bytes (the configuration and b's estimate included);
-/// `size_of::<PssmltChain>()` is 1864 bytes for
+/// 208 bytes (the configuration, b's estimate and the combined weights
+/// included);
+/// `size_of::<PssmltChain>()` is 1888 bytes for
 /// [`DEFAULT_DIMENSION`] = 105 (checked by a test). No heap.
 ///
 /// [`step`]: Chain::step
@@ -460,6 +484,8 @@ pub struct PssmltChain<const D: usize = DEFAULT_DIMENSION> {
     film: Vec2,
     normalization: NormalizationEstimate,
     stats: PssmltStats,
+    /// [`Estimator::Combined`]'s weights, from b as the bootstrap knew it.
+    combined: CombinedWeights,
 }
 
 /// Evaluates the proposal held in `samples`: the raster position from the
@@ -567,6 +593,7 @@ impl<const D: usize> Chain for PssmltChain<D> {
                 dropped_non_finite: dropped,
                 ..PssmltStats::default()
             },
+            combined: config.combined_weights(&b),
         })
     }
 
@@ -646,7 +673,16 @@ impl<const D: usize> Chain for PssmltChain<D> {
             film: start.film,
             normalization: NormalizationEstimate::default(),
             stats: PssmltStats::default(),
+            combined: CombinedWeights::NONE,
         })
+    }
+
+    /// [`Estimator::Combined`] weighs the large steps against the chain by
+    /// the pool's b (`levels[0]`).
+    fn seed_level_normalizations(&mut self, levels: &[NormalizationEstimate]) {
+        if let Some(b) = levels.first() {
+            self.combined = self.config.combined_weights(b);
+        }
     }
 }
 
@@ -686,11 +722,16 @@ impl<const D: usize> PssmltChain<D> {
         // c / f* first (unit luminance, each channel ≤ 1/0.0722): with a
         // subnormal f*, a / f* alone overflows to ∞ and ∞ · 0 is NaN
         // (`sampler` fuzz finding crash-61279ae8).
+        let w = &self.combined;
         if let (Some(f), true) = (proposal, a > 0.0) {
-            splat.splat(film, (radiance.value / f) * a);
+            splat.splat(film, (radiance.value / f) * (a * w.chain(f as f64)));
         }
         if a < 1.0 {
-            splat.splat(self.film, (self.contribution / self.target) * (1.0 - a));
+            let weight = (1.0 - a) * w.chain(self.target as f64);
+            splat.splat(self.film, (self.contribution / self.target) * weight);
+        }
+        if let (Some(f), true) = (proposal, large && w.combines()) {
+            splat.splat_independent(film, (radiance.value / f) * w.independent(f as f64));
         }
         let accepted = self.samples.uniform() < a;
         match proposal {

@@ -17,13 +17,14 @@
 //! Σ splats with M the number of level-0 steps.
 
 use crate::chain::{Chain, ChainStats};
+use crate::combined::{CombinedWeights, splat_chain};
 use crate::error::Error;
 use crate::material::Relaxation;
 use crate::mh::{NormalizationEstimate, ProposalStats, Splat, acceptance};
 use crate::mlt::DEFAULT_MAX_SEGMENTS;
 use crate::mlt::{
-    MltConfig, MltStats, State, accept_step, bootstrap_state, level_step, max_angle_for_glossiness,
-    propose_step, splat_expected,
+    MltConfig, MltStats, State, accept_step, bootstrap_state, independent_pdf, level_step,
+    max_angle_for_glossiness, propose_step, splat_expected,
 };
 
 pub mod feedback;
@@ -306,9 +307,37 @@ pub struct Ensemble<const N: usize = DEFAULT_MAX_SEGMENTS, const L: usize = DEFA
     values_fresh: bool,
     /// Mixture estimator: b_0/b_k, set at the start of each sweep.
     ratios: [f64; L],
+    /// Combined estimator: the weights of level 0's chain and large steps,
+    /// fixed at the first sweep ([`Ensemble::combined_weights`]).
+    combined: CombinedWeights,
 }
 
 impl<const N: usize, const L: usize> Ensemble<N, L> {
+    /// With [`Estimator::Combined`], the weights of level 0's chain and
+    /// its large steps (a large step per level-0 move with the level's
+    /// probability), b̂ fixed the first time they are asked for: the pool's
+    /// b when one was given ([`Ensemble::set_level_normalizations`]), else
+    /// the ensemble's own bootstrap's. Otherwise [`CombinedWeights::NONE`].
+    fn combined_weights(&mut self) -> CombinedWeights {
+        if self.estimator != Estimator::Combined {
+            return CombinedWeights::NONE;
+        }
+        if !self.combined.combines()
+            && let Some(level0) = self.configs.first()
+        {
+            let p = level0.large_step_probability;
+            let rate = if p > 0.0 { p.min(1.0) as f64 } else { 0.0 };
+            let given = &self.level_normalization[0];
+            let b = if given.count > 0 {
+                given.mean()
+            } else {
+                self.normalization.mean()
+            };
+            self.combined = CombinedWeights::new(rate, b);
+        }
+        self.combined
+    }
+
     /// [`Chain::bootstrap`] with a chosen pool size for the relaxed levels:
     /// only level 0's pool estimates b, the others only pick start states,
     /// so `upper_candidates` can be much smaller than `candidates` at little
@@ -352,6 +381,7 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
             scratch_values: LevelValues::default(),
             values_fresh: false,
             ratios: [0.0; L],
+            combined: CombinedWeights::NONE,
         }
     }
 
@@ -588,6 +618,7 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
         let schedule = (self.swaps, self.sweeps, moves, self.estimator);
         self.sweeps += 1;
         self.refresh_values(scene);
+        self.combined_weights();
         let levels = self.states.len();
         mixture::ratios(&self.level_normalization[..levels], moves, &mut self.ratios);
         counted_sweep(&mut self.replicas(scene, splat), schedule)
@@ -870,8 +901,13 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
         if e.estimator == Estimator::Mixture {
             return self.move_within_mixture(k);
         }
+        let weights = if e.estimator == Estimator::Combined {
+            e.combined
+        } else {
+            CombinedWeights::NONE
+        };
         let output = if k == 0 {
-            Some((&mut *self.splat, &mut e.normalization))
+            Some((&mut *self.splat, &mut e.normalization, &weights))
         } else {
             None
         };
@@ -918,12 +954,24 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
     /// The mixture estimator splats no swap: a swap moves paths between
     /// levels, it draws no new sample.
     fn splat_swap(&mut self, a: f32) {
-        let e = &*self.ensemble;
-        if e.estimator == Estimator::Mixture {
-            return;
+        let e = &mut *self.ensemble;
+        match e.estimator {
+            Estimator::Mixture => {}
+            Estimator::Level0 => {
+                splat_expected(self.splat, &e.states[0].path, 1.0 - a);
+                splat_expected(self.splat, &e.scratch.path, a);
+            }
+            Estimator::Combined => {
+                // `swap_targets` evaluated level 1's path at level 0 but not
+                // its generator density there, which its weight needs.
+                if a > 0.0 {
+                    e.scratch.pdf =
+                        independent_pdf(self.scene, &e.scratch.path.vertices, &e.configs[0]);
+                }
+                splat_chain(self.splat, &e.combined, &e.states[0], 1.0 - a);
+                splat_chain(self.splat, &e.combined, &e.scratch, a);
+            }
         }
-        splat_expected(self.splat, &e.states[0].path, 1.0 - a);
-        splat_expected(self.splat, &e.scratch.path, a);
     }
 
     /// Each state is re-evaluated at its new level (f, f* and p), and the

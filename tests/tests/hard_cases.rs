@@ -433,6 +433,9 @@ impl Splat for CheckSplat {
         assert!(film.is_finite());
         self.0 += 1;
     }
+    fn splat_independent(&mut self, film: Vec2, value: Vec3) {
+        self.splat(film, value);
+    }
 }
 
 /// Rays starting on a surface (epsilon 0), hits at t = 0 and t ≈ 0,

@@ -24,8 +24,8 @@ use tempera_kernel::path_space::{
     angle_between, base_direction, material_at, propose, trace_origin, traced_segment,
     transition_density,
 };
+use tempera_kernel::{Estimator, MltChain, MltConfig, PssmltChain, acceptance};
 use tempera_kernel::{LobeSizes, PerturbationSizes, SceneQuery, Vec3};
-use tempera_kernel::{MltChain, MltConfig, PssmltChain, acceptance};
 use tempera_kernel::{PathTracer, PcgSampler, luminance};
 
 const SCENES: [&str; 4] = ["cornell", "cornell-sphere", "paper", "paper-mirror"];
@@ -514,6 +514,26 @@ fn pssmlt_converges_to_the_path_tracer() {
         let (scene, _, _) = scene(name, 32, 32);
         assert_converges(name, &scene, |seed| {
             metropolis_image::<_, PssmltChain>(&scene, &PssmltConfig::default(), seed, 128)
+        });
+        scene.assert_clean();
+    }
+}
+
+/// PSSMLT with its large steps also splatted as independent samples,
+/// balance-heuristic weights between them and the chain (kernel/src/combined.rs):
+/// weights that do not sum to 1, a large step splatted at another rate
+/// than the film resolves it, or the chain's part scaled without b is a
+/// bias here.
+#[test]
+fn pssmlt_with_its_large_steps_combined_converges_to_the_path_tracer() {
+    let config = PssmltConfig {
+        estimator: Estimator::Combined,
+        ..PssmltConfig::default()
+    };
+    for name in ["cornell-sphere", "paper"] {
+        let (scene, _, _) = scene(name, 32, 32);
+        assert_converges(&format!("{name} (combined)"), &scene, |seed| {
+            metropolis_image::<_, PssmltChain>(&scene, &config, seed, 128)
         });
         scene.assert_clean();
     }

@@ -250,6 +250,46 @@ fn remlt_in_primary_space_with_connections_converges_to_the_path_tracer() {
     scene.assert_clean();
 }
 
+/// Level 0's large steps splatted as independent samples next to its chain
+/// (kernel/src/combined.rs), in primary space with light tracing and path
+/// moves (the weights of every kind of level-0 step: small and large steps,
+/// path moves, swaps) and in path space (a swapped-in path's generator
+/// density is evaluated at level 0 for its weight). A weight read from the
+/// wrong level's density, a large step splatted at another rate than the
+/// film resolves it, or a chain part scaled without b is a bias here.
+#[test]
+fn remlt_with_large_steps_combined_converges_to_the_path_tracer() {
+    let (scene, config, n_max) = scene("paper", 32, 32);
+    let config = MltConfig {
+        light_tracing: 0.25,
+        ..config
+    };
+    let primary = EnsembleConfig {
+        estimator: Estimator::Combined,
+        path_moves: 0.3,
+        level0_moves: 3,
+        ..paper_ensemble(&ladder_configs(n_max, &config))
+    };
+    assert_converges("paper (primary space, combined)", &scene, |seed| {
+        metropolis_image::<_, PrimaryEnsemble>(&scene, &primary, seed, 48)
+    });
+    // At 192 mutations per pixel, not 48: at 48 seeds 0–15 put block 0
+    // (a corner of the ceiling) 4.9σ low (0.0299 against the path
+    // tracer's 0.0354), while seeds 16–31 at 48 pass, seeds 0–15 pass at
+    // 192, and so does the paper's estimator on the same settings at 48
+    // with either seed set: a short run's seed means skewed low where rare
+    // paths carry a block (as in tests/tests/mlt.rs, per-vertex sizes), not
+    // a bias, which would stay as the runs grow.
+    let path = EnsembleConfig {
+        estimator: Estimator::Combined,
+        ..paper_ensemble(&ladder_configs(n_max, &config))
+    };
+    assert_converges("paper (path space, combined)", &scene, |seed| {
+        metropolis_image::<_, Ensemble>(&scene, &path, seed, 192)
+    });
+    scene.assert_clean();
+}
+
 #[test]
 fn remlt_with_per_vertex_sizes_converges_to_the_path_tracer() {
     let (scene, config, n_max) = scene("paper", 32, 32);
@@ -302,6 +342,31 @@ fn one_level_is_exactly_mlt() {
     assert_eq!(mlt.image, mixture.image);
     assert_eq!(mlt.normalization, mixture.normalization);
     assert_eq!(mlt.stats, remlt.stats.levels[0]);
+    // The combined estimator without large steps is the chain alone (both
+    // weights are then 1 and 0 exactly); with them it is another picture
+    // of the same moves.
+    let chain_only = |estimator, large_step_probability| {
+        let config = MltConfig {
+            large_step_probability,
+            ..config
+        };
+        let ensemble = EnsembleConfig {
+            estimator,
+            ..paper_ensemble(&LevelConfigs::from_slice(&[config]).unwrap())
+        };
+        render_metropolis::<_, Ensemble>(&scene, &ensemble, &settings, Controls::new(&stop))
+            .unwrap()
+            .0
+    };
+    let (plain, combined) = (
+        chain_only(Estimator::Level0, 0.0),
+        chain_only(Estimator::Combined, 0.0),
+    );
+    assert_eq!(plain.image, combined.image);
+    assert_eq!(plain.stats, combined.stats);
+    let combined = chain_only(Estimator::Combined, config.large_step_probability);
+    assert_ne!(mlt.image, combined.image);
+    assert_eq!(mlt.stats, combined.stats.levels[0]);
     scene.assert_clean();
 }
 
@@ -386,6 +451,17 @@ impl tempera_kernel::Splat for Record {
             value.y.to_bits(),
             value.z.to_bits(),
         ));
+    }
+    fn splat_independent(&mut self, film: tempera_kernel::Vec2, value: tempera_kernel::Vec3) {
+        // Marked apart from the chain's splats (a NaN film x never splats).
+        self.0.push((
+            u32::MAX,
+            film.x.to_bits(),
+            film.y.to_bits(),
+            value.x.to_bits(),
+            value.y.to_bits(),
+        ));
+        self.0.push((u32::MAX, value.z.to_bits(), 0, 0, 0));
     }
 }
 

@@ -80,13 +80,17 @@ impl Variant {
                     };
                     "mlt, remlt"
                 }
-                "level0" | "mixture" => {
-                    o.estimator = if part == "level0" {
-                        Estimator::Level0
-                    } else {
-                        Estimator::Mixture
+                "level0" | "mixture" | "combined" => {
+                    o.estimator = match part {
+                        "level0" => Estimator::Level0,
+                        "mixture" => Estimator::Mixture,
+                        _ => Estimator::Combined,
                     };
-                    "remlt"
+                    if part == "mixture" {
+                        "remlt"
+                    } else {
+                        "pssmlt, mlt, remlt"
+                    }
                 }
                 "path" | "primary" => {
                     o.space = if part == "path" {
@@ -133,7 +137,7 @@ impl Variant {
                 }
                 _ => {
                     return Err(Error::InvalidValue(format!(
-                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q)"
+                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q)"
                     )));
                 }
             };

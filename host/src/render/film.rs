@@ -167,12 +167,17 @@ impl Film {
     }
 }
 
-/// A per-thread accumulation buffer of splats (f64, box filter).
+/// A per-thread accumulation buffer of splats (f64, box filter): the
+/// chains' splats, and the independent samples' of the combined estimator
+/// (kernel/src/combined.rs), which are resolved without b.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SplatFilm {
     width: u32,
     height: u32,
     sum: Vec<[f64; 3]>,
+    /// Empty until the first independent sample: estimators without them
+    /// pay no memory for it.
+    independent: Vec<[f64; 3]>,
 }
 
 impl SplatFilm {
@@ -181,6 +186,7 @@ impl SplatFilm {
             width,
             height,
             sum: vec![[0.0; 3]; width as usize * height as usize],
+            independent: Vec::new(),
         }
     }
 
@@ -197,46 +203,94 @@ impl SplatFilm {
         &self.sum
     }
 
-    /// A film holding `sums` (row-major), or `None` if they are not
-    /// `width × height` pixels.
-    pub fn from_sums(width: u32, height: u32, sums: Vec<[f64; 3]>) -> Option<SplatFilm> {
-        (width > 0 && height > 0 && sums.len() == width as usize * height as usize).then_some(
-            SplatFilm {
+    /// Each pixel's sums of independent samples, row-major; empty when
+    /// none was splatted.
+    pub fn independent_sums(&self) -> &[[f64; 3]] {
+        &self.independent
+    }
+
+    /// A film holding `sums` and `independent` sums (row-major; the
+    /// latter may be empty), or `None` if they are not `width × height`
+    /// pixels.
+    pub fn from_sums(
+        width: u32,
+        height: u32,
+        sums: Vec<[f64; 3]>,
+        independent: Vec<[f64; 3]>,
+    ) -> Option<SplatFilm> {
+        let pixels = width as usize * height as usize;
+        (width > 0
+            && height > 0
+            && sums.len() == pixels
+            && (independent.is_empty() || independent.len() == pixels))
+            .then_some(SplatFilm {
                 width,
                 height,
                 sum: sums,
-            },
-        )
+                independent,
+            })
     }
 
     pub fn merge(&mut self, other: &SplatFilm) {
-        for (a, b) in self.sum.iter_mut().zip(&other.sum) {
-            for c in 0..3 {
-                a[c] += b[c];
+        add_sums(&mut self.sum, &other.sum);
+        if !other.independent.is_empty() {
+            if self.independent.is_empty() {
+                self.independent = vec![[0.0; 3]; self.sum.len()];
             }
+            add_sums(&mut self.independent, &other.independent);
         }
     }
 
-    /// The image: each pixel's splats times `scale` (= N_pixels · b / M).
-    pub fn resolve(&self, scale: f64) -> Image {
+    /// The image: each pixel's splats times `scale` (= N_pixels · b / M)
+    /// plus its independent samples' times `independent_scale` (=
+    /// N_pixels / M).
+    pub fn resolve(&self, scale: f64, independent_scale: f64) -> Image {
         let mut image = Image::new(self.width, self.height);
-        for (p, s) in image.pixels.iter_mut().zip(&self.sum) {
-            *p = s.map(|v| (v * scale) as f32);
+        for (i, (p, s)) in image.pixels.iter_mut().zip(&self.sum).enumerate() {
+            *p = match self.independent.get(i) {
+                Some(d) => [0, 1, 2].map(|c| (s[c] * scale + d[c] * independent_scale) as f32),
+                None => s.map(|v| (v * scale) as f32),
+            };
         }
         image
     }
+
+    /// The pixel a splat at `film` falls in. Film positions come from
+    /// Camera::film_position, inside the image; clamped anyway so a
+    /// rounding at the border cannot index outside.
+    fn pixel(&self, film: Vec2) -> usize {
+        let x = (film.x.max(0.0) as u32).min(self.width - 1);
+        let y = (film.y.max(0.0) as u32).min(self.height - 1);
+        (y * self.width + x) as usize
+    }
+}
+
+fn add_sums(to: &mut [[f64; 3]], from: &[[f64; 3]]) {
+    for (a, b) in to.iter_mut().zip(from) {
+        for c in 0..3 {
+            a[c] += b[c];
+        }
+    }
+}
+
+fn add_value(to: &mut [f64; 3], value: Vec3) {
+    to[0] += value.x as f64;
+    to[1] += value.y as f64;
+    to[2] += value.z as f64;
 }
 
 impl Splat for SplatFilm {
     fn splat(&mut self, film: Vec2, value: Vec3) {
-        // Film positions come from Camera::film_position, inside the image;
-        // clamp anyway so a rounding at the border cannot index outside.
-        let x = (film.x.max(0.0) as u32).min(self.width - 1);
-        let y = (film.y.max(0.0) as u32).min(self.height - 1);
-        let s = &mut self.sum[(y * self.width + x) as usize];
-        s[0] += value.x as f64;
-        s[1] += value.y as f64;
-        s[2] += value.z as f64;
+        let i = self.pixel(film);
+        add_value(&mut self.sum[i], value);
+    }
+
+    fn splat_independent(&mut self, film: Vec2, value: Vec3) {
+        if self.independent.is_empty() {
+            self.independent = vec![[0.0; 3]; self.sum.len()];
+        }
+        let i = self.pixel(film);
+        add_value(&mut self.independent[i], value);
     }
 }
 

@@ -266,10 +266,25 @@ fn mlt<S: SceneQuery + Sync + ?Sized>(
     controls: Controls<'_>,
 ) -> Result<Rendered> {
     let config = mlt_config(max_glossiness, settings)?;
+    let ladder = Ladder::with_levels(max_glossiness, 1);
     if settings.metropolis.space == Space::Primary {
-        let ladder = Ladder::with_levels(max_glossiness, 1);
         let levels = ladder.level_configs(&config, None);
         return ensemble::<_, PrimaryEnsemble>(
+            scene,
+            Method::Mlt,
+            &ladder,
+            levels,
+            None,
+            settings,
+            controls,
+        );
+    }
+    // A one-level path-space ensemble is this chain on the same numbers
+    // (tests/tests/remlt.rs, `one_level_is_exactly_mlt`) and has the
+    // estimators' choice, which the chain alone does not.
+    if settings.metropolis.estimator == Estimator::Combined {
+        let levels = ladder.level_configs(&config, settings.metropolis.max_angle);
+        return ensemble::<_, Ensemble>(
             scene,
             Method::Mlt,
             &ladder,
@@ -454,6 +469,7 @@ fn pssmlt<S: SceneQuery + Sync + ?Sized>(
     if let Some(p) = settings.metropolis.large_step_probability {
         config.large_step_probability = p;
     }
+    config.estimator = settings.metropolis.estimator;
     let driver = metropolis_settings(settings);
     let result = render_metropolis_lanes::<_, PssmltChain>(
         scene,

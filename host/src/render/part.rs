@@ -1,7 +1,7 @@
 //! A shard's part file: what one shard of a render or reference did, in a
 //! form another process can merge to the bit.
 //!
-//! Layout (little-endian): the magic `TMPPART1`, a u64 length and that
+//! Layout (little-endian): the magic `TMPPART2`, a u64 length and that
 //! many bytes of JSON ([`PartHeader`]: what was rendered, with which
 //! options, which shard, statistics), a u64 length and that many bytes of
 //! sums (films, b's sums: binary, since JSON does not give back every f64
@@ -23,7 +23,8 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 use tempera_kernel::{NormalizationEstimate, ProposalStats};
 
-const MAGIC: &[u8; 8] = b"TMPPART1";
+/// `TMPPART1` parts (before the films' independent sums) are refused by it.
+const MAGIC: &[u8; 8] = b"TMPPART2";
 
 /// What a part holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -296,6 +297,11 @@ impl Part {
                     for px in t.film.sums() {
                         px.iter().for_each(|&v| sums.f64(v));
                     }
+                    let independent = t.film.independent_sums();
+                    sums.u64(independent.len() as u64);
+                    for px in independent {
+                        px.iter().for_each(|&v| sums.f64(v));
+                    }
                 }
             }
             PartData::Reference(film) => {
@@ -318,7 +324,10 @@ impl Part {
     /// Reads [`Part::to_bytes`]; the error says what is wrong with them.
     pub fn from_bytes(bytes: &[u8]) -> std::result::Result<Part, String> {
         if bytes.len() < 8 || &bytes[..8] != MAGIC {
-            return Err("not a tempera part file (its first bytes are not TMPPART1)".into());
+            return Err(format!(
+                "not a tempera part file of this version (its first bytes are not {})",
+                String::from_utf8_lossy(MAGIC)
+            ));
         }
         if bytes.len() < 32 {
             return Err("cut short (truncated?)".into());
@@ -378,7 +387,18 @@ impl Part {
                     for _ in 0..pixels {
                         px.push([r.f64("a film")?, r.f64("a film")?, r.f64("a film")?]);
                     }
-                    let film = SplatFilm::from_sums(w, h, px).expect("w × h sums");
+                    let independent = r.u64("a film's independent pixel count")?;
+                    if independent != 0 && independent != pixels {
+                        return Err(format!(
+                            "lane {lane}'s film has {independent} pixels of independent samples, \
+                             not 0 or {pixels}"
+                        ));
+                    }
+                    let mut ind = Vec::with_capacity(independent as usize);
+                    for _ in 0..independent {
+                        ind.push([r.f64("a film")?, r.f64("a film")?, r.f64("a film")?]);
+                    }
+                    let film = SplatFilm::from_sums(w, h, px, ind).expect("w × h sums");
                     lanes.push(LaneTally {
                         lane,
                         film,
@@ -805,6 +825,7 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
             match m.estimator {
                 super::Estimator::Level0 => "level0",
                 super::Estimator::Mixture => "mixture",
+                super::Estimator::Combined => "combined",
             }
             .into(),
         );

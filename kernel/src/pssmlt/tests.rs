@@ -344,8 +344,8 @@ fn default_dimension_covers_the_path_tracer() {
 
 #[test]
 fn chain_size() {
-    assert_eq!(core::mem::size_of::<PssmltChain>(), 1864);
-    assert_eq!(core::mem::size_of::<PssmltChain<DEFAULT_DIMENSION>>(), 1864);
+    assert_eq!(core::mem::size_of::<PssmltChain>(), 1888);
+    assert_eq!(core::mem::size_of::<PssmltChain<DEFAULT_DIMENSION>>(), 1888);
 }
 
 // ----- the chain -----
@@ -376,6 +376,10 @@ impl Splat for BlockFilm {
         assert!(is_finite3(value));
         self.blocks[block_of(film)] += value;
         self.splats += 1;
+    }
+
+    fn splat_independent(&mut self, film: Vec2, _value: Vec3) {
+        panic!("the chain-only estimator splatted an independent sample at {film}");
     }
 }
 
@@ -631,6 +635,9 @@ fn subnormal_targets_splat_finite_values() {
                 "splat {value}"
             );
             self.0 += 1;
+        }
+        fn splat_independent(&mut self, film: Vec2, value: Vec3) {
+            self.splat(film, value);
         }
     }
     let scene = room();

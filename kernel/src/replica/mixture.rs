@@ -45,6 +45,10 @@ pub enum Estimator {
     Level0,
     /// Every level's chain, balance-heuristic weights (this module).
     Mixture,
+    /// Level 0's chain and level 0's large steps as independent samples,
+    /// balance-heuristic weights between the two (Kelemen et al. 2002;
+    /// [`crate::CombinedWeights`]). Also plain MLT's and PSSMLT's.
+    Combined,
 }
 
 impl Estimator {
@@ -54,7 +58,7 @@ impl Estimator {
     /// are scaled to level 0's moves, see the module docs).
     pub(crate) fn steps_of_sweep(self, level0_steps: u32, level0_moves: u32) -> u32 {
         match self {
-            Estimator::Level0 => level0_steps,
+            Estimator::Level0 | Estimator::Combined => level0_steps,
             Estimator::Mixture => level0_moves.max(1),
         }
     }

@@ -39,6 +39,7 @@
 use super::{EnsembleConfig, EnsembleStats, LevelConfigs, Replicas, SwapSchedule, counted_sweep};
 use super::{has_glossy_vertex, relabel_after_swap};
 use crate::chain::Chain;
+use crate::combined::{CombinedWeights, splat_chain, splat_large_step};
 use crate::error::Error;
 use crate::generator::{
     SplitDensities, bidirectional_preimage_of, generator_dimension, light_path_pdf, light_preimage,
@@ -47,7 +48,7 @@ use crate::generator::{
 use crate::mh::{NormalizationEstimate, Reservoir, Splat, acceptance};
 use crate::mlt::{
     DEFAULT_MAX_SEGMENTS, MltConfig, State, Technique, chooses_technique, draw_independent,
-    propose_perturbation, splat_expected,
+    propose_perturbation,
 };
 use crate::pssmlt::{PrimarySamples, Recording, SmallStep};
 use crate::replica::mixture::{self, LevelValues};
@@ -129,6 +130,9 @@ pub struct PrimaryEnsemble<
     proposal_values: LevelValues<L>,
     /// Mixture estimator: b_0/b_k, set at the start of each sweep.
     ratios: [f64; L],
+    /// Combined estimator: the weights of level 0's chain and large steps
+    /// ([`PrimaryEnsemble::combine_large_steps`]).
+    combined: CombinedWeights,
 }
 
 impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
@@ -159,7 +163,24 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
             values: [LevelValues::default(); L],
             proposal_values: LevelValues::default(),
             ratios: [0.0; L],
+            combined: CombinedWeights::NONE,
         }
+    }
+
+    /// With [`Estimator::Combined`], weighs level 0's large steps against
+    /// its chain with level 0's b as known now (the bootstrap's) and their
+    /// rate per level-0 move (a move is a large step with the level's
+    /// large-step probability unless it is a path move).
+    fn combine_large_steps(&mut self) {
+        self.combined = match (self.estimator, self.configs.first()) {
+            (Estimator::Combined, Some(level0)) => {
+                let p = level0.large_step_probability;
+                let p = if p > 0.0 { p.min(1.0) as f64 } else { 0.0 };
+                let rate = p * (1.0 - self.path_moves as f64);
+                CombinedWeights::new(rate, self.level_normalization[0].mean())
+            }
+            _ => CombinedWeights::NONE,
+        };
     }
 
     /// The numbers of a new level: a stream of their own, seeded from the
@@ -281,6 +302,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
             );
         }
         e.finish_levels(scene);
+        e.combine_large_steps();
         Ok(e)
     }
 
@@ -375,6 +397,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         for (own, given) in self.level_normalization.iter_mut().zip(levels) {
             *own = *given;
         }
+        self.combine_large_steps();
     }
 
     fn pooled_level_weights<S: SceneQuery + ?Sized>(
@@ -513,10 +536,10 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
         stats.proposed += 1;
         stats.rejected_zero += u64::from(a == 0.0);
         match e.estimator {
-            Estimator::Level0 => {
+            Estimator::Level0 | Estimator::Combined => {
                 if k == 0 {
-                    splat_expected(self.splat, &e.proposal.path, a);
-                    splat_expected(self.splat, &current.path, 1.0 - a);
+                    splat_chain(self.splat, &e.combined, &e.proposal, a);
+                    splat_chain(self.splat, &e.combined, current, 1.0 - a);
                 }
             }
             Estimator::Mixture => {
@@ -584,13 +607,14 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
             0.0
         };
         match e.estimator {
-            Estimator::Level0 => {
+            Estimator::Level0 | Estimator::Combined => {
                 if large && k == 0 {
                     e.normalization.add(proposed);
+                    splat_large_step(self.splat, &e.combined, &e.proposal.path, e.proposal.pdf);
                 }
                 if k == 0 {
-                    splat_expected(self.splat, &e.proposal.path, a);
-                    splat_expected(self.splat, &level.state.path, 1.0 - a);
+                    splat_chain(self.splat, &e.combined, &e.proposal, a);
+                    splat_chain(self.splat, &e.combined, &level.state, 1.0 - a);
                 }
             }
             Estimator::Mixture => {
@@ -698,8 +722,8 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
         if e.estimator == Estimator::Mixture {
             return;
         }
-        splat_expected(self.splat, &e.levels[0].state.path, 1.0 - a);
-        splat_expected(self.splat, &e.exchanged[0].path, a);
+        splat_chain(self.splat, &e.combined, &e.levels[0].state, 1.0 - a);
+        splat_chain(self.splat, &e.combined, &e.exchanged[0], a);
     }
 
     /// Each level takes the other's path and the numbers that make it at

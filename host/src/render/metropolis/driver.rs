@@ -94,7 +94,15 @@ pub fn combine_lanes<'a>(
     }
     let film = film.expect("at least one thread");
     let scale = b.image_scale(pixels, steps);
-    (film.resolve(scale), film, b, mutations)
+    // Independent samples (the combined estimator's large steps) were
+    // splatted already divided by their rate per level-0 move
+    // (kernel/src/combined.rs): N_pixels / M, with M the moves.
+    let independent_scale = if mutations > 0 {
+        pixels as f64 / mutations as f64
+    } else {
+        0.0
+    };
+    (film.resolve(scale, independent_scale), film, b, mutations)
 }
 
 /// The lanes of a render of `chains` chains on `threads` threads.

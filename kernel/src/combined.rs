@@ -1,0 +1,171 @@
+//! A chain's large steps as independent samples too (Kelemen,
+//! Szirmay-Kalos, Antal & Csonka 2002, "A simple and robust mutation
+//! strategy for the Metropolis light transport algorithm", §5), the
+//! one-level case of docs/method.md §8's balance heuristic:
+//! [`crate::Estimator::Combined`].
+//!
+//! A chain at level 0 samples π = f*/b; its large steps sample the
+//! generator density p, r of them per counted step. Every sample z of
+//! either kind is weighed by the balance heuristic of the two,
+//!
+//! ```text
+//! w_chain(z) = F / (F + r·b̂),   w_large(z) = r·b̂ / (F + r·b̂),   F = f*(z)/p(z),
+//! ```
+//!
+//! which sum to 1 for any constant b̂ > 0, so the picture is unbiased
+//! whatever b̂ the weights use (b̂ is the bootstrap's estimate, fixed for
+//! the render: only the variance depends on it). The chain's
+//! expected-value splats carry w_chain and are resolved as before, times
+//! N_pixels·b/M; a large step's path also goes, as an independent sample,
+//! to the film's second accumulator ([`crate::Splat::splat_independent`])
+//! with w_large·f/p / r = b̂·w_chain·(f/f*), resolved times N_pixels/M
+//! with no b at all (M the counted steps). Where the generator samples a
+//! path about as well as the chain (F small against r·b̂: dim regions,
+//! which a chain visits rarely) the large steps make its picture; where
+//! the chain's target is far above the generator's density it does.
+//!
+//! A primary-sample-space chain's F is the same number (its target f*/p in
+//! the numbers, whose large-step density is 1), so one formula serves
+//! every space.
+
+use crate::mh::Splat;
+use crate::mlt::{State, splat_expected};
+use crate::path::Path;
+
+/// The balance-heuristic weights of one chain and its large steps.
+/// [`CombinedWeights::NONE`] (no large steps, or no estimate of b yet)
+/// gives every chain sample the weight 1 and splats no independent
+/// sample: the chain-only estimator, bit for bit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CombinedWeights {
+    /// r: large steps per counted step.
+    rate: f64,
+    /// r·b̂.
+    rate_b: f64,
+}
+
+impl Default for CombinedWeights {
+    fn default() -> Self {
+        CombinedWeights::NONE
+    }
+}
+
+impl CombinedWeights {
+    /// The chain alone.
+    pub const NONE: CombinedWeights = CombinedWeights {
+        rate: 0.0,
+        rate_b: 0.0,
+    };
+
+    /// Weights for `rate` large steps per counted step and the estimate
+    /// `b` of the normalization; [`CombinedWeights::NONE`] unless both are
+    /// positive and finite.
+    pub fn new(rate: f64, b: f64) -> CombinedWeights {
+        let rate_b = rate * b;
+        if rate > 0.0 && b > 0.0 && rate_b > 0.0 && rate_b.is_finite() {
+            CombinedWeights { rate, rate_b }
+        } else {
+            CombinedWeights::NONE
+        }
+    }
+
+    /// Whether large steps are splatted as independent samples.
+    pub fn combines(&self) -> bool {
+        self.rate_b > 0.0
+    }
+
+    /// w_chain of a sample whose F = f*/p is `f_over_p` (1 without
+    /// combination, and for a path the generator cannot make, p = 0).
+    pub fn chain(&self, f_over_p: f64) -> f32 {
+        if !self.combines() || !(f_over_p > 0.0) {
+            return 1.0;
+        }
+        // As 1/(1 + r·b̂/F): F may be far beyond r·b̂ or far below it.
+        (1.0 / (1.0 + self.rate_b / f_over_p)) as f32
+    }
+
+    /// The factor of an independent sample's unit-luminance colour f/f*:
+    /// w_large·F / r = b̂·w_chain (0 without combination).
+    pub fn independent(&self, f_over_p: f64) -> f32 {
+        if !(self.combines() && f_over_p > 0.0 && f_over_p.is_finite()) {
+            return 0.0;
+        }
+        (self.rate_b / self.rate / (1.0 + self.rate_b / f_over_p)) as f32
+    }
+}
+
+/// F = f*/p of a path whose generator density is `pdf` (0 when p is not
+/// positive: such a path is the chain's alone).
+pub fn f_over_p<const N: usize>(path: &Path<N>, pdf: f64) -> f64 {
+    let f = path.target / pdf;
+    if pdf > 0.0 && f.is_finite() { f } else { 0.0 }
+}
+
+/// The chain's expected-value splat of `state` with probability `a`,
+/// weighed by w_chain (exactly `a` without combination).
+pub fn splat_chain<F: Splat + ?Sized, const N: usize>(
+    splat: &mut F,
+    weights: &CombinedWeights,
+    state: &State<N>,
+    a: f32,
+) {
+    let w = if weights.combines() {
+        weights.chain(f_over_p(&state.path, state.pdf))
+    } else {
+        1.0
+    };
+    splat_expected(splat, &state.path, a * w);
+}
+
+/// Splats a large step's `path` (generator density `pdf`) as an
+/// independent sample, when `weights` combine.
+pub fn splat_large_step<F: Splat + ?Sized, const N: usize>(
+    splat: &mut F,
+    weights: &CombinedWeights,
+    path: &Path<N>,
+    pdf: f64,
+) {
+    let w = weights.independent(f_over_p(path, pdf));
+    if w > 0.0 && path.target > 0.0 {
+        splat.splat_independent(path.film, path.normalized_color() * w);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The two weights of any sample sum to 1, and no combination is the
+    /// chain alone.
+    #[test]
+    fn weights_partition_unity_and_none_is_the_chain() {
+        let (rate, b) = (0.3, 0.14);
+        let w = CombinedWeights::new(rate, b);
+        for f in [1e-30, 1e-6, 0.01, 0.042, 1.0, 1e6, 1e30] {
+            let chain = w.chain(f) as f64;
+            // w_large = independent · r / F (independent = w_large·F/r).
+            let large = w.independent(f) as f64 * rate / f;
+            assert!(
+                (chain + large - 1.0).abs() < 1e-6,
+                "F = {f}: {chain} + {large}"
+            );
+            assert!((0.0..=1.0).contains(&chain));
+        }
+        // Equal densities of the two (F = r·b̂) split evenly.
+        assert!((w.chain(rate * b) - 0.5).abs() < 1e-6);
+        for none in [
+            CombinedWeights::NONE,
+            CombinedWeights::new(0.0, b),
+            CombinedWeights::new(rate, 0.0),
+            CombinedWeights::new(rate, f64::NAN),
+            CombinedWeights::new(f64::INFINITY, b),
+        ] {
+            assert!(!none.combines());
+            assert_eq!(none.chain(0.5), 1.0);
+            assert_eq!(none.independent(0.5), 0.0);
+        }
+        // A path the generator cannot make is the chain's alone.
+        assert_eq!(w.chain(0.0), 1.0);
+        assert_eq!(w.independent(f64::INFINITY), 0.0);
+    }
+}
