@@ -69,6 +69,12 @@ impl CombinedWeights {
         }
     }
 
+    /// r, the large steps per counted step the weights were made for (0
+    /// without combination): an independent sample is divided by it.
+    pub fn rate(&self) -> f64 {
+        self.rate
+    }
+
     /// Whether large steps are splatted as independent samples.
     pub fn combines(&self) -> bool {
         self.rate_b > 0.0

@@ -410,6 +410,9 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         self.normalization = NormalizationEstimate::default();
         self.level_normalization = [NormalizationEstimate::default(); L];
         self.values_fresh = false;
+        // The combined estimator divides an independent sample by the rate
+        // its weights were made with: that must be the new level 0's.
+        self.combined = CombinedWeights::NONE;
         MltConfig::check_capacities::<N>(&configs[..configs.len().min(L)])?;
         for (k, config) in configs.iter().take(L).enumerate() {
             if self.states.push(State::default()).is_err() || self.configs.push(*config).is_err() {

@@ -238,3 +238,31 @@ fn toy_ensemble_samples_level_zero_exactly() {
         assert!(steps > 0);
     }
 }
+
+/// The combined estimator's weights are made at the first sweep from level
+/// 0's large-step rate, and made again after a bootstrap in place on other
+/// levels: an independent sample divided by the old rate would be a bias.
+#[test]
+fn combined_weights_follow_a_bootstrap_in_place() {
+    let scene = crate::analytic::glossy_box::scene(8, 6).unwrap();
+    let ladder = Ladder::<8>::paper(Some(200.0));
+    let configs = |p: f32| {
+        let base = MltConfig {
+            large_step_probability: p,
+            ..MltConfig::for_scene(Some(200.0))
+        };
+        ladder.level_configs(&base, None)
+    };
+    let mut e = Ensemble::<16, 8>::bootstrap_with(&scene, &configs(0.25), 3, 0, 512, 64).unwrap();
+    e.set_estimator(Estimator::Combined);
+    e.step(&scene, &mut crate::NoSplat);
+    assert!(e.combined.combines());
+    assert_eq!(e.combined.rate(), 0.25);
+    e.bootstrap_in_place(&scene, &configs(0.5), 512, 64)
+        .unwrap();
+    e.step(&scene, &mut crate::NoSplat);
+    assert_eq!(e.combined.rate(), 0.5);
+    // The paper's estimator uses no weights.
+    e.set_estimator(Estimator::Level0);
+    assert_eq!(e.combined_weights(), CombinedWeights::NONE);
+}
