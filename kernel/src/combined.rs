@@ -69,6 +69,17 @@ impl CombinedWeights {
         }
     }
 
+    /// The rate of large steps of a chain that draws one with probability
+    /// `large_step_probability` per step (as its steps compare a uniform
+    /// in [0, 1) against it: clamped to [0, 1], 0 for NaN).
+    pub fn large_step_rate(large_step_probability: f32) -> f64 {
+        if large_step_probability > 0.0 {
+            large_step_probability.min(1.0) as f64
+        } else {
+            0.0
+        }
+    }
+
     /// r, the large steps per counted step the weights were made for (0
     /// without combination): an independent sample is divided by it.
     pub fn rate(&self) -> f64 {

@@ -362,10 +362,10 @@ impl PssmltConfig {
     /// large step's density in the numbers is 1, so F = f*).
     fn combined_weights(&self, b: &NormalizationEstimate) -> CombinedWeights {
         match self.estimator {
-            Estimator::Combined => {
-                let p = self.large_step_probability;
-                CombinedWeights::new(if p > 0.0 { p.min(1.0) as f64 } else { 0.0 }, b.mean())
-            }
+            Estimator::Combined => CombinedWeights::new(
+                CombinedWeights::large_step_rate(self.large_step_probability),
+                b.mean(),
+            ),
             _ => CombinedWeights::NONE,
         }
     }

@@ -325,8 +325,7 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         if !self.combined.combines()
             && let Some(level0) = self.configs.first()
         {
-            let p = level0.large_step_probability;
-            let rate = if p > 0.0 { p.min(1.0) as f64 } else { 0.0 };
+            let rate = CombinedWeights::large_step_rate(level0.large_step_probability);
             let given = &self.level_normalization[0];
             let b = if given.count > 0 {
                 given.mean()

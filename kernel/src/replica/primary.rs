@@ -174,8 +174,7 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
     fn combine_large_steps(&mut self) {
         self.combined = match (self.estimator, self.configs.first()) {
             (Estimator::Combined, Some(level0)) => {
-                let p = level0.large_step_probability;
-                let p = if p > 0.0 { p.min(1.0) as f64 } else { 0.0 };
+                let p = CombinedWeights::large_step_rate(level0.large_step_probability);
                 let rate = p * (1.0 - self.path_moves as f64);
                 CombinedWeights::new(rate, self.level_normalization[0].mean())
             }
