@@ -100,7 +100,10 @@ pub struct RenderArgs {
     #[arg(long, value_parser = parse_angle)]
     pub max_angle: Option<f32>,
     /// Probability of an independent proposal (large step) per mutation, for
-    /// the Metropolis methods (default 0.3), at every level of remlt.
+    /// the Metropolis methods, at every level of remlt. Default 0.3 (the
+    /// paper's), and 0.5 for mlt with its large steps combined with the
+    /// chain (its default estimator; README "Large steps combined with the
+    /// chain").
     #[arg(long, value_parser = parse_probability)]
     pub large_step_probability: Option<f32>,
     /// Replica levels for --method remlt: `auto` (the paper's m = round(log₂ n_M)),
@@ -130,8 +133,10 @@ pub struct RenderArgs {
     /// heuristic between the two, Kelemen et al. 2002; docs/method.md §14)
     /// or `mixture` (remlt: every level's chain, weighted by the balance
     /// heuristic over the levels' targets f*_k/b_k; docs/method.md §8).
-    #[arg(long, default_value = "level0", value_parser = parse_estimator)]
-    pub estimator: Estimator,
+    /// Default: combined for mlt (measured best on five of the six
+    /// benchmark scenes), level0 for pssmlt and remlt.
+    #[arg(long, value_parser = parse_estimator)]
+    pub estimator: Option<Estimator>,
     /// Within-level moves of level 0 per replica sweep (remlt); every
     /// relaxed level makes one. Default 36 (measured best, README "Light
     /// tracing in primary sample space"); 1 is the paper's schedule
@@ -301,7 +306,8 @@ pub struct ConvergenceArgs {
     /// level-angle, per-vertex (--perturbation), level0, combined, mixture
     /// (--estimator), random, even-odd (--swaps), path, primary (--space),
     /// level0-moves=R (--level0-moves), path-moves=P (--path-moves),
-    /// light-tracing=Q (--light-tracing), bidirectional=Q (--bidirectional): e.g.
+    /// light-tracing=Q (--light-tracing), bidirectional=Q (--bidirectional),
+    /// large-step=P (--large-step-probability): e.g.
     /// `mlt:level-angle,remlt:mixture+even-odd,remlt:primary+level0-moves=36+path-moves=0.3,mlt:light-tracing=0.5`.
     #[arg(
         long,
@@ -713,7 +719,10 @@ impl RenderArgs {
         let remlt_only = [
             (self.levels != Levels::Auto, "--levels"),
             (self.swaps != SwapSchedule::RandomPair, "--swaps"),
-            (self.estimator == Estimator::Mixture, "--estimator mixture"),
+            (
+                self.estimator == Some(Estimator::Mixture),
+                "--estimator mixture",
+            ),
             (self.level0_moves.is_some(), "--level0-moves"),
         ];
         if method.is_metropolis() && method != Method::Remlt {
@@ -813,7 +822,7 @@ impl RenderArgs {
                 (self.levels != Levels::Auto, "--levels"),
                 (self.swaps != SwapSchedule::RandomPair, "--swaps"),
                 (self.perturbation.is_some(), "--perturbation"),
-                (self.estimator != Estimator::Level0, "--estimator"),
+                (self.estimator.is_some(), "--estimator"),
                 (self.level0_moves.is_some(), "--level0-moves"),
             ] {
                 if given {

@@ -205,13 +205,19 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
         light_text
     };
     // Which samples make the picture, when not the chain's alone.
-    let light_text = match settings.metropolis.estimator {
+    let light_text = match settings.metropolis.estimator(settings.method) {
         tempera::render::Estimator::Level0 => light_text,
         tempera::render::Estimator::Combined if settings.method.is_metropolis() => {
             format!("{light_text}, large steps combined with the chain")
         }
         tempera::render::Estimator::Combined => light_text,
         tempera::render::Estimator::Mixture => format!("{light_text}, mixture estimator"),
+    };
+    let light_text = match settings.metropolis.large_step_probability(settings.method) {
+        Some(p) if settings.method.is_metropolis() => {
+            format!("{light_text}, large-step probability {p}")
+        }
+        _ => light_text,
     };
     eprintln!(
         "rendering {} at {}x{}: method {}, {budget_text}, {}, seed {}, max length {}{light_text}{shard_text}",

@@ -53,6 +53,11 @@ fn bad_arguments_are_refused_with_the_option_named() {
             &["render", "--method", "pt", "--estimator", "combined"],
             "--estimator",
         ),
+        // Even the paper's: the path tracer has no estimator to choose.
+        (
+            &["render", "--method", "pt", "--estimator", "level0"],
+            "--estimator",
+        ),
         (&["render", "--estimator", "both"], "--estimator"),
         (
             &["render", "--method", "mlt", "--level0-moves", "4"],
@@ -344,6 +349,7 @@ fn metropolis_methods_render_and_report() {
         "mlt --estimator combined",
         "mlt --space path --estimator combined",
         "remlt --estimator combined --space path",
+        "mlt --estimator level0",
     ] {
         let mut words = variant.split(' ');
         let method = words.next().unwrap();
@@ -386,6 +392,20 @@ fn metropolis_methods_render_and_report() {
             ),
             None => assert!(!header.contains("light tracing"), "{variant}: {header}"),
         }
+        // And the estimator when it is not the paper's: mlt combines its
+        // large steps with the chain by default, at probability 0.5.
+        let combined =
+            variant.contains("combined") || (method == "mlt" && !variant.contains("--estimator"));
+        assert_eq!(
+            header.contains("large steps combined with the chain"),
+            combined,
+            "{variant}: {header}"
+        );
+        assert_eq!(
+            header.contains("large-step probability 0.5"),
+            method == "mlt" && combined,
+            "{variant}: {header}"
+        );
         let j = std::fs::read_to_string(&json).unwrap();
         assert!(j.contains(&format!("\"method\": \"{method}\"")), "{j}");
         if method == "remlt" {

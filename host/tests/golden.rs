@@ -101,7 +101,11 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// The combined estimator's rows (`--estimator combined`, large steps
 /// also splatted as independent samples, docs/method.md §14) were added
 /// with it; every older row kept its hash (the paper's estimator weighs
-/// every splat by exactly 1).
+/// every splat by exactly 1). When plain MLT's default became its large
+/// steps combined with the chain at a large-step probability of 0.5, its
+/// older rows were pinned with `--estimator level0` (the combined ones
+/// with `--large-step-probability 0.3`) and kept their hashes, and the
+/// defaults' rows were added.
 /// Path-space MLT and REMLT agree on `cornell` at one level-0 move per
 /// sweep, and so do their primary-space rows: without glossy material the
 /// ladder has one level, and a one-level ensemble is an MLT chain on the
@@ -110,7 +114,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper", "pt", 0xb7fc4666f2a8460d),
     (
         "paper",
-        "mlt --space path --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0 --estimator level0",
         0x67948a0eaf7d4ec5,
     ),
     ("paper", "pssmlt", 0x2056d0da0a7a318f),
@@ -119,7 +123,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0x4840b5bf5f01e49e,
     ),
-    ("paper", "mlt --space path", 0x110129ba32ba9be5),
+    (
+        "paper",
+        "mlt --space path --estimator level0",
+        0x110129ba32ba9be5,
+    ),
     (
         "paper",
         "remlt --space path --level0-moves 1",
@@ -127,7 +135,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper",
-        "mlt --space primary --light-tracing 0",
+        "mlt --space primary --light-tracing 0 --estimator level0",
         0x39ee9ec38f61da98,
     ),
     (
@@ -135,27 +143,35 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space primary --level0-moves 1 --light-tracing 0",
         0xf913afe1b318652e,
     ),
-    ("paper", "mlt", 0x28aa1339db0d9abc),
+    ("paper", "mlt --estimator level0", 0x28aa1339db0d9abc),
     (
         "paper",
         "remlt --space primary --level0-moves 1",
         0xae5db8bb9c73fdb3,
     ),
     ("paper", "remlt", 0xa1367c186b11624e),
-    ("paper", "mlt --bidirectional 0.3", 0x02e210b16753da91),
-    ("paper", "remlt --bidirectional 0.3", 0xb12e3e6ea95e8d0e),
-    ("paper", "pssmlt --estimator combined", 0x44368d6ae49d7943),
-    ("paper", "mlt --estimator combined", 0x6f3d6bc67e82d0a0),
     (
         "paper",
-        "mlt --space path --estimator combined",
+        "mlt --bidirectional 0.3 --estimator level0",
+        0x02e210b16753da91,
+    ),
+    ("paper", "remlt --bidirectional 0.3", 0xb12e3e6ea95e8d0e),
+    ("paper", "pssmlt --estimator combined", 0x44368d6ae49d7943),
+    (
+        "paper",
+        "mlt --estimator combined --large-step-probability 0.3",
+        0x6f3d6bc67e82d0a0,
+    ),
+    (
+        "paper",
+        "mlt --space path --estimator combined --large-step-probability 0.3",
         0x8fbbda0aee547eec,
     ),
     ("paper", "remlt --estimator combined", 0x29a939e6c5226aa6),
     ("cornell", "pt", 0x0e4f05c4cc16b163),
     (
         "cornell",
-        "mlt --space path --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0 --estimator level0",
         0xb9a3d1031beb70a2,
     ),
     ("cornell", "pssmlt", 0xa859cfbe74219721),
@@ -164,7 +180,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0xb9a3d1031beb70a2,
     ),
-    ("cornell", "mlt --space path", 0xaa5a8278d9ecbcd9),
+    (
+        "cornell",
+        "mlt --space path --estimator level0",
+        0xaa5a8278d9ecbcd9,
+    ),
     (
         "cornell",
         "remlt --space path --level0-moves 1",
@@ -172,7 +192,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell",
-        "mlt --space primary --light-tracing 0",
+        "mlt --space primary --light-tracing 0 --estimator level0",
         0xc82b6e44d2fd36cf,
     ),
     (
@@ -180,27 +200,35 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space primary --level0-moves 1 --light-tracing 0",
         0xc82b6e44d2fd36cf,
     ),
-    ("cornell", "mlt", 0x8a45c1a123ae8596),
+    ("cornell", "mlt --estimator level0", 0x8a45c1a123ae8596),
     (
         "cornell",
         "remlt --space primary --level0-moves 1",
         0x8a45c1a123ae8596,
     ),
     ("cornell", "remlt", 0x545b704c34386368),
-    ("cornell", "mlt --bidirectional 0.3", 0xae49080da9e9317c),
-    ("cornell", "remlt --bidirectional 0.3", 0x293bd41251c3014f),
-    ("cornell", "pssmlt --estimator combined", 0xf48ed1ebad091be8),
-    ("cornell", "mlt --estimator combined", 0x307eafa46cda058b),
     (
         "cornell",
-        "mlt --space path --estimator combined",
+        "mlt --bidirectional 0.3 --estimator level0",
+        0xae49080da9e9317c,
+    ),
+    ("cornell", "remlt --bidirectional 0.3", 0x293bd41251c3014f),
+    ("cornell", "pssmlt --estimator combined", 0xf48ed1ebad091be8),
+    (
+        "cornell",
+        "mlt --estimator combined --large-step-probability 0.3",
+        0x307eafa46cda058b,
+    ),
+    (
+        "cornell",
+        "mlt --space path --estimator combined --large-step-probability 0.3",
         0x75ac5003983d0374,
     ),
     ("cornell", "remlt --estimator combined", 0x77919e2c29a8cf4b),
     ("cornell-sphere", "pt", 0x8a345894cc705664),
     (
         "cornell-sphere",
-        "mlt --space path --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0 --estimator level0",
         0x708872a7c73a87b4,
     ),
     ("cornell-sphere", "pssmlt", 0xf3d63cb8eaa89406),
@@ -209,7 +237,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0x08b764b1eaac4068,
     ),
-    ("cornell-sphere", "mlt --space path", 0xd768316789eb0fc8),
+    (
+        "cornell-sphere",
+        "mlt --space path --estimator level0",
+        0xd768316789eb0fc8,
+    ),
     (
         "cornell-sphere",
         "remlt --space path --level0-moves 1",
@@ -217,7 +249,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "mlt --space primary --light-tracing 0",
+        "mlt --space primary --light-tracing 0 --estimator level0",
         0xbe9e0c2c68dd3659,
     ),
     (
@@ -225,7 +257,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space primary --level0-moves 1 --light-tracing 0",
         0xaa11c9149a1e3409,
     ),
-    ("cornell-sphere", "mlt", 0x0deb29b32db40908),
+    (
+        "cornell-sphere",
+        "mlt --estimator level0",
+        0x0deb29b32db40908,
+    ),
     (
         "cornell-sphere",
         "remlt --space primary --level0-moves 1",
@@ -234,7 +270,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("cornell-sphere", "remlt", 0x363cfb67c82cf471),
     (
         "cornell-sphere",
-        "mlt --bidirectional 0.3",
+        "mlt --bidirectional 0.3 --estimator level0",
         0x7f639fe71e625a56,
     ),
     (
@@ -249,12 +285,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "mlt --estimator combined",
+        "mlt --estimator combined --large-step-probability 0.3",
         0xab1085714c002395,
     ),
     (
         "cornell-sphere",
-        "mlt --space path --estimator combined",
+        "mlt --space path --estimator combined --large-step-probability 0.3",
         0xbb8f12309e881b2d,
     ),
     (
@@ -265,7 +301,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper-small-light", "pt", 0x095d06aa28aecb62),
     (
         "paper-small-light",
-        "mlt --space path --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0 --estimator level0",
         0x452ac92dc455d686,
     ),
     ("paper-small-light", "pssmlt", 0x55e31e891ef54153),
@@ -274,7 +310,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0xd6b23b12c2e66280,
     ),
-    ("paper-small-light", "mlt --space path", 0x08e25021ec8444d9),
+    (
+        "paper-small-light",
+        "mlt --space path --estimator level0",
+        0x08e25021ec8444d9,
+    ),
     (
         "paper-small-light",
         "remlt --space path --level0-moves 1",
@@ -282,7 +322,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "mlt --space primary --light-tracing 0",
+        "mlt --space primary --light-tracing 0 --estimator level0",
         0xde5f088b8be17bf9,
     ),
     (
@@ -290,7 +330,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space primary --level0-moves 1 --light-tracing 0",
         0x13fb587c1ef92b8b,
     ),
-    ("paper-small-light", "mlt", 0x386d0b5f94570dfc),
+    (
+        "paper-small-light",
+        "mlt --estimator level0",
+        0x386d0b5f94570dfc,
+    ),
     (
         "paper-small-light",
         "remlt --space primary --level0-moves 1",
@@ -299,7 +343,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper-small-light", "remlt", 0x5a832bb5e59825e9),
     (
         "paper-small-light",
-        "mlt --bidirectional 0.3",
+        "mlt --bidirectional 0.3 --estimator level0",
         0xba0481824a2df07b,
     ),
     (
@@ -314,12 +358,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "mlt --estimator combined",
+        "mlt --estimator combined --large-step-probability 0.3",
         0xe699c8eb84cf67d8,
     ),
     (
         "paper-small-light",
-        "mlt --space path --estimator combined",
+        "mlt --space path --estimator combined --large-step-probability 0.3",
         0x111484b8203d9e96,
     ),
     (
@@ -330,7 +374,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper-mirror", "pt", 0xd9bfa966761b41a5),
     (
         "paper-mirror",
-        "mlt --space path --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0 --estimator level0",
         0x01948d9c6e55fcfc,
     ),
     ("paper-mirror", "pssmlt", 0xeb91d0515fd731e5),
@@ -339,7 +383,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0xf7efa8d40b70341e,
     ),
-    ("paper-mirror", "mlt --space path", 0xec12d98043390072),
+    (
+        "paper-mirror",
+        "mlt --space path --estimator level0",
+        0xec12d98043390072,
+    ),
     (
         "paper-mirror",
         "remlt --space path --level0-moves 1",
@@ -347,7 +395,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "mlt --space primary --light-tracing 0",
+        "mlt --space primary --light-tracing 0 --estimator level0",
         0xe5a5cd7d49f64409,
     ),
     (
@@ -355,7 +403,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space primary --level0-moves 1 --light-tracing 0",
         0x813fab53bdc07e2a,
     ),
-    ("paper-mirror", "mlt", 0xf51336cc25662bae),
+    ("paper-mirror", "mlt --estimator level0", 0xf51336cc25662bae),
     (
         "paper-mirror",
         "remlt --space primary --level0-moves 1",
@@ -364,7 +412,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper-mirror", "remlt", 0x7ad2702e2f937413),
     (
         "paper-mirror",
-        "mlt --bidirectional 0.3",
+        "mlt --bidirectional 0.3 --estimator level0",
         0xd88a759d4bd3e6b6,
     ),
     (
@@ -379,12 +427,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "mlt --estimator combined",
+        "mlt --estimator combined --large-step-probability 0.3",
         0x87ee98d536415962,
     ),
     (
         "paper-mirror",
-        "mlt --space path --estimator combined",
+        "mlt --space path --estimator combined --large-step-probability 0.3",
         0xd0df560473355f9c,
     ),
     (
@@ -395,7 +443,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("reflector-room", "pt", 0x97b91da7fb029cb8),
     (
         "reflector-room",
-        "mlt --space path --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0 --estimator level0",
         0xdd15e48414150a39,
     ),
     ("reflector-room", "pssmlt", 0x133508f1a7d23ad3),
@@ -404,7 +452,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0xfeaf3819f0dca5aa,
     ),
-    ("reflector-room", "mlt --space path", 0x777cc82f49dff5fe),
+    (
+        "reflector-room",
+        "mlt --space path --estimator level0",
+        0x777cc82f49dff5fe,
+    ),
     (
         "reflector-room",
         "remlt --space path --level0-moves 1",
@@ -412,7 +464,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "mlt --space primary --light-tracing 0",
+        "mlt --space primary --light-tracing 0 --estimator level0",
         0xcf3c06978d60bb09,
     ),
     (
@@ -420,7 +472,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space primary --level0-moves 1 --light-tracing 0",
         0x49e3a317888cb49d,
     ),
-    ("reflector-room", "mlt", 0x15255c465fae1bf6),
+    (
+        "reflector-room",
+        "mlt --estimator level0",
+        0x15255c465fae1bf6,
+    ),
     (
         "reflector-room",
         "remlt --space primary --level0-moves 1",
@@ -429,7 +485,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("reflector-room", "remlt", 0x0917a8c76202a2a4),
     (
         "reflector-room",
-        "mlt --bidirectional 0.3",
+        "mlt --bidirectional 0.3 --estimator level0",
         0x19787c0c3ac00e3a,
     ),
     (
@@ -444,12 +500,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "mlt --estimator combined",
+        "mlt --estimator combined --large-step-probability 0.3",
         0x9288572c3cb813bd,
     ),
     (
         "reflector-room",
-        "mlt --space path --estimator combined",
+        "mlt --space path --estimator combined --large-step-probability 0.3",
         0x8d3eac6a4b538ee0,
     ),
     (
@@ -460,7 +516,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("sphere-caustics", "pt", 0x3d45bde8da261b33),
     (
         "sphere-caustics",
-        "mlt --space path --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0 --estimator level0",
         0xd26af5a1b1213167,
     ),
     ("sphere-caustics", "pssmlt", 0x9cec1599cc173c29),
@@ -469,7 +525,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0xa4bbf8f3bd6fca37,
     ),
-    ("sphere-caustics", "mlt --space path", 0x7375dc48e027c6bf),
+    (
+        "sphere-caustics",
+        "mlt --space path --estimator level0",
+        0x7375dc48e027c6bf,
+    ),
     (
         "sphere-caustics",
         "remlt --space path --level0-moves 1",
@@ -477,7 +537,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "mlt --space primary --light-tracing 0",
+        "mlt --space primary --light-tracing 0 --estimator level0",
         0xf4e8a4fcffa71014,
     ),
     (
@@ -485,7 +545,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space primary --level0-moves 1 --light-tracing 0",
         0x32ed97c4b2d5297d,
     ),
-    ("sphere-caustics", "mlt", 0x1baff9062e15d369),
+    (
+        "sphere-caustics",
+        "mlt --estimator level0",
+        0x1baff9062e15d369,
+    ),
     (
         "sphere-caustics",
         "remlt --space primary --level0-moves 1",
@@ -494,7 +558,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("sphere-caustics", "remlt", 0x8b692895b9e3159d),
     (
         "sphere-caustics",
-        "mlt --bidirectional 0.3",
+        "mlt --bidirectional 0.3 --estimator level0",
         0xeaaeb685b902b5b2,
     ),
     (
@@ -509,12 +573,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "mlt --estimator combined",
+        "mlt --estimator combined --large-step-probability 0.3",
         0xbdc5d48a3667912a,
     ),
     (
         "sphere-caustics",
-        "mlt --space path --estimator combined",
+        "mlt --space path --estimator combined --large-step-probability 0.3",
         0x9da5dcdca27d4729,
     ),
     (
@@ -525,7 +589,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("door-ajar", "pt", 0x46f0f78f4dc5c706),
     (
         "door-ajar",
-        "mlt --space path --perturbation level-angle --light-tracing 0",
+        "mlt --space path --perturbation level-angle --light-tracing 0 --estimator level0",
         0x9255e7da99f74160,
     ),
     ("door-ajar", "pssmlt", 0x3fc13ca07f9c199f),
@@ -534,7 +598,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
         0x10f3a7bab638301e,
     ),
-    ("door-ajar", "mlt --space path", 0x4aee687ab52331d5),
+    (
+        "door-ajar",
+        "mlt --space path --estimator level0",
+        0x4aee687ab52331d5,
+    ),
     (
         "door-ajar",
         "remlt --space path --level0-moves 1",
@@ -542,7 +610,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "door-ajar",
-        "mlt --space primary --light-tracing 0",
+        "mlt --space primary --light-tracing 0 --estimator level0",
         0xe3e3a26cc9484b63,
     ),
     (
@@ -550,24 +618,32 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space primary --level0-moves 1 --light-tracing 0",
         0x09964e9c6a9fe3dd,
     ),
-    ("door-ajar", "mlt", 0xcb27c12da16c0862),
+    ("door-ajar", "mlt --estimator level0", 0xcb27c12da16c0862),
     (
         "door-ajar",
         "remlt --space primary --level0-moves 1",
         0x38016aaa17f60af9,
     ),
     ("door-ajar", "remlt", 0xaeba96125aa52f32),
-    ("door-ajar", "mlt --bidirectional 0.3", 0xf0df0b34aad54e99),
+    (
+        "door-ajar",
+        "mlt --bidirectional 0.3 --estimator level0",
+        0xf0df0b34aad54e99,
+    ),
     ("door-ajar", "remlt --bidirectional 0.3", 0xf787e0d47b7dd5d9),
     (
         "door-ajar",
         "pssmlt --estimator combined",
         0x008215cfc22a29f0,
     ),
-    ("door-ajar", "mlt --estimator combined", 0x87506139e89b04c6),
     (
         "door-ajar",
-        "mlt --space path --estimator combined",
+        "mlt --estimator combined --large-step-probability 0.3",
+        0x87506139e89b04c6,
+    ),
+    (
+        "door-ajar",
+        "mlt --space path --estimator combined --large-step-probability 0.3",
         0x0a8720df75f57d57,
     ),
     (
@@ -575,6 +651,22 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --estimator combined",
         0xfffd71f8b8170ffa,
     ),
+    ("paper", "mlt", 0x84850551e25b7842),
+    ("paper", "mlt --space path", 0x7cc83237bf4e51c4),
+    ("cornell", "mlt", 0x4e0260bb169702cf),
+    ("cornell", "mlt --space path", 0x1ae232921c8e1092),
+    ("cornell-sphere", "mlt", 0x3eeaa0f1a194f071),
+    ("cornell-sphere", "mlt --space path", 0xa695fc00ae9d07b8),
+    ("paper-small-light", "mlt", 0x0acaf5d623e96e00),
+    ("paper-small-light", "mlt --space path", 0xe135edd5da0ecbd8),
+    ("paper-mirror", "mlt", 0x6d84e40c58cb3755),
+    ("paper-mirror", "mlt --space path", 0x43e7e032ecda81bb),
+    ("reflector-room", "mlt", 0x2e36d8a9a1c6cf04),
+    ("reflector-room", "mlt --space path", 0x211def9e5a4d6d45),
+    ("sphere-caustics", "mlt", 0x6428b756b301e110),
+    ("sphere-caustics", "mlt --space path", 0x52b2ae36abdd475e),
+    ("door-ajar", "mlt", 0x87705192a3be212a),
+    ("door-ajar", "mlt --space path", 0xa50e1a5830916609),
 ];
 
 #[test]
@@ -592,22 +684,24 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
     ] {
         for method in [
             "pt",
-            "mlt --space path --perturbation level-angle --light-tracing 0",
+            "mlt --space path --perturbation level-angle --light-tracing 0 --estimator level0",
             "pssmlt",
             "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
-            "mlt --space path",
+            "mlt --space path --estimator level0",
             "remlt --space path --level0-moves 1",
-            "mlt --space primary --light-tracing 0",
+            "mlt --space primary --light-tracing 0 --estimator level0",
             "remlt --space primary --level0-moves 1 --light-tracing 0",
-            "mlt",
+            "mlt --estimator level0",
             "remlt --space primary --level0-moves 1",
             "remlt",
-            "mlt --bidirectional 0.3",
+            "mlt --bidirectional 0.3 --estimator level0",
             "remlt --bidirectional 0.3",
             "pssmlt --estimator combined",
-            "mlt --estimator combined",
-            "mlt --space path --estimator combined",
+            "mlt --estimator combined --large-step-probability 0.3",
+            "mlt --space path --estimator combined --large-step-probability 0.3",
             "remlt --estimator combined",
+            "mlt",
+            "mlt --space path",
         ] {
             let got = render_hash(scene, method);
             println!("(\"{scene}\", \"{method}\", 0x{got:016x}),");

@@ -32,7 +32,8 @@ use std::time::Duration;
 /// (`--perturbation`), `level0`, `mixture` (`--estimator`), `random`,
 /// `even-odd` (`--swaps`), `path`, `primary` (`--space`),
 /// `level0-moves=R` (`--level0-moves`), `path-moves=P` (`--path-moves`),
-/// `light-tracing=Q` (`--light-tracing`), `bidirectional=Q` (`--bidirectional`):
+/// `light-tracing=Q` (`--light-tracing`), `bidirectional=Q` (`--bidirectional`),
+/// `large-step=P` (`--large-step-probability`):
 /// `remlt:mixture+even-odd`. The name
 /// is the label
 /// in every table.
@@ -81,11 +82,11 @@ impl Variant {
                     "mlt, remlt"
                 }
                 "level0" | "mixture" | "combined" => {
-                    o.estimator = match part {
+                    o.estimator = Some(match part {
                         "level0" => Estimator::Level0,
                         "mixture" => Estimator::Mixture,
                         _ => Estimator::Combined,
-                    };
+                    });
                     if part == "mixture" {
                         "remlt"
                     } else {
@@ -122,6 +123,15 @@ impl Variant {
                     )?;
                     "mlt, remlt"
                 }
+                _ if part.starts_with("large-step=") => {
+                    o.large_step_probability = Some(part_value(
+                        text,
+                        part,
+                        0.0..=1.0,
+                        "a probability from 0 to 1",
+                    )?);
+                    "pssmlt, mlt, remlt"
+                }
                 _ if part.starts_with("level0-moves=") => {
                     o.level0_moves =
                         Some(part_value(text, part, 1..=4096, "a count from 1 to 4096")?);
@@ -137,7 +147,7 @@ impl Variant {
                 }
                 _ => {
                     return Err(Error::InvalidValue(format!(
-                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q)"
+                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q, large-step=P)"
                     )));
                 }
             };
@@ -816,6 +826,35 @@ mod tests {
             "mlt:light-tracing=-0.1",
             "mlt:light-tracing=nan",
             "mlt:light-tracing=",
+        ] {
+            assert!(Variant::parse(text).is_err(), "{text}");
+        }
+    }
+
+    /// `large-step=P` sets `--large-step-probability` for the three
+    /// Metropolis methods and is refused by the path tracer and outside [0, 1].
+    #[test]
+    fn large_step_parts_set_the_probability() {
+        for text in [
+            "pssmlt:large-step=0.5",
+            "mlt:combined+large-step=0.5",
+            "remlt:large-step=0.5+path",
+        ] {
+            let v = Variant::parse(text).unwrap();
+            assert_eq!(v.options.large_step_probability, Some(0.5), "{text}");
+        }
+        assert_eq!(
+            Variant::parse("mlt")
+                .unwrap()
+                .options
+                .large_step_probability,
+            None
+        );
+        for text in [
+            "pt:large-step=0.5",
+            "mlt:large-step=1.5",
+            "mlt:large-step=nan",
+            "mlt:large-step=",
         ] {
             assert!(Variant::parse(text).is_err(), "{text}");
         }

@@ -204,7 +204,7 @@ fn mlt_config(max_glossiness: Option<f32>, settings: &RenderSettings) -> Result<
         PerturbationRule::LevelAngle => None,
         PerturbationRule::PerVertex => Some(LobeSizes::DEFAULT),
     };
-    if let Some(p) = settings.metropolis.large_step_probability {
+    if let Some(p) = settings.metropolis.large_step_probability(settings.method) {
         config.large_step_probability = p;
     }
     // Every level's configuration, the bootstrap pool's and the warm-up's
@@ -282,7 +282,7 @@ fn mlt<S: SceneQuery + Sync + ?Sized>(
     // A one-level path-space ensemble is this chain on the same numbers
     // (tests/tests/remlt.rs, `one_level_is_exactly_mlt`) and has the
     // estimators' choice, which the chain alone does not.
-    if settings.metropolis.estimator == Estimator::Combined {
+    if settings.metropolis.estimator(Method::Mlt) == Estimator::Combined {
         let levels = ladder.level_configs(&config, settings.metropolis.max_angle);
         return ensemble::<_, Ensemble>(
             scene,
@@ -397,11 +397,11 @@ where
     let config = EnsembleConfig {
         levels,
         swaps: settings.metropolis.swaps,
-        estimator: settings.metropolis.estimator,
+        estimator: settings.metropolis.estimator(settings.method),
         level0_moves: settings.metropolis.level0_moves(settings.method),
         path_moves: settings.metropolis.path_moves,
     };
-    let mixture = settings.metropolis.estimator == Estimator::Mixture;
+    let mixture = settings.metropolis.estimator(settings.method) == Estimator::Mixture;
     let primary = settings.metropolis.space == Space::Primary;
     let path_moves = primary && settings.metropolis.path_moves > 0.0;
     let configs = &config.levels;
@@ -466,10 +466,10 @@ fn pssmlt<S: SceneQuery + Sync + ?Sized>(
         tracer: PathTracer::with_max_segments(settings.max_length),
         ..PssmltConfig::default()
     };
-    if let Some(p) = settings.metropolis.large_step_probability {
+    if let Some(p) = settings.metropolis.large_step_probability(settings.method) {
         config.large_step_probability = p;
     }
-    config.estimator = settings.metropolis.estimator;
+    config.estimator = settings.metropolis.estimator(settings.method);
     let driver = metropolis_settings(settings);
     let result = render_metropolis_lanes::<_, PssmltChain>(
         scene,

@@ -808,7 +808,10 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
         put("max-angle", or_default(m.max_angle.map(|a| a.to_string())));
         put(
             "large-step-probability",
-            or_default(m.large_step_probability.map(|p| p.to_string())),
+            or_default(
+                m.large_step_probability(settings.method)
+                    .map(|p| p.to_string()),
+            ),
         );
         put("levels", m.levels.name());
         put(
@@ -822,7 +825,7 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
         put("perturbation", m.perturbation.name().into());
         put(
             "estimator",
-            match m.estimator {
+            match m.estimator(settings.method) {
                 super::Estimator::Level0 => "level0",
                 super::Estimator::Mixture => "mixture",
                 super::Estimator::Combined => "combined",

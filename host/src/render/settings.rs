@@ -153,8 +153,9 @@ pub struct MetropolisOptions {
     pub swaps: SwapSchedule,
     /// How the path-space methods size their perturbations.
     pub perturbation: PerturbationRule,
-    /// Which samples make the picture (remlt).
-    pub estimator: Estimator,
+    /// Which samples make the picture; `None` is each method's default
+    /// ([`MetropolisOptions::estimator`]).
+    pub estimator: Option<Estimator>,
     /// Where mlt's and remlt's chains move.
     pub space: Space,
     /// Level 0's moves per replica sweep (remlt); `None` is
@@ -179,6 +180,18 @@ pub struct MetropolisOptions {
 /// and MLT's 1.3–1.7× on three of them (README, "Light-traced large
 /// steps").
 pub const DEFAULT_LIGHT_TRACING: f32 = 0.25;
+
+/// Plain MLT's estimator when none is given: its large steps combined
+/// with the chain (docs/method.md §14), which with
+/// [`COMBINED_LARGE_STEP_PROBABILITY`] lowered its error on five of the six
+/// benchmark scenes (README, "Large steps combined with the chain").
+pub const DEFAULT_MLT_ESTIMATOR: Estimator = Estimator::Combined;
+
+/// Plain MLT's large-step probability when its large steps are combined
+/// with the chain and none is given: combined, a large step is a path
+/// tracer's sample as well as a proposal, so more of them pay where the
+/// paper's 0.3 was chosen for proposals alone.
+pub const COMBINED_LARGE_STEP_PROBABILITY: f32 = 0.5;
 
 /// Level 0's moves per replica sweep when none is given: the paper's
 /// schedule (1) spends most of a sweep on the relaxed levels, whose samples
@@ -210,6 +223,27 @@ impl MetropolisOptions {
             Some(q) => q,
             None if chains => DEFAULT_LIGHT_TRACING,
             None => 0.0,
+        }
+    }
+
+    /// `method`'s probability of a large step per mutation: the one given,
+    /// else [`COMBINED_LARGE_STEP_PROBABILITY`] for mlt with its large
+    /// steps combined, else `None`, the chain's own default (the paper's
+    /// 0.3).
+    pub fn large_step_probability(&self, method: Method) -> Option<f32> {
+        self.large_step_probability.or((method == Method::Mlt
+            && self.estimator(method) == Estimator::Combined)
+            .then_some(COMBINED_LARGE_STEP_PROBABILITY))
+    }
+
+    /// Which samples make `method`'s picture: the estimator given, or
+    /// [`DEFAULT_MLT_ESTIMATOR`] for mlt and level 0's chain alone (the
+    /// paper's) for pssmlt and remlt.
+    pub fn estimator(&self, method: Method) -> Estimator {
+        match (self.estimator, method) {
+            (Some(e), _) => e,
+            (None, Method::Mlt) => DEFAULT_MLT_ESTIMATOR,
+            (None, _) => Estimator::Level0,
         }
     }
 
