@@ -213,11 +213,10 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
         tempera::render::Estimator::Combined => light_text,
         tempera::render::Estimator::Mixture => format!("{light_text}, mixture estimator"),
     };
+    // Only the Metropolis methods take or default one (pt refuses it).
     let light_text = match settings.metropolis.large_step_probability(settings.method) {
-        Some(p) if settings.method.is_metropolis() => {
-            format!("{light_text}, large-step probability {p}")
-        }
-        _ => light_text,
+        Some(p) => format!("{light_text}, large-step probability {p}"),
+        None => light_text,
     };
     eprintln!(
         "rendering {} at {}x{}: method {}, {budget_text}, {}, seed {}, max length {}{light_text}{shard_text}",
