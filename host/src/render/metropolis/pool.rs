@@ -210,8 +210,30 @@ fn upper_count(count: u64) -> u64 {
     (count / 16).max(16)
 }
 
+/// Batches whose relaxed levels draw [`upper_count`] when only their own
+/// starts need those draws: the smallest adaptive pool's worth
+/// ([`super::bootstrap::MIN_BOOTSTRAP`] at level 0), 4096 draws per
+/// relaxed level.
+const RELAXED_START_BATCHES: u64 = 16;
+
+/// Draws at each relaxed level in batch `index` of `count` level-0 draws.
+/// Chains that pool every level's draws into every b_k draw at each level
+/// in a fixed proportion throughout. For the others a relaxed level's draws
+/// only pick its starts, and the pool keeps growing for b (level 0's) long
+/// after those are well chosen: after [`RELAXED_START_BATCHES`] batches a
+/// relaxed level draws a sixteenth as many, enough to fill a start slot
+/// that is still empty. The rule reads the batch index alone, so the pool
+/// still depends on the seed alone, not on the thread count.
+fn relaxed_count(count: u64, index: u64, pools_levels: bool) -> u64 {
+    if pools_levels || index < RELAXED_START_BATCHES {
+        upper_count(count)
+    } else {
+        (upper_count(count) / 16).max(1)
+    }
+}
+
 /// One batch on stream `POOL_STREAMS + index`: `count` candidates at level
-/// 0, [`upper_count`] at every other level.
+/// 0, [`relaxed_count`] at every other level.
 fn draw_batch<S, C>(
     scene: &S,
     config: &C::Config,
@@ -253,13 +275,14 @@ where
     let mut pooled = vec![0.0; levels];
     let mut pools_levels = false;
     for level in 0..levels {
-        // A relaxed level's draws only pick its starts (b is level 0's):
-        // a sixteenth of level 0's suffices, and what start-up bias remains
-        // decays with the swaps.
+        // A relaxed level's draws only pick its starts (b is level 0's),
+        // unless the chains pool them: a sixteenth of level 0's suffices,
+        // and what start-up bias remains decays with the swaps. Level 0
+        // draws first, so whether the chains pool is known by then.
         let n = if level == 0 {
             count
         } else {
-            upper_count(count)
+            relaxed_count(count, index, pools_levels)
         };
         for _ in 0..n {
             let w = C::draw_candidate(scene, config, level, &mut rng, &mut candidate);
@@ -473,6 +496,55 @@ mod tests {
         assert_eq!(one.light_carrying, three.light_carrying);
         assert_eq!(one.starts, three.starts);
         assert!(one.normalization.count >= 3 * BATCH);
+    }
+
+    /// A relaxed level draws a sixteenth of level 0's candidates in the
+    /// first [`RELAXED_START_BATCHES`] batches and a sixteenth of that
+    /// after, unless the chains pool every level's draws (the mixture
+    /// estimator), which keep the fixed proportion; either way the pool
+    /// does not depend on the thread count.
+    #[test]
+    fn relaxed_levels_draw_for_their_starts_unless_pooled() {
+        use tempera_kernel::{Ensemble, EnsembleConfig, Estimator, Ladder};
+        let desc = crate::scene::load::builtin_scene("paper").unwrap().unwrap();
+        let scene = crate::accel::BvhScene::build(&desc);
+        let n = desc.max_glossiness();
+        let base = tempera_kernel::MltConfig::for_scene(n);
+        let paper = EnsembleConfig::new(Ladder::paper(n).level_configs(&base, None));
+        let levels = paper.levels.len() as u64;
+        assert!(levels >= 3);
+        let batches = RELAXED_START_BATCHES + 8;
+        let limits = PoolLimits {
+            fixed: Some(batches * BATCH),
+            min: 0,
+            max: 0,
+            target_relative_error: 0.0,
+            deadline: None,
+        };
+        let stop = AtomicBool::new(false);
+        let pool = |config: &EnsembleConfig, threads| {
+            build_pool::<_, Ensemble>(&scene, config, 3, 4, threads, limits, &stop, &|_| {})
+                .unwrap()
+        };
+        let (one, three) = (pool(&paper, 1), pool(&paper, 3));
+        assert_eq!(one.levels, three.levels);
+        assert_eq!(one.starts, three.starts);
+        assert!(!one.pooled);
+        assert_eq!(one.levels[0].count, batches * BATCH);
+        let relaxed = RELAXED_START_BATCHES * (BATCH / 16) + 8 * (BATCH / 256);
+        for b in &one.levels[1..] {
+            assert_eq!(b.count, relaxed);
+        }
+        let mixture = EnsembleConfig {
+            estimator: Estimator::Mixture,
+            ..paper.clone()
+        };
+        let pooled = pool(&mixture, 2);
+        assert!(pooled.pooled);
+        let draws = batches * (BATCH + (levels - 1) * (BATCH / 16));
+        for b in &pooled.levels {
+            assert_eq!(b.count, draws);
+        }
     }
 
     /// Tiny probabilities are honoured, not rounded away: with 10⁶
