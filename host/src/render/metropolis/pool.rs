@@ -212,9 +212,9 @@ fn upper_count(count: u64) -> u64 {
 
 /// Batches whose relaxed levels draw [`upper_count`] when only their own
 /// starts need those draws: the smallest adaptive pool's worth
-/// ([`super::bootstrap::MIN_BOOTSTRAP`] at level 0), 4096 draws per
-/// relaxed level.
-const RELAXED_START_BATCHES: u64 = 16;
+/// ([`super::bootstrap::MIN_BOOTSTRAP`] at level 0; 16 batches, 4096 draws
+/// per relaxed level).
+const RELAXED_START_BATCHES: u64 = super::bootstrap::MIN_BOOTSTRAP / BATCH;
 
 /// Draws at each relaxed level in batch `index` of `count` level-0 draws.
 /// Chains that pool every level's draws into every b_k draw at each level
@@ -276,8 +276,9 @@ where
     let mut pools_levels = false;
     for level in 0..levels {
         // A relaxed level's draws only pick its starts (b is level 0's),
-        // unless the chains pool them: a sixteenth of level 0's suffices,
-        // and what start-up bias remains decays with the swaps. Level 0
+        // unless the chains pool them: a sixteenth of level 0's, then a
+        // 256th, suffices, and what start-up bias remains decays with the
+        // swaps. Level 0
         // draws first, so whether the chains pool is known by then.
         let n = if level == 0 {
             count
