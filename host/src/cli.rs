@@ -101,9 +101,9 @@ pub struct RenderArgs {
     pub max_angle: Option<f32>,
     /// Probability of an independent proposal (large step) per mutation, for
     /// the Metropolis methods, at every level of remlt. Default 0.3 (the
-    /// paper's), and 0.5 for mlt with its large steps combined with the
-    /// chain (its default estimator; README "Large steps combined with the
-    /// chain").
+    /// paper's), and 0.5 for mlt and remlt with their large steps combined
+    /// with the chain (their default estimator; README "Large steps
+    /// combined with the chain", "`remlt` at large-step probability 0.5").
     #[arg(long, value_parser = parse_probability)]
     pub large_step_probability: Option<f32>,
     /// Replica levels for --method remlt: `auto` (the paper's m = round(log₂ n_M)),
@@ -134,7 +134,8 @@ pub struct RenderArgs {
     /// or `mixture` (remlt: every level's chain, weighted by the balance
     /// heuristic over the levels' targets f*_k/b_k; docs/method.md §8).
     /// Default: combined for mlt (measured best on five of the six
-    /// benchmark scenes), level0 for pssmlt and remlt.
+    /// benchmark scenes) and remlt (at large-step probability 0.5, below
+    /// level0's error on four of the six), level0 for pssmlt.
     #[arg(long, value_parser = parse_estimator)]
     pub estimator: Option<Estimator>,
     /// Within-level moves of level 0 per replica sweep (remlt); every

@@ -350,6 +350,7 @@ fn metropolis_methods_render_and_report() {
         "mlt --space path --estimator combined",
         "remlt --estimator combined --space path",
         "mlt --estimator level0",
+        "remlt --estimator level0",
     ] {
         let mut words = variant.split(' ');
         let method = words.next().unwrap();
@@ -392,10 +393,11 @@ fn metropolis_methods_render_and_report() {
             ),
             None => assert!(!header.contains("light tracing"), "{variant}: {header}"),
         }
-        // And the estimator when it is not the paper's: mlt combines its
-        // large steps with the chain by default, at probability 0.5.
-        let combined =
-            variant.contains("combined") || (method == "mlt" && !variant.contains("--estimator"));
+        // And the estimator when it is not the paper's: mlt and remlt
+        // combine their large steps with the chain by default, at
+        // probability 0.5 (pssmlt keeps its own).
+        let chains = method == "mlt" || method == "remlt";
+        let combined = variant.contains("combined") || (chains && !variant.contains("--estimator"));
         assert_eq!(
             header.contains("large steps combined with the chain"),
             combined,
@@ -403,7 +405,7 @@ fn metropolis_methods_render_and_report() {
         );
         assert_eq!(
             header.contains("large-step probability 0.5"),
-            method == "mlt" && combined,
+            chains && combined,
             "{variant}: {header}"
         );
         let j = std::fs::read_to_string(&json).unwrap();

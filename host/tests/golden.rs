@@ -105,7 +105,11 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// steps combined with the chain at a large-step probability of 0.5, its
 /// older rows were pinned with `--estimator level0` (the combined ones
 /// with `--large-step-probability 0.3`) and kept their hashes, and the
-/// defaults' rows were added.
+/// defaults' rows were added. The same again when the replica method's
+/// default became its level 0's large steps combined with the chain at
+/// 0.5: its older rows pinned with `--estimator level0` (the combined ones
+/// with `--large-step-probability 0.3`) kept their hashes, and the
+/// defaults' rows (`remlt`, `remlt --space path`) were added.
 /// Path-space MLT and REMLT agree on `cornell` at one level-0 move per
 /// sweep, and so do their primary-space rows: without glossy material the
 /// ladder has one level, and a one-level ensemble is an MLT chain on the
@@ -120,7 +124,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper", "pssmlt", 0x2056d0da0a7a318f),
     (
         "paper",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
         0x4840b5bf5f01e49e,
     ),
     (
@@ -130,7 +134,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper",
-        "remlt --space path --level0-moves 1",
+        "remlt --space path --level0-moves 1 --estimator level0",
         0x718a56e1463336c9,
     ),
     (
@@ -140,22 +144,26 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper",
-        "remlt --space primary --level0-moves 1 --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
         0xf913afe1b318652e,
     ),
     ("paper", "mlt --estimator level0", 0x28aa1339db0d9abc),
     (
         "paper",
-        "remlt --space primary --level0-moves 1",
+        "remlt --space primary --level0-moves 1 --estimator level0",
         0xae5db8bb9c73fdb3,
     ),
-    ("paper", "remlt", 0xa1367c186b11624e),
+    ("paper", "remlt --estimator level0", 0xa1367c186b11624e),
     (
         "paper",
         "mlt --bidirectional 0.3 --estimator level0",
         0x02e210b16753da91,
     ),
-    ("paper", "remlt --bidirectional 0.3", 0xb12e3e6ea95e8d0e),
+    (
+        "paper",
+        "remlt --bidirectional 0.3 --estimator level0",
+        0xb12e3e6ea95e8d0e,
+    ),
     ("paper", "pssmlt --estimator combined", 0x44368d6ae49d7943),
     (
         "paper",
@@ -167,7 +175,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "mlt --space path --estimator combined --large-step-probability 0.3",
         0x8fbbda0aee547eec,
     ),
-    ("paper", "remlt --estimator combined", 0x29a939e6c5226aa6),
+    (
+        "paper",
+        "remlt --estimator combined --large-step-probability 0.3",
+        0x29a939e6c5226aa6,
+    ),
     ("cornell", "pt", 0x0e4f05c4cc16b163),
     (
         "cornell",
@@ -177,7 +189,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("cornell", "pssmlt", 0xa859cfbe74219721),
     (
         "cornell",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
         0xb9a3d1031beb70a2,
     ),
     (
@@ -187,7 +199,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell",
-        "remlt --space path --level0-moves 1",
+        "remlt --space path --level0-moves 1 --estimator level0",
         0xaa5a8278d9ecbcd9,
     ),
     (
@@ -197,22 +209,26 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell",
-        "remlt --space primary --level0-moves 1 --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
         0xc82b6e44d2fd36cf,
     ),
     ("cornell", "mlt --estimator level0", 0x8a45c1a123ae8596),
     (
         "cornell",
-        "remlt --space primary --level0-moves 1",
+        "remlt --space primary --level0-moves 1 --estimator level0",
         0x8a45c1a123ae8596,
     ),
-    ("cornell", "remlt", 0x545b704c34386368),
+    ("cornell", "remlt --estimator level0", 0x545b704c34386368),
     (
         "cornell",
         "mlt --bidirectional 0.3 --estimator level0",
         0xae49080da9e9317c,
     ),
-    ("cornell", "remlt --bidirectional 0.3", 0x293bd41251c3014f),
+    (
+        "cornell",
+        "remlt --bidirectional 0.3 --estimator level0",
+        0x293bd41251c3014f,
+    ),
     ("cornell", "pssmlt --estimator combined", 0xf48ed1ebad091be8),
     (
         "cornell",
@@ -224,7 +240,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "mlt --space path --estimator combined --large-step-probability 0.3",
         0x75ac5003983d0374,
     ),
-    ("cornell", "remlt --estimator combined", 0x77919e2c29a8cf4b),
+    (
+        "cornell",
+        "remlt --estimator combined --large-step-probability 0.3",
+        0x77919e2c29a8cf4b,
+    ),
     ("cornell-sphere", "pt", 0x8a345894cc705664),
     (
         "cornell-sphere",
@@ -234,7 +254,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("cornell-sphere", "pssmlt", 0xf3d63cb8eaa89406),
     (
         "cornell-sphere",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
         0x08b764b1eaac4068,
     ),
     (
@@ -244,7 +264,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "remlt --space path --level0-moves 1",
+        "remlt --space path --level0-moves 1 --estimator level0",
         0x3d1078ff2265328e,
     ),
     (
@@ -254,7 +274,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "remlt --space primary --level0-moves 1 --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
         0xaa11c9149a1e3409,
     ),
     (
@@ -264,10 +284,14 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "remlt --space primary --level0-moves 1",
+        "remlt --space primary --level0-moves 1 --estimator level0",
         0x250bdf117d720baf,
     ),
-    ("cornell-sphere", "remlt", 0x363cfb67c82cf471),
+    (
+        "cornell-sphere",
+        "remlt --estimator level0",
+        0x363cfb67c82cf471,
+    ),
     (
         "cornell-sphere",
         "mlt --bidirectional 0.3 --estimator level0",
@@ -275,7 +299,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "remlt --bidirectional 0.3",
+        "remlt --bidirectional 0.3 --estimator level0",
         0x80b532e93c370e84,
     ),
     (
@@ -295,7 +319,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "remlt --estimator combined",
+        "remlt --estimator combined --large-step-probability 0.3",
         0xc2e6c8c6154bd75a,
     ),
     ("paper-small-light", "pt", 0x095d06aa28aecb62),
@@ -307,7 +331,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper-small-light", "pssmlt", 0x55e31e891ef54153),
     (
         "paper-small-light",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
         0xd6b23b12c2e66280,
     ),
     (
@@ -317,7 +341,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "remlt --space path --level0-moves 1",
+        "remlt --space path --level0-moves 1 --estimator level0",
         0x149f8b5ca9faeb3f,
     ),
     (
@@ -327,7 +351,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "remlt --space primary --level0-moves 1 --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
         0x13fb587c1ef92b8b,
     ),
     (
@@ -337,10 +361,14 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "remlt --space primary --level0-moves 1",
+        "remlt --space primary --level0-moves 1 --estimator level0",
         0xfda752cccce2b3b1,
     ),
-    ("paper-small-light", "remlt", 0x5a832bb5e59825e9),
+    (
+        "paper-small-light",
+        "remlt --estimator level0",
+        0x5a832bb5e59825e9,
+    ),
     (
         "paper-small-light",
         "mlt --bidirectional 0.3 --estimator level0",
@@ -348,7 +376,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "remlt --bidirectional 0.3",
+        "remlt --bidirectional 0.3 --estimator level0",
         0x13ef33e1cbd3c509,
     ),
     (
@@ -368,7 +396,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "remlt --estimator combined",
+        "remlt --estimator combined --large-step-probability 0.3",
         0x075267eb80534c8f,
     ),
     ("paper-mirror", "pt", 0xd9bfa966761b41a5),
@@ -380,7 +408,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper-mirror", "pssmlt", 0xeb91d0515fd731e5),
     (
         "paper-mirror",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
         0xf7efa8d40b70341e,
     ),
     (
@@ -390,7 +418,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "remlt --space path --level0-moves 1",
+        "remlt --space path --level0-moves 1 --estimator level0",
         0x024f22cda47c33f9,
     ),
     (
@@ -400,16 +428,20 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "remlt --space primary --level0-moves 1 --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
         0x813fab53bdc07e2a,
     ),
     ("paper-mirror", "mlt --estimator level0", 0xf51336cc25662bae),
     (
         "paper-mirror",
-        "remlt --space primary --level0-moves 1",
+        "remlt --space primary --level0-moves 1 --estimator level0",
         0xb64420692348c958,
     ),
-    ("paper-mirror", "remlt", 0x7ad2702e2f937413),
+    (
+        "paper-mirror",
+        "remlt --estimator level0",
+        0x7ad2702e2f937413,
+    ),
     (
         "paper-mirror",
         "mlt --bidirectional 0.3 --estimator level0",
@@ -417,7 +449,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "remlt --bidirectional 0.3",
+        "remlt --bidirectional 0.3 --estimator level0",
         0x4bf53a75bd20ec8c,
     ),
     (
@@ -437,7 +469,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "remlt --estimator combined",
+        "remlt --estimator combined --large-step-probability 0.3",
         0x737bb575277028d3,
     ),
     ("reflector-room", "pt", 0x97b91da7fb029cb8),
@@ -449,7 +481,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("reflector-room", "pssmlt", 0x133508f1a7d23ad3),
     (
         "reflector-room",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
         0xfeaf3819f0dca5aa,
     ),
     (
@@ -459,7 +491,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "remlt --space path --level0-moves 1",
+        "remlt --space path --level0-moves 1 --estimator level0",
         0xcfa7f4ce02c2c134,
     ),
     (
@@ -469,7 +501,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "remlt --space primary --level0-moves 1 --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
         0x49e3a317888cb49d,
     ),
     (
@@ -479,10 +511,14 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "remlt --space primary --level0-moves 1",
+        "remlt --space primary --level0-moves 1 --estimator level0",
         0x2a6df4b57014e0bb,
     ),
-    ("reflector-room", "remlt", 0x0917a8c76202a2a4),
+    (
+        "reflector-room",
+        "remlt --estimator level0",
+        0x0917a8c76202a2a4,
+    ),
     (
         "reflector-room",
         "mlt --bidirectional 0.3 --estimator level0",
@@ -490,7 +526,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "remlt --bidirectional 0.3",
+        "remlt --bidirectional 0.3 --estimator level0",
         0x66db01b94f626242,
     ),
     (
@@ -510,7 +546,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "remlt --estimator combined",
+        "remlt --estimator combined --large-step-probability 0.3",
         0xcb60cf97cb4d9ac2,
     ),
     ("sphere-caustics", "pt", 0x3d45bde8da261b33),
@@ -522,7 +558,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("sphere-caustics", "pssmlt", 0x9cec1599cc173c29),
     (
         "sphere-caustics",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
         0xa4bbf8f3bd6fca37,
     ),
     (
@@ -532,7 +568,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "remlt --space path --level0-moves 1",
+        "remlt --space path --level0-moves 1 --estimator level0",
         0xcc213cdb5e23a2e0,
     ),
     (
@@ -542,7 +578,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "remlt --space primary --level0-moves 1 --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
         0x32ed97c4b2d5297d,
     ),
     (
@@ -552,10 +588,14 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "remlt --space primary --level0-moves 1",
+        "remlt --space primary --level0-moves 1 --estimator level0",
         0x6a60a7a613f26435,
     ),
-    ("sphere-caustics", "remlt", 0x8b692895b9e3159d),
+    (
+        "sphere-caustics",
+        "remlt --estimator level0",
+        0x8b692895b9e3159d,
+    ),
     (
         "sphere-caustics",
         "mlt --bidirectional 0.3 --estimator level0",
@@ -563,7 +603,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "remlt --bidirectional 0.3",
+        "remlt --bidirectional 0.3 --estimator level0",
         0x8df0c61fa6ebd26f,
     ),
     (
@@ -583,7 +623,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "remlt --estimator combined",
+        "remlt --estimator combined --large-step-probability 0.3",
         0x8e9f1818e2a8c48b,
     ),
     ("door-ajar", "pt", 0x46f0f78f4dc5c706),
@@ -595,7 +635,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("door-ajar", "pssmlt", 0x3fc13ca07f9c199f),
     (
         "door-ajar",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
         0x10f3a7bab638301e,
     ),
     (
@@ -605,7 +645,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "door-ajar",
-        "remlt --space path --level0-moves 1",
+        "remlt --space path --level0-moves 1 --estimator level0",
         0xa288850c681bf944,
     ),
     (
@@ -615,22 +655,26 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "door-ajar",
-        "remlt --space primary --level0-moves 1 --light-tracing 0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
         0x09964e9c6a9fe3dd,
     ),
     ("door-ajar", "mlt --estimator level0", 0xcb27c12da16c0862),
     (
         "door-ajar",
-        "remlt --space primary --level0-moves 1",
+        "remlt --space primary --level0-moves 1 --estimator level0",
         0x38016aaa17f60af9,
     ),
-    ("door-ajar", "remlt", 0xaeba96125aa52f32),
+    ("door-ajar", "remlt --estimator level0", 0xaeba96125aa52f32),
     (
         "door-ajar",
         "mlt --bidirectional 0.3 --estimator level0",
         0xf0df0b34aad54e99,
     ),
-    ("door-ajar", "remlt --bidirectional 0.3", 0xf787e0d47b7dd5d9),
+    (
+        "door-ajar",
+        "remlt --bidirectional 0.3 --estimator level0",
+        0xf787e0d47b7dd5d9,
+    ),
     (
         "door-ajar",
         "pssmlt --estimator combined",
@@ -648,25 +692,45 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "door-ajar",
-        "remlt --estimator combined",
+        "remlt --estimator combined --large-step-probability 0.3",
         0xfffd71f8b8170ffa,
     ),
     ("paper", "mlt", 0x84850551e25b7842),
     ("paper", "mlt --space path", 0x7cc83237bf4e51c4),
+    ("paper", "remlt", 0x5b00cada6675343f),
+    ("paper", "remlt --space path", 0x5ac2dd5c62c0b0c8),
     ("cornell", "mlt", 0x4e0260bb169702cf),
     ("cornell", "mlt --space path", 0x1ae232921c8e1092),
+    ("cornell", "remlt", 0x4e4f9523c48c49fe),
+    ("cornell", "remlt --space path", 0x6bf3ff247e71f8db),
     ("cornell-sphere", "mlt", 0x3eeaa0f1a194f071),
     ("cornell-sphere", "mlt --space path", 0xa695fc00ae9d07b8),
+    ("cornell-sphere", "remlt", 0xcd95619442125b5a),
+    ("cornell-sphere", "remlt --space path", 0xcf1b3d173013b1eb),
     ("paper-small-light", "mlt", 0x0acaf5d623e96e00),
     ("paper-small-light", "mlt --space path", 0xe135edd5da0ecbd8),
+    ("paper-small-light", "remlt", 0x616046289536be6f),
+    (
+        "paper-small-light",
+        "remlt --space path",
+        0x703835d01510abb5,
+    ),
     ("paper-mirror", "mlt", 0x6d84e40c58cb3755),
     ("paper-mirror", "mlt --space path", 0x43e7e032ecda81bb),
+    ("paper-mirror", "remlt", 0x57ab6dd70403a1de),
+    ("paper-mirror", "remlt --space path", 0x9be6af52c304e3af),
     ("reflector-room", "mlt", 0x2e36d8a9a1c6cf04),
     ("reflector-room", "mlt --space path", 0x211def9e5a4d6d45),
+    ("reflector-room", "remlt", 0x36a742c0d998ada5),
+    ("reflector-room", "remlt --space path", 0xaa0324884f15a7d8),
     ("sphere-caustics", "mlt", 0x6428b756b301e110),
     ("sphere-caustics", "mlt --space path", 0x52b2ae36abdd475e),
+    ("sphere-caustics", "remlt", 0x19ded38d3f638bbc),
+    ("sphere-caustics", "remlt --space path", 0xb3f7be5deb24b0f2),
     ("door-ajar", "mlt", 0x87705192a3be212a),
     ("door-ajar", "mlt --space path", 0xa50e1a5830916609),
+    ("door-ajar", "remlt", 0x82612ed5cb5e2790),
+    ("door-ajar", "remlt --space path", 0xd0331c747a586987),
 ];
 
 #[test]
@@ -686,22 +750,24 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
             "pt",
             "mlt --space path --perturbation level-angle --light-tracing 0 --estimator level0",
             "pssmlt",
-            "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0",
+            "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
             "mlt --space path --estimator level0",
-            "remlt --space path --level0-moves 1",
+            "remlt --space path --level0-moves 1 --estimator level0",
             "mlt --space primary --light-tracing 0 --estimator level0",
-            "remlt --space primary --level0-moves 1 --light-tracing 0",
+            "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
             "mlt --estimator level0",
-            "remlt --space primary --level0-moves 1",
-            "remlt",
+            "remlt --space primary --level0-moves 1 --estimator level0",
+            "remlt --estimator level0",
             "mlt --bidirectional 0.3 --estimator level0",
-            "remlt --bidirectional 0.3",
+            "remlt --bidirectional 0.3 --estimator level0",
             "pssmlt --estimator combined",
             "mlt --estimator combined --large-step-probability 0.3",
             "mlt --space path --estimator combined --large-step-probability 0.3",
-            "remlt --estimator combined",
+            "remlt --estimator combined --large-step-probability 0.3",
             "mlt",
             "mlt --space path",
+            "remlt",
+            "remlt --space path",
         ] {
             let got = render_hash(scene, method);
             println!("(\"{scene}\", \"{method}\", 0x{got:016x}),");

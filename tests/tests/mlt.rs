@@ -5,7 +5,7 @@
 
 mod convergence;
 
-use convergence::{assert_converges, metropolis_image, scene};
+use convergence::{assert_converges, default_image, metropolis_image, scene};
 use std::sync::atomic::AtomicBool;
 use tempera::accel::BvhScene;
 use tempera::render::metropolis::{MetropolisSettings, render_metropolis};
@@ -438,6 +438,21 @@ fn mlt_converges_to_the_path_tracer() {
         let (scene, config, _) = scene(name, 32, 32);
         assert_converges(name, &scene, |seed| {
             metropolis_image::<_, MltChain>(&scene, &config, seed, 128)
+        });
+        scene.assert_clean();
+    }
+}
+
+/// Plain MLT as the command line runs it by default (primary sample space,
+/// a quarter of the large steps light-traced, the large steps combined
+/// with the chain at a large-step probability of 0.5;
+/// host/src/render/settings.rs): the weights of every part at once.
+#[test]
+fn mlt_with_its_defaults_converges_to_the_path_tracer() {
+    for name in ["cornell-sphere", "paper"] {
+        let (scene, _, n_max) = scene(name, 32, 32);
+        assert_converges(&format!("{name} (mlt's defaults)"), &scene, |seed| {
+            default_image(&scene, n_max, tempera::render::Method::Mlt, seed, 128)
         });
         scene.assert_clean();
     }

@@ -4,7 +4,7 @@
 
 mod convergence;
 
-use convergence::{assert_converges, metropolis_image, scene};
+use convergence::{assert_converges, default_image, metropolis_image, scene};
 use std::sync::atomic::AtomicBool;
 use tempera::render::metropolis::{MetropolisSettings, render_metropolis};
 use tempera::render::{Budget, Controls};
@@ -571,6 +571,20 @@ fn the_feedback_ladder_does_not_depend_on_the_threads() {
     assert_eq!(attempts, f1.sweeps / 2 * 4 + f1.sweeps / 2 * 5);
     let (_, other) = run(1, 5);
     assert_ne!(f1.glossy_swaps, other.glossy_swaps);
+    scene.assert_clean();
+}
+
+/// The replica method as the command line runs it by default (primary
+/// sample space, 36 level-0 moves per sweep, a quarter of the large steps
+/// light-traced, level 0's large steps combined with its chain at a
+/// large-step probability of 0.5; host/src/render/settings.rs). Each part
+/// is checked alone above; here the weights of all of them at once.
+#[test]
+fn remlt_with_its_defaults_converges_to_the_path_tracer() {
+    let (scene, _, n_max) = scene("paper", 32, 32);
+    assert_converges("paper (remlt's defaults)", &scene, |seed| {
+        default_image(&scene, n_max, tempera::render::Method::Remlt, seed, 48)
+    });
     scene.assert_clean();
 }
 

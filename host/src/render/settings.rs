@@ -187,10 +187,18 @@ pub const DEFAULT_LIGHT_TRACING: f32 = 0.25;
 /// benchmark scenes (README, "Large steps combined with the chain").
 pub const DEFAULT_MLT_ESTIMATOR: Estimator = Estimator::Combined;
 
-/// Plain MLT's large-step probability when its large steps are combined
-/// with the chain and none is given: combined, a large step is a path
-/// tracer's sample as well as a proposal, so more of them pay where the
-/// paper's 0.3 was chosen for proposals alone.
+/// The replica method's estimator when none is given: level 0's large steps
+/// combined with its chain, as plain MLT's (docs/method.md §14). With
+/// [`COMBINED_LARGE_STEP_PROBABILITY`] it lowered the replica method's
+/// error against level 0's chain alone at 0.3 on four of the six benchmark
+/// scenes and raised it on two (README, "`remlt` at large-step probability
+/// 0.5", where the losses stand).
+pub const DEFAULT_REMLT_ESTIMATOR: Estimator = Estimator::Combined;
+
+/// The large-step probability of mlt and remlt when their large steps are
+/// combined with the chain and none is given: combined, a large step is a
+/// path tracer's sample as well as a proposal, so more of them pay where
+/// the paper's 0.3 was chosen for proposals alone.
 pub const COMBINED_LARGE_STEP_PROBABILITY: f32 = 0.5;
 
 /// Level 0's moves per replica sweep when none is given: the paper's
@@ -227,22 +235,24 @@ impl MetropolisOptions {
     }
 
     /// `method`'s probability of a large step per mutation: the one given,
-    /// else [`COMBINED_LARGE_STEP_PROBABILITY`] for mlt with its large
-    /// steps combined, else `None`, the chain's own default (the paper's
-    /// 0.3).
+    /// else [`COMBINED_LARGE_STEP_PROBABILITY`] for mlt and remlt with
+    /// their large steps combined, else `None`, the chain's own default
+    /// (the paper's 0.3).
     pub fn large_step_probability(&self, method: Method) -> Option<f32> {
-        self.large_step_probability.or((method == Method::Mlt
-            && self.estimator(method) == Estimator::Combined)
-            .then_some(COMBINED_LARGE_STEP_PROBABILITY))
+        let chains = matches!(method, Method::Mlt | Method::Remlt);
+        self.large_step_probability
+            .or((chains && self.estimator(method) == Estimator::Combined)
+                .then_some(COMBINED_LARGE_STEP_PROBABILITY))
     }
 
-    /// Which samples make `method`'s picture: the estimator given, or
-    /// [`DEFAULT_MLT_ESTIMATOR`] for mlt and level 0's chain alone (the
-    /// paper's) for pssmlt and remlt.
+    /// Which samples make `method`'s picture: the estimator given, else
+    /// [`DEFAULT_MLT_ESTIMATOR`] for mlt, [`DEFAULT_REMLT_ESTIMATOR`] for
+    /// remlt, and the chain alone (the paper's) for pssmlt.
     pub fn estimator(&self, method: Method) -> Estimator {
         match (self.estimator, method) {
             (Some(e), _) => e,
             (None, Method::Mlt) => DEFAULT_MLT_ESTIMATOR,
+            (None, Method::Remlt) => DEFAULT_REMLT_ESTIMATOR,
             (None, _) => Estimator::Level0,
         }
     }

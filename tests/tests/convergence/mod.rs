@@ -1,10 +1,14 @@
 //! The shared convergence check of the Metropolis methods against the path
 //! tracer (used by the mlt, pssmlt and remlt tests).
 
+use std::sync::{Arc, Mutex};
+
 use tempera::accel::BvhScene;
 use tempera::image::Image;
 use tempera::render::metropolis::{MetropolisSettings, render_metropolis};
-use tempera::render::{Budget, Controls, PathTracedSettings, render_path_traced};
+use tempera::render::{
+    Budget, Controls, Method, PathTracedSettings, RenderSettings, render, render_path_traced,
+};
 use tempera::scene::load::builtin_scene;
 use tempera_kernel::MltConfig;
 use tempera_kernel::{Chain, CheckedScene, PathTracer, SceneQuery};
@@ -48,6 +52,26 @@ where
         .image
 }
 
+/// A render with every default of `method` but the budget, seed and chain
+/// count (as [`metropolis_image`]'s), through the render the command line
+/// runs: the defaults' combination is checked as users get it.
+#[allow(dead_code)]
+pub fn default_image<S: SceneQuery + Sync>(
+    scene: &S,
+    n_max: Option<f32>,
+    method: Method,
+    seed: u64,
+    per_pixel: u32,
+) -> Image {
+    let mut settings = RenderSettings::new(method, 2);
+    settings.seed = seed;
+    settings.budget = Budget::PerPixel(per_pixel);
+    settings.metropolis.chains = Some(8);
+    render(scene, n_max, &settings, Controls::default())
+        .expect("render")
+        .image
+}
+
 pub fn block_means(image: &Image, block: u32) -> Vec<[f64; 3]> {
     let (bw, bh) = (image.width / block, image.height / block);
     let mut out = vec![[0.0; 3]; (bw * bh) as usize];
@@ -87,26 +111,8 @@ pub fn assert_converges<S: SceneQuery + Sync>(
 ) {
     let seeds = 16;
     let runs: Vec<Vec<f64>> = (0..seeds).map(|s| block_luminance(&render(s), 8)).collect();
-    let settings = PathTracedSettings {
-        budget: Budget::PerPixel(2048),
-        threads: 2,
-        seed: 99,
-        first_pass: 0,
-        tracer: PathTracer::default(),
-    };
-    let (film, _) = render_path_traced(scene, &settings, Controls::default());
-    let pt = block_luminance(&film.resolve(), 8);
-    // The path tracer's block variance, without the (positive) channel
-    // covariances: small against the method's anyway.
-    let pt_var: Vec<f64> = block_means(&film.variance_of_mean(), 8)
-        .iter()
-        .map(|v| {
-            (0..3)
-                .map(|c| LUMINANCE[c] * LUMINANCE[c] * v[c])
-                .sum::<f64>()
-                / 64.0
-        })
-        .collect();
+    let reference = path_traced_reference(scene);
+    let (pt, pt_var) = (&reference.luminance, &reference.variance);
     let (mut total, mut total_pt) = (0.0, 0.0);
     for k in 0..pt.len() {
         let xs: Vec<f64> = runs.iter().map(|r| r[k]).collect();
@@ -127,4 +133,75 @@ pub fn assert_converges<S: SceneQuery + Sync>(
         (total / total_pt - 1.0).abs() < 0.01,
         "{name}: mean luminance {total} vs path tracer {total_pt}"
     );
+}
+
+/// The path tracer's 8×8-block luminance of a scene and its variance.
+struct Reference {
+    /// The bits of the scene's one-sample-per-pixel image at a seed of its
+    /// own: the path tracer is deterministic per seed and thread count,
+    /// so the same scene at the same size gives the same bits; another
+    /// size gives another number of them, and another scene the same
+    /// bits only if every channel of every pixel agrees with this one's.
+    fingerprint: Vec<u32>,
+    luminance: Vec<f64>,
+    variance: Vec<f64>,
+}
+
+/// The references this test process has rendered. Most convergence checks
+/// are against the same few scenes (`paper` at 32×32 in most), and each
+/// 2048-sample reference took about as long as two of the sixteen seeds'
+/// renders: rendering it once per scene, not once per check, gives every
+/// check the identical reference it would have rendered itself.
+static REFERENCES: Mutex<Vec<Arc<Reference>>> = Mutex::new(Vec::new());
+
+fn path_traced_reference<S: SceneQuery + Sync>(scene: &S) -> Arc<Reference> {
+    let settings = |per_pixel, seed| PathTracedSettings {
+        budget: Budget::PerPixel(per_pixel),
+        threads: 2,
+        seed,
+        first_pass: 0,
+        tracer: PathTracer::default(),
+    };
+    let (sketch, _) = render_path_traced(scene, &settings(1, 98), Controls::default());
+    let fingerprint: Vec<u32> = sketch
+        .resolve()
+        .pixels
+        .iter()
+        .flat_map(|p| p.map(f32::to_bits))
+        .collect();
+    let known = |list: &[Arc<Reference>]| {
+        list.iter()
+            .find(|r| r.fingerprint == fingerprint)
+            .map(Arc::clone)
+    };
+    if let Some(r) = known(&REFERENCES.lock().unwrap()) {
+        return r;
+    }
+    // Rendered outside the lock, so that checks of other scenes on other
+    // test threads need not wait; two threads that miss the same scene at
+    // once render the same reference twice, and both keep the first.
+    let (film, _) = render_path_traced(scene, &settings(2048, 99), Controls::default());
+    let luminance = block_luminance(&film.resolve(), 8);
+    // The path tracer's block variance, without the (positive) channel
+    // covariances: small against the method's anyway.
+    let variance: Vec<f64> = block_means(&film.variance_of_mean(), 8)
+        .iter()
+        .map(|v| {
+            (0..3)
+                .map(|c| LUMINANCE[c] * LUMINANCE[c] * v[c])
+                .sum::<f64>()
+                / 64.0
+        })
+        .collect();
+    let mut list = REFERENCES.lock().unwrap();
+    if let Some(r) = known(&list) {
+        return r;
+    }
+    let r = Arc::new(Reference {
+        fingerprint,
+        luminance,
+        variance,
+    });
+    list.push(Arc::clone(&r));
+    r
 }
