@@ -135,7 +135,8 @@ pub struct RenderArgs {
     /// heuristic over the levels' targets f*_k/b_k; docs/method.md §8).
     /// Default: combined for mlt (measured best on five of the six
     /// benchmark scenes) and remlt (at large-step probability 0.5, below
-    /// level0's error on four of the six), level0 for pssmlt.
+    /// level0's error on four of the six in one sitting, on all six in
+    /// the next), level0 for pssmlt.
     #[arg(long, value_parser = parse_estimator)]
     pub estimator: Option<Estimator>,
     /// Within-level moves of level 0 per replica sweep (remlt); every

@@ -191,8 +191,9 @@ pub const DEFAULT_MLT_ESTIMATOR: Estimator = Estimator::Combined;
 /// combined with its chain, as plain MLT's (docs/method.md §14). With
 /// [`COMBINED_LARGE_STEP_PROBABILITY`] it lowered the replica method's
 /// error against level 0's chain alone at 0.3 on four of the six benchmark
-/// scenes and raised it on two (README, "`remlt` at large-step probability
-/// 0.5", where the losses stand).
+/// scenes in one sitting and on all six in the next; the two scenes that
+/// lost in the first are the ones whose sign changes between sittings
+/// (README, "`remlt` defaults to combined at 0.5").
 pub const DEFAULT_REMLT_ESTIMATOR: Estimator = Estimator::Combined;
 
 /// The large-step probability of mlt and remlt when their large steps are
