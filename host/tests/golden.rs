@@ -105,11 +105,9 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// steps combined with the chain at a large-step probability of 0.5, its
 /// older rows were pinned with `--estimator level0` (the combined ones
 /// with `--large-step-probability 0.3`) and kept their hashes, and the
-/// defaults' rows were added. The same again when the replica method's
-/// default became its level 0's large steps combined with the chain at
-/// 0.5: its older rows pinned with `--estimator level0` (the combined ones
-/// with `--large-step-probability 0.3`) kept their hashes, and the
-/// defaults' rows (`remlt`, `remlt --space path`) were added.
+/// defaults' rows were added; the replica method's rows were pinned the
+/// same way when its default changed likewise, and its defaults' rows
+/// (`remlt`, `remlt --space path`) were added.
 /// Path-space MLT and REMLT agree on `cornell` at one level-0 move per
 /// sweep, and so do their primary-space rows: without glossy material the
 /// ladder has one level, and a one-level ensemble is an MLT chain on the
