@@ -76,7 +76,7 @@ impl ValueEnum for MethodArg {
 pub struct RenderArgs {
     /// Scene: a file (TOML) or a built-in name (paper, cornell, cornell-sphere,
     /// paper-small-light, paper-mirror, reflector-room, sphere-caustics,
-    /// door-ajar, anchor-cornell). Without it, the built-in paper's scene.
+    /// door-ajar, light-duct, anchor-cornell). Without it, the built-in paper's scene.
     pub scene: Option<String>,
     #[arg(long, value_enum, default_value_t = MethodArg(Method::Remlt))]
     pub method: MethodArg,
@@ -492,31 +492,7 @@ pub fn parse_perturbation(s: &str) -> Result<PerturbationRule> {
 }
 
 pub fn parse_levels(s: &str) -> Result<Levels> {
-    if s == "auto" {
-        return Ok(Levels::Auto);
-    }
-    if s == "feedback" {
-        return Ok(Levels::Feedback(
-            tempera_kernel::feedback::DEFAULT_SWAP_TARGET,
-        ));
-    }
-    if let Some(rate) = s.strip_prefix("feedback:") {
-        return match rate.parse::<f64>() {
-            Ok(r) if r > 0.0 && r < 1.0 => Ok(Levels::Feedback(r)),
-            _ => Err(invalid(format!(
-                "{s:?}: the swap rate of `feedback:RATE` must be a number between 0 and 1 \
-                 (exclusive; 0.2 to 0.4 is the usual band)"
-            ))),
-        };
-    }
-    let max = tempera_kernel::DEFAULT_MAX_LEVELS;
-    match s.parse::<usize>() {
-        Ok(n) if (1..=max).contains(&n) => Ok(Levels::Count(n)),
-        _ => Err(invalid(format!(
-            "{s:?} must be `auto`, a number of levels from 1 to {max}, `feedback` or \
-             `feedback:RATE`"
-        ))),
-    }
+    Levels::parse(s).map_err(invalid)
 }
 
 /// `s` as a number that `ok` accepts; the messages say that it "is not

@@ -22,8 +22,21 @@ fn image_hash(path: &std::path::Path) -> u64 {
     h
 }
 
+/// The bootstrap pool of a scene's Metropolis renders: 12000 paths, but
+/// `light-duct`'s light comes only down its duct, and 12000 camera paths
+/// carry about 8 that reach it, too few to start every level of a ladder
+/// (the render refuses, naming `--bootstrap`; 200000 still leave a relaxed
+/// level of the paper's ladder, which draws a sixteenth of them, without one).
+fn golden_bootstrap(scene: &str) -> &'static str {
+    match scene {
+        "light-duct" => "1000000",
+        _ => "12000",
+    }
+}
+
 /// `method` may carry options after its name ("mlt --perturbation per-vertex").
-fn render_hash(scene: &str, method: &str) -> u64 {
+/// The image's hash, or the render's standard error when it refused.
+fn render_hash(scene: &str, method: &str) -> Result<u64, String> {
     let dir = std::env::temp_dir().join(format!("tempera-golden-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join(format!("{scene}-{}.exr", method.replace(' ', "")));
@@ -51,7 +64,7 @@ fn render_hash(scene: &str, method: &str) -> u64 {
             "--chains",
             "6",
             "--bootstrap",
-            "12000",
+            golden_bootstrap(scene),
         ]);
     }
     args.extend(["-o", out.to_str().unwrap()]);
@@ -59,13 +72,33 @@ fn render_hash(scene: &str, method: &str) -> u64 {
         .args(&args)
         .output()
         .expect("run tempera");
-    assert!(
-        o.status.success(),
-        "{args:?} failed:\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    image_hash(&out)
+    if !o.status.success() {
+        return Err(format!(
+            "{args:?} failed:\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        ));
+    }
+    Ok(image_hash(&out))
 }
+
+/// Renders that refuse at the golden budget, with the error that names the
+/// bootstrap. On `light-duct` the relaxed levels of these replica
+/// configurations draw almost no light-carrying path of their own: at the
+/// hot levels' glossiness (n = 2 at the top) the duct scatters light instead
+/// of guiding it, and these draw their large steps from the camera alone
+/// or with too small a light-traced share (even 16.7 M level-0 draws, 65 k
+/// per relaxed level, leave the top level without a start for the first).
+const REFUSED: &[(&str, &str)] = &[
+    (
+        "light-duct",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
+    ),
+    (
+        "light-duct",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
+    ),
+    ("light-duct", "remlt --bidirectional 0.3 --estimator level0"),
+];
 
 /// (scene, method, hash of the image). The path tracer's are as recorded
 /// before issue 11's restructuring, which left every image unchanged; the
@@ -729,6 +762,64 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("door-ajar", "mlt --space path", 0xa50e1a5830916609),
     ("door-ajar", "remlt", 0x82612ed5cb5e2790),
     ("door-ajar", "remlt --space path", 0xd0331c747a586987),
+    ("light-duct", "pt", 0x5553e193a36bac41),
+    (
+        "light-duct",
+        "mlt --space path --perturbation level-angle --light-tracing 0 --estimator level0",
+        0xc5222e281e5102ad,
+    ),
+    ("light-duct", "pssmlt", 0xb6460d9c9aa5c532),
+    (
+        "light-duct",
+        "mlt --space path --estimator level0",
+        0xd2f39c3f42b8944a,
+    ),
+    (
+        "light-duct",
+        "remlt --space path --level0-moves 1 --estimator level0",
+        0xee2d248e0ee26f13,
+    ),
+    (
+        "light-duct",
+        "mlt --space primary --light-tracing 0 --estimator level0",
+        0x961b477ce4b5eb4b,
+    ),
+    ("light-duct", "mlt --estimator level0", 0x7cc4915413473a58),
+    (
+        "light-duct",
+        "remlt --space primary --level0-moves 1 --estimator level0",
+        0xfdef9541a4e832c6,
+    ),
+    ("light-duct", "remlt --estimator level0", 0xead0d4155c42b67e),
+    (
+        "light-duct",
+        "mlt --bidirectional 0.3 --estimator level0",
+        0xfd64877334963d8c,
+    ),
+    (
+        "light-duct",
+        "pssmlt --estimator combined",
+        0xba34f3ef05632070,
+    ),
+    (
+        "light-duct",
+        "mlt --estimator combined --large-step-probability 0.3",
+        0xf93680eff23956c2,
+    ),
+    (
+        "light-duct",
+        "mlt --space path --estimator combined --large-step-probability 0.3",
+        0xc17b42356f38cb54,
+    ),
+    (
+        "light-duct",
+        "remlt --estimator combined --large-step-probability 0.3",
+        0x26478e06ba4a6d2a,
+    ),
+    ("light-duct", "mlt", 0x667b067163e4c31b),
+    ("light-duct", "mlt --space path", 0xfcd29f45e1fe3b55),
+    ("light-duct", "remlt", 0xe003fbc76bc4aa23),
+    ("light-duct", "remlt --space path", 0xaf9d7c3bc17d6db7),
 ];
 
 #[test]
@@ -743,6 +834,7 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
         "reflector-room",
         "sphere-caustics",
         "door-ajar",
+        "light-duct",
     ] {
         for method in [
             "pt",
@@ -768,6 +860,17 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
             "remlt --space path",
         ] {
             let got = render_hash(scene, method);
+            if REFUSED.contains(&(scene, method)) {
+                match got {
+                    Err(e) if e.contains("could not start level") && e.contains("--bootstrap") => {}
+                    Err(e) => failures.push(format!("{scene} {method}: {e}")),
+                    Ok(h) => failures.push(format!(
+                        "{scene} {method}: rendered (0x{h:016x}), expected the bootstrap's refusal"
+                    )),
+                }
+                continue;
+            }
+            let got = got.unwrap_or_else(|e| panic!("{e}"));
             println!("(\"{scene}\", \"{method}\", 0x{got:016x}),");
             match GOLDEN.iter().find(|(s, m, _)| *s == scene && *m == method) {
                 Some((_, _, want)) if *want == got => {}

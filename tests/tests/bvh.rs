@@ -910,9 +910,10 @@ fn light_sampling_connections(
 }
 
 /// The hard built-in scenes hide their light from light sampling as their
-/// headers claim: in `reflector-room` no diffuse point sees the lamp, in
-/// `door-ajar` almost no diffuse point of the visible room (z > −1) sees it;
-/// `paper`, for contrast, is lit directly almost everywhere.
+/// headers claim: in `reflector-room` and `light-duct` no diffuse point
+/// sees the emitter, in `door-ajar` almost no diffuse point of the visible
+/// room (z > −1) sees it; `paper`, for contrast, is lit directly almost
+/// everywhere.
 #[test]
 fn hard_scenes_hide_their_light_from_diffuse_points() {
     let scene = |name| tempera::scene::load::builtin_scene(name).unwrap().unwrap();
@@ -922,6 +923,11 @@ fn hard_scenes_hide_their_light_from_diffuse_points() {
         connected, 0,
         "reflector-room: {connected} of {tried} connect"
     );
+    // light-duct's only diffuse surfaces are the room's (the duct is pure
+    // metal), and the shaft's back wall hides the collector from all of them.
+    let (connected, tried) = light_sampling_connections(&scene("light-duct"), 400, 8, |_| true);
+    assert!(tried > 20_000, "{tried}");
+    assert_eq!(connected, 0, "light-duct: {connected} of {tried} connect");
     let (connected, tried) =
         light_sampling_connections(&scene("door-ajar"), 400, 8, |p| p.z > -1.0 + 1e-3);
     assert!(tried > 20_000, "{tried}");

@@ -232,6 +232,20 @@ fn hard_scenes_have_the_materials_they_claim() {
     let s = builtin_scene("door-ajar").unwrap().unwrap();
     assert_eq!(s.max_glossiness(), Some(1000.0));
     assert!(s.spheres.iter().all(|sp| sp.center.z > -1.0));
+    // light-duct: the duct is purely glossy metal, the collector faces the
+    // room from beyond its back wall, above the ceiling.
+    let s = builtin_scene("light-duct").unwrap().unwrap();
+    let duct = material_of(&s, "duct");
+    assert_eq!((duct.diffuse, duct.glossiness), (Vec3::ZERO, 200.0));
+    let mut emitters = 0;
+    for t in &s.triangles {
+        if s.materials[t.material as usize].material.is_emissive() {
+            emitters += 1;
+            assert!(triangle_normal(&t.vertices).normalize().dot(Vec3::Z) > 0.9999);
+            assert!(t.vertices.iter().all(|v| v.z < -1.0 && v.y > 2.0));
+        }
+    }
+    assert_eq!(emitters, 2);
 }
 
 // ---- OBJ meshes ------------------------------------------------------------

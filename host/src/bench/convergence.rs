@@ -15,8 +15,8 @@ use crate::accel::BvhScene;
 use crate::image::compare::compare;
 use crate::image::{Image, io};
 use crate::render::{
-    Budget, Controls, Estimator, Method, MetropolisOptions, PerturbationRule, RenderSettings,
-    Space, SwapSchedule, render,
+    Budget, Controls, Estimator, Levels, Method, MetropolisOptions, PerturbationRule,
+    RenderSettings, Space, SwapSchedule, render,
 };
 use crate::scene::SceneDescription;
 use crate::{Error, Result};
@@ -33,7 +33,8 @@ use std::time::Duration;
 /// `even-odd` (`--swaps`), `path`, `primary` (`--space`),
 /// `level0-moves=R` (`--level0-moves`), `path-moves=P` (`--path-moves`),
 /// `light-tracing=Q` (`--light-tracing`), `bidirectional=Q` (`--bidirectional`),
-/// `large-step=P` (`--large-step-probability`):
+/// `large-step=P` (`--large-step-probability`), `levels=L` (`--levels`:
+/// `auto`, a count, `feedback`, `feedback:RATE`):
 /// `remlt:mixture+even-odd`. The name
 /// is the label
 /// in every table.
@@ -132,6 +133,11 @@ impl Variant {
                     )?);
                     "pssmlt, mlt, remlt"
                 }
+                _ if part.starts_with("levels=") => {
+                    o.levels = Levels::parse(&part["levels=".len()..])
+                        .map_err(|e| Error::InvalidValue(format!("{text:?}: levels: {e}")))?;
+                    "remlt"
+                }
                 _ if part.starts_with("level0-moves=") => {
                     o.level0_moves =
                         Some(part_value(text, part, 1..=4096, "a count from 1 to 4096")?);
@@ -147,7 +153,7 @@ impl Variant {
                 }
                 _ => {
                     return Err(Error::InvalidValue(format!(
-                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q, large-step=P)"
+                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q, large-step=P, levels=L)"
                     )));
                 }
             };
@@ -855,6 +861,40 @@ mod tests {
             "mlt:large-step=1.5",
             "mlt:large-step=nan",
             "mlt:large-step=",
+        ] {
+            assert!(Variant::parse(text).is_err(), "{text}");
+        }
+    }
+
+    /// `levels=L` sets `--levels` for remlt with the command line's values,
+    /// and is refused by the other methods and for values render refuses.
+    #[test]
+    fn levels_parts_set_the_ladder() {
+        for (text, levels) in [
+            ("remlt:levels=auto", Levels::Auto),
+            ("remlt:levels=4", Levels::Count(4)),
+            (
+                "remlt:levels=feedback",
+                Levels::Feedback(tempera_kernel::feedback::DEFAULT_SWAP_TARGET),
+            ),
+            ("remlt:path+levels=feedback:0.25", Levels::Feedback(0.25)),
+        ] {
+            assert_eq!(
+                Variant::parse(text).unwrap().options.levels,
+                levels,
+                "{text}"
+            );
+        }
+        assert_eq!(
+            Variant::parse("remlt").unwrap().options.levels,
+            Levels::Auto
+        );
+        for text in [
+            "mlt:levels=4",
+            "remlt:levels=0",
+            "remlt:levels=feedback:1.5",
+            "remlt:levels=",
+            "remlt:levels=many",
         ] {
             assert!(Variant::parse(text).is_err(), "{text}");
         }

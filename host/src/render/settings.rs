@@ -81,6 +81,36 @@ impl Levels {
             Levels::Feedback(rate) => format!("feedback:{rate}"),
         }
     }
+
+    /// Reads the command line's value (`--levels`, and the benchmark's
+    /// `levels=` part): `auto`, a count, `feedback` or `feedback:RATE`.
+    pub fn parse(s: &str) -> Result<Levels, String> {
+        if s == "auto" {
+            return Ok(Levels::Auto);
+        }
+        if s == "feedback" {
+            return Ok(Levels::Feedback(
+                tempera_kernel::feedback::DEFAULT_SWAP_TARGET,
+            ));
+        }
+        if let Some(rate) = s.strip_prefix("feedback:") {
+            return match rate.parse::<f64>() {
+                Ok(r) if r > 0.0 && r < 1.0 => Ok(Levels::Feedback(r)),
+                _ => Err(format!(
+                    "{s:?}: the swap rate of `feedback:RATE` must be a number between 0 and 1 \
+                     (exclusive; 0.2 to 0.4 is the usual band)"
+                )),
+            };
+        }
+        let max = tempera_kernel::DEFAULT_MAX_LEVELS;
+        match s.parse::<usize>() {
+            Ok(n) if (1..=max).contains(&n) => Ok(Levels::Count(n)),
+            _ => Err(format!(
+                "{s:?} must be `auto`, a number of levels from 1 to {max}, `feedback` or \
+                 `feedback:RATE`"
+            )),
+        }
+    }
 }
 
 /// How the path-space chains size their perturbations (docs/method.md §8).

@@ -141,7 +141,7 @@ pub fn load_scene_str(text: &str, path: &Path) -> Result<SceneDescription, Scene
 /// of a small light in mirror balls, light through a door ajar) and a
 /// Cornell box to compare with other renderers; each file's header says
 /// which light paths it tests, docs/scene-format.md lists them.
-pub const BUILTIN_SCENES: [(&str, &str); 9] = [
+pub const BUILTIN_SCENES: [(&str, &str); 10] = [
     ("paper", include_str!("../../../scenes/paper.toml")),
     ("cornell", include_str!("../../../scenes/cornell.toml")),
     (
@@ -165,6 +165,10 @@ pub const BUILTIN_SCENES: [(&str, &str); 9] = [
         include_str!("../../../scenes/sphere-caustics.toml"),
     ),
     ("door-ajar", include_str!("../../../scenes/door-ajar.toml")),
+    (
+        "light-duct",
+        include_str!("../../../scenes/light-duct.toml"),
+    ),
     (
         "anchor-cornell",
         include_str!("../../../scenes/anchor-cornell.toml"),
