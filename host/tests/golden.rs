@@ -24,9 +24,9 @@ fn image_hash(path: &std::path::Path) -> u64 {
 
 /// The bootstrap pool of a scene's Metropolis renders: 12000 paths, but
 /// `light-duct`'s light comes only down its duct, and 12000 camera paths
-/// carry about 8 that reach it, too few to start every level of a ladder
-/// (the render refuses, naming `--bootstrap`; 200000 still leave a relaxed
-/// level of the paper's ladder, which draws a sixteenth of them, without one).
+/// carry about 8 that reach it, too few for b and for starts at every level
+/// (its hot levels, which see far less light, start some chains from their
+/// colder neighbours' starts even at 10⁶: `SlotReservoirs::fill_from_colder`).
 fn golden_bootstrap(scene: &str) -> &'static str {
     match scene {
         "light-duct" => "1000000",
@@ -35,8 +35,7 @@ fn golden_bootstrap(scene: &str) -> &'static str {
 }
 
 /// `method` may carry options after its name ("mlt --perturbation per-vertex").
-/// The image's hash, or the render's standard error when it refused.
-fn render_hash(scene: &str, method: &str) -> Result<u64, String> {
+fn render_hash(scene: &str, method: &str) -> u64 {
     let dir = std::env::temp_dir().join(format!("tempera-golden-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join(format!("{scene}-{}.exr", method.replace(' ', "")));
@@ -72,33 +71,13 @@ fn render_hash(scene: &str, method: &str) -> Result<u64, String> {
         .args(&args)
         .output()
         .expect("run tempera");
-    if !o.status.success() {
-        return Err(format!(
-            "{args:?} failed:\n{}",
-            String::from_utf8_lossy(&o.stderr)
-        ));
-    }
-    Ok(image_hash(&out))
+    assert!(
+        o.status.success(),
+        "{args:?} failed:\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    image_hash(&out)
 }
-
-/// Renders that refuse at the golden budget, with the error that names the
-/// bootstrap. On `light-duct` the relaxed levels of these replica
-/// configurations draw almost no light-carrying path of their own: at the
-/// hot levels' glossiness (n = 2 at the top) the duct scatters light instead
-/// of guiding it, and these draw their large steps from the camera alone
-/// or with too small a light-traced share (even 16.7 M level-0 draws, 65 k
-/// per relaxed level, leave the top level without a start for the first).
-const REFUSED: &[(&str, &str)] = &[
-    (
-        "light-duct",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
-    ),
-    (
-        "light-duct",
-        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
-    ),
-    ("light-duct", "remlt --bidirectional 0.3 --estimator level0"),
-];
 
 /// (scene, method, hash of the image). The path tracer's are as recorded
 /// before issue 11's restructuring, which left every image unchanged; the
@@ -820,6 +799,21 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("light-duct", "mlt --space path", 0xfcd29f45e1fe3b55),
     ("light-duct", "remlt", 0xe003fbc76bc4aa23),
     ("light-duct", "remlt --space path", 0xaf9d7c3bc17d6db7),
+    (
+        "light-duct",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
+        0xcc863521759f4c0e,
+    ),
+    (
+        "light-duct",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
+        0x8ac8de9bbba9a375,
+    ),
+    (
+        "light-duct",
+        "remlt --bidirectional 0.3 --estimator level0",
+        0x61405780a85503d7,
+    ),
 ];
 
 #[test]
@@ -860,17 +854,6 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
             "remlt --space path",
         ] {
             let got = render_hash(scene, method);
-            if REFUSED.contains(&(scene, method)) {
-                match got {
-                    Err(e) if e.contains("could not start level") && e.contains("--bootstrap") => {}
-                    Err(e) => failures.push(format!("{scene} {method}: {e}")),
-                    Ok(h) => failures.push(format!(
-                        "{scene} {method}: rendered (0x{h:016x}), expected the bootstrap's refusal"
-                    )),
-                }
-                continue;
-            }
-            let got = got.unwrap_or_else(|e| panic!("{e}"));
             println!("(\"{scene}\", \"{method}\", 0x{got:016x}),");
             match GOLDEN.iter().find(|(s, m, _)| *s == scene && *m == method) {
                 Some((_, _, want)) if *want == got => {}

@@ -106,6 +106,25 @@ pub trait Chain {
     where
         Self: Sized;
 
+    /// Makes `candidate`, a start of level `level − 1`, a start of level
+    /// `level`, for a level whose own draws carried no light (a hot level
+    /// that sees less of the scene's light than level 0, as `light-duct`'s
+    /// do: docs/method.md §8, "Where the ladder breaks"); `false` when it
+    /// cannot be. Any start with f*_k > 0 is a valid one: only the start-up
+    /// bias, which the chains' mixing removes, depends on it. The default
+    /// keeps the candidate as it is, for chains whose
+    /// [`Chain::start_from`] evaluates each start at its level.
+    fn start_at_hotter_level<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &Self::Config,
+        level: usize,
+        rng: &mut PcgSampler,
+        candidate: &mut Self::Candidate,
+    ) -> bool {
+        let _ = (scene, config, level, rng, candidate);
+        true
+    }
+
     /// Gives a chain started by [`Chain::start_from`] the pool's estimates
     /// of every level's b_k (`levels[k]`, from the candidates drawn at
     /// level k), for estimators that weigh levels by them (an ensemble's

@@ -241,6 +241,7 @@ fn metropolis_rendered<C, St>(
         ladder_feedback: None,
         dropped_non_finite: 0,
         large_steps: None,
+        started_from_colder: bootstrap.started_from_colder.clone(),
     };
     levels(&result.stats, &mut report, &bootstrap);
     let c = scene.camera();

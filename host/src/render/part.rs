@@ -658,6 +658,8 @@ pub fn merge_render(parts: &[(PathBuf, Part)]) -> Result<(crate::image::Image, R
                 ladder_feedback: None,
                 dropped_non_finite: 0,
                 large_steps: large_step_shares(&first.options),
+                // Not in a part either: each shard's render warned of it.
+                started_from_colder: Vec::new(),
             };
             for l in &m0.levels {
                 let mut proposals = Vec::new();

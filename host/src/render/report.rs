@@ -31,6 +31,22 @@ impl Report {
                 r.paths,
                 r.elapsed.as_secs_f64()
             )),
+            Report::Metropolis(r) if !r.started_from_colder.is_empty() => {
+                let levels: Vec<String> = r
+                    .started_from_colder
+                    .iter()
+                    .map(|k| k.to_string())
+                    .collect();
+                Some(format!(
+                    "the bootstrap's draws at level(s) {} of the ladder carried too little light \
+                     to start every chain there; those chains started from the colder level's \
+                     starts (valid, with more start-up bias): at the relaxed glossiness less \
+                     light reaches the camera than at level 0 (docs/method.md §8, \"Where the \
+                     ladder breaks\"); a larger --bootstrap, --levels feedback or fewer --levels \
+                     give those levels starts of their own",
+                    levels.join(", ")
+                ))
+            }
             _ => None,
         }
     }
@@ -160,6 +176,9 @@ pub struct MetropolisReport {
     /// The techniques' shares of the large steps (mlt, remlt; `None` for
     /// PSSMLT, whose large steps are path-traced vectors).
     pub large_steps: Option<LargeStepShares>,
+    /// Relaxed levels whose chains (some or all) start from the colder
+    /// level's starts: their own bootstrap draws carried too little light.
+    pub started_from_colder: Vec<usize>,
 }
 
 /// How an mlt or remlt chain draws its large steps: the shares of light
@@ -615,7 +634,10 @@ mod tests {
                 light_tracing: 0.25,
                 bidirectional: 0.5,
             }),
+            started_from_colder: vec![7, 9],
         };
+        let warning = Report::Metropolis(r.clone()).warning().expect("a warning");
+        assert!(warning.contains("level(s) 7, 9 of the ladder"), "{warning}");
         let j: Value = serde_json::from_str(&r.json()).expect("valid JSON");
         assert_eq!(j["large_steps"]["camera"], 0.25);
         assert_eq!(j["large_steps"]["bidirectional"], 0.5);

@@ -365,6 +365,34 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         config.levels.len()
     }
 
+    /// The colder level's path, evaluated at `level`, with numbers that
+    /// make it there drawn as a swap draws them ([`invert`]): its own
+    /// numbers would make another path at this level's glossiness.
+    fn start_at_hotter_level<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &EnsembleConfig<L>,
+        level: usize,
+        rng: &mut PcgSampler,
+        candidate: &mut PrimaryCandidate<N, D>,
+    ) -> bool {
+        let Some(c) = config.levels.get(level) else {
+            return false;
+        };
+        let f = candidate.state.evaluate_at(scene, c);
+        if !(f > 0.0 && f.is_finite() && candidate.state.pdf > 0.0) {
+            return false;
+        }
+        let mut numbers = [0u32; D];
+        let Some(n) = invert(scene, &candidate.state, c, rng, &mut numbers) else {
+            return false;
+        };
+        candidate.numbers.clear();
+        candidate
+            .numbers
+            .extend_from_slice(&numbers[..n.min(D)])
+            .is_ok()
+    }
+
     /// Level k starts at `starts[k]`'s path and numbers.
     fn start_from<S: SceneQuery + ?Sized>(
         scene: &S,

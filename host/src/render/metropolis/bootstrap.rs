@@ -27,6 +27,9 @@ pub struct BootstrapReport {
     pub normalization: NormalizationEstimate,
     /// b_k over the candidates drawn at each level k (level 0 first).
     pub levels: Vec<NormalizationEstimate>,
+    /// Relaxed levels some of whose chains start from the colder level's
+    /// starts, their own draws having carried too little light.
+    pub started_from_colder: Vec<usize>,
     /// Wall time of the bootstrap (part of a render's time budget).
     pub elapsed: Duration,
 }
@@ -80,6 +83,7 @@ where
         .map(|(i, s)| (i as u64, s))
         .collect();
     let levels = &pool.levels;
+    let started_from_colder = pool.started_from_colder.clone();
     let started = parallel_chunks(&mut starts, settings.threads, |(i, s)| {
         C::start_from(scene, config, settings.seed, *i, s).map(|mut chain| {
             chain.seed_level_normalizations(levels);
@@ -103,6 +107,7 @@ where
                 pool.normalization
             },
             levels: pool.levels.clone(),
+            started_from_colder,
             elapsed: started_at.elapsed(),
         },
     ))

@@ -23,7 +23,8 @@ use tempera_kernel::{Chain, NormalizationEstimate, PcgSampler, SceneQuery};
 pub const BATCH: u64 = 4096;
 /// Batch i draws from PCG stream `POOL_STREAMS + i` of the render's seed
 /// (chains use streams 0, 1, …, far below), the merges from
-/// `POOL_STREAMS - 1`.
+/// `POOL_STREAMS - 1`, starts made for levels without draws of their own
+/// from `POOL_STREAMS - 2`.
 const POOL_STREAMS: u64 = 1 << 40;
 
 /// A uniform in [0, 1) with 53 random bits: slot probabilities go down to
@@ -104,6 +105,37 @@ impl<T: Clone> SlotReservoirs<T> {
         }
     }
 
+    /// Fills every empty slot of a level above 0 with the same chain's
+    /// candidate one level colder, made a start of its own level by
+    /// `convert(level, candidate)` (left empty where that returns false),
+    /// level by level upward so that a run of empty levels inherits from
+    /// the last one with draws. Returns the levels that took any.
+    pub fn fill_from_colder(
+        &mut self,
+        mut convert: impl FnMut(usize, &mut T) -> bool,
+    ) -> Vec<usize> {
+        let mut filled = Vec::new();
+        for level in 1..self.totals.len() {
+            let mut took = false;
+            for chain in 0..self.chains {
+                let i = level * self.chains + chain;
+                if self.slots[i].is_some() {
+                    continue;
+                }
+                if let Some(mut c) = self.slots[i - self.chains].clone()
+                    && convert(level, &mut c)
+                {
+                    self.slots[i] = Some(c);
+                    took = true;
+                }
+            }
+            if took {
+                filled.push(level);
+            }
+        }
+        filled
+    }
+
     /// The first level with an empty slot.
     pub fn empty_level(&self) -> Option<usize> {
         self.slots
@@ -159,6 +191,10 @@ pub struct Pool<T> {
     pub pooled: bool,
     /// Candidates with f* > 0.
     pub light_carrying: u64,
+    /// Relaxed levels whose own draws left some chain without a start, so
+    /// that it starts from its colder neighbour's
+    /// ([`SlotReservoirs::fill_from_colder`]).
+    pub started_from_colder: Vec<usize>,
     /// Wall time.
     pub elapsed: Duration,
 }
@@ -409,6 +445,14 @@ where
     if light_carrying == 0 {
         return Err(error(0));
     }
+    // A hot level may see far less light than level 0 (light guided by
+    // glossy reflection goes out when the glossiness is relaxed): its
+    // chains start from the colder level's starts rather than the render
+    // refusing, deterministically from a stream of their own.
+    let mut fill_rng = PcgSampler::new(seed, POOL_STREAMS - 2);
+    let started_from_colder = slots.fill_from_colder(|level, candidate| {
+        C::start_at_hotter_level(scene, config, level, &mut fill_rng, candidate)
+    });
     if let Some(level) = slots.empty_level() {
         return Err(error(level));
     }
@@ -419,6 +463,7 @@ where
         levels: level_b,
         pooled,
         light_carrying,
+        started_from_colder,
         elapsed: started.elapsed(),
     })
 }
@@ -462,6 +507,37 @@ mod tests {
                 .sum();
             assert!(chi2 < 18.5, "split {split}: χ² = {chi2}, {counts:?}");
         }
+    }
+
+    /// Empty slots of a relaxed level take the same chain's colder start,
+    /// through the conversion, upward; a refused conversion leaves the slot
+    /// empty, and a full level is left alone.
+    #[test]
+    fn empty_levels_start_from_the_colder_level() {
+        let mut rng = PcgSampler::new(1, 1);
+        let mut slots = SlotReservoirs::new(4, 3);
+        slots.offer(&mut rng, 0, 1.0, &10);
+        slots.offer(&mut rng, 2, 1.0, &30);
+        let filled = slots.fill_from_colder(|level, c| {
+            *c += level;
+            level != 3
+        });
+        assert_eq!(filled, vec![1]);
+        assert_eq!(slots.empty_level(), Some(3));
+        let all = |slots: &SlotReservoirs<usize>, level: usize| {
+            slots.slots[level * 3..(level + 1) * 3].to_vec()
+        };
+        assert_eq!(all(&slots, 0), vec![Some(10); 3]);
+        assert_eq!(all(&slots, 1), vec![Some(11); 3]);
+        assert_eq!(all(&slots, 2), vec![Some(30); 3]);
+        assert_eq!(all(&slots, 3), vec![None; 3]);
+        let filled = slots.fill_from_colder(|level, c| {
+            *c += level;
+            true
+        });
+        assert_eq!(filled, vec![3]);
+        assert_eq!(all(&slots, 3), vec![Some(33); 3]);
+        assert!(slots.into_starts().is_some());
     }
 
     /// Without a deadline the pool depends on the seed alone: one thread

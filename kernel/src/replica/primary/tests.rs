@@ -184,3 +184,46 @@ fn handed_as_own(light_tracing: f32, bidirectional: f32) {
         assert!(chi2 < 40.0, "coordinate {k}: χ² {chi2}");
     }
 }
+
+/// A level-0 draw made a start of every hotter level in turn (as the host's
+/// pool does for a level whose own draws carried no light) starts an
+/// ensemble whose every level's numbers make its path there, with and
+/// without light tracing.
+#[test]
+fn colder_starts_made_hotter_keep_numbers_that_make_the_path() {
+    use crate::sampler::PcgSampler;
+    type E = PrimaryEnsemble<16, 24>;
+    let scene = glossy_box::scene(16, 16).unwrap();
+    for light_tracing in [0.0, 0.5] {
+        let c = config_with_shares(4, light_tracing, 0.0);
+        let mut rng = PcgSampler::new(9, 2);
+        let (mut started, mut failed) = (0, 0);
+        for _ in 0..400 {
+            let mut draw = <E as Chain>::Candidate::default();
+            let w = E::draw_candidate(&scene, &c, 0, &mut rng, &mut draw);
+            if w <= 0.0 {
+                continue;
+            }
+            let mut starts = std::vec![draw];
+            let mut made = true;
+            for level in 1..4 {
+                let mut next = starts[level - 1].clone();
+                made &= E::start_at_hotter_level(&scene, &c, level, &mut rng, &mut next);
+                starts.push(next);
+            }
+            if !made {
+                continue;
+            }
+            let mut e = E::start_from(&scene, &c, 9, 1, &starts).unwrap();
+            for k in 0..4 {
+                failed += usize::from(!e.numbers_make_path(&scene, k, 1e-3));
+            }
+            started += 1;
+        }
+        // As for swaps: exact but for rare paths near a sampler's clamp
+        // (every_level_keeps_numbers_that_make_its_path).
+        std::println!("light tracing {light_tracing}: {started} started, {failed} levels off");
+        assert!(started > 50, "{started}");
+        assert!(failed * 100 <= 4 * started, "{failed} of {}", 4 * started);
+    }
+}
