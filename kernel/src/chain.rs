@@ -112,8 +112,8 @@ pub trait Chain {
     /// do: docs/method.md §8, "Where the ladder breaks"); `false` when it
     /// cannot be. Any start with f*_k > 0 is a valid one: only the start-up
     /// bias, which the chains' mixing removes, depends on it. The default
-    /// keeps the candidate as it is, for chains whose
-    /// [`Chain::start_from`] evaluates each start at its level.
+    /// cannot (a one-level chain has no hotter level), so the pool's
+    /// refusal names the level.
     fn start_at_hotter_level<S: SceneQuery + ?Sized>(
         scene: &S,
         config: &Self::Config,
@@ -122,7 +122,7 @@ pub trait Chain {
         candidate: &mut Self::Candidate,
     ) -> bool {
         let _ = (scene, config, level, rng, candidate);
-        true
+        false
     }
 
     /// Gives a chain started by [`Chain::start_from`] the pool's estimates

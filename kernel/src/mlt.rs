@@ -183,6 +183,14 @@ impl<const N: usize> State<N> {
         self.pdf = independent_pdf(scene, &self.path.vertices, config);
         self.path.evaluate_at(scene, config.relaxation)
     }
+
+    /// [`State::evaluate_at`], and whether the path then carries light at
+    /// that level and its generator can make it there: what a chain's
+    /// start at the level must have.
+    pub fn starts_at<S: SceneQuery + ?Sized>(&mut self, scene: &S, config: &MltConfig) -> bool {
+        let f = self.evaluate_at(scene, config);
+        f > 0.0 && f.is_finite() && self.pdf > 0.0
+    }
 }
 
 /// One path-space Metropolis chain: its configuration, its state, a scratch

@@ -675,6 +675,22 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
         config.levels.len()
     }
 
+    /// The colder level's path as it is, if it carries light at `level`
+    /// (a path-space state is its path; [`Chain::start_from`] evaluates
+    /// it there again).
+    fn start_at_hotter_level<S: SceneQuery + ?Sized>(
+        scene: &S,
+        config: &EnsembleConfig<L>,
+        level: usize,
+        _rng: &mut PcgSampler,
+        candidate: &mut State<N>,
+    ) -> bool {
+        config
+            .levels
+            .get(level)
+            .is_some_and(|c| candidate.starts_at(scene, c))
+    }
+
     /// Level k starts at `starts[k]`, re-evaluated at level k; fails when a
     /// start carries no light at its level or a level has no start.
     fn start_from<S: SceneQuery + ?Sized>(
@@ -694,8 +710,7 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
             let mut state = start.clone();
             // Drawn at this level already; evaluating again costs no ray
             // and guards against a start from elsewhere.
-            let f = state.evaluate_at(scene, config);
-            if !(f > 0.0 && f.is_finite() && state.pdf > 0.0)
+            if !state.starts_at(scene, config)
                 || e.states.push(state).is_err()
                 || e.configs.push(*config).is_err()
             {

@@ -378,8 +378,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         let Some(c) = config.levels.get(level) else {
             return false;
         };
-        let f = candidate.state.evaluate_at(scene, c);
-        if !(f > 0.0 && f.is_finite() && candidate.state.pdf > 0.0) {
+        if !candidate.state.starts_at(scene, c) {
             return false;
         }
         let mut numbers = [0u32; D];
@@ -405,8 +404,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         let mut e = Self::empty(config, seed, stream);
         for (c, start) in config.levels.iter().zip(starts) {
             let mut state = start.state.clone();
-            let f = state.evaluate_at(scene, c);
-            if !(f > 0.0 && f.is_finite() && state.pdf > 0.0) {
+            if !state.starts_at(scene, c) {
                 return Err(Error::NoLightCarryingPath { candidates: 0 });
             }
             let mut samples = e.level_samples(stream);

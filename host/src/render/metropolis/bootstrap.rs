@@ -83,7 +83,6 @@ where
         .map(|(i, s)| (i as u64, s))
         .collect();
     let levels = &pool.levels;
-    let started_from_colder = pool.started_from_colder.clone();
     let started = parallel_chunks(&mut starts, settings.threads, |(i, s)| {
         C::start_from(scene, config, settings.seed, *i, s).map(|mut chain| {
             chain.seed_level_normalizations(levels);
@@ -107,7 +106,7 @@ where
                 pool.normalization
             },
             levels: pool.levels.clone(),
-            started_from_colder,
+            started_from_colder: pool.started_from_colder,
             elapsed: started_at.elapsed(),
         },
     ))
