@@ -110,7 +110,11 @@ pub struct RenderArgs {
     /// a count, spaced geometrically from n_M down to 2, or `feedback[:RATE]`:
     /// placed by a warm-up on the paper's ladder (16 × 2048 sweeps, not
     /// splatted, its time part of --time) so that swaps where a path has a
-    /// glossy vertex are accepted at about RATE (default 0.3; docs/method.md §8).
+    /// glossy vertex are accepted at about RATE (default 0.3; docs/method.md §8),
+    /// or `bright[:SHARE]`: the paper's ladder down to its first level whose
+    /// light b_k is below SHARE · b_0 (default 0.5), measured by a probe of
+    /// independent paths (its time part of --time; docs/method.md §8, "Where
+    /// the ladder breaks").
     #[arg(long, default_value = "auto", value_parser = parse_levels)]
     pub levels: Levels,
     /// Which neighbouring replica levels a sweep tries to swap (remlt):

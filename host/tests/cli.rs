@@ -255,6 +255,11 @@ fn bad_arguments_are_refused_with_the_option_named() {
         ),
         (&["render", "--levels", "feedbackish"], "`feedback:RATE`"),
         (
+            &["render", "--levels", "bright:0"],
+            "the share of b_0 of `bright:SHARE` must be a number between 0 and 1",
+        ),
+        (&["render", "--levels", "brighter"], "`bright:SHARE`"),
+        (
             &["render", "--method", "mlt", "--levels", "feedback"],
             "--levels is only for --method remlt",
         ),

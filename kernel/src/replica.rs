@@ -28,12 +28,14 @@ use crate::mlt::{
 };
 
 pub mod feedback;
+mod hot_end;
 mod mixture;
 mod primary;
 
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
 pub use feedback::GlossySwapStats;
+pub use hot_end::DEFAULT_DARK_SHARE;
 pub use mixture::{Estimator, LevelValues};
 pub use primary::{PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble, level_dimension};
 

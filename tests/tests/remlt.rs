@@ -548,6 +548,26 @@ fn glossy_swap_statistics_count_the_attempts_with_a_glossy_path() {
     scene.assert_clean();
 }
 
+/// A warm-up's inputs as a render gives them, level 0 at its default angle.
+fn warmup_inputs<'a, S: ?Sized>(
+    scene: &'a S,
+    max_glossiness: Option<f32>,
+    base: &'a MltConfig,
+    seed: u64,
+    threads: usize,
+    stop: &'a AtomicBool,
+) -> tempera::render::metropolis::warmup::WarmupInputs<'a, S> {
+    tempera::render::metropolis::warmup::WarmupInputs {
+        scene,
+        max_glossiness,
+        base,
+        level0_max_angle: None,
+        seed,
+        threads,
+        stop,
+    }
+}
+
 /// The warm-up's ladder depends on the seed alone: not on the threads it
 /// runs on (shards of one render run it on different thread counts).
 #[test]
@@ -555,9 +575,8 @@ fn the_feedback_ladder_does_not_depend_on_the_threads() {
     let (scene, config, n_max) = scene("paper", 16, 16);
     let stop = AtomicBool::new(false);
     let run = |threads, seed| {
-        tempera::render::metropolis::warmup::feedback_ladder(
-            &scene, n_max, &config, None, seed, threads, 0.3, &stop,
-        )
+        let inputs = warmup_inputs(&scene, n_max, &config, seed, threads, &stop);
+        tempera::render::metropolis::warmup::feedback_ladder(&inputs, 0.3)
     };
     let (one, f1) = run(1, 4);
     let (three, f3) = run(3, 4);
@@ -571,6 +590,72 @@ fn the_feedback_ladder_does_not_depend_on_the_threads() {
     assert_eq!(attempts, f1.sweeps / 2 * 4 + f1.sweeps / 2 * 5);
     let (_, other) = run(1, 5);
     assert_ne!(f1.glossy_swaps, other.glossy_swaps);
+    scene.assert_clean();
+}
+
+/// The light probe's cut depends on the seed alone, not on the threads
+/// (shards of one render run it on different thread counts), and keeps
+/// every level of `paper`, whose relaxed levels are as bright as level 0.
+#[test]
+fn the_bright_ladder_does_not_depend_on_the_threads() {
+    let (scene, config, n_max) = scene("paper", 16, 16);
+    let stop = AtomicBool::new(false);
+    let run = |threads, seed| {
+        let inputs = warmup_inputs(&scene, n_max, &config, seed, threads, &stop);
+        tempera::render::metropolis::warmup::bright_ladder(&inputs, 0.5)
+    };
+    let (one, c1) = run(1, 4);
+    let (three, c3) = run(3, 4);
+    assert_eq!(one, three);
+    assert_eq!(c1.b, c3.b);
+    let paper = Ladder::<24>::paper(n_max);
+    assert_eq!(one, paper, "{c1:?}");
+    assert_eq!(c1.kept, 10);
+    assert_eq!(c1.b.len(), 10);
+    let b0 = c1.b[0].mean();
+    for (k, b) in c1.b.iter().enumerate() {
+        // Measured: 0.95-1.21 b_0 at every level, standard errors 2-7%.
+        assert!((0.7..1.4).contains(&(b.mean() / b0)), "level {k}: {c1:?}");
+    }
+    let (_, other) = run(1, 5);
+    assert_ne!(c1.b, other.b);
+    scene.assert_clean();
+}
+
+/// On `light-duct`, whose light comes down a mirror duct, relaxing the
+/// duct's glossiness puts the light out (docs/method.md §8, "Where the
+/// ladder breaks"): the probe cuts the levels from n ≈ 8 on, whose b_k is
+/// 0.06 b_0 or less, keeps at least the five coldest (n ≥ 63; 0.5–1.7 b_0
+/// in the probes measured), and the render runs on the ladder kept.
+#[test]
+fn the_bright_ladder_cuts_the_dark_levels_of_a_light_duct() {
+    use tempera::render::{Levels, Method, RenderSettings, Report};
+    let (scene, config, n_max) = scene("light-duct", 8, 8);
+    let stop = AtomicBool::new(false);
+    let paper = Ladder::<24>::paper(n_max);
+    assert_eq!(paper.levels(), 10);
+    for seed in 1..=3 {
+        let inputs = warmup_inputs(&scene, n_max, &config, seed, 2, &stop);
+        let (ladder, cut) = tempera::render::metropolis::warmup::bright_ladder(&inputs, 0.5);
+        assert!((5..=7).contains(&cut.kept), "seed {seed}: {cut:?}");
+        assert_eq!(&ladder.glossiness[..], &paper.glossiness[..cut.kept]);
+        let b0 = cut.b[0].mean();
+        assert!(cut.b[9].mean() < 0.01 * b0, "seed {seed}: {cut:?}");
+    }
+    let mut settings = RenderSettings::new(Method::Remlt, 2);
+    settings.budget = Budget::PerPixel(4);
+    settings.metropolis.chains = Some(4);
+    settings.metropolis.levels = Levels::Bright(0.5);
+    let rendered =
+        tempera::render::render(&scene, n_max, &settings, Controls::default()).expect("render");
+    let Report::Metropolis(report) = &rendered.report else {
+        panic!("remlt gives a Metropolis report");
+    };
+    let warmup = report.ladder_warmup.as_ref();
+    let cut = warmup.and_then(|w| w.cut.as_ref());
+    let cut = cut.expect("the probe's account");
+    assert_eq!(report.levels.len(), cut.kept);
+    assert!(report.levels.len() < 10);
     scene.assert_clean();
 }
 
@@ -609,11 +694,8 @@ fn remlt_on_a_ladder_placed_by_feedback_converges_to_the_path_tracer() {
         let Report::Metropolis(report) = &rendered.report else {
             panic!("remlt gives a Metropolis report");
         };
-        let chosen = &report
-            .ladder_feedback
-            .as_ref()
-            .expect("a feedback ladder")
-            .chosen;
+        let feedback = (report.ladder_warmup.as_ref()).and_then(|w| w.feedback.as_ref());
+        let chosen = &feedback.expect("a feedback ladder").chosen;
         assert_ne!(&chosen[..], &paper.glossiness[..], "seed {seed}");
         assert_eq!(report.levels.len(), chosen.len());
         rendered.image

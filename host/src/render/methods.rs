@@ -4,7 +4,7 @@
 
 use super::film::{Film, SplatFilm};
 use super::metropolis::driver::{LaneTally, lane_count};
-use super::metropolis::warmup::LadderFeedback;
+use super::metropolis::warmup::{LadderWarmup, WarmupInputs, bright_ladder, feedback_ladder};
 use super::metropolis::{
     BootstrapReport, MetropolisResult, MetropolisSettings, render_metropolis_lanes,
 };
@@ -14,7 +14,6 @@ use super::{Budget, Controls, Levels, Method, PathTracedSettings, RenderSettings
 use super::{Estimator, PerturbationRule, Space};
 use crate::image::Image;
 use crate::{Error, Result};
-use std::time::Duration;
 use tempera_kernel::{Chain, EnsembleStats};
 use tempera_kernel::{DEFAULT_MAX_SEGMENTS, LobeSizes, MltChain, MltConfig};
 use tempera_kernel::{Ensemble, EnsembleConfig, Ladder, LevelConfigs, PrimaryEnsemble};
@@ -238,7 +237,7 @@ fn metropolis_rendered<C, St>(
         swaps: Vec::new(),
         glossy_swaps: Vec::new(),
         round_trips: None,
-        ladder_feedback: None,
+        ladder_warmup: None,
         dropped_non_finite: 0,
         large_steps: None,
         started_from_colder: bootstrap.started_from_colder.clone(),
@@ -275,7 +274,7 @@ fn mlt<S: SceneQuery + Sync + ?Sized>(
             Method::Mlt,
             &ladder,
             levels,
-            None,
+            LadderWarmup::default(),
             settings,
             controls,
         );
@@ -290,7 +289,7 @@ fn mlt<S: SceneQuery + Sync + ?Sized>(
             Method::Mlt,
             &ladder,
             levels,
-            None,
+            LadderWarmup::default(),
             settings,
             controls,
         );
@@ -331,7 +330,16 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
     controls: Controls<'_>,
 ) -> Result<Rendered> {
     let base = mlt_config(max_glossiness, settings)?;
-    let mut feedback = None;
+    let mut warmup = LadderWarmup::default();
+    let inputs = WarmupInputs {
+        scene,
+        max_glossiness,
+        base: &base,
+        level0_max_angle: settings.metropolis.max_angle,
+        seed: settings.seed,
+        threads: settings.threads,
+        stop: controls.stop,
+    };
     let ladder: Ladder = match settings.metropolis.levels {
         Levels::Auto => Ladder::paper(max_glossiness),
         Levels::Count(n) => Ladder::with_levels(max_glossiness, n),
@@ -339,17 +347,14 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
         // space: a swap's acceptance reads only the paths' targets, whose
         // distribution at each level is f*_k in both.
         Levels::Feedback(target) => {
-            let (ladder, f) = super::metropolis::warmup::feedback_ladder(
-                scene,
-                max_glossiness,
-                &base,
-                settings.metropolis.max_angle,
-                settings.seed,
-                settings.threads,
-                target,
-                controls.stop,
-            );
-            feedback = Some(f);
+            let (ladder, f) = feedback_ladder(&inputs, target);
+            warmup.feedback = Some(f);
+            ladder
+        }
+        // b_k is the level's, whichever space its chain moves in.
+        Levels::Bright(share) => {
+            let (ladder, c) = bright_ladder(&inputs, share);
+            warmup.cut = Some(c);
             ladder
         }
     };
@@ -361,7 +366,7 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
             Method::Remlt,
             &ladder,
             levels,
-            feedback,
+            warmup,
             settings,
             controls,
         ),
@@ -370,7 +375,7 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
             Method::Remlt,
             &ladder,
             levels,
-            feedback,
+            warmup,
             settings,
             controls,
         ),
@@ -378,7 +383,7 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
 }
 
 /// A render by ensembles of type `C` on `levels` of `ladder`: remlt in
-/// either space, or mlt in primary sample space (one level). `feedback`
+/// either space, or mlt in primary sample space (one level). `warmup`
 /// is the warm-up that placed the ladder, if one did: its time is the
 /// render's, as the bootstrap's is.
 fn ensemble<S, C>(
@@ -386,7 +391,7 @@ fn ensemble<S, C>(
     method: Method,
     ladder: &Ladder,
     levels: LevelConfigs,
-    feedback: Option<LadderFeedback>,
+    warmup: LadderWarmup,
     settings: &RenderSettings,
     controls: Controls<'_>,
 ) -> Result<Rendered>
@@ -407,13 +412,13 @@ where
     let path_moves = primary && settings.metropolis.path_moves > 0.0;
     let configs = &config.levels;
     let mut driver = metropolis_settings(settings);
-    let warmup = feedback.as_ref().map_or(Duration::ZERO, |f| f.elapsed);
+    let warmup_time = warmup.elapsed();
     if let Budget::Time(t) = driver.budget {
-        driver.budget = Budget::Time(t.saturating_sub(warmup));
+        driver.budget = Budget::Time(t.saturating_sub(warmup_time));
     }
     let mut result =
         render_metropolis_lanes::<_, C>(scene, &config, &driver, run_lanes(settings), controls)?;
-    result.0.elapsed += warmup;
+    result.0.elapsed += warmup_time;
     Ok(metropolis_rendered::<C, _>(
         settings.shard.is_some(),
         method,
@@ -452,7 +457,9 @@ where
                 report.swaps = stats.swaps[..pairs].to_vec();
                 report.glossy_swaps = stats.glossy_swaps[..pairs].to_vec();
                 report.round_trips = Some(stats.round_trips);
-                report.ladder_feedback = feedback.map(Box::new);
+                if warmup != LadderWarmup::default() {
+                    report.ladder_warmup = Some(Box::new(warmup));
+                }
             }
         },
     ))

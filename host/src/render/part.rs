@@ -655,7 +655,7 @@ pub fn merge_render(parts: &[(PathBuf, Part)]) -> Result<(crate::image::Image, R
                 // ladder's levels only.
                 glossy_swaps: Vec::new(),
                 round_trips: m0.round_trips.map(|_| 0),
-                ladder_feedback: None,
+                ladder_warmup: None,
                 dropped_non_finite: 0,
                 large_steps: large_step_shares(&first.options),
                 // Not in a part either: each shard's render warned of it.

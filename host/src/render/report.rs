@@ -2,7 +2,7 @@
 //! Metropolis methods, the same numbers as JSON (`--stats-json`) for
 //! scripts.
 
-use super::metropolis::warmup::LadderFeedback;
+use super::metropolis::warmup::{LadderCut, LadderFeedback, LadderWarmup};
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
 use std::fmt::Write;
@@ -169,8 +169,9 @@ pub struct MetropolisReport {
     /// not known, as after a merge).
     pub glossy_swaps: Vec<GlossySwapStats>,
     pub round_trips: Option<u64>,
-    /// How `--levels feedback` chose the ladder.
-    pub ladder_feedback: Option<Box<LadderFeedback>>,
+    /// How a warm-up chose the ladder (`--levels feedback`, `--levels
+    /// bright`).
+    pub ladder_warmup: Option<Box<LadderWarmup>>,
     /// Summarized, not in the JSON (whose fields scripts already read).
     pub dropped_non_finite: u64,
     /// The techniques' shares of the large steps (mlt, remlt; `None` for
@@ -263,6 +264,36 @@ fn feedback_summary(s: &mut String, f: &LadderFeedback) {
     );
 }
 
+/// The summary's account of `--levels bright`.
+fn cut_summary(s: &mut String, c: &LadderCut) {
+    let b0 = c.b.first().map_or(f64::NAN, NormalizationEstimate::mean);
+    let shares: Vec<String> = (c.b.iter())
+        .map(|b| format!("{:.3}±{:.3}", b.mean() / b0, b.standard_error() / b0))
+        .collect();
+    let _ = writeln!(
+        s,
+        "ladder cut where dark (b_k + 2 standard errors below {:.2} b_0 to the top): probe of {} at level 0 ({:.2} s, not splatted) on {} n = {}",
+        c.share,
+        count(c.candidates, "path"),
+        c.elapsed.as_secs_f64(),
+        count(c.measured_on.len() as u64, "level"),
+        glossiness_list(&c.measured_on),
+    );
+    if c.measured_on.len() < 2 {
+        let _ = writeln!(s, "  one level: nothing to cut");
+    } else if c.b.is_empty() {
+        let _ = writeln!(s, "  no light-carrying path: kept the paper's ladder");
+    } else {
+        let _ = writeln!(s, "  b_k / b_0 per level: {}", shares.join(" "));
+    }
+    let _ = writeln!(
+        s,
+        "  kept {} n = {}",
+        count(c.kept as u64, "level"),
+        glossiness_list(&c.measured_on[..c.kept.min(c.measured_on.len())]),
+    );
+}
+
 impl MetropolisReport {
     fn summary(&self) -> String {
         let secs = self.elapsed.as_secs_f64().max(1e-9);
@@ -352,8 +383,13 @@ impl MetropolisReport {
                 );
             }
         }
-        if let Some(f) = &self.ladder_feedback {
-            feedback_summary(&mut s, f);
+        if let Some(w) = &self.ladder_warmup {
+            if let Some(f) = &w.feedback {
+                feedback_summary(&mut s, f);
+            }
+            if let Some(c) = &w.cut {
+                cut_summary(&mut s, c);
+            }
         }
         if self.levels.iter().any(|l| l.b.is_some()) {
             let _ = writeln!(
@@ -381,6 +417,11 @@ impl MetropolisReport {
         }
         dropped_warning(&mut s, self.dropped_non_finite);
         s
+    }
+
+    /// What warm-ups chose the ladder (nothing for most renders).
+    fn warmup(&self) -> LadderWarmup {
+        self.ladder_warmup.as_deref().cloned().unwrap_or_default()
     }
 
     /// The same numbers as a JSON object. serde_json writes a NaN or an
@@ -422,7 +463,7 @@ impl MetropolisReport {
                 light_tracing: l.light_tracing.into(),
                 bidirectional: l.bidirectional.into(),
             }),
-            ladder_feedback: self.ladder_feedback.as_ref().map(|f| JsonFeedback {
+            ladder_feedback: self.warmup().feedback.as_ref().map(|f| JsonFeedback {
                 target: f.target,
                 sweeps: f.sweeps,
                 ensembles: f.ensembles,
@@ -431,6 +472,14 @@ impl MetropolisReport {
                 glossy_swaps: f.glossy_swaps.iter().map(JsonGlossy::from).collect(),
                 chosen: f.chosen.iter().map(|&n| n.into()).collect(),
                 predicted_rate: f.predicted_rate,
+            }),
+            ladder_cut: self.warmup().cut.as_ref().map(|c| JsonCut {
+                share: c.share,
+                candidates: c.candidates,
+                seconds: c.elapsed.as_secs_f64(),
+                measured_on: c.measured_on.iter().map(|&n| n.into()).collect(),
+                b: c.b.iter().map(JsonEstimate::from).collect(),
+                kept: c.kept,
             }),
         };
         let mut json = serde_json::to_string_pretty(&report)
@@ -459,6 +508,19 @@ struct JsonReport<'a> {
     large_steps: Option<JsonLargeSteps>,
     #[serde(skip_serializing_if = "Option::is_none")]
     ladder_feedback: Option<JsonFeedback>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ladder_cut: Option<JsonCut>,
+}
+
+#[derive(Serialize)]
+struct JsonCut {
+    share: f64,
+    candidates: u64,
+    seconds: f64,
+    measured_on: Vec<f64>,
+    /// b_k per level measured on, pooled over every level's draws.
+    b: Vec<JsonEstimate>,
+    kept: usize,
 }
 
 /// The techniques' shares of the large steps.
@@ -618,16 +680,33 @@ mod tests {
                 acceptance: 1.0,
             }],
             round_trips: Some(2),
-            ladder_feedback: Some(Box::new(LadderFeedback {
-                target: 0.3,
-                sweeps: 8,
-                ensembles: 2,
-                measured_on: vec![1000.0, 31.6, 2.0],
-                swaps: vec![p, p],
-                glossy_swaps: vec![GlossySwapStats::default(); 2],
-                chosen: vec![1000.0, 2.0],
-                predicted_rate: f64::NAN,
-                elapsed: Duration::from_millis(20),
+            ladder_warmup: Some(Box::new(LadderWarmup {
+                feedback: Some(LadderFeedback {
+                    target: 0.3,
+                    sweeps: 8,
+                    ensembles: 2,
+                    measured_on: vec![1000.0, 31.6, 2.0],
+                    swaps: vec![p, p],
+                    glossy_swaps: vec![GlossySwapStats::default(); 2],
+                    chosen: vec![1000.0, 2.0],
+                    predicted_rate: f64::NAN,
+                    elapsed: Duration::from_millis(20),
+                }),
+                cut: Some(LadderCut {
+                    share: 0.5,
+                    measured_on: vec![1000.0, 31.6, 2.0],
+                    b: [2.0, 1.8, 0.2]
+                        .iter()
+                        .map(|&w| {
+                            let mut b = NormalizationEstimate::default();
+                            b.add(w);
+                            b
+                        })
+                        .collect(),
+                    candidates: 65536,
+                    kept: 2,
+                    elapsed: Duration::from_millis(30),
+                }),
             })),
             dropped_non_finite: 0,
             large_steps: Some(LargeStepShares {
@@ -661,6 +740,10 @@ mod tests {
         assert_eq!(f["chosen"], serde_json::json!([1000.0, 2.0]));
         assert_eq!(f["predicted_rate"], Value::Null);
         assert_eq!(f["glossy_swaps"][1]["mean_acceptance"], Value::Null);
+        let c = &j["ladder_cut"];
+        assert_eq!(c["kept"], 2);
+        assert_eq!(c["b"][2]["mean"], 0.2);
+        assert_eq!(c["measured_on"].as_array().map(Vec::len), Some(3));
         let summary = r.summary();
         assert!(summary.contains("0<->1"));
         assert!(
@@ -672,5 +755,13 @@ mod tests {
             "{summary}"
         );
         assert!(summary.contains("25.00%"), "{summary}");
+        assert!(
+            summary.contains("b_k / b_0 per level: 1.000±inf 0.900±inf 0.100±inf"),
+            "{summary}"
+        );
+        assert!(
+            summary.contains("kept 2 levels n = 1000.0000 31.6000"),
+            "{summary}"
+        );
     }
 }

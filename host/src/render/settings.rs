@@ -70,6 +70,10 @@ pub enum Levels {
     /// has a glossy vertex are accepted at about this rate
     /// ([`super::metropolis::warmup`]).
     Feedback(f64),
+    /// The paper's ladder down to its first level whose b_k is below this
+    /// share of b_0, measured by a probe of independent draws
+    /// ([`super::metropolis::warmup::bright_ladder`]).
+    Bright(f64),
 }
 
 impl Levels {
@@ -79,11 +83,13 @@ impl Levels {
             Levels::Auto => "auto".into(),
             Levels::Count(n) => n.to_string(),
             Levels::Feedback(rate) => format!("feedback:{rate}"),
+            Levels::Bright(share) => format!("bright:{share}"),
         }
     }
 
     /// Reads the command line's value (`--levels`, and the benchmark's
-    /// `levels=` part): `auto`, a count, `feedback` or `feedback:RATE`.
+    /// `levels=` part): `auto`, a count, `feedback`, `feedback:RATE`,
+    /// `bright` or `bright:SHARE`.
     pub fn parse(s: &str) -> Result<Levels, String> {
         if s == "auto" {
             return Ok(Levels::Auto);
@@ -102,12 +108,24 @@ impl Levels {
                 )),
             };
         }
+        if s == "bright" {
+            return Ok(Levels::Bright(tempera_kernel::DEFAULT_DARK_SHARE));
+        }
+        if let Some(share) = s.strip_prefix("bright:") {
+            return match share.parse::<f64>() {
+                Ok(r) if r > 0.0 && r < 1.0 => Ok(Levels::Bright(r)),
+                _ => Err(format!(
+                    "{s:?}: the share of b_0 of `bright:SHARE` must be a number between 0 and 1 \
+                     (exclusive; a level whose light is below it is dark)"
+                )),
+            };
+        }
         let max = tempera_kernel::DEFAULT_MAX_LEVELS;
         match s.parse::<usize>() {
             Ok(n) if (1..=max).contains(&n) => Ok(Levels::Count(n)),
             _ => Err(format!(
-                "{s:?} must be `auto`, a number of levels from 1 to {max}, `feedback` or \
-                 `feedback:RATE`"
+                "{s:?} must be `auto`, a number of levels from 1 to {max}, `feedback`, \
+                 `feedback:RATE`, `bright` or `bright:SHARE`"
             )),
         }
     }

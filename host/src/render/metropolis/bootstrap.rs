@@ -64,6 +64,7 @@ where
             Budget::Time(t) => Some(started_at + t / 5),
             Budget::PerPixel(_) => None,
         },
+        starts: true,
     };
     let pool = build_pool::<S, C>(
         scene,

@@ -173,12 +173,17 @@ pub struct PoolLimits {
     pub target_relative_error: f64,
     /// Stop growing at this instant (a share of a time budget).
     pub deadline: Option<Instant>,
+    /// The chains' start states are wanted: an adaptive pool grows until
+    /// every slot is filled, and one that cannot fill them all fails. A
+    /// pool drawn only for its estimates of b_k (the ladder's hot end,
+    /// [`super::warmup::bright_ladder`]) returns no starts instead.
+    pub starts: bool,
 }
 
 /// The pool's outcome: every chain's start states and what was learnt.
 #[derive(Clone, Debug)]
 pub struct Pool<T> {
-    /// `starts[chain][level]`.
+    /// `starts[chain][level]` (empty when [`PoolLimits::starts`] is false).
     pub starts: Vec<Vec<T>>,
     /// b over every candidate drawn.
     pub normalization: NormalizationEstimate,
@@ -380,7 +385,7 @@ where
             b.count >= limits.max
                 || (b.count >= limits.min
                     && b.relative_standard_error() <= limits.target_relative_error
-                    && slots.empty_level().is_none())
+                    && (!limits.starts || slots.empty_level().is_none()))
         }
     };
     let mut next = 0u64;
@@ -390,7 +395,10 @@ where
             interrupted = true;
             break;
         }
-        if limits.deadline.is_some_and(|d| Instant::now() >= d) {
+        // A deadline already past (a warm-up took the budget's share)
+        // still lets one round be drawn: the render then starts or says
+        // what that round found, not that it drew nothing.
+        if next > 0 && limits.deadline.is_some_and(|d| Instant::now() >= d) {
             break;
         }
         let round: Vec<(u64, u64)> = (next..next + threads)
@@ -444,6 +452,17 @@ where
     };
     if light_carrying == 0 {
         return Err(error(0));
+    }
+    if !limits.starts {
+        return Ok(Pool {
+            starts: Vec::new(),
+            normalization: b,
+            levels: level_b,
+            pooled,
+            light_carrying,
+            started_from_colder: Vec::new(),
+            elapsed: started.elapsed(),
+        });
     }
     // A hot level may see far less light than level 0 (light guided by
     // glossy reflection goes out when the glossiness is relaxed): its
@@ -553,6 +572,7 @@ mod tests {
             max: 40 * BATCH,
             target_relative_error: 0.05,
             deadline: None,
+            starts: true,
         };
         let stop = AtomicBool::new(false);
         let pool = |threads| {
@@ -597,6 +617,7 @@ mod tests {
             max: 0,
             target_relative_error: 0.0,
             deadline: None,
+            starts: true,
         };
         let stop = AtomicBool::new(false);
         let pool = |config: &EnsembleConfig, threads| {

@@ -1,5 +1,6 @@
-//! `--levels feedback`: a warm-up that only decides the replica ladder
-//! (docs/method.md §8, "Ladder and swap schedule").
+//! Warm-ups that only decide the replica ladder: `--levels feedback`
+//! (docs/method.md §8, "Ladder and swap schedule") and `--levels bright`
+//! ([`bright_ladder`]; §8, "Where the ladder breaks").
 //!
 //! A fixed number of ensembles run a fixed number of sweeps on the paper's
 //! ladder; their swap attempts where a path has a glossy vertex give each
@@ -23,7 +24,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use tempera_kernel::{
     Chain, ChainStats, Ensemble, EnsembleConfig, EnsembleStats, Estimator, GlossySwapStats, Ladder,
-    MltConfig, NoSplat, ProposalStats, SceneQuery, SwapSchedule,
+    MltConfig, NoSplat, NormalizationEstimate, ProposalStats, SceneQuery, SwapSchedule,
 };
 
 /// Warm-up ensembles (at most one thread each) …
@@ -69,24 +70,45 @@ pub struct LadderFeedback {
     pub elapsed: Duration,
 }
 
-/// Runs the warm-up on the paper's ladder for `max_glossiness` (level
-/// configurations from `base`, level 0's angle `level0_max_angle` as for
-/// the render) and returns the ladder placed by feedback towards `target`.
-/// A scene whose paper ladder has one level keeps it without a warm-up; a
-/// stop request ends the warm-up early with what it measured.
-#[allow(clippy::too_many_arguments)]
+/// What both warm-ups are given: the render's scene, its largest
+/// glossiness n_M, level 0's chain configuration and angle (the other
+/// levels' follow from them as for the render), its seed and threads, and
+/// the stop request that ends a warm-up early with what it measured.
+pub struct WarmupInputs<'a, S: ?Sized> {
+    pub scene: &'a S,
+    pub max_glossiness: Option<f32>,
+    pub base: &'a MltConfig,
+    pub level0_max_angle: Option<f32>,
+    pub seed: u64,
+    pub threads: usize,
+    pub stop: &'a AtomicBool,
+}
+
+impl<S: ?Sized> WarmupInputs<'_, S> {
+    /// The paper's ladder for n_M, and its levels' chain configurations.
+    fn paper(&self) -> (Ladder, tempera_kernel::LevelConfigs) {
+        let paper: Ladder = Ladder::paper(self.max_glossiness);
+        let levels = paper.level_configs(self.base, self.level0_max_angle);
+        (paper, levels)
+    }
+}
+
+/// Runs the warm-up on the paper's ladder and returns the ladder placed by
+/// feedback towards `target`. A scene whose paper ladder has one level
+/// keeps it without a warm-up.
 pub fn feedback_ladder<S: SceneQuery + Sync + ?Sized>(
-    scene: &S,
-    max_glossiness: Option<f32>,
-    base: &MltConfig,
-    level0_max_angle: Option<f32>,
-    seed: u64,
-    threads: usize,
+    inputs: &WarmupInputs<'_, S>,
     target: f64,
-    stop: &AtomicBool,
 ) -> (Ladder, LadderFeedback) {
+    let WarmupInputs {
+        scene,
+        seed,
+        threads,
+        stop,
+        ..
+    } = *inputs;
     let started = Instant::now();
-    let paper: Ladder = Ladder::paper(max_glossiness);
+    let (paper, levels) = inputs.paper();
     let pairs = paper.levels() - 1;
     let mut stats = EnsembleStats::default();
     let mut sweeps = 0;
@@ -95,7 +117,7 @@ pub fn feedback_ladder<S: SceneQuery + Sync + ?Sized>(
         // Even/odd swaps try half the pairs every sweep instead of one;
         // a pair's acceptance does not depend on the schedule that tries it.
         let config = EnsembleConfig {
-            levels: paper.level_configs(base, level0_max_angle),
+            levels,
             swaps: SwapSchedule::EvenOdd,
             estimator: Estimator::Level0,
             // Swap rates do not depend on how often level 0 moves.
@@ -112,6 +134,7 @@ pub fn feedback_ladder<S: SceneQuery + Sync + ?Sized>(
             max: WARMUP_POOL_MAX,
             target_relative_error: f64::INFINITY,
             deadline: None,
+            starts: true,
         };
         let pool = build_pool::<S, Ensemble>(
             scene,
@@ -162,4 +185,119 @@ pub fn feedback_ladder<S: SceneQuery + Sync + ?Sized>(
         elapsed: started.elapsed(),
     };
     (ladder, feedback)
+}
+
+/// The light probe's seed is the render's with these bits flipped (not
+/// the feedback warm-up's: a render may run both).
+const PROBE_SEED: u64 = 0x4252_4947_4854_4c44;
+/// The probe grows until b_0's relative standard error is at most this:
+/// the cut compares b_k with a share of b_0 (a half by default) on scenes
+/// where the dark levels sit at an eighth of it or less.
+const PROBE_RELATIVE_ERROR: f64 = 0.1;
+/// The probe draws at least [`WARMUP_POOL_MIN`] and at most this many
+/// candidates at level 0 (a sixteenth of them at every other level): about
+/// 0.5–1 s on two threads where b converges slowest (`paper-small-light`,
+/// `sphere-caustics`), whose standard errors then say how far to trust it.
+const PROBE_POOL_MAX: u64 = 1 << 18;
+
+/// What the light probe measured and chose, for the render's statistics.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LadderCut {
+    /// A level with b_k below this share of b_0 is dark.
+    pub share: f64,
+    /// The ladder measured on (the paper's), level 0 first.
+    pub measured_on: Vec<f32>,
+    /// Per level of `measured_on`: b_k from every level's draws (the
+    /// mixture estimator's pooled weights); empty when the probe found no
+    /// light-carrying path.
+    pub b: Vec<NormalizationEstimate>,
+    /// Candidates drawn at level 0.
+    pub candidates: u64,
+    /// The levels kept: `measured_on[..kept]`.
+    pub kept: usize,
+    /// Wall time of the probe.
+    pub elapsed: Duration,
+}
+
+/// `--levels bright[:SHARE]`: the paper's ladder for the scene's n_M
+/// without its dark hot end (`Ladder::cut_where_dark`, kernel
+/// `replica/hot_end.rs`). A probe pool of independent draws at every level
+/// of the paper's ladder estimates each b_k from all of them (the mixture
+/// estimator's balance heuristic, docs/method.md §8); nothing of it
+/// reaches the render, which bootstraps afresh on the cut ladder, so its
+/// chains are as unbiased as on any fixed ladder. Like the feedback
+/// warm-up its draws depend on the seed alone, not on the threads, the
+/// budget or the shard. A probe that finds no light keeps the paper's
+/// ladder (the render's own bootstrap then says why it cannot start).
+pub fn bright_ladder<S: SceneQuery + Sync + ?Sized>(
+    inputs: &WarmupInputs<'_, S>,
+    share: f64,
+) -> (Ladder, LadderCut) {
+    let started = Instant::now();
+    let (paper, levels) = inputs.paper();
+    let mut b = Vec::new();
+    let mut candidates = 0;
+    if paper.levels() > 1 {
+        let config = EnsembleConfig {
+            levels,
+            swaps: SwapSchedule::EvenOdd,
+            // Pooled weights: every level's b_k from every level's draws.
+            estimator: Estimator::Mixture,
+            level0_moves: 1,
+            path_moves: 0.0,
+        };
+        let limits = PoolLimits {
+            fixed: None,
+            min: WARMUP_POOL_MIN,
+            max: PROBE_POOL_MAX,
+            target_relative_error: PROBE_RELATIVE_ERROR,
+            deadline: None,
+            starts: false,
+        };
+        if let Ok(pool) = build_pool::<S, Ensemble>(
+            inputs.scene,
+            &config,
+            inputs.seed ^ PROBE_SEED,
+            1,
+            inputs.threads,
+            limits,
+            inputs.stop,
+            &|_| {},
+        ) {
+            candidates = pool.normalization.count;
+            b = pool.levels;
+        }
+    }
+    let means: Vec<f64> = b.iter().map(NormalizationEstimate::mean).collect();
+    let errors: Vec<f64> = (b.iter())
+        .map(NormalizationEstimate::standard_error)
+        .collect();
+    let ladder = paper.cut_where_dark(&means, &errors, share);
+    let cut = LadderCut {
+        share,
+        measured_on: paper.glossiness.to_vec(),
+        b,
+        candidates,
+        kept: ladder.levels(),
+        elapsed: started.elapsed(),
+    };
+    (ladder, cut)
+}
+
+/// What decided a render's ladder before its bootstrap, for its statistics;
+/// its wall time is part of a time budget, as the bootstrap's is.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LadderWarmup {
+    /// `--levels feedback`.
+    pub feedback: Option<LadderFeedback>,
+    /// `--levels bright`.
+    pub cut: Option<LadderCut>,
+}
+
+impl LadderWarmup {
+    /// Wall time of every warm-up that ran.
+    pub fn elapsed(&self) -> Duration {
+        self.feedback.as_ref().map_or(Duration::ZERO, |f| f.elapsed)
+            + self.cut.as_ref().map_or(Duration::ZERO, |c| c.elapsed)
+    }
 }
