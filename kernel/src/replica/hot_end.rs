@@ -13,9 +13,9 @@
 use super::Ladder;
 
 /// The default share of b_0 below which a level counts as dark.
-/// `light-duct` keeps 0.5–1.7 b_0 (in a probe's noisy estimates) down to
-/// n ≈ 32 and falls to 0.1–0.4 b_0 one level hotter, 0.001 at n = 2;
-/// `paper` keeps 0.9–1.15 b_0 on every level (docs/method.md §8).
+/// `light-duct` keeps 0.3–1.7 b_0 (in a probe's noisy estimates) down to
+/// n ≈ 32 and falls to 0.07–0.4 b_0 one level hotter, 0.001 at n = 2;
+/// `paper` keeps 0.95–1.2 b_0 on every level (docs/method.md §8).
 pub const DEFAULT_DARK_SHARE: f64 = 0.5;
 
 /// A level is dark only when its estimate plus this many standard errors

@@ -191,12 +191,12 @@ pub fn feedback_ladder<S: SceneQuery + Sync + ?Sized>(
 /// the feedback warm-up's: a render may run both).
 const PROBE_SEED: u64 = 0x4252_4947_4854_4c44;
 /// The probe grows until b_0's relative standard error is at most this:
-/// the cut compares b_k with a share of b_0 (a half by default) on scenes
-/// where the dark levels sit at an eighth of it or less.
+/// the cut compares b_k with a share of b_0 (a half by default), and the
+/// levels it cuts on `light-duct` (n ≤ 8) sit at a sixteenth of it or less.
 const PROBE_RELATIVE_ERROR: f64 = 0.1;
 /// The probe draws at least [`WARMUP_POOL_MIN`] and at most this many
-/// candidates at level 0 (a sixteenth of them at every other level): about
-/// 0.5–1 s on two threads where b converges slowest (`paper-small-light`,
+/// candidates at level 0 (a sixteenth of them at every other level): 0.8
+/// and 1.1 s on two threads where b converges slowest (`paper-small-light`,
 /// `sphere-caustics`), whose standard errors then say how far to trust it.
 const PROBE_POOL_MAX: u64 = 1 << 18;
 
