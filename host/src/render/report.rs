@@ -419,11 +419,6 @@ impl MetropolisReport {
         s
     }
 
-    /// What warm-ups chose the ladder (nothing for most renders).
-    fn warmup(&self) -> LadderWarmup {
-        self.ladder_warmup.as_deref().cloned().unwrap_or_default()
-    }
-
     /// The same numbers as a JSON object. serde_json writes a NaN or an
     /// infinity (b's standard error before two samples, say) as `null` and
     /// escapes any name, so the document is valid whatever the numbers.
@@ -463,24 +458,28 @@ impl MetropolisReport {
                 light_tracing: l.light_tracing.into(),
                 bidirectional: l.bidirectional.into(),
             }),
-            ladder_feedback: self.warmup().feedback.as_ref().map(|f| JsonFeedback {
-                target: f.target,
-                sweeps: f.sweeps,
-                ensembles: f.ensembles,
-                seconds: f.elapsed.as_secs_f64(),
-                measured_on: f.measured_on.iter().map(|&n| n.into()).collect(),
-                glossy_swaps: f.glossy_swaps.iter().map(JsonGlossy::from).collect(),
-                chosen: f.chosen.iter().map(|&n| n.into()).collect(),
-                predicted_rate: f.predicted_rate,
-            }),
-            ladder_cut: self.warmup().cut.as_ref().map(|c| JsonCut {
-                share: c.share,
-                candidates: c.candidates,
-                seconds: c.elapsed.as_secs_f64(),
-                measured_on: c.measured_on.iter().map(|&n| n.into()).collect(),
-                b: c.b.iter().map(JsonEstimate::from).collect(),
-                kept: c.kept,
-            }),
+            ladder_feedback: (self.ladder_warmup.as_deref())
+                .and_then(|w| w.feedback.as_ref())
+                .map(|f| JsonFeedback {
+                    target: f.target,
+                    sweeps: f.sweeps,
+                    ensembles: f.ensembles,
+                    seconds: f.elapsed.as_secs_f64(),
+                    measured_on: f.measured_on.iter().map(|&n| n.into()).collect(),
+                    glossy_swaps: f.glossy_swaps.iter().map(JsonGlossy::from).collect(),
+                    chosen: f.chosen.iter().map(|&n| n.into()).collect(),
+                    predicted_rate: f.predicted_rate,
+                }),
+            ladder_cut: (self.ladder_warmup.as_deref())
+                .and_then(|w| w.cut.as_ref())
+                .map(|c| JsonCut {
+                    share: c.share,
+                    candidates: c.candidates,
+                    seconds: c.elapsed.as_secs_f64(),
+                    measured_on: c.measured_on.iter().map(|&n| n.into()).collect(),
+                    b: c.b.iter().map(JsonEstimate::from).collect(),
+                    kept: c.kept,
+                }),
         };
         let mut json = serde_json::to_string_pretty(&report)
             .expect("the report holds only numbers, strings and lists");

@@ -453,29 +453,22 @@ where
     if light_carrying == 0 {
         return Err(error(0));
     }
-    if !limits.starts {
-        return Ok(Pool {
-            starts: Vec::new(),
-            normalization: b,
-            levels: level_b,
-            pooled,
-            light_carrying,
-            started_from_colder: Vec::new(),
-            elapsed: started.elapsed(),
+    let (starts, started_from_colder) = if limits.starts {
+        // A hot level may see far less light than level 0 (light guided by
+        // glossy reflection goes out when the glossiness is relaxed): its
+        // chains start from the colder level's starts rather than the
+        // render refusing, deterministically from a stream of their own.
+        let mut fill_rng = PcgSampler::new(seed, POOL_STREAMS - 2);
+        let filled = slots.fill_from_colder(|level, candidate| {
+            C::start_at_hotter_level(scene, config, level, &mut fill_rng, candidate)
         });
-    }
-    // A hot level may see far less light than level 0 (light guided by
-    // glossy reflection goes out when the glossiness is relaxed): its
-    // chains start from the colder level's starts rather than the render
-    // refusing, deterministically from a stream of their own.
-    let mut fill_rng = PcgSampler::new(seed, POOL_STREAMS - 2);
-    let started_from_colder = slots.fill_from_colder(|level, candidate| {
-        C::start_at_hotter_level(scene, config, level, &mut fill_rng, candidate)
-    });
-    if let Some(level) = slots.empty_level() {
-        return Err(error(level));
-    }
-    let starts = slots.into_starts().ok_or_else(|| error(0))?;
+        if let Some(level) = slots.empty_level() {
+            return Err(error(level));
+        }
+        (slots.into_starts().ok_or_else(|| error(0))?, filled)
+    } else {
+        (Vec::new(), Vec::new())
+    };
     Ok(Pool {
         starts,
         normalization: b,
@@ -593,6 +586,44 @@ mod tests {
         assert_eq!(one.light_carrying, three.light_carrying);
         assert_eq!(one.starts, three.starts);
         assert!(one.normalization.count >= 3 * BATCH);
+    }
+
+    /// A deadline already past when the pool starts (a warm-up used the
+    /// budget's share) still gets one round drawn, one batch per thread,
+    /// and a pool drawn for its estimates alone returns no starts.
+    #[test]
+    fn a_past_deadline_still_draws_one_round() {
+        let desc = crate::scene::load::builtin_scene("paper").unwrap().unwrap();
+        let scene = crate::accel::BvhScene::build(&desc);
+        let config = tempera_kernel::MltConfig::for_scene(desc.max_glossiness());
+        let stop = AtomicBool::new(false);
+        let pool = |starts| {
+            let limits = PoolLimits {
+                fixed: None,
+                min: 3 * BATCH,
+                max: 40 * BATCH,
+                target_relative_error: 0.0,
+                deadline: Some(Instant::now()),
+                starts,
+            };
+            build_pool::<_, tempera_kernel::MltChain>(
+                &scene,
+                &config,
+                5,
+                7,
+                2,
+                limits,
+                &stop,
+                &|_| {},
+            )
+            .unwrap()
+        };
+        let with = pool(true);
+        assert_eq!(with.normalization.count, 2 * BATCH);
+        assert_eq!(with.starts.len(), 7);
+        let without = pool(false);
+        assert_eq!(without.normalization, with.normalization);
+        assert!(without.starts.is_empty());
     }
 
     /// A relaxed level draws a sixteenth of level 0's candidates in the
