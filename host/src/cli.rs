@@ -106,8 +106,11 @@ pub struct RenderArgs {
     /// combined with the chain", "`remlt` at large-step probability 0.5").
     #[arg(long, value_parser = parse_probability)]
     pub large_step_probability: Option<f32>,
-    /// Replica levels for --method remlt: `auto` (the paper's m = round(log₂ n_M)),
-    /// a count, spaced geometrically from n_M down to 2, or `feedback[:RATE]`:
+    /// Replica levels for --method remlt: `auto:N` (default `auto:4`): the
+    /// paper's spacing from n_M down to 2 with at most N levels (README,
+    /// "Four levels at today's defaults"), `auto` (the paper's m =
+    /// round(log₂ n_M)), a count, spaced geometrically from n_M down to 2, or
+    /// `feedback[:RATE]`:
     /// placed by a warm-up on the paper's ladder (16 × 2048 sweeps, not
     /// splatted, its time part of --time) so that swaps where a path has a
     /// glossy vertex are accepted at about RATE (default 0.3; docs/method.md §8),
@@ -115,8 +118,8 @@ pub struct RenderArgs {
     /// light b_k is below SHARE · b_0 (default 0.5), measured by a probe of
     /// independent paths (its time part of --time; docs/method.md §8, "Where
     /// the ladder breaks").
-    #[arg(long, default_value = "auto", value_parser = parse_levels)]
-    pub levels: Levels,
+    #[arg(long, value_parser = parse_levels)]
+    pub levels: Option<Levels>,
     /// Which neighbouring replica levels a sweep tries to swap (remlt):
     /// `random` (one pair chosen uniformly, the paper's) or `even-odd` (every
     /// pair (0,1), (2,3), … on even sweeps and (1,2), (3,4), … on odd ones:
@@ -227,6 +230,12 @@ pub struct CompareArgs {
     /// Compare only this rectangle X,Y,W,H (pixels, top-left origin).
     #[arg(long, value_parser = parse_crop)]
     pub crop: Option<Crop>,
+    /// Also list the N pixels with the largest relMSE: position (in the
+    /// crop's coordinates when cropped), relMSE, share of the image's
+    /// relMSE and the ratio test/reference, to tell a few stalled pixels
+    /// from noise spread everywhere.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub worst: Option<u32>,
     /// Also write the (cropped) test image as an sRGB PNG.
     #[arg(long)]
     pub png: Option<PathBuf>,
@@ -699,7 +708,7 @@ impl RenderArgs {
         // others, as the path tracer refuses them all: an option silently
         // ignored looks like a result.
         let remlt_only = [
-            (self.levels != Levels::Auto, "--levels"),
+            (self.levels.is_some(), "--levels"),
             (self.swaps != SwapSchedule::RandomPair, "--swaps"),
             (
                 self.estimator == Some(Estimator::Mixture),
@@ -801,7 +810,7 @@ impl RenderArgs {
                     "--large-step-probability",
                 ),
                 (self.stats_json.is_some(), "--stats-json"),
-                (self.levels != Levels::Auto, "--levels"),
+                (self.levels.is_some(), "--levels"),
                 (self.swaps != SwapSchedule::RandomPair, "--swaps"),
                 (self.perturbation.is_some(), "--perturbation"),
                 (self.estimator.is_some(), "--estimator"),
@@ -854,7 +863,7 @@ impl RenderArgs {
                 bootstrap: self.bootstrap,
                 max_angle: self.max_angle,
                 large_step_probability: self.large_step_probability,
-                levels: self.levels,
+                levels: self.levels.unwrap_or_default(),
                 swaps: self.swaps,
                 // An angle given is the paper's rule's: it means nothing to
                 // per-vertex sizes.

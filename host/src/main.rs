@@ -364,6 +364,30 @@ fn compare_images(args: CompareArgs) -> Result<ExitCode> {
         ))
     })?;
     out(format_args!("{c}"))?;
+    if let Some(n) = args.worst {
+        let worst = compare::worst_pixels(&r, &t, n as usize)?;
+        let held: f64 = worst.iter().map(|p| p.share).sum();
+        out(format_args!(
+            "the {} worst pixels hold {:.1}% of the relMSE\n{:>6} {:>6} {:>12} {:>8} {:>10}\n",
+            worst.len(),
+            100.0 * held,
+            "x",
+            "y",
+            "relMSE",
+            "share",
+            "test/ref"
+        ))?;
+        for p in worst {
+            out(format_args!(
+                "{:>6} {:>6} {:>12.4e} {:>7.2}% {:>10.3}\n",
+                p.x,
+                p.y,
+                p.rel_mse,
+                100.0 * p.share,
+                p.ratio
+            ))?;
+        }
+    }
     if let Some(png) = &args.png {
         cli::check_output(png, "png", "--png")?;
         io::write_png(png, &t, args.exposure)?;

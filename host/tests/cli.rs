@@ -260,6 +260,15 @@ fn bad_arguments_are_refused_with_the_option_named() {
         ),
         (&["render", "--levels", "brighter"], "`bright:SHARE`"),
         (
+            &["render", "--levels", "auto:0"],
+            "the most levels of `auto:N` must be a number from 1 to 24",
+        ),
+        // The paper's ladder named explicitly is still an option mlt lacks.
+        (
+            &["render", "--method", "mlt", "--levels", "auto"],
+            "--levels is only for --method remlt",
+        ),
+        (
             &["render", "--method", "mlt", "--levels", "feedback"],
             "--levels is only for --method remlt",
         ),
@@ -327,6 +336,31 @@ fn render_writes_exr_and_png_and_compare_reads_them() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("relMSE") && out.contains("overall"), "{out}");
+    // Where the error sits: an image against itself has none anywhere.
+    let o = tempera(&[
+        "compare",
+        "--worst",
+        "3",
+        exr.to_str().unwrap(),
+        exr.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("the 3 worst pixels hold 0.0% of the relMSE"),
+        "{out}"
+    );
+    let rows = out.lines().filter(|l| {
+        let w: Vec<&str> = l.split_whitespace().collect();
+        w.len() == 5 && w[0].parse::<u32>().is_ok() && w[4] != "test/ref"
+    });
+    assert_eq!(rows.count(), 3, "{out}");
+    let o = tempera(&["compare", "--worst", "0", "a.exr", "b.exr"]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("--worst"),
+        "{}",
+        stderr(&o)
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -342,6 +376,7 @@ fn metropolis_methods_render_and_report() {
         "remlt --space primary",
         "remlt --space primary --estimator mixture --swaps even-odd",
         "remlt --levels feedback:0.25",
+        "remlt --levels auto",
         "remlt --level0-moves 8 --estimator mixture",
         "mlt --space primary --path-moves 0.3",
         "mlt --light-tracing 0.5",
@@ -425,6 +460,16 @@ fn metropolis_methods_render_and_report() {
         assert_eq!(e.contains("b_k"), mixture, "{variant}: {e}");
         let v: serde_json::Value = serde_json::from_str(&j).unwrap();
         let levels = v["levels"].as_array().unwrap();
+        // The paper's scene (n_M = 1000): the paper's rule gives 10 levels,
+        // the default caps them at 4 between the same ends.
+        if method == "remlt" && !variant.contains("feedback") {
+            let want = if variant.contains("--levels auto") {
+                10
+            } else {
+                4
+            };
+            assert_eq!(levels.len(), want, "{variant}: {j}");
+        }
         for level in levels {
             assert_eq!(level.get("b").is_some(), mixture, "{variant}: {j}");
             if mixture {

@@ -120,6 +120,11 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// defaults' rows were added; the replica method's rows were pinned the
 /// same way when its default changed likewise, and its defaults' rows
 /// (`remlt`, `remlt --space path`) were added.
+/// When the replica method's ladder became the paper's with at most four
+/// levels (`--levels auto:4`), every older remlt row was pinned with
+/// `--levels auto` and kept its hash, and the defaults' rows were added
+/// again; on `cornell` and `cornell-sphere` (one and two levels under the
+/// paper's rule) they are the pinned rows' hashes.
 /// Path-space MLT and REMLT agree on `cornell` at one level-0 move per
 /// sweep, and so do their primary-space rows: without glossy material the
 /// ladder has one level, and a one-level ensemble is an MLT chain on the
@@ -134,7 +139,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper", "pssmlt", 0x2056d0da0a7a318f),
     (
         "paper",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0 --levels auto",
         0x4840b5bf5f01e49e,
     ),
     (
@@ -144,7 +149,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper",
-        "remlt --space path --level0-moves 1 --estimator level0",
+        "remlt --space path --level0-moves 1 --estimator level0 --levels auto",
         0x718a56e1463336c9,
     ),
     (
@@ -154,16 +159,20 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper",
-        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0 --levels auto",
         0xf913afe1b318652e,
     ),
     ("paper", "mlt --estimator level0", 0x28aa1339db0d9abc),
     (
         "paper",
-        "remlt --space primary --level0-moves 1 --estimator level0",
+        "remlt --space primary --level0-moves 1 --estimator level0 --levels auto",
         0xae5db8bb9c73fdb3,
     ),
-    ("paper", "remlt --estimator level0", 0xa1367c186b11624e),
+    (
+        "paper",
+        "remlt --estimator level0 --levels auto",
+        0xa1367c186b11624e,
+    ),
     (
         "paper",
         "mlt --bidirectional 0.3 --estimator level0",
@@ -171,7 +180,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper",
-        "remlt --bidirectional 0.3 --estimator level0",
+        "remlt --bidirectional 0.3 --estimator level0 --levels auto",
         0xb12e3e6ea95e8d0e,
     ),
     ("paper", "pssmlt --estimator combined", 0x44368d6ae49d7943),
@@ -187,7 +196,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper",
-        "remlt --estimator combined --large-step-probability 0.3",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto",
         0x29a939e6c5226aa6,
     ),
     ("cornell", "pt", 0x0e4f05c4cc16b163),
@@ -199,7 +208,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("cornell", "pssmlt", 0xa859cfbe74219721),
     (
         "cornell",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0 --levels auto",
         0xb9a3d1031beb70a2,
     ),
     (
@@ -209,7 +218,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell",
-        "remlt --space path --level0-moves 1 --estimator level0",
+        "remlt --space path --level0-moves 1 --estimator level0 --levels auto",
         0xaa5a8278d9ecbcd9,
     ),
     (
@@ -219,16 +228,20 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell",
-        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0 --levels auto",
         0xc82b6e44d2fd36cf,
     ),
     ("cornell", "mlt --estimator level0", 0x8a45c1a123ae8596),
     (
         "cornell",
-        "remlt --space primary --level0-moves 1 --estimator level0",
+        "remlt --space primary --level0-moves 1 --estimator level0 --levels auto",
         0x8a45c1a123ae8596,
     ),
-    ("cornell", "remlt --estimator level0", 0x545b704c34386368),
+    (
+        "cornell",
+        "remlt --estimator level0 --levels auto",
+        0x545b704c34386368,
+    ),
     (
         "cornell",
         "mlt --bidirectional 0.3 --estimator level0",
@@ -236,7 +249,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell",
-        "remlt --bidirectional 0.3 --estimator level0",
+        "remlt --bidirectional 0.3 --estimator level0 --levels auto",
         0x293bd41251c3014f,
     ),
     ("cornell", "pssmlt --estimator combined", 0xf48ed1ebad091be8),
@@ -252,7 +265,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell",
-        "remlt --estimator combined --large-step-probability 0.3",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto",
         0x77919e2c29a8cf4b,
     ),
     ("cornell-sphere", "pt", 0x8a345894cc705664),
@@ -264,7 +277,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("cornell-sphere", "pssmlt", 0xf3d63cb8eaa89406),
     (
         "cornell-sphere",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0 --levels auto",
         0x08b764b1eaac4068,
     ),
     (
@@ -274,7 +287,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "remlt --space path --level0-moves 1 --estimator level0",
+        "remlt --space path --level0-moves 1 --estimator level0 --levels auto",
         0x3d1078ff2265328e,
     ),
     (
@@ -284,7 +297,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0 --levels auto",
         0xaa11c9149a1e3409,
     ),
     (
@@ -294,12 +307,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "remlt --space primary --level0-moves 1 --estimator level0",
+        "remlt --space primary --level0-moves 1 --estimator level0 --levels auto",
         0x250bdf117d720baf,
     ),
     (
         "cornell-sphere",
-        "remlt --estimator level0",
+        "remlt --estimator level0 --levels auto",
         0x363cfb67c82cf471,
     ),
     (
@@ -309,7 +322,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "remlt --bidirectional 0.3 --estimator level0",
+        "remlt --bidirectional 0.3 --estimator level0 --levels auto",
         0x80b532e93c370e84,
     ),
     (
@@ -329,7 +342,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "remlt --estimator combined --large-step-probability 0.3",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto",
         0xc2e6c8c6154bd75a,
     ),
     ("paper-small-light", "pt", 0x095d06aa28aecb62),
@@ -341,7 +354,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper-small-light", "pssmlt", 0x55e31e891ef54153),
     (
         "paper-small-light",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0 --levels auto",
         0xd6b23b12c2e66280,
     ),
     (
@@ -351,7 +364,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "remlt --space path --level0-moves 1 --estimator level0",
+        "remlt --space path --level0-moves 1 --estimator level0 --levels auto",
         0x149f8b5ca9faeb3f,
     ),
     (
@@ -361,7 +374,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0 --levels auto",
         0x13fb587c1ef92b8b,
     ),
     (
@@ -371,12 +384,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "remlt --space primary --level0-moves 1 --estimator level0",
+        "remlt --space primary --level0-moves 1 --estimator level0 --levels auto",
         0xfda752cccce2b3b1,
     ),
     (
         "paper-small-light",
-        "remlt --estimator level0",
+        "remlt --estimator level0 --levels auto",
         0x5a832bb5e59825e9,
     ),
     (
@@ -386,7 +399,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "remlt --bidirectional 0.3 --estimator level0",
+        "remlt --bidirectional 0.3 --estimator level0 --levels auto",
         0x13ef33e1cbd3c509,
     ),
     (
@@ -406,7 +419,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "remlt --estimator combined --large-step-probability 0.3",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto",
         0x075267eb80534c8f,
     ),
     ("paper-mirror", "pt", 0xd9bfa966761b41a5),
@@ -418,7 +431,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper-mirror", "pssmlt", 0xeb91d0515fd731e5),
     (
         "paper-mirror",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0 --levels auto",
         0xf7efa8d40b70341e,
     ),
     (
@@ -428,7 +441,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "remlt --space path --level0-moves 1 --estimator level0",
+        "remlt --space path --level0-moves 1 --estimator level0 --levels auto",
         0x024f22cda47c33f9,
     ),
     (
@@ -438,18 +451,18 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0 --levels auto",
         0x813fab53bdc07e2a,
     ),
     ("paper-mirror", "mlt --estimator level0", 0xf51336cc25662bae),
     (
         "paper-mirror",
-        "remlt --space primary --level0-moves 1 --estimator level0",
+        "remlt --space primary --level0-moves 1 --estimator level0 --levels auto",
         0xb64420692348c958,
     ),
     (
         "paper-mirror",
-        "remlt --estimator level0",
+        "remlt --estimator level0 --levels auto",
         0x7ad2702e2f937413,
     ),
     (
@@ -459,7 +472,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "remlt --bidirectional 0.3 --estimator level0",
+        "remlt --bidirectional 0.3 --estimator level0 --levels auto",
         0x4bf53a75bd20ec8c,
     ),
     (
@@ -479,7 +492,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "remlt --estimator combined --large-step-probability 0.3",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto",
         0x737bb575277028d3,
     ),
     ("reflector-room", "pt", 0x97b91da7fb029cb8),
@@ -491,7 +504,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("reflector-room", "pssmlt", 0x133508f1a7d23ad3),
     (
         "reflector-room",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0 --levels auto",
         0xfeaf3819f0dca5aa,
     ),
     (
@@ -501,7 +514,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "remlt --space path --level0-moves 1 --estimator level0",
+        "remlt --space path --level0-moves 1 --estimator level0 --levels auto",
         0xcfa7f4ce02c2c134,
     ),
     (
@@ -511,7 +524,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0 --levels auto",
         0x49e3a317888cb49d,
     ),
     (
@@ -521,12 +534,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "remlt --space primary --level0-moves 1 --estimator level0",
+        "remlt --space primary --level0-moves 1 --estimator level0 --levels auto",
         0x2a6df4b57014e0bb,
     ),
     (
         "reflector-room",
-        "remlt --estimator level0",
+        "remlt --estimator level0 --levels auto",
         0x0917a8c76202a2a4,
     ),
     (
@@ -536,7 +549,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "remlt --bidirectional 0.3 --estimator level0",
+        "remlt --bidirectional 0.3 --estimator level0 --levels auto",
         0x66db01b94f626242,
     ),
     (
@@ -556,7 +569,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "remlt --estimator combined --large-step-probability 0.3",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto",
         0xcb60cf97cb4d9ac2,
     ),
     ("sphere-caustics", "pt", 0x3d45bde8da261b33),
@@ -568,7 +581,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("sphere-caustics", "pssmlt", 0x9cec1599cc173c29),
     (
         "sphere-caustics",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0 --levels auto",
         0xa4bbf8f3bd6fca37,
     ),
     (
@@ -578,7 +591,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "remlt --space path --level0-moves 1 --estimator level0",
+        "remlt --space path --level0-moves 1 --estimator level0 --levels auto",
         0xcc213cdb5e23a2e0,
     ),
     (
@@ -588,7 +601,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0 --levels auto",
         0x32ed97c4b2d5297d,
     ),
     (
@@ -598,12 +611,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "remlt --space primary --level0-moves 1 --estimator level0",
+        "remlt --space primary --level0-moves 1 --estimator level0 --levels auto",
         0x6a60a7a613f26435,
     ),
     (
         "sphere-caustics",
-        "remlt --estimator level0",
+        "remlt --estimator level0 --levels auto",
         0x8b692895b9e3159d,
     ),
     (
@@ -613,7 +626,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "remlt --bidirectional 0.3 --estimator level0",
+        "remlt --bidirectional 0.3 --estimator level0 --levels auto",
         0x8df0c61fa6ebd26f,
     ),
     (
@@ -633,7 +646,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "remlt --estimator combined --large-step-probability 0.3",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto",
         0x8e9f1818e2a8c48b,
     ),
     ("door-ajar", "pt", 0x46f0f78f4dc5c706),
@@ -645,7 +658,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("door-ajar", "pssmlt", 0x3fc13ca07f9c199f),
     (
         "door-ajar",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0 --levels auto",
         0x10f3a7bab638301e,
     ),
     (
@@ -655,7 +668,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "door-ajar",
-        "remlt --space path --level0-moves 1 --estimator level0",
+        "remlt --space path --level0-moves 1 --estimator level0 --levels auto",
         0xa288850c681bf944,
     ),
     (
@@ -665,16 +678,20 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "door-ajar",
-        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0 --levels auto",
         0x09964e9c6a9fe3dd,
     ),
     ("door-ajar", "mlt --estimator level0", 0xcb27c12da16c0862),
     (
         "door-ajar",
-        "remlt --space primary --level0-moves 1 --estimator level0",
+        "remlt --space primary --level0-moves 1 --estimator level0 --levels auto",
         0x38016aaa17f60af9,
     ),
-    ("door-ajar", "remlt --estimator level0", 0xaeba96125aa52f32),
+    (
+        "door-ajar",
+        "remlt --estimator level0 --levels auto",
+        0xaeba96125aa52f32,
+    ),
     (
         "door-ajar",
         "mlt --bidirectional 0.3 --estimator level0",
@@ -682,7 +699,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "door-ajar",
-        "remlt --bidirectional 0.3 --estimator level0",
+        "remlt --bidirectional 0.3 --estimator level0 --levels auto",
         0xf787e0d47b7dd5d9,
     ),
     (
@@ -702,45 +719,77 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "door-ajar",
-        "remlt --estimator combined --large-step-probability 0.3",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto",
         0xfffd71f8b8170ffa,
     ),
     ("paper", "mlt", 0x84850551e25b7842),
     ("paper", "mlt --space path", 0x7cc83237bf4e51c4),
-    ("paper", "remlt", 0x5b00cada6675343f),
-    ("paper", "remlt --space path", 0x5ac2dd5c62c0b0c8),
+    ("paper", "remlt --levels auto", 0x5b00cada6675343f),
+    (
+        "paper",
+        "remlt --space path --levels auto",
+        0x5ac2dd5c62c0b0c8,
+    ),
     ("cornell", "mlt", 0x4e0260bb169702cf),
     ("cornell", "mlt --space path", 0x1ae232921c8e1092),
-    ("cornell", "remlt", 0x4e4f9523c48c49fe),
-    ("cornell", "remlt --space path", 0x6bf3ff247e71f8db),
+    ("cornell", "remlt --levels auto", 0x4e4f9523c48c49fe),
+    (
+        "cornell",
+        "remlt --space path --levels auto",
+        0x6bf3ff247e71f8db,
+    ),
     ("cornell-sphere", "mlt", 0x3eeaa0f1a194f071),
     ("cornell-sphere", "mlt --space path", 0xa695fc00ae9d07b8),
-    ("cornell-sphere", "remlt", 0xcd95619442125b5a),
-    ("cornell-sphere", "remlt --space path", 0xcf1b3d173013b1eb),
+    ("cornell-sphere", "remlt --levels auto", 0xcd95619442125b5a),
+    (
+        "cornell-sphere",
+        "remlt --space path --levels auto",
+        0xcf1b3d173013b1eb,
+    ),
     ("paper-small-light", "mlt", 0x0acaf5d623e96e00),
     ("paper-small-light", "mlt --space path", 0xe135edd5da0ecbd8),
-    ("paper-small-light", "remlt", 0x616046289536be6f),
     (
         "paper-small-light",
-        "remlt --space path",
+        "remlt --levels auto",
+        0x616046289536be6f,
+    ),
+    (
+        "paper-small-light",
+        "remlt --space path --levels auto",
         0x703835d01510abb5,
     ),
     ("paper-mirror", "mlt", 0x6d84e40c58cb3755),
     ("paper-mirror", "mlt --space path", 0x43e7e032ecda81bb),
-    ("paper-mirror", "remlt", 0x57ab6dd70403a1de),
-    ("paper-mirror", "remlt --space path", 0x9be6af52c304e3af),
+    ("paper-mirror", "remlt --levels auto", 0x57ab6dd70403a1de),
+    (
+        "paper-mirror",
+        "remlt --space path --levels auto",
+        0x9be6af52c304e3af,
+    ),
     ("reflector-room", "mlt", 0x2e36d8a9a1c6cf04),
     ("reflector-room", "mlt --space path", 0x211def9e5a4d6d45),
-    ("reflector-room", "remlt", 0x36a742c0d998ada5),
-    ("reflector-room", "remlt --space path", 0xaa0324884f15a7d8),
+    ("reflector-room", "remlt --levels auto", 0x36a742c0d998ada5),
+    (
+        "reflector-room",
+        "remlt --space path --levels auto",
+        0xaa0324884f15a7d8,
+    ),
     ("sphere-caustics", "mlt", 0x6428b756b301e110),
     ("sphere-caustics", "mlt --space path", 0x52b2ae36abdd475e),
-    ("sphere-caustics", "remlt", 0x19ded38d3f638bbc),
-    ("sphere-caustics", "remlt --space path", 0xb3f7be5deb24b0f2),
+    ("sphere-caustics", "remlt --levels auto", 0x19ded38d3f638bbc),
+    (
+        "sphere-caustics",
+        "remlt --space path --levels auto",
+        0xb3f7be5deb24b0f2,
+    ),
     ("door-ajar", "mlt", 0x87705192a3be212a),
     ("door-ajar", "mlt --space path", 0xa50e1a5830916609),
-    ("door-ajar", "remlt", 0x82612ed5cb5e2790),
-    ("door-ajar", "remlt --space path", 0xd0331c747a586987),
+    ("door-ajar", "remlt --levels auto", 0x82612ed5cb5e2790),
+    (
+        "door-ajar",
+        "remlt --space path --levels auto",
+        0xd0331c747a586987,
+    ),
     ("light-duct", "pt", 0x5553e193a36bac41),
     (
         "light-duct",
@@ -755,7 +804,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "light-duct",
-        "remlt --space path --level0-moves 1 --estimator level0",
+        "remlt --space path --level0-moves 1 --estimator level0 --levels auto",
         0xee2d248e0ee26f13,
     ),
     (
@@ -766,10 +815,14 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ("light-duct", "mlt --estimator level0", 0x7cc4915413473a58),
     (
         "light-duct",
-        "remlt --space primary --level0-moves 1 --estimator level0",
+        "remlt --space primary --level0-moves 1 --estimator level0 --levels auto",
         0xfdef9541a4e832c6,
     ),
-    ("light-duct", "remlt --estimator level0", 0xead0d4155c42b67e),
+    (
+        "light-duct",
+        "remlt --estimator level0 --levels auto",
+        0xead0d4155c42b67e,
+    ),
     (
         "light-duct",
         "mlt --bidirectional 0.3 --estimator level0",
@@ -792,28 +845,54 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "light-duct",
-        "remlt --estimator combined --large-step-probability 0.3",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto",
         0x26478e06ba4a6d2a,
     ),
     ("light-duct", "mlt", 0x667b067163e4c31b),
     ("light-duct", "mlt --space path", 0xfcd29f45e1fe3b55),
-    ("light-duct", "remlt", 0xe003fbc76bc4aa23),
-    ("light-duct", "remlt --space path", 0xaf9d7c3bc17d6db7),
+    ("light-duct", "remlt --levels auto", 0xe003fbc76bc4aa23),
     (
         "light-duct",
-        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
+        "remlt --space path --levels auto",
+        0xaf9d7c3bc17d6db7,
+    ),
+    (
+        "light-duct",
+        "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0 --levels auto",
         0xcc863521759f4c0e,
     ),
     (
         "light-duct",
-        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
+        "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0 --levels auto",
         0x8ac8de9bbba9a375,
     ),
     (
         "light-duct",
-        "remlt --bidirectional 0.3 --estimator level0",
+        "remlt --bidirectional 0.3 --estimator level0 --levels auto",
         0x61405780a85503d7,
     ),
+    ("paper", "remlt", 0xcfa2467ba828eaae),
+    ("paper", "remlt --space path", 0xe4937dda8ca99e8a),
+    ("cornell", "remlt", 0x4e4f9523c48c49fe),
+    ("cornell", "remlt --space path", 0x6bf3ff247e71f8db),
+    ("cornell-sphere", "remlt", 0xcd95619442125b5a),
+    ("cornell-sphere", "remlt --space path", 0xcf1b3d173013b1eb),
+    ("paper-small-light", "remlt", 0x706b7c4fe7f946f5),
+    (
+        "paper-small-light",
+        "remlt --space path",
+        0xfcf4a2fed7e79f2a,
+    ),
+    ("paper-mirror", "remlt", 0x2d9428e2117d6d07),
+    ("paper-mirror", "remlt --space path", 0xd018a5f39a2f71d0),
+    ("reflector-room", "remlt", 0xa1bc404499c292a2),
+    ("reflector-room", "remlt --space path", 0x38b0de3060588bab),
+    ("sphere-caustics", "remlt", 0xd50150430fb57e42),
+    ("sphere-caustics", "remlt --space path", 0xe981d0da6d8e5a7e),
+    ("door-ajar", "remlt", 0xdcf07ef3d4cf5046),
+    ("door-ajar", "remlt --space path", 0x40de476b0d34e1c2),
+    ("light-duct", "remlt", 0x6cf27099d56c84b2),
+    ("light-duct", "remlt --space path", 0xc7ac5b2e203ab528),
 ];
 
 #[test]
@@ -834,22 +913,24 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
             "pt",
             "mlt --space path --perturbation level-angle --light-tracing 0 --estimator level0",
             "pssmlt",
-            "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0",
+            "remlt --space path --level0-moves 1 --perturbation level-angle --light-tracing 0 --estimator level0 --levels auto",
             "mlt --space path --estimator level0",
-            "remlt --space path --level0-moves 1 --estimator level0",
+            "remlt --space path --level0-moves 1 --estimator level0 --levels auto",
             "mlt --space primary --light-tracing 0 --estimator level0",
-            "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0",
+            "remlt --space primary --level0-moves 1 --light-tracing 0 --estimator level0 --levels auto",
             "mlt --estimator level0",
-            "remlt --space primary --level0-moves 1 --estimator level0",
-            "remlt --estimator level0",
+            "remlt --space primary --level0-moves 1 --estimator level0 --levels auto",
+            "remlt --estimator level0 --levels auto",
             "mlt --bidirectional 0.3 --estimator level0",
-            "remlt --bidirectional 0.3 --estimator level0",
+            "remlt --bidirectional 0.3 --estimator level0 --levels auto",
             "pssmlt --estimator combined",
             "mlt --estimator combined --large-step-probability 0.3",
             "mlt --space path --estimator combined --large-step-probability 0.3",
-            "remlt --estimator combined --large-step-probability 0.3",
+            "remlt --estimator combined --large-step-probability 0.3 --levels auto",
             "mlt",
             "mlt --space path",
+            "remlt --levels auto",
+            "remlt --space path --levels auto",
             "remlt",
             "remlt --space path",
         ] {

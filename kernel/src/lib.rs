@@ -66,9 +66,9 @@ pub use pssmlt::{
 };
 pub use pt::{PathTracer, Radiance};
 pub use replica::{
-    DEFAULT_DARK_SHARE, DEFAULT_MAX_LEVELS, Ensemble, EnsembleConfig, EnsembleStats, Estimator,
-    GlossySwapStats, Ladder, LevelConfigs, LevelValues, PRIMARY_DIMENSION, PrimaryCandidate,
-    PrimaryEnsemble, SwapSchedule, feedback,
+    DEFAULT_DARK_SHARE, DEFAULT_LEVEL_CAP, DEFAULT_MAX_LEVELS, Ensemble, EnsembleConfig,
+    EnsembleStats, Estimator, GlossySwapStats, Ladder, LevelConfigs, LevelValues,
+    PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble, SwapSchedule, feedback,
 };
 pub use sampler::{PcgSampler, Sampler};
 pub use scene::{EmitterPreimage, EmitterSample, Hit, SceneQuery};

@@ -42,6 +42,12 @@ pub use primary::{PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble, level_di
 /// Default capacity of the ladder: n_M up to 2^24 ≈ 1.7·10⁷ fits.
 pub const DEFAULT_MAX_LEVELS: usize = 24;
 
+/// The host's default cap on the ladder's size ([`Ladder::paper_at_most`]):
+/// four levels were never worse than the paper's m (10 to 13 on the shipped
+/// glossy scenes) at equal time and up to 1.85x better (README, "Four levels
+/// at today's defaults").
+pub const DEFAULT_LEVEL_CAP: usize = 4;
+
 /// The glossiness ladder of docs/method.md §4.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ladder<const L: usize = DEFAULT_MAX_LEVELS> {
@@ -57,10 +63,25 @@ impl<const L: usize> Ladder<L> {
     /// When m exceeds the capacity L, L levels are spaced the same way from
     /// n_M down to 2 (the ladder keeps its ends and gets coarser).
     pub fn paper(max_glossiness: Option<f32>) -> Self {
-        let m = match max_glossiness {
+        Self::with_levels(max_glossiness, Self::paper_levels(max_glossiness))
+    }
+
+    /// The paper's m = round(log₂ n_M), at least 1, and 1 without glossy
+    /// material.
+    pub fn paper_levels(max_glossiness: Option<f32>) -> usize {
+        match max_glossiness {
             Some(n) if n > 0.0 && n.is_finite() => libm::roundf(libm::log2f(n)).max(1.0) as usize,
             _ => 1,
-        };
+        }
+    }
+
+    /// The paper's ladder with at most `cap` levels, spaced the paper's way
+    /// from n_M down to 2: where the paper's m is larger, the same ends with
+    /// wider steps between them. The default of the host's `remlt`
+    /// ([`DEFAULT_LEVEL_CAP`]); a scene with m ≤ `cap` keeps the paper's
+    /// ladder, so a low n_M never gets levels closer than the paper's.
+    pub fn paper_at_most(max_glossiness: Option<f32>, cap: usize) -> Self {
+        let m = Self::paper_levels(max_glossiness).min(cap.max(1));
         Self::with_levels(max_glossiness, m)
     }
 

@@ -872,6 +872,7 @@ mod tests {
     fn levels_parts_set_the_ladder() {
         for (text, levels) in [
             ("remlt:levels=auto", Levels::Auto),
+            ("remlt:levels=auto:3", Levels::AtMost(3)),
             ("remlt:levels=4", Levels::Count(4)),
             (
                 "remlt:levels=feedback",
@@ -887,11 +888,14 @@ mod tests {
         }
         assert_eq!(
             Variant::parse("remlt").unwrap().options.levels,
-            Levels::Auto
+            Levels::AtMost(tempera_kernel::DEFAULT_LEVEL_CAP)
         );
         for text in [
             "mlt:levels=4",
             "remlt:levels=0",
+            "remlt:levels=auto:0",
+            "remlt:levels=auto:",
+            "remlt:levels=auto:25",
             "remlt:levels=feedback:1.5",
             "remlt:levels=",
             "remlt:levels=many",

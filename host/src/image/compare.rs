@@ -98,6 +98,63 @@ pub fn compare(reference: &Image, test: &Image) -> Result<Comparison, Error> {
     })
 }
 
+/// One pixel's share of an image's relMSE ([`worst_pixels`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelError {
+    /// Position in the compared image (a crop's own coordinates).
+    pub x: u32,
+    pub y: u32,
+    /// Mean over the three channels of (test − ref)² / (ref² + ε).
+    pub rel_mse: f64,
+    /// This pixel's part of the image's overall relMSE (0 to 1).
+    pub share: f64,
+    /// test / ref of the channels' sums, as [`ChannelError::mean_ratio`]
+    /// (NaN where the reference is black).
+    pub ratio: f64,
+}
+
+/// The `n` pixels with the largest relMSE, largest first: where an image's
+/// error sits. A Metropolis chain that stalls on a narrow peak puts its
+/// excess into a few pixels whose ratio to the reference is far from 1,
+/// while a noisy image spreads it (the benchmark's outliers were read this
+/// way: README, "Four levels at today's defaults"). Non-finite test values
+/// count as 0, as in [`compare`]; the images must have equal size.
+pub fn worst_pixels(reference: &Image, test: &Image, n: usize) -> Result<Vec<PixelError>, Error> {
+    let whole = compare(reference, test)?;
+    let total = whole.overall.rel_mse * 3.0 * reference.pixels.len() as f64;
+    let width = reference.width.max(1);
+    let mut pixels: Vec<PixelError> = reference
+        .pixels
+        .iter()
+        .zip(&test.pixels)
+        .enumerate()
+        .map(|(i, (r, t))| {
+            let (mut rel, mut sum_r, mut sum_t) = (0.0, 0.0, 0.0);
+            for c in 0..3 {
+                let r = r[c] as f64;
+                let t = if t[c].is_finite() { t[c] as f64 } else { 0.0 };
+                rel += (t - r) * (t - r) / (r * r + REL_MSE_EPSILON);
+                sum_r += r;
+                sum_t += t;
+            }
+            PixelError {
+                x: i as u32 % width,
+                y: i as u32 / width,
+                rel_mse: rel / 3.0,
+                share: if total > 0.0 { rel / total } else { 0.0 },
+                ratio: if sum_r != 0.0 {
+                    sum_t / sum_r
+                } else {
+                    f64::NAN
+                },
+            }
+        })
+        .collect();
+    pixels.sort_by(|a, b| b.rel_mse.total_cmp(&a.rel_mse));
+    pixels.truncate(n);
+    Ok(pixels)
+}
+
 impl std::fmt::Display for Comparison {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
@@ -138,6 +195,36 @@ impl std::fmt::Display for Comparison {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_worst_pixels_hold_their_share_of_the_error() {
+        let mut reference = Image::new(3, 2);
+        reference.pixels = vec![[1.0; 3]; 6];
+        let mut test = reference.clone();
+        test.pixels[4] = [9.0, 9.0, 9.0]; // (1, 1): a stalled chain's pixel
+        reference.pixels[5] = [0.0; 3]; // black in both: no error, no ratio
+        test.pixels[5] = [0.0; 3];
+        test.pixels[2] = [1.5, 1.0, 1.0]; // (2, 0): noise
+        test.pixels[0] = [f32::NAN, 1.0, 1.0]; // counted as 0
+        let w = worst_pixels(&reference, &test, 2).unwrap();
+        assert_eq!(w.len(), 2);
+        assert_eq!((w[0].x, w[0].y), (1, 1));
+        assert!((w[0].ratio - 9.0).abs() < 1e-12);
+        let e = |d: f64| d * d / (1.0 + REL_MSE_EPSILON);
+        assert!((w[0].rel_mse - e(8.0)).abs() < 1e-12);
+        assert_eq!((w[1].x, w[1].y), (0, 0));
+        let all = worst_pixels(&reference, &test, 10).unwrap();
+        let black = all.iter().find(|p| (p.x, p.y) == (2, 1)).unwrap();
+        assert!(black.ratio.is_nan());
+        assert_eq!(all.len(), 6);
+        let shares: f64 = all.iter().map(|p| p.share).sum();
+        assert!((shares - 1.0).abs() < 1e-12, "{shares}");
+        let whole = compare(&reference, &test).unwrap().overall.rel_mse;
+        let mean: f64 = all.iter().map(|p| p.rel_mse).sum::<f64>() / 6.0;
+        assert!((mean - whole).abs() < 1e-12);
+        let total = 3.0 * e(8.0) + e(0.5) + e(1.0);
+        assert!((w[0].share - 3.0 * e(8.0) / total).abs() < 1e-12);
+    }
 
     #[test]
     fn metrics_on_known_images() {

@@ -342,6 +342,7 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
     };
     let ladder: Ladder = match settings.metropolis.levels {
         Levels::Auto => Ladder::paper(max_glossiness),
+        Levels::AtMost(n) => Ladder::paper_at_most(max_glossiness, n),
         Levels::Count(n) => Ladder::with_levels(max_glossiness, n),
         // The warm-up's path-space ensembles place the ladder for either
         // space: a swap's acceptance reads only the paths' targets, whose

@@ -59,11 +59,16 @@ pub enum Budget {
 /// The replica ladder's size.
 pub use tempera_kernel::{Estimator, SwapSchedule};
 
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Levels {
     /// The paper's m = round(log₂ n_M) (docs/method.md §4).
-    #[default]
     Auto,
+    /// The paper's ladder with at most this many levels, between the same
+    /// ends (`auto:N`; [`tempera_kernel::Ladder::paper_at_most`]). The
+    /// default caps at four: at equal time four levels were never worse
+    /// than the paper's ten to thirteen (README, "Four levels at today's
+    /// defaults").
+    AtMost(usize),
     /// This many levels, spaced geometrically from n_M down to 2.
     Count(usize),
     /// Placed by a warm-up on the paper's ladder so that swaps where a path
@@ -76,11 +81,18 @@ pub enum Levels {
     Bright(f64),
 }
 
+impl Default for Levels {
+    fn default() -> Self {
+        Levels::AtMost(tempera_kernel::DEFAULT_LEVEL_CAP)
+    }
+}
+
 impl Levels {
     /// The command line's value.
     pub fn name(self) -> String {
         match self {
             Levels::Auto => "auto".into(),
+            Levels::AtMost(n) => format!("auto:{n}"),
             Levels::Count(n) => n.to_string(),
             Levels::Feedback(rate) => format!("feedback:{rate}"),
             Levels::Bright(share) => format!("bright:{share}"),
@@ -88,11 +100,20 @@ impl Levels {
     }
 
     /// Reads the command line's value (`--levels`, and the benchmark's
-    /// `levels=` part): `auto`, a count, `feedback`, `feedback:RATE`,
-    /// `bright` or `bright:SHARE`.
+    /// `levels=` part): `auto`, `auto:N`, a count, `feedback`,
+    /// `feedback:RATE`, `bright` or `bright:SHARE`.
     pub fn parse(s: &str) -> Result<Levels, String> {
+        let max = tempera_kernel::DEFAULT_MAX_LEVELS;
         if s == "auto" {
             return Ok(Levels::Auto);
+        }
+        if let Some(cap) = s.strip_prefix("auto:") {
+            return match cap.parse::<usize>() {
+                Ok(n) if (1..=max).contains(&n) => Ok(Levels::AtMost(n)),
+                _ => Err(format!(
+                    "{s:?}: the most levels of `auto:N` must be a number from 1 to {max}"
+                )),
+            };
         }
         if s == "feedback" {
             return Ok(Levels::Feedback(
@@ -120,12 +141,11 @@ impl Levels {
                 )),
             };
         }
-        let max = tempera_kernel::DEFAULT_MAX_LEVELS;
         match s.parse::<usize>() {
             Ok(n) if (1..=max).contains(&n) => Ok(Levels::Count(n)),
             _ => Err(format!(
-                "{s:?} must be `auto`, a number of levels from 1 to {max}, `feedback`, \
-                 `feedback:RATE`, `bright` or `bright:SHARE`"
+                "{s:?} must be `auto`, `auto:N`, a number of levels from 1 to {max}, \
+                 `feedback`, `feedback:RATE`, `bright` or `bright:SHARE`"
             )),
         }
     }

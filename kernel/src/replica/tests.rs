@@ -51,6 +51,29 @@ fn ladder_numbers_are_the_papers() {
     );
 }
 
+#[test]
+fn a_capped_ladder_keeps_the_papers_ends() {
+    let capped = |n: Option<f32>| Ladder::<24>::paper_at_most(n, DEFAULT_LEVEL_CAP);
+    // n_M = 1000: the paper's 10 levels become 4 between the same ends,
+    // n_k = 2 · 500^((3 − k)/3).
+    let l = capped(Some(1000.0)).glossiness.to_vec_f32();
+    assert_eq!(l.len(), 4);
+    for (k, v) in l.iter().enumerate() {
+        assert!(
+            close(*v, 2.0 * 500f32.powf((3 - k) as f32 / 3.0)),
+            "{k}: {v}"
+        );
+    }
+    assert!(close(l[0], 1000.0) && close(l[3], 2.0));
+    // A ladder the cap does not reach is the paper's, level for level.
+    for n in [Some(5.0), Some(11.0), Some(2.0), Some(1.0), None] {
+        assert_eq!(capped(n), Ladder::<24>::paper(n), "{n:?}");
+    }
+    assert_eq!(capped(Some(5.0)).levels(), 2);
+    // A cap of 0 still keeps level 0.
+    assert_eq!(Ladder::<24>::paper_at_most(Some(1000.0), 0).levels(), 1);
+}
+
 trait ToVec {
     fn to_vec_f32(&self) -> std::vec::Vec<f32>;
 }
