@@ -106,9 +106,9 @@ pub struct RenderArgs {
     /// combined with the chain", "`remlt` at large-step probability 0.5").
     #[arg(long, value_parser = parse_probability)]
     pub large_step_probability: Option<f32>,
-    /// Replica levels for --method remlt: `auto:N` (default `auto:4`): the
+    /// Replica levels for --method remlt: `auto:N` (default `auto:3`): the
     /// paper's spacing from n_M down to 2 with at most N levels (README,
-    /// "Four levels at today's defaults"), `auto` (the paper's m =
+    /// "Two to six levels"), `auto` (the paper's m =
     /// round(log₂ n_M)), a count, spaced geometrically from n_M down to 2, or
     /// `feedback[:RATE]`:
     /// placed by a warm-up on the paper's ladder (16 × 2048 sweeps, not

@@ -461,12 +461,12 @@ fn metropolis_methods_render_and_report() {
         let v: serde_json::Value = serde_json::from_str(&j).unwrap();
         let levels = v["levels"].as_array().unwrap();
         // The paper's scene (n_M = 1000): the paper's rule gives 10 levels,
-        // the default caps them at 4 between the same ends.
+        // the default caps them at 3 between the same ends.
         if method == "remlt" && !variant.contains("feedback") {
             let want = if variant.contains("--levels auto") {
                 10
             } else {
-                4
+                3
             };
             assert_eq!(levels.len(), want, "{variant}: {j}");
         }

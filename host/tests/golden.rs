@@ -120,8 +120,8 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// defaults' rows were added; the replica method's rows were pinned the
 /// same way when its default changed likewise, and its defaults' rows
 /// (`remlt`, `remlt --space path`) were added.
-/// When the replica method's ladder became the paper's with at most four
-/// levels (`--levels auto:4`), every older remlt row was pinned with
+/// When the replica method's ladder became the paper's with at most three
+/// levels (`--levels auto:3`), every older remlt row was pinned with
 /// `--levels auto` and kept its hash, and the defaults' rows were added
 /// again; on `cornell` and `cornell-sphere` (one and two levels under the
 /// paper's rule) they are the pinned rows' hashes.
@@ -871,28 +871,28 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --bidirectional 0.3 --estimator level0 --levels auto",
         0x61405780a85503d7,
     ),
-    ("paper", "remlt", 0xcfa2467ba828eaae),
-    ("paper", "remlt --space path", 0xe4937dda8ca99e8a),
+    ("paper", "remlt", 0xc54850250d4d7a29),
+    ("paper", "remlt --space path", 0x0d4bff5dceb84b63),
     ("cornell", "remlt", 0x4e4f9523c48c49fe),
     ("cornell", "remlt --space path", 0x6bf3ff247e71f8db),
     ("cornell-sphere", "remlt", 0xcd95619442125b5a),
     ("cornell-sphere", "remlt --space path", 0xcf1b3d173013b1eb),
-    ("paper-small-light", "remlt", 0x706b7c4fe7f946f5),
+    ("paper-small-light", "remlt", 0x4c71cd221a073613),
     (
         "paper-small-light",
         "remlt --space path",
-        0xfcf4a2fed7e79f2a,
+        0xf349210b9d1de5bd,
     ),
-    ("paper-mirror", "remlt", 0x2d9428e2117d6d07),
-    ("paper-mirror", "remlt --space path", 0xd018a5f39a2f71d0),
-    ("reflector-room", "remlt", 0xa1bc404499c292a2),
-    ("reflector-room", "remlt --space path", 0x38b0de3060588bab),
-    ("sphere-caustics", "remlt", 0xd50150430fb57e42),
-    ("sphere-caustics", "remlt --space path", 0xe981d0da6d8e5a7e),
-    ("door-ajar", "remlt", 0xdcf07ef3d4cf5046),
-    ("door-ajar", "remlt --space path", 0x40de476b0d34e1c2),
-    ("light-duct", "remlt", 0x6cf27099d56c84b2),
-    ("light-duct", "remlt --space path", 0xc7ac5b2e203ab528),
+    ("paper-mirror", "remlt", 0x5013f7eaa24e6238),
+    ("paper-mirror", "remlt --space path", 0x58fda61e3c1bb384),
+    ("reflector-room", "remlt", 0xe66cfba8289a7fb8),
+    ("reflector-room", "remlt --space path", 0x3e328b9368b50610),
+    ("sphere-caustics", "remlt", 0xc29ab6ca4bc80e44),
+    ("sphere-caustics", "remlt --space path", 0x260ea4394fe74ce4),
+    ("door-ajar", "remlt", 0xadfdc0f1723c1a28),
+    ("door-ajar", "remlt --space path", 0xba9d1f07f54eef63),
+    ("light-duct", "remlt", 0xf6f203e634a35667),
+    ("light-duct", "remlt --space path", 0xfd044ca9794b66b4),
 ];
 
 #[test]

@@ -43,10 +43,12 @@ pub use primary::{PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble, level_di
 pub const DEFAULT_MAX_LEVELS: usize = 24;
 
 /// The host's default cap on the ladder's size ([`Ladder::paper_at_most`]):
-/// four levels were never worse than the paper's m (10 to 13 on the shipped
-/// glossy scenes) at equal time and up to 1.85x better (README, "Four levels
-/// at today's defaults").
-pub const DEFAULT_LEVEL_CAP: usize = 4;
+/// at equal time four levels were never worse than the paper's m (10 to 13
+/// on the shipped glossy scenes) and up to 1.85x better, and three were
+/// better than four or tied on every scene measured, the only ladder
+/// without a stalled seed on `door-ajar` (README, "Four levels at today's
+/// defaults" and "Two to six levels").
+pub const DEFAULT_LEVEL_CAP: usize = 3;
 
 /// The glossiness ladder of docs/method.md §4.
 #[derive(Clone, Debug, PartialEq)]

@@ -65,9 +65,8 @@ pub enum Levels {
     Auto,
     /// The paper's ladder with at most this many levels, between the same
     /// ends (`auto:N`; [`tempera_kernel::Ladder::paper_at_most`]). The
-    /// default caps at four: at equal time four levels were never worse
-    /// than the paper's ten to thirteen (README, "Four levels at today's
-    /// defaults").
+    /// default caps at three ([`tempera_kernel::DEFAULT_LEVEL_CAP`]: README,
+    /// "Four levels at today's defaults" and "Two to six levels").
     AtMost(usize),
     /// This many levels, spaced geometrically from n_M down to 2.
     Count(usize),

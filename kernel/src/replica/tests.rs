@@ -53,7 +53,7 @@ fn ladder_numbers_are_the_papers() {
 
 #[test]
 fn a_capped_ladder_keeps_the_papers_ends() {
-    let capped = |n: Option<f32>| Ladder::<24>::paper_at_most(n, DEFAULT_LEVEL_CAP);
+    let capped = |n: Option<f32>| Ladder::<24>::paper_at_most(n, 4);
     // n_M = 1000: the paper's 10 levels become 4 between the same ends,
     // n_k = 2 · 500^((3 − k)/3).
     let l = capped(Some(1000.0)).glossiness.to_vec_f32();
@@ -70,6 +70,15 @@ fn a_capped_ladder_keeps_the_papers_ends() {
         assert_eq!(capped(n), Ladder::<24>::paper(n), "{n:?}");
     }
     assert_eq!(capped(Some(5.0)).levels(), 2);
+    // The default's three: n ≈ 1000, 44.7, 2 on `paper`.
+    let three = Ladder::<24>::paper_at_most(Some(1000.0), DEFAULT_LEVEL_CAP)
+        .glossiness
+        .to_vec_f32();
+    assert_eq!(DEFAULT_LEVEL_CAP, 3);
+    assert!(
+        close(three[1], 2.0 * 500f32.sqrt()) && close(three[2], 2.0),
+        "{three:?}"
+    );
     // A cap of 0 still keeps level 0.
     assert_eq!(Ladder::<24>::paper_at_most(Some(1000.0), 0).levels(), 1);
 }
