@@ -27,6 +27,31 @@ pub struct Comparison {
     pub non_finite: usize,
 }
 
+/// One channel of one pixel: the terms every metric here sums.
+struct ChannelValue {
+    reference: f64,
+    /// The test value, 0 where it is not finite (counted as error).
+    test: f64,
+    /// (test − ref)².
+    sq: f64,
+    /// (test − ref)² / (ref² + ε).
+    rel: f64,
+}
+
+impl ChannelValue {
+    fn new(reference: f32, test: f32) -> Self {
+        let r = reference as f64;
+        let t = if test.is_finite() { test as f64 } else { 0.0 };
+        let sq = (t - r) * (t - r);
+        ChannelValue {
+            reference: r,
+            test: t,
+            sq,
+            rel: sq / (r * r + REL_MSE_EPSILON),
+        }
+    }
+}
+
 /// Compares `test` with `reference`; the images must have equal size.
 pub fn compare(reference: &Image, test: &Image) -> Result<Comparison, Error> {
     if (reference.width, reference.height) != (test.width, test.height) {
@@ -58,16 +83,12 @@ pub fn compare(reference: &Image, test: &Image) -> Result<Comparison, Error> {
     let mut non_finite = 0;
     for (r, t) in reference.pixels.iter().zip(&test.pixels) {
         for c in 0..3 {
-            let (r, mut t) = (r[c] as f64, t[c] as f64);
-            if !t.is_finite() {
-                non_finite += 1;
-                t = 0.0;
-            }
-            let d2 = (t - r) * (t - r);
-            sums[c].reference += r;
-            sums[c].test += t;
-            sums[c].sq += d2;
-            sums[c].rel += d2 / (r * r + REL_MSE_EPSILON);
+            non_finite += usize::from(!t[c].is_finite());
+            let v = ChannelValue::new(r[c], t[c]);
+            sums[c].reference += v.reference;
+            sums[c].test += v.test;
+            sums[c].sq += v.sq;
+            sums[c].rel += v.rel;
         }
     }
     let n = reference.pixels.len().max(1) as f64;
@@ -131,11 +152,10 @@ pub fn worst_pixels(reference: &Image, test: &Image, n: usize) -> Result<Vec<Pix
         .map(|(i, (r, t))| {
             let (mut rel, mut sum_r, mut sum_t) = (0.0, 0.0, 0.0);
             for c in 0..3 {
-                let r = r[c] as f64;
-                let t = if t[c].is_finite() { t[c] as f64 } else { 0.0 };
-                rel += (t - r) * (t - r) / (r * r + REL_MSE_EPSILON);
-                sum_r += r;
-                sum_t += t;
+                let v = ChannelValue::new(r[c], t[c]);
+                rel += v.rel;
+                sum_r += v.reference;
+                sum_t += v.test;
             }
             PixelError {
                 x: i as u32 % width,

@@ -56,9 +56,9 @@ pub enum Budget {
     Time(Duration),
 }
 
-/// The replica ladder's size.
 pub use tempera_kernel::{Estimator, SwapSchedule};
 
+/// The replica ladder's size.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Levels {
     /// The paper's m = round(log₂ n_M) (docs/method.md §4).
