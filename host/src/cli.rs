@@ -337,6 +337,11 @@ pub struct ConvergenceArgs {
     /// Independent seeds per budget and method.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub seeds: u32,
+    /// The --seed of a sitting's first seed; seed k renders with FIRST + k.
+    /// A sitting from another first seed (e.g. 2000 after the default's
+    /// 1000..) starts from independent states.
+    #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(0..=u64::MAX - 1000))]
+    pub first_seed: u64,
     /// Image size WIDTHxHEIGHT in pixels, of every run and reference.
     #[arg(long, default_value = "128x128", value_parser = parse_resolution)]
     pub resolution: (u32, u32),
@@ -907,6 +912,7 @@ impl ConvergenceArgs {
                 methods,
                 budgets: vec![0.3, 0.6],
                 seeds: 1,
+                first_seed: self.first_seed,
                 resolution: (24, 24),
                 threads,
                 reference_dir: self.references.join("quick"),
@@ -924,6 +930,7 @@ impl ConvergenceArgs {
             methods,
             budgets,
             seeds: self.seeds,
+            first_seed: self.first_seed,
             resolution: self.resolution,
             threads,
             reference_dir: self.references.clone(),

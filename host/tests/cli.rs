@@ -790,7 +790,8 @@ fn two_interrupts_at_once_still_write_the_image() {
 
 /// `tempera convergence --quick` runs the whole benchmark pipeline on tiny
 /// images: every scene and method appears in the CSV and the table, and the
-/// plots and crops are written. (A smoke test: it checks no speed.)
+/// plots and crops are written, and every run names the --seed it rendered
+/// with. (A smoke test: it checks no speed.)
 #[test]
 fn convergence_quick_writes_every_output() {
     let dir = scratch("convergence");
@@ -798,6 +799,8 @@ fn convergence_quick_writes_every_output() {
     let o = tempera(&[
         "convergence",
         "--quick",
+        "--first-seed",
+        "2000",
         "--scenes",
         "cornell,paper",
         "--out",
@@ -811,11 +814,13 @@ fn convergence_quick_writes_every_output() {
     assert_eq!(lines.len(), 1 + 2 * 4 * 2, "{csv}");
     for line in &lines[1..] {
         let fields: Vec<&str> = line.split(',').collect();
-        assert_eq!(fields.len(), 12, "{line}");
+        assert_eq!(fields.len(), 13, "{line}");
         let rel_mse: f64 = fields[5].parse().unwrap();
         assert!(rel_mse.is_finite() && rel_mse >= 0.0, "{line}");
+        assert_eq!((fields[3], fields[12]), ("0", "2000"), "{line}");
     }
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert!(table.contains("1 seed, --seed 2000-2000;"), "{table}");
     for method in ["pt", "pssmlt", "mlt", "remlt"] {
         assert!(table.contains(&format!("| {method} |")), "{table}");
     }
@@ -845,6 +850,8 @@ fn convergence_keeps_the_runs_a_short_reference_cannot_judge() {
         "0.3",
         "--seeds",
         "2",
+        "--first-seed",
+        "40",
         "--resolution",
         "16x16",
         "--reference-time",
@@ -863,10 +870,10 @@ fn convergence_keeps_the_runs_a_short_reference_cannot_judge() {
         "{err}"
     );
     for run in [
-        "pt-0.3s-seed0",
-        "pt-0.3s-seed1",
-        "mlt-0.3s-seed0",
-        "mlt-0.3s-seed1",
+        "pt-0.3s-seed40",
+        "pt-0.3s-seed41",
+        "mlt-0.3s-seed40",
+        "mlt-0.3s-seed41",
     ] {
         let image = out.join("unjudged-cornell").join(format!("{run}.exr"));
         assert!(image.exists(), "{run}: {err}");
@@ -950,7 +957,7 @@ fn convergence_stops_while_extending_its_reference() {
     assert_eq!(extensions, 1, "{text}");
     assert!(text.contains("unjudged-cornell"), "{text}");
     assert!(
-        out.join("unjudged-cornell/pt-0.3s-seed0.exr").exists(),
+        out.join("unjudged-cornell/pt-0.3s-seed1000.exr").exists(),
         "{text}"
     );
     assert!(dir.join("refs/cornell-16x16.exr").exists(), "{text}");

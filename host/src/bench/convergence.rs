@@ -211,6 +211,10 @@ pub struct BenchSettings {
     /// Wall-time budgets in seconds, ascending.
     pub budgets: Vec<f64>,
     pub seeds: u32,
+    /// The render seed of a sitting's first seed; seed k renders with
+    /// `first_seed + k`, so sittings with different first seeds are
+    /// independent starts.
+    pub first_seed: u64,
     pub resolution: (u32, u32),
     pub threads: usize,
     pub reference_dir: PathBuf,
@@ -230,7 +234,10 @@ pub struct Run {
     pub scene: String,
     pub method: Variant,
     pub budget: f64,
+    /// The seed's index in its sitting (0, 1, ..).
     pub seed: u64,
+    /// The `--seed` it rendered with (`tempera render --seed` repeats it).
+    pub render_seed: u64,
     pub seconds: f64,
     pub rel_mse: f64,
     pub rmse: f64,
@@ -267,12 +274,12 @@ pub fn scene_stem(name: &str) -> String {
 const HARD_REGION: [f32; 4] = [0.12, 0.30, 0.45, 0.40];
 
 fn csv_header() -> &'static str {
-    "scene,method,budget_s,seed,seconds,rel_mse,rmse,mean_ratio,work,work_per_s,state_bytes,reference_rel_mse\n"
+    "scene,method,budget_s,seed,seconds,rel_mse,rmse,mean_ratio,work,work_per_s,state_bytes,reference_rel_mse,render_seed\n"
 }
 
 fn csv_line(r: &Run, reference: &ReferenceInfo) -> String {
     format!(
-        "{},{},{},{},{:.3},{:.6e},{:.6e},{:.6},{},{:.0},{},{:.3e}\n",
+        "{},{},{},{},{:.3},{:.6e},{:.6e},{:.6},{},{:.0},{},{:.3e},{}\n",
         r.scene,
         r.method.label,
         r.budget,
@@ -284,7 +291,8 @@ fn csv_line(r: &Run, reference: &ReferenceInfo) -> String {
         r.work,
         r.work as f64 / r.seconds.max(1e-9),
         r.state_bytes,
-        reference.estimated_rel_mse
+        reference.estimated_rel_mse,
+        r.render_seed
     )
 }
 
@@ -341,9 +349,10 @@ pub fn run_bench(
                     if controls.stopped() {
                         return Err(interrupted(&runs));
                     }
+                    let render_seed = settings.first_seed + seed;
                     let run = RenderSettings {
                         budget: Budget::Time(Duration::from_secs_f64(budget)),
-                        seed: 1000 + seed,
+                        seed: render_seed,
                         metropolis: method.options,
                         ..RenderSettings::new(method.method, settings.threads)
                     };
@@ -357,7 +366,7 @@ pub fn run_bench(
                     }
                     let seconds = rendered.report.elapsed().as_secs_f64();
                     log(&format!(
-                        "{stem}: {} {budget} s seed {seed}: {seconds:.2} s",
+                        "{stem}: {} {budget} s seed {seed} (--seed {render_seed}): {seconds:.2} s",
                         method.label
                     ));
                     runs.push(Run {
@@ -365,6 +374,7 @@ pub fn run_bench(
                         method: method.clone(),
                         budget,
                         seed,
+                        render_seed,
                         seconds,
                         rel_mse: 0.0,
                         rmse: 0.0,
@@ -489,12 +499,12 @@ fn save_unjudged(settings: &BenchSettings, stem: &str, runs: &[Run]) -> Result<S
             "{}-{}s-seed{}.exr",
             file_label(&r.method.label),
             r.budget,
-            r.seed
+            r.render_seed
         ));
         io::write_exr(&path, &r.image)?;
     }
     Ok(format!(
-        "{stem}: the {} finished runs' images are in {} (METHOD-BUDGETs-seedN.exr; `tempera compare REFERENCE IMAGE` judges one)",
+        "{stem}: the {} finished runs' images are in {} (METHOD-BUDGETs-seedN.exr, N the run's --seed; `tempera compare REFERENCE IMAGE` judges one)",
         runs.len(),
         dir.display()
     ))
@@ -569,10 +579,13 @@ fn write_scene_outputs(
     let best = equal.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
     let _ = writeln!(
         table,
-        "\n### {stem} ({}x{}, {last} s, {} seeds; reference: {:.0} samples/pixel, estimated relMSE {:.2e})\n",
+        "\n### {stem} ({}x{}, {last} s, {} seed{}, --seed {}-{}; reference: {:.0} samples/pixel, estimated relMSE {:.2e})\n",
         settings.resolution.0,
         settings.resolution.1,
         settings.seeds,
+        if settings.seeds == 1 { "" } else { "s" },
+        settings.first_seed,
+        settings.first_seed + u64::from(settings.seeds) - 1,
         info.mean_samples_per_pixel,
         info.estimated_rel_mse
     );
