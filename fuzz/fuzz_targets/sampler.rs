@@ -26,7 +26,7 @@ use tempera_fuzz::check::{self, CheckingSplat, vertex_key};
 use tempera_fuzz::scene::{FuzzScene, SceneSpec};
 use tempera_kernel::path_space::{State, level_dimension, level_step, measurement_contribution};
 use tempera_kernel::{Chain, Ensemble, EnsembleConfig, Ladder, LevelConfigs, acceptance};
-use tempera_kernel::{CombinedWeights, Estimator, PrimaryEnsemble};
+use tempera_kernel::{CombinedWeights, Estimator, Independent, PrimaryEnsemble};
 
 use tempera_kernel::{MltChain, MltConfig, MltStats, NormalizationEstimate};
 use tempera_kernel::{PathTracer, PcgSampler, SceneQuery, luminance};
@@ -107,7 +107,10 @@ struct Input {
     /// Bit 0 draws 0.3 of the independent paths by the connection
     /// technique, in every chain but PSSMLT's; bit 1 makes every chain
     /// whose estimator is not the mixture's combine its large steps with
-    /// its chain (`Estimator::Combined`).
+    /// its chain (`Estimator::Combined`); with it, bit 2 makes the
+    /// primary-space ensemble's independent samples next-event walks
+    /// (`Independent::NextEvent`) and bit 3 counts a chain step as 0.1 of
+    /// one (`EnsembleConfig::chain_weight`).
     connections: u8,
     ops: Vec<Op>,
 }
@@ -439,6 +442,12 @@ fuzz_target!(|input: Input| {
                         },
                         level0_moves,
                         path_moves,
+                        independent: if input.connections & 4 != 0 {
+                            Independent::NextEvent
+                        } else {
+                            Independent::LargeSteps
+                        },
+                        chain_weight: if input.connections & 8 != 0 { 0.1 } else { 1.0 },
                         ..EnsembleConfig::default()
                     };
                     primary = PrimaryEnsemble::bootstrap(&scene, &config, input.seed as u64, 3, 32)

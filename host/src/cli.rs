@@ -12,8 +12,8 @@ use tempera::bench::reference::ReferenceSettings;
 use tempera::render::settings::DEFAULT_LIGHT_TRACING;
 use tempera::render::shard::Shard;
 use tempera::render::{
-    Budget, Estimator, Levels, Method, MetropolisOptions, PerturbationRule, RenderSettings, Space,
-    SwapSchedule,
+    Budget, Estimator, Independent, Levels, Method, MetropolisOptions, PerturbationRule,
+    RenderSettings, Space, SwapSchedule,
 };
 use tempera::{Error, Result};
 use tempera_kernel::{DEFAULT_MAX_SEGMENTS, MAX_LIGHT_TRACING};
@@ -176,6 +176,22 @@ pub struct RenderArgs {
     /// directly.
     #[arg(long, default_value_t = 0.0, value_parser = parse_light_tracing)]
     pub bidirectional: f32,
+    /// What the combined estimator's independent samples are (mlt and
+    /// remlt in primary space): `large-steps` (the default: each of level
+    /// 0's large steps' own path, Kelemen et al.'s combination) or
+    /// `next-event` (at each large step, a camera walk with next-event
+    /// estimation that makes a path per length, as a path tracer's sample
+    /// does, each weighed against the chain at the walk's density;
+    /// docs/method.md §15).
+    #[arg(long, default_value = "large-steps", value_parser = parse_independent)]
+    pub independent: Independent,
+    /// With the combined estimator (mlt and remlt in primary space), the
+    /// share of an independent sample that one chain step counts as in the
+    /// balance heuristic, in (0, 1]: a chain's samples are correlated, so
+    /// they are worth fewer than their number. Default 1, Kelemen et al.'s
+    /// weights (docs/method.md §15).
+    #[arg(long, value_parser = parse_chain_weight)]
+    pub chain_weight: Option<f32>,
     /// Where the chains of mlt and remlt move: `primary` (the default: on
     /// the random numbers of each level's path generator, by Kelemen's
     /// small steps; remlt's levels swap paths by inverting the generator;
@@ -322,7 +338,9 @@ pub struct ConvergenceArgs {
     /// (--estimator), random, even-odd (--swaps), path, primary (--space),
     /// level0-moves=R (--level0-moves), path-moves=P (--path-moves),
     /// light-tracing=Q (--light-tracing), bidirectional=Q (--bidirectional),
-    /// large-step=P (--large-step-probability): e.g.
+    /// large-step=P (--large-step-probability), levels=L (--levels),
+    /// next-event (--independent next-event), chain-weight=C
+    /// (--chain-weight): e.g.
     /// `mlt:level-angle,remlt:mixture+even-odd,remlt:primary+level0-moves=36+path-moves=0.3,mlt:light-tracing=0.5`.
     #[arg(
         long,
@@ -485,6 +503,27 @@ pub fn parse_estimator(s: &str) -> Result<Estimator> {
         "combined" => Ok(Estimator::Combined),
         _ => Err(Error::InvalidValue(format!(
             "{s:?} must be `level0`, `combined` or `mixture`"
+        ))),
+    }
+}
+
+pub fn parse_chain_weight(s: &str) -> Result<f32> {
+    s.parse::<f32>()
+        .ok()
+        .filter(|w| *w > 0.0 && *w <= 1.0)
+        .ok_or_else(|| {
+            Error::InvalidValue(format!(
+                "{s:?} must be a share above 0 and at most 1 (1 is Kelemen et al.'s weights)"
+            ))
+        })
+}
+
+pub fn parse_independent(s: &str) -> Result<Independent> {
+    match s {
+        "large-steps" => Ok(Independent::LargeSteps),
+        "next-event" => Ok(Independent::NextEvent),
+        _ => Err(Error::InvalidValue(format!(
+            "{s:?} must be `large-steps` or `next-event`"
         ))),
     }
 }
@@ -761,6 +800,23 @@ impl RenderArgs {
                 )));
             }
         }
+        let independent = MetropolisOptions {
+            estimator: self.estimator,
+            space,
+            independent: self.independent,
+            chain_weight: self.chain_weight,
+            ..MetropolisOptions::default()
+        };
+        if let Some(methods) = independent.independent_refusal(method) {
+            return Err(Error::MethodOption {
+                option: if self.independent == Independent::NextEvent {
+                    "--independent next-event"
+                } else {
+                    "--chain-weight"
+                },
+                methods,
+            });
+        }
         if self.space.is_some() && !matches!(method, Method::Mlt | Method::Remlt) {
             return Err(Error::MethodOption {
                 option: "--space",
@@ -883,6 +939,8 @@ impl RenderArgs {
                 path_moves: self.path_moves,
                 light_tracing: self.light_tracing,
                 bidirectional: self.bidirectional,
+                independent: self.independent,
+                chain_weight: self.chain_weight,
             },
             shard: self.shard,
         })

@@ -207,11 +207,20 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
     // Which samples make the picture, when not the chain's alone.
     let light_text = match settings.metropolis.estimator(settings.method) {
         tempera::render::Estimator::Level0 => light_text,
+        tempera::render::Estimator::Combined
+            if settings.metropolis.independent == tempera::render::Independent::NextEvent =>
+        {
+            format!("{light_text}, next-event walks combined with the chain")
+        }
         tempera::render::Estimator::Combined if settings.method.is_metropolis() => {
             format!("{light_text}, large steps combined with the chain")
         }
         tempera::render::Estimator::Combined => light_text,
         tempera::render::Estimator::Mixture => format!("{light_text}, mixture estimator"),
+    };
+    let light_text = match settings.metropolis.chain_weight {
+        Some(w) => format!("{light_text}, chain weight {w}"),
+        None => light_text,
     };
     // Only the Metropolis methods take or default one (pt refuses it).
     let light_text = match settings.metropolis.large_step_probability(settings.method) {

@@ -118,6 +118,22 @@ pub fn f_over_p<const N: usize>(path: &Path<N>, pdf: f64) -> f64 {
     if pdf > 0.0 && f.is_finite() { f } else { 0.0 }
 }
 
+/// What the combined estimator's independent samples are, each weighed
+/// against the chain by the balance heuristic of their own density.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Independent {
+    /// Each of level 0's large steps' own path, at the large step's
+    /// density (Kelemen et al.'s combination).
+    #[default]
+    LargeSteps,
+    /// At each of level 0's large steps, a camera walk with next-event
+    /// estimation ([`crate::generator::walk_next_event`]): a path per
+    /// length, as a path tracer's sample has, at the walk's density
+    /// (docs/method.md §15). Primary-space levels
+    /// ([`crate::PrimaryEnsemble`]) only.
+    NextEvent,
+}
+
 /// The chain's expected-value splat of `state` with probability `a`,
 /// weighed by w_chain (exactly `a` without combination).
 pub fn splat_chain<F: Splat + ?Sized, const N: usize>(
@@ -126,16 +142,29 @@ pub fn splat_chain<F: Splat + ?Sized, const N: usize>(
     state: &State<N>,
     a: f32,
 ) {
+    splat_chain_path(splat, weights, &state.path, state.pdf, a);
+}
+
+/// [`splat_chain`] of a path whose independent samples' density is `pdf`
+/// (0 where they cannot make it: the chain's weight is then 1).
+pub fn splat_chain_path<F: Splat + ?Sized, const N: usize>(
+    splat: &mut F,
+    weights: &CombinedWeights,
+    path: &Path<N>,
+    pdf: f64,
+    a: f32,
+) {
     let w = if weights.combines() {
-        weights.chain(f_over_p(&state.path, state.pdf))
+        weights.chain(f_over_p(path, pdf))
     } else {
         1.0
     };
-    splat_expected(splat, &state.path, a * w);
+    splat_expected(splat, path, a * w);
 }
 
-/// Splats a large step's `path` (generator density `pdf`) as an
-/// independent sample, when `weights` combine.
+/// Splats a large step's `path` (generator density `pdf`), or a path of a
+/// next-event walk at its walk's density, as an independent sample, when
+/// `weights` combine.
 pub fn splat_large_step<F: Splat + ?Sized, const N: usize>(
     splat: &mut F,
     weights: &CombinedWeights,

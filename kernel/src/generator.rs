@@ -22,6 +22,7 @@
 
 mod bidirectional;
 mod light;
+mod next_event;
 mod preimage;
 
 pub(crate) use bidirectional::SplitDensities;
@@ -29,6 +30,7 @@ pub use bidirectional::{
     MAX_BIDIRECTIONAL_SEGMENTS, bidirectional_path_pdf, generate_bidirectional,
 };
 pub use light::{generate_light, light_path_pdf};
+pub use next_event::{next_event_pdf, walk_next_event};
 pub use preimage::{bidirectional_preimage, generator_dimension, light_preimage, preimage};
 pub(crate) use preimage::{bidirectional_preimage_of, within};
 
@@ -193,6 +195,29 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
     max_segments: usize,
     relaxation: Relaxation,
 ) -> f64 {
+    walk_pdf(scene, vertices, max_segments, relaxation, Walk::Generator)
+}
+
+/// The two camera walks whose densities [`walk_pdf`] evaluates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Walk {
+    /// [`generate`]: one path per walk, each vertex choosing to stop,
+    /// connect or extend.
+    Generator,
+    /// [`next_event::walk_next_event`]: every emitter hit counted and
+    /// every vertex both connected and, with its extend probability,
+    /// extended.
+    NextEvent,
+}
+
+/// The area-measure density of `vertices` under `walk` (see [`path_pdf`]).
+fn walk_pdf<S: SceneQuery + ?Sized>(
+    scene: &S,
+    vertices: &[Vertex],
+    max_segments: usize,
+    relaxation: Relaxation,
+    walk: Walk,
+) -> f64 {
     let camera = scene.camera();
     let n = vertices.len();
     if n == 0 || n > max_segments {
@@ -224,10 +249,14 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
         let Some((wo, _)) = segment(v.position, previous) else {
             return 0.0;
         };
-        let p_stop = stop_probability(v, wo, segments, max_segments);
+        // The next-event walk counts an emitter and goes on: no stop.
+        let p_stop = match walk {
+            Walk::Generator => stop_probability(v, wo, segments, max_segments),
+            Walk::NextEvent => 0.0,
+        };
         if i + 1 == n {
             // Reached by tracing (or this is the first vertex): it stopped.
-            if i == 0 {
+            if i == 0 && walk == Walk::Generator {
                 pdf *= p_stop as f64;
             }
             break;
@@ -252,11 +281,19 @@ pub fn path_pdf<S: SceneQuery + ?Sized>(
             let Some((wo_next, _)) = segment(next.position, origin) else {
                 return 0.0;
             };
-            let hit_and_stop =
-                traced * stop_probability(next, wo_next, segments + 1, max_segments) as f64;
-            let connect =
-                (1.0 - p_extend) * scene.emitter_pdf(next.primitive, next.position) as f64 * area;
-            hit_and_stop + connect
+            let (hit, connect_probability) = match walk {
+                Walk::Generator => (
+                    traced * stop_probability(next, wo_next, segments + 1, max_segments) as f64,
+                    1.0 - p_extend,
+                ),
+                // Every vertex that can continue is connected, and every
+                // emitter the walk hits is counted.
+                Walk::NextEvent => (traced, 1.0),
+            };
+            let connect = connect_probability
+                * scene.emitter_pdf(next.primitive, next.position) as f64
+                * area;
+            hit + connect
         } else {
             traced
         };

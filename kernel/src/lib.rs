@@ -49,7 +49,7 @@ pub use camera::Camera;
 pub use chain::{Chain, ChainStats};
 #[cfg(target_has_atomic = "32")]
 pub use checked::CheckedScene;
-pub use combined::CombinedWeights;
+pub use combined::{CombinedWeights, Independent};
 pub use error::Error;
 pub use glam::{Vec2, Vec3};
 pub use material::{Material, MaterialSample, Relaxation};
@@ -79,7 +79,7 @@ pub mod path_space {
     pub use crate::generator::{
         MAX_BIDIRECTIONAL_SEGMENTS, bidirectional_path_pdf, bidirectional_preimage,
         extend_probability, generate, generate_bidirectional, generate_light, generator_dimension,
-        light_path_pdf, light_preimage, path_pdf, preimage,
+        light_path_pdf, light_preimage, next_event_pdf, path_pdf, preimage, walk_next_event,
     };
     pub use crate::material::{SamplePreimage, beckmann_d, sample_beckmann_half_vector};
     pub use crate::math::{Frame, is_finite3, try_normalize};

@@ -17,7 +17,7 @@
 //! Σ splats with M the number of level-0 steps.
 
 use crate::chain::{Chain, ChainStats};
-use crate::combined::{CombinedWeights, splat_chain};
+use crate::combined::{CombinedWeights, Independent, splat_chain};
 use crate::error::Error;
 use crate::material::Relaxation;
 use crate::mh::{NormalizationEstimate, ProposalStats, Splat, acceptance};
@@ -280,6 +280,18 @@ pub struct EnsembleConfig<const L: usize = DEFAULT_MAX_LEVELS> {
     /// perturbation sizes, then fresh numbers for the new path) instead of
     /// a move of the numbers; 0 is never (docs/method.md §11).
     pub path_moves: f32,
+    /// With [`Estimator::Combined`], what level 0's independent samples
+    /// are. [`Independent::NextEvent`] is honoured by [`PrimaryEnsemble`]
+    /// only; the path-space [`Ensemble`] combines its large steps'
+    /// paths whatever this says.
+    pub independent: Independent,
+    /// With [`Estimator::Combined`], the share of an independent sample
+    /// that one of level 0's chain steps counts as in the balance
+    /// heuristic: the chain's samples are correlated, so they are worth
+    /// fewer than their number (docs/method.md §15). In (0, 1]; anything
+    /// else counts as 1, Kelemen et al.'s weights. Honoured by
+    /// [`PrimaryEnsemble`] only, as [`EnsembleConfig::independent`] is.
+    pub chain_weight: f32,
 }
 
 impl<const L: usize> EnsembleConfig<L> {
@@ -291,6 +303,8 @@ impl<const L: usize> EnsembleConfig<L> {
             estimator: Estimator::Level0,
             level0_moves: 1,
             path_moves: 0.0,
+            independent: Independent::LargeSteps,
+            chain_weight: 1.0,
         }
     }
 }

@@ -5,7 +5,7 @@
 
 mod convergence;
 
-use convergence::{assert_converges, default_image, metropolis_image, scene};
+use convergence::{assert_converges, default_image, image_with, metropolis_image, scene};
 use std::sync::atomic::AtomicBool;
 use tempera::accel::BvhScene;
 use tempera::render::metropolis::{MetropolisSettings, render_metropolis};
@@ -18,7 +18,7 @@ use tempera_kernel::Relaxation;
 use tempera_kernel::path_space::{Path, measurement_contribution};
 use tempera_kernel::path_space::{
     State, bidirectional_path_pdf, draw_independent, generate, generate_bidirectional,
-    generate_light, light_path_pdf, path_pdf,
+    generate_light, light_path_pdf, next_event_pdf, path_pdf, walk_next_event,
 };
 use tempera_kernel::path_space::{
     angle_between, base_direction, material_at, propose, trace_origin, traced_segment,
@@ -156,6 +156,133 @@ fn light_tracing_density_matches_the_camera_generator() {
             ..config
         };
         assert_mixture_gives(name, &scene, &mixed, &camera, DRAWS, &mut rng);
+        scene.assert_clean();
+    }
+}
+
+/// The next-event walk's density (docs/method.md §15): the sum over a
+/// walk's paths of f*/p, p the density of both its techniques for the last
+/// vertex, must estimate the camera generator's b over the paths of two
+/// segments or more, on every scene. Each
+/// path it hands on must carry its own density (evaluated again from its
+/// vertices), and a walk makes at most two paths per length (one by each
+/// technique). A connection weighed by 1 − ρ as the generator weighs it, a
+/// stop probability where the walk always goes on, or a missing ρ moves b.
+#[test]
+fn next_event_walks_estimate_the_generators_b() {
+    const DRAWS: usize = 200_000;
+    for name in SCENES {
+        let (scene, config, _) = scene(name, 16, 16);
+        let max = config.max_segments;
+        let mut rng = PcgSampler::new(29, 0);
+        let mut path = Path::<16>::new();
+        let mut camera = NormalizationEstimate::default();
+        let mut walks = NormalizationEstimate::default();
+        let mut paths = 0u64;
+        for _ in 0..DRAWS {
+            // Paths of two segments or more: the emitters seen directly,
+            // which both make alike, hold most of b's variance.
+            let made = generate(&scene, &mut rng, max, Relaxation::NONE, &mut path);
+            camera.add(if made && path.segments() >= 2 {
+                path.target / path_pdf(&scene, &path.vertices, max, Relaxation::NONE)
+            } else {
+                0.0
+            });
+            let mut sum = 0.0;
+            let mut lengths = [0u8; 17];
+            walk_next_event(
+                &scene,
+                &mut rng,
+                max,
+                Relaxation::NONE,
+                &mut path,
+                |p, pdf| {
+                    let again = next_event_pdf(&scene, &p.vertices, max, Relaxation::NONE);
+                    assert!(
+                        pdf > 0.0 && (again - pdf).abs() <= 1e-9 * pdf,
+                        "{name}: density {pdf} handed on, {again} from the vertices"
+                    );
+                    let fresh =
+                        measurement_contribution(&scene, &p.vertices, Relaxation::NONE, false)
+                            .expect("a handed-on path carries light");
+                    assert!((fresh.target - p.target).abs() <= 1e-6 * p.target);
+                    let count = &mut lengths[p.segments()];
+                    *count += 1;
+                    assert!(
+                        *count <= 2,
+                        "{name}: three paths of {} segments",
+                        p.segments()
+                    );
+                    if p.segments() >= 2 {
+                        sum += p.target / pdf;
+                        paths += 1;
+                    }
+                },
+            );
+            walks.add(sum);
+        }
+        let sigma = (camera.standard_error().powi(2) + walks.standard_error().powi(2)).sqrt();
+        std::println!(
+            "{name}: walks b = {} ± {} ({paths} paths), generator {} ± {}",
+            walks.mean(),
+            walks.standard_error(),
+            camera.mean(),
+            camera.standard_error()
+        );
+        assert!(
+            (walks.mean() - camera.mean()).abs() < 5.0 * sigma,
+            "{name}: next-event walks b = {} ± {}, camera generator {} ± {}",
+            walks.mean(),
+            walks.standard_error(),
+            camera.mean(),
+            camera.standard_error()
+        );
+        scene.assert_clean();
+    }
+}
+
+/// The combined estimator with next-event walks as its independent
+/// samples (docs/method.md §15), for plain MLT and the replica method at
+/// their defaults otherwise, and with a chain step counted as 0.1 of a
+/// sample (with the walks and with the large steps): the chain weighed by
+/// the walk's density at its path, every walk's path by the same balance
+/// heuristic.
+#[test]
+fn next_event_walks_combined_converge_to_the_path_tracer() {
+    use tempera::render::{Independent, Method};
+    let walks = Independent::NextEvent;
+    // With a chain step at a tenth of a sample the walks make most of the
+    // picture, and their caustics through the glossy spheres are
+    // heavy-tailed: at 128 mutations per pixel the 16 seeds' mean
+    // luminance came out 1.24% low, where 4 seeds at 2048 gave 0.998 ±
+    // 0.003 of a 50 015-sample reference (`tempera render paper --method
+    // mlt --independent next-event --chain-weight 0.1 --resolution 32x32
+    // --mutations-per-pixel 2048 --chains 8 --seed 1..4`). Four times the
+    // budget halves the noise of the mean against the 1% bound.
+    for (name, method, independent, chain_weight, per_pixel) in [
+        ("cornell-sphere", Method::Mlt, walks, None, 128),
+        ("paper", Method::Mlt, walks, None, 128),
+        ("paper", Method::Mlt, walks, Some(0.1), 512),
+        ("paper", Method::Remlt, walks, Some(0.1), 512),
+        (
+            "paper",
+            Method::Mlt,
+            Independent::LargeSteps,
+            Some(0.1),
+            512,
+        ),
+    ] {
+        let (scene, _, n_max) = scene(name, 32, 32);
+        let label = format!(
+            "{name} ({} with {independent:?}, chain weight {chain_weight:?})",
+            method.name()
+        );
+        assert_converges(&label, &scene, |seed| {
+            image_with(&scene, n_max, method, seed, per_pixel, |o| {
+                o.independent = independent;
+                o.chain_weight = chain_weight;
+            })
+        });
         scene.assert_clean();
     }
 }

@@ -15,7 +15,7 @@ use crate::accel::BvhScene;
 use crate::image::compare::compare;
 use crate::image::{Image, io};
 use crate::render::{
-    Budget, Controls, Estimator, Levels, Method, MetropolisOptions, PerturbationRule,
+    Budget, Controls, Estimator, Independent, Levels, Method, MetropolisOptions, PerturbationRule,
     RenderSettings, Space, SwapSchedule, render,
 };
 use crate::scene::SceneDescription;
@@ -143,6 +143,20 @@ impl Variant {
                         Some(part_value(text, part, 1..=4096, "a count from 1 to 4096")?);
                     "remlt"
                 }
+                _ if part.starts_with("chain-weight=") => {
+                    let w: f32 = part_value(text, part, 0.0..=1.0, "a share above 0, at most 1")?;
+                    if w <= 0.0 {
+                        return Err(Error::InvalidValue(format!(
+                            "{text:?}: {part}: give a share above 0, at most 1"
+                        )));
+                    }
+                    o.chain_weight = Some(w);
+                    "mlt, remlt"
+                }
+                "next-event" => {
+                    o.independent = Independent::NextEvent;
+                    "mlt, remlt"
+                }
                 "random" | "even-odd" => {
                     o.swaps = if part == "random" {
                         SwapSchedule::RandomPair
@@ -153,7 +167,7 @@ impl Variant {
                 }
                 _ => {
                     return Err(Error::InvalidValue(format!(
-                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q, large-step=P, levels=L)"
+                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, next-event, chain-weight=C, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q, large-step=P, levels=L)"
                     )));
                 }
             };
@@ -178,6 +192,11 @@ impl Variant {
             return Err(Error::InvalidValue(format!(
                 "{text:?}: light-tracing and bidirectional shares add up to more than 0.95 (the \
                  camera generator keeps the rest)"
+            )));
+        }
+        if let Some(methods) = variant.options.independent_refusal(method) {
+            return Err(Error::InvalidValue(format!(
+                "{text:?}: next-event and chain-weight are only for {methods}"
             )));
         }
         if sized && variant.options.space == Space::Primary {

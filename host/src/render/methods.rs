@@ -407,6 +407,8 @@ where
         estimator: settings.metropolis.estimator(settings.method),
         level0_moves: settings.metropolis.level0_moves(settings.method),
         path_moves: settings.metropolis.path_moves,
+        independent: settings.metropolis.independent,
+        chain_weight: settings.metropolis.chain_weight.unwrap_or(1.0),
     };
     let mixture = settings.metropolis.estimator(settings.method) == Estimator::Mixture;
     let primary = settings.metropolis.space == Space::Primary;

@@ -847,6 +847,13 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
         if bidirectional > 0.0 {
             put("bidirectional", bidirectional.to_string());
         }
+        // Likewise only when not the default.
+        if m.independent == super::Independent::NextEvent {
+            put("independent", "next-event".into());
+        }
+        if let Some(w) = m.chain_weight {
+            put("chain-weight", w.to_string());
+        }
     }
     o
 }

@@ -56,7 +56,7 @@ pub enum Budget {
     Time(Duration),
 }
 
-pub use tempera_kernel::{Estimator, SwapSchedule};
+pub use tempera_kernel::{Estimator, Independent, SwapSchedule};
 
 /// The replica ladder's size.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -238,6 +238,14 @@ pub struct MetropolisOptions {
     /// the connection technique (a camera subpath joined to a light
     /// subpath); 0, the default, never.
     pub bidirectional: f32,
+    /// With the combined estimator, what level 0's independent samples
+    /// are: its large steps' paths (the default) or a next-event walk at
+    /// each large step (primary space only; docs/method.md §15).
+    pub independent: Independent,
+    /// With the combined estimator, a chain step's share of an
+    /// independent sample in the balance heuristic; `None` is 1, Kelemen
+    /// et al.'s weights (primary space only; docs/method.md §15).
+    pub chain_weight: Option<f32>,
 }
 
 /// The light-tracing share of mlt's and remlt's large steps when none is
@@ -322,6 +330,25 @@ impl MetropolisOptions {
             (None, Method::Mlt) => DEFAULT_MLT_ESTIMATOR,
             (None, Method::Remlt) => DEFAULT_REMLT_ESTIMATOR,
             (None, _) => Estimator::Level0,
+        }
+    }
+
+    /// Why `independent` or `chain_weight` cannot go with `method` in
+    /// `space`, if it cannot: what they need. Both are level 0's combined
+    /// estimator's, which only mlt and remlt in primary space weigh this
+    /// way.
+    pub fn independent_refusal(&self, method: Method) -> Option<&'static str> {
+        if self.independent == Independent::LargeSteps && self.chain_weight.is_none() {
+            return None;
+        }
+        if !matches!(method, Method::Mlt | Method::Remlt) {
+            Some("--method mlt or remlt")
+        } else if self.estimator(method) != Estimator::Combined {
+            Some("--estimator combined (the walks are its independent samples)")
+        } else if self.space != Space::Primary {
+            Some("--space primary (the path-space chains combine their large steps only)")
+        } else {
+            None
         }
     }
 

@@ -39,17 +39,20 @@
 use super::{EnsembleConfig, EnsembleStats, LevelConfigs, Replicas, SwapSchedule, counted_sweep};
 use super::{has_glossy_vertex, relabel_after_swap};
 use crate::chain::Chain;
-use crate::combined::{CombinedWeights, splat_chain, splat_large_step};
+use crate::combined::{
+    CombinedWeights, Independent, splat_chain, splat_chain_path, splat_large_step,
+};
 use crate::error::Error;
 use crate::generator::{
     SplitDensities, bidirectional_preimage_of, generator_dimension, light_path_pdf, light_preimage,
-    preimage, within,
+    next_event_pdf, preimage, walk_next_event, within,
 };
 use crate::mh::{NormalizationEstimate, Reservoir, Splat, acceptance};
 use crate::mlt::{
     DEFAULT_MAX_SEGMENTS, MltConfig, State, Technique, chooses_technique, draw_independent,
     propose_perturbation,
 };
+use crate::path::Path;
 use crate::pssmlt::{PrimarySamples, Recording, SmallStep};
 use crate::replica::mixture::{self, LevelValues};
 use crate::replica::{DEFAULT_MAX_LEVELS, Estimator};
@@ -133,6 +136,10 @@ pub struct PrimaryEnsemble<
     /// Combined estimator: the weights of level 0's chain and large steps
     /// ([`PrimaryEnsemble::combine_large_steps`]).
     combined: CombinedWeights,
+    /// Combined estimator: what level 0's independent samples are.
+    independent: Independent,
+    /// Combined estimator: a chain step's share of an independent sample.
+    chain_weight: f64,
 }
 
 impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
@@ -164,6 +171,12 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
             proposal_values: LevelValues::default(),
             ratios: [0.0; L],
             combined: CombinedWeights::NONE,
+            independent: config.independent,
+            chain_weight: if config.chain_weight > 0.0 && config.chain_weight <= 1.0 {
+                config.chain_weight as f64
+            } else {
+                1.0
+            },
         }
     }
 
@@ -176,7 +189,10 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
             (Estimator::Combined, Some(level0)) => {
                 let p = CombinedWeights::large_step_rate(level0.large_step_probability);
                 let rate = p * (1.0 - self.path_moves as f64);
-                CombinedWeights::new(rate, self.level_normalization[0].mean())
+                // A chain step counted as a share c of a sample: the
+                // balance heuristic's c·F against r·b̂ is F against r·b̂/c.
+                let b = self.level_normalization[0].mean() / self.chain_weight;
+                CombinedWeights::new(rate, b)
             }
             _ => CombinedWeights::NONE,
         };
@@ -563,8 +579,9 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
         match e.estimator {
             Estimator::Level0 | Estimator::Combined => {
                 if k == 0 {
-                    splat_chain(self.splat, &e.combined, &e.proposal, a);
-                    splat_chain(self.splat, &e.combined, current, 1.0 - a);
+                    let i = e.independent;
+                    splat_level0(scene, self.splat, &e.combined, i, config, &e.proposal, a);
+                    splat_level0(scene, self.splat, &e.combined, i, config, current, 1.0 - a);
                 }
             }
             Estimator::Mixture => {
@@ -588,6 +605,36 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
             e.stats.levels[k].path_perturbation.accepted += 1;
         }
         a
+    }
+}
+
+/// Level 0's chain splat of `state` with probability `a`, weighed against
+/// the independent samples at their density for its path: the large
+/// step's (cached in the state) or the next-event walk's.
+fn splat_level0<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize>(
+    scene: &S,
+    splat: &mut F,
+    combined: &CombinedWeights,
+    independent: Independent,
+    level0: &MltConfig,
+    state: &State<N>,
+    a: f32,
+) {
+    match independent {
+        Independent::LargeSteps => splat_chain(splat, combined, state, a),
+        Independent::NextEvent => {
+            let pdf = if combined.combines() && a > 0.0 {
+                next_event_pdf(
+                    scene,
+                    &state.path.vertices,
+                    level0.max_segments,
+                    level0.relaxation,
+                )
+            } else {
+                0.0
+            };
+            splat_chain_path(splat, combined, &state.path, pdf, a);
+        }
     }
 }
 
@@ -635,11 +682,33 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
             Estimator::Level0 | Estimator::Combined => {
                 if large && k == 0 {
                     e.normalization.add(proposed);
-                    splat_large_step(self.splat, &e.combined, &e.proposal.path, e.proposal.pdf);
+                    match e.independent {
+                        Independent::LargeSteps => splat_large_step(
+                            self.splat,
+                            &e.combined,
+                            &e.proposal.path,
+                            e.proposal.pdf,
+                        ),
+                        Independent::NextEvent if e.combined.combines() => {
+                            // On the stack while it walks: an ensemble that
+                            // never walks does not hold it.
+                            let mut walk = Path::<N>::new();
+                            walk_next_event(
+                                self.scene,
+                                &mut e.sampler,
+                                config.max_segments,
+                                config.relaxation,
+                                &mut walk,
+                                |path, pdf| splat_large_step(self.splat, &e.combined, path, pdf),
+                            );
+                        }
+                        Independent::NextEvent => {}
+                    }
                 }
                 if k == 0 {
-                    splat_chain(self.splat, &e.combined, &e.proposal, a);
-                    splat_chain(self.splat, &e.combined, &level.state, 1.0 - a);
+                    let (scene, i, c) = (self.scene, e.independent, &e.combined);
+                    splat_level0(scene, self.splat, c, i, config, &e.proposal, a);
+                    splat_level0(scene, self.splat, c, i, config, &level.state, 1.0 - a);
                 }
             }
             Estimator::Mixture => {
@@ -747,8 +816,9 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
         if e.estimator == Estimator::Mixture {
             return;
         }
-        splat_chain(self.splat, &e.combined, &e.levels[0].state, 1.0 - a);
-        splat_chain(self.splat, &e.combined, &e.exchanged[0], a);
+        let (scene, i, c, level0) = (self.scene, e.independent, &e.combined, &e.configs[0]);
+        splat_level0(scene, self.splat, c, i, level0, &e.levels[0].state, 1.0 - a);
+        splat_level0(scene, self.splat, c, i, level0, &e.exchanged[0], a);
     }
 
     /// Each level takes the other's path and the numbers that make it at

@@ -63,10 +63,24 @@ pub fn default_image<S: SceneQuery + Sync>(
     seed: u64,
     per_pixel: u32,
 ) -> Image {
+    image_with(scene, n_max, method, seed, per_pixel, |_| {})
+}
+
+/// [`default_image`] with the command line's options changed by `options`.
+#[allow(dead_code)] // Not every test file that includes this module uses it.
+pub fn image_with<S: SceneQuery + Sync>(
+    scene: &S,
+    n_max: Option<f32>,
+    method: Method,
+    seed: u64,
+    per_pixel: u32,
+    options: impl Fn(&mut tempera::render::MetropolisOptions),
+) -> Image {
     let mut settings = RenderSettings::new(method, 2);
     settings.seed = seed;
     settings.budget = Budget::PerPixel(per_pixel);
     settings.metropolis.chains = Some(8);
+    options(&mut settings.metropolis);
     render(scene, n_max, &settings, Controls::default())
         .expect("render")
         .image

@@ -23,8 +23,9 @@ use super::pool::{PoolLimits, build_pool};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use tempera_kernel::{
-    Chain, ChainStats, Ensemble, EnsembleConfig, EnsembleStats, Estimator, GlossySwapStats, Ladder,
-    MltConfig, NoSplat, NormalizationEstimate, ProposalStats, SceneQuery, SwapSchedule,
+    Chain, ChainStats, Ensemble, EnsembleConfig, EnsembleStats, Estimator, GlossySwapStats,
+    Independent, Ladder, MltConfig, NoSplat, NormalizationEstimate, ProposalStats, SceneQuery,
+    SwapSchedule,
 };
 
 /// Warm-up ensembles (at most one thread each) …
@@ -124,6 +125,8 @@ pub fn feedback_ladder<S: SceneQuery + Sync + ?Sized>(
             level0_moves: 1,
             // The warm-up's ensemble lives in path space.
             path_moves: 0.0,
+            independent: Independent::LargeSteps,
+            chain_weight: 1.0,
         };
         let threads = threads.clamp(1, WARMUP_ENSEMBLES);
         let seed = seed ^ WARMUP_SEED;
@@ -245,6 +248,8 @@ pub fn bright_ladder<S: SceneQuery + Sync + ?Sized>(
             estimator: Estimator::Mixture,
             level0_moves: 1,
             path_moves: 0.0,
+            independent: Independent::LargeSteps,
+            chain_weight: 1.0,
         };
         let limits = PoolLimits {
             fixed: None,
