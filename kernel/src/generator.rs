@@ -60,14 +60,18 @@ pub fn extend_probability(v: &Vertex) -> f32 {
 
 /// Probability of stopping at `v` reached with `segments` segments.
 fn stop_probability(v: &Vertex, wo: Vec3, segments: usize, max_segments: usize) -> f32 {
-    let emits = luminance(v.material.emitted(v.normal, wo)) > 0.0;
-    if !emits {
+    if !emits(v, wo) {
         0.0
     } else if can_continue(v, segments, max_segments) {
         STOP_PROBABILITY
     } else {
         1.0
     }
+}
+
+/// Whether `v` emits toward `wo`: a path may end there.
+fn emits(v: &Vertex, wo: Vec3) -> bool {
+    luminance(v.material.emitted(v.normal, wo)) > 0.0
 }
 
 fn can_continue(v: &Vertex, segments: usize, max_segments: usize) -> bool {

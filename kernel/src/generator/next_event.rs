@@ -29,9 +29,9 @@
 //! depend on the path before the vertex, which is what lets `p` be
 //! evaluated from the vertices alone.
 
-use super::{Walk, camera_ray, can_continue, connect, extend_probability, trace, walk_pdf};
+use super::{Walk, camera_ray, can_continue, connect, emits, extend_probability, trace, walk_pdf};
 use crate::material::Relaxation;
-use crate::math::{Ray, luminance};
+use crate::math::Ray;
 use crate::path::{Path, Vertex};
 use crate::sampler::Sampler;
 use crate::scene::{SceneQuery, offset_point};
@@ -66,7 +66,7 @@ pub fn walk_next_event<S, R, E, const N: usize>(
         }
         let segments = path.vertices.len();
         let wo = -ray.direction;
-        if luminance(v.material.emitted(v.normal, wo)) > 0.0 {
+        if emits(&v, wo) {
             emit_evaluated(scene, max_segments, relaxation, path, &mut emit);
         }
         if !can_continue(&v, segments, max_segments) {
