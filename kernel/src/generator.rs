@@ -12,7 +12,7 @@
 //!   continue, else [`STOP_PROBABILITY`];
 //! * otherwise **connect**: end the path at a point drawn on the emitters
 //!   (light sampling), with probability 1 − ρ (ρ the vertex's reflectance
-//!   weight, clamped to [0.05, 0.95]), or **extend**: sample the material and
+//!   weight, [`extend_probability`]), or **extend**: sample the material and
 //!   trace to the next vertex, with probability ρ.
 //!
 //! A path whose last vertex could come from both connect and extend-then-stop
@@ -24,6 +24,8 @@ mod bidirectional;
 mod light;
 mod next_event;
 mod preimage;
+#[cfg(test)]
+mod tests;
 
 pub(crate) use bidirectional::SplitDensities;
 pub use bidirectional::{
@@ -45,17 +47,28 @@ use glam::{Vec2, Vec3};
 pub const STOP_PROBABILITY: f32 = 0.5;
 
 /// Probability of extending (vs. connecting to a light sample) at a vertex
-/// that continues: its reflectance weight, so that the path-length
-/// distribution follows the energy that survives.
+/// that continues: the largest channel of its reflectance (diffuse plus
+/// specular albedo), so that the path-length distribution follows the
+/// energy that survives in the channel that keeps most of it.
+///
+/// Not the luminance: a vertex's importance weight f·cos/(p_ω·ρ) is then at
+/// most about 1 in every channel, as the path tracer's roulette on the
+/// throughput's largest channel makes it (kernel/src/pt.rs). With ρ the
+/// luminance, each bounce off a saturated wall multiplies a path's f*/p by
+/// its largest channel over its luminance (3.4 for the Cornell red, 0.63
+/// against 0.18), so paths that bounce a few times there reach f*/p 10³–10⁴
+/// times b: a large step that lands on one holds a chain for thousands of
+/// moves (`extension_weights_stay_bounded_on_a_saturated_wall`,
+/// kernel/src/generator/tests.rs).
 pub fn extend_probability(v: &Vertex) -> f32 {
     let m = &v.material;
-    let rho = luminance(m.diffuse)
+    let albedo = m.diffuse
         + if m.has_glossy_lobe() {
-            luminance(m.specular)
+            m.specular
         } else {
-            0.0
+            Vec3::ZERO
         };
-    rho.clamp(0.05, 0.95)
+    albedo.max_element().clamp(0.05, 0.95)
 }
 
 /// Probability of stopping at `v` reached with `segments` segments.
