@@ -79,12 +79,39 @@ impl Sampler for Replay<'_> {
     }
 }
 
-fn same_path(a: &Path<MAX>, b: &Path<MAX>) -> bool {
+/// The same primitives, each vertex within `VERTEX_TOLERANCE`, and the
+/// film within `film_tolerance` pixels.
+fn same_path(a: &Path<MAX>, b: &Path<MAX>, film_tolerance: f32) -> bool {
     a.vertices.len() == b.vertices.len()
-        && (a.film - b.film).abs().max_element() < 1e-3
+        && (a.film - b.film).abs().max_element() < film_tolerance
         && a.vertices.iter().zip(&b.vertices).all(|(x, y)| {
-            x.primitive == y.primitive && (x.position - y.position).abs().max_element() < 1e-3
+            x.primitive == y.primitive
+                && (x.position - y.position).abs().max_element() < VERTEX_TOLERANCE
         })
+}
+
+/// Scene units.
+const VERTEX_TOLERANCE: f32 = 1e-3;
+
+/// Pixels. The camera and connection techniques draw the film position
+/// first, so it must come back to 10⁻³ pixel. Light tracing draws it last,
+/// as the projection of the eye vertex, so its rounding is the eye vertex's
+/// (10⁻⁴–10⁻³ on long paths) times about 12 pixels per unit here: 10⁻³
+/// pixel asked 12 times more of the film than of the vertex it is computed
+/// from, and failed about 1% of the paths of six to eight segments with
+/// every vertex in tolerance (under either extend probability; the largest
+/// channel's longer paths took the count over the bound). For that
+/// technique the film gets the vertex tolerance projected at the eye
+/// vertex's distance.
+fn film_tolerance<S: SceneQuery>(scene: &S, technique: Technique, path: &Path<MAX>) -> f32 {
+    match (technique, path.vertices.first()) {
+        (Technique::Light, Some(eye)) => {
+            let camera = scene.camera();
+            let distance = (eye.position - camera.position).length();
+            VERTEX_TOLERANCE * camera.height() as f32 / (2.0 * distance * camera.tan_half_fov_y())
+        }
+        _ => 1e-3,
+    }
 }
 
 #[test]
@@ -98,6 +125,9 @@ fn the_generator_draws_the_path_again_from_its_preimage() {
     }
 }
 
+/// Paths inverted and drawn again per technique and scale.
+const PATHS: u32 = 10_000;
+
 fn draws_again(technique: Technique) {
     let scene = glossy_box::scene(32, 32).unwrap();
     for scale in [1.0, 0.05, 0.001] {
@@ -105,7 +135,12 @@ fn draws_again(technique: Technique) {
         let mut rng = PcgSampler::new(7, 1);
         let (mut paths, mut inverted, mut again) = (0, 0, 0);
         let mut numbers = [0u32; DIM];
-        for _ in 0..20_000 {
+        // A fixed number of paths, not of draws, so that each bound below is
+        // read on 10 000 of them whatever share of the draws carries light
+        // (a quarter for the connections at scale 0.001).
+        let mut draws = 0;
+        while paths < PATHS && draws < 40 * PATHS {
+            draws += 1;
             let mut path = Path::<MAX>::new();
             if !technique.generate(&scene, &mut rng, relaxation, &mut path) {
                 continue;
@@ -124,7 +159,7 @@ fn draws_again(technique: Technique) {
             };
             let mut drawn = Path::<MAX>::new();
             if technique.generate(&scene, &mut replay, relaxation, &mut drawn)
-                && same_path(&path, &drawn)
+                && same_path(&path, &drawn, film_tolerance(&scene, technique, &path))
             {
                 again += 1;
             }
@@ -132,13 +167,14 @@ fn draws_again(technique: Technique) {
         std::println!(
             "{technique:?}, scale {scale}: {paths} paths, {inverted} inverted, {again} drawn again"
         );
-        assert!(paths > 2_000, "{paths}");
+        assert!(paths == PATHS, "{paths} paths in {draws} draws");
         // Draws beyond the Beckmann sampler's clamp of u₁ have no preimage,
         // and rounding to 24-bit numbers may move a path across an edge
         // or a choice's boundary, or (light tracing, whose rounding errors
         // grow along the walk toward the camera) move the eye end of a long
         // path through the glossy sphere by more than 10⁻³: rare, not never
-        // (light tracing: 10 of 10 928 at scale 1).
+        // (light tracing: 1 of 9 326 at scale 1, its eye vertex 2.5·10⁻³
+        // away).
         assert!(
             inverted as f64 >= 0.999 * paths as f64,
             "{inverted} of {paths}"
