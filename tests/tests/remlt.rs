@@ -38,6 +38,18 @@ fn remlt_converges_to_the_path_tracer() {
 
 /// The non-reversible even/odd swap schedule converges to the path tracer
 /// too (each swap keeps the joint target; so does their alternation).
+///
+/// At 192 mutations per pixel, not 48: at 48 an 8×8 block's estimate is
+/// skewed to the right (the block on the red wall below the left sphere,
+/// 64 seeds: median 4% below the mean), so 16 seeds that draw none of its
+/// rare bright paths come out low with a small spread. When the generator's
+/// extend probability changed (docs/method.md §16) the first 16 seeds did,
+/// here and in `primary_space_chains_with_path_moves_converge_to_the_path_tracer`
+/// (both 11% low in that block, 4.2σ, against a 2048-sample reference 3.8%
+/// high there), where 128 other seeds at 384 put the same block at
+/// 0.9965 ± 0.007 of a 32 768-sample path-traced value and the image at
+/// 1.0003. A longer chain is less skewed and the same bounds hold it
+/// tighter.
 #[test]
 fn remlt_with_even_odd_swaps_converges_to_the_path_tracer() {
     let (scene, config, n_max) = scene("paper", 32, 32);
@@ -47,7 +59,7 @@ fn remlt_with_even_odd_swaps_converges_to_the_path_tracer() {
         ..EnsembleConfig::default()
     };
     assert_converges("paper (even/odd swaps)", &scene, |seed| {
-        metropolis_image::<_, Ensemble>(&scene, &ensemble, seed, 48)
+        metropolis_image::<_, Ensemble>(&scene, &ensemble, seed, 192)
     });
 }
 
@@ -150,7 +162,9 @@ fn remlt_with_more_level0_moves_converges_to_the_path_tracer() {
 /// the wrong weight or accepted on the wrong ratio would show here as a
 /// bias. Keeping the old numbers after a move did not (measured: it passed
 /// this test); the kernel's `every_level_keeps_numbers_that_make_its_path`
-/// catches that.
+/// catches that. The ladder at four times the mutations of the other
+/// mixture checks, for the reason
+/// `remlt_with_even_odd_swaps_converges_to_the_path_tracer` gives.
 #[test]
 fn primary_space_chains_with_path_moves_converge_to_the_path_tracer() {
     let (scene, config, n_max) = scene("paper", 32, 32);
@@ -170,7 +184,7 @@ fn primary_space_chains_with_path_moves_converge_to_the_path_tracer() {
     assert_converges(
         "paper (primary-space ladder, path moves, mixture)",
         &scene,
-        |seed| metropolis_image::<_, PrimaryEnsemble>(&scene, &mixture, seed, 96),
+        |seed| metropolis_image::<_, PrimaryEnsemble>(&scene, &mixture, seed, 384),
     );
     scene.assert_clean();
 }
