@@ -56,9 +56,9 @@ pub const STOP_PROBABILITY: f32 = 0.5;
 /// throughput's largest channel makes it (kernel/src/pt.rs). With ρ the
 /// luminance, each bounce off a saturated wall multiplies a path's f*/p by
 /// its largest channel over its luminance (3.4 for the Cornell red, 0.63
-/// against 0.18), so paths that bounce a few times there reach f*/p 10³–10⁴
-/// times b: a large step that lands on one holds a chain for thousands of
-/// moves (`extension_weights_stay_bounded_on_a_saturated_wall`,
+/// against 0.18), so paths that bounce a few times there reach f*/p far above
+/// b (1.7·10⁴ b for one of five red bounces in `paper`): a large step that
+/// lands on one holds a chain for thousands of moves (`extension_weights_stay_bounded_on_a_saturated_wall`,
 /// kernel/src/generator/tests.rs).
 pub fn extend_probability(v: &Vertex) -> f32 {
     let m = &v.material;
