@@ -58,7 +58,8 @@ pub const STOP_PROBABILITY: f32 = 0.5;
 /// its largest channel over its luminance (3.4 for the Cornell red, 0.63
 /// against 0.18), so paths that bounce a few times there reach f*/p far above
 /// b (1.7·10⁴ b for one of five red bounces in `paper`): a large step that
-/// lands on one holds a chain for thousands of moves (`extension_weights_stay_bounded_on_a_saturated_wall`,
+/// lands on one holds a chain for thousands of moves
+/// (`extension_weights_stay_bounded_on_a_saturated_wall`,
 /// kernel/src/generator/tests.rs).
 pub fn extend_probability(v: &Vertex) -> f32 {
     let m = &v.material;

@@ -93,6 +93,9 @@ fn same_path(a: &Path<MAX>, b: &Path<MAX>, film_tolerance: f32) -> bool {
 /// Scene units.
 const VERTEX_TOLERANCE: f32 = 1e-3;
 
+/// Pixels, for a film position a technique draws first.
+const FILM_TOLERANCE: f32 = 1e-3;
+
 /// Pixels. The camera and connection techniques draw the film position
 /// first, so it must come back to 10⁻³ pixel. Light tracing draws it last,
 /// as the projection of the eye vertex, so its rounding is the eye vertex's
@@ -110,7 +113,7 @@ fn film_tolerance<S: SceneQuery>(scene: &S, technique: Technique, path: &Path<MA
             let distance = (eye.position - camera.position).length();
             VERTEX_TOLERANCE * camera.height() as f32 / (2.0 * distance * camera.tan_half_fov_y())
         }
-        _ => 1e-3,
+        _ => FILM_TOLERANCE,
     }
 }
 
