@@ -47,29 +47,26 @@ use glam::{Vec2, Vec3};
 pub const STOP_PROBABILITY: f32 = 0.5;
 
 /// Probability of extending (vs. connecting to a light sample) at a vertex
-/// that continues: the largest channel of its reflectance (diffuse plus
-/// specular albedo), so that the path-length distribution follows the
-/// energy that survives in the channel that keeps most of it.
+/// that continues: the sum of its lobes' largest channels
+/// ([`Material::lobe_weights`](crate::material::Material::lobe_weights);
+/// the largest channel of the albedo k_d + k_s when both lobes peak in the
+/// same channel, as grey ones do), so that the path-length distribution
+/// follows the energy that survives in the channel that keeps most of it.
 ///
-/// Not the luminance: a vertex's importance weight f·cos/(p_ω·ρ) is then at
-/// most about 1 in every channel, as the path tracer's roulette on the
-/// throughput's largest channel makes it (kernel/src/pt.rs). With ρ the
-/// luminance, each bounce off a saturated wall multiplies a path's f*/p by
-/// its largest channel over its luminance (3.4 for the Cornell red, 0.63
-/// against 0.18), so paths that bounce a few times there reach f*/p far above
-/// b (1.7·10⁴ b for one of five red bounces in `paper`): a large step that
-/// lands on one holds a chain for thousands of moves
+/// Not the luminance: with the lobe chosen by the same weights, a vertex's
+/// importance weight f·cos/(p_ω·ρ) is then at most about 1 in every
+/// channel, as the path tracer's roulette on the throughput's largest
+/// channel makes it (kernel/src/pt.rs). With ρ the luminance, each bounce
+/// off a saturated wall multiplies a path's f*/p by its largest channel over
+/// its luminance (3.4 for the Cornell red, 0.63 against 0.18), so paths that
+/// bounce a few times there reach f*/p far above b (1.7·10⁴ b for one of
+/// five red bounces in `paper`): a large step that lands on one holds a
+/// chain for thousands of moves
 /// (`extension_weights_stay_bounded_on_a_saturated_wall`,
 /// kernel/src/generator/tests.rs).
 pub fn extend_probability(v: &Vertex) -> f32 {
-    let m = &v.material;
-    let albedo = m.diffuse
-        + if m.has_glossy_lobe() {
-            m.specular
-        } else {
-            Vec3::ZERO
-        };
-    albedo.max_element().clamp(0.05, 0.95)
+    let (diffuse, glossy) = v.material.lobe_weights();
+    (diffuse + glossy).clamp(0.05, 0.95)
 }
 
 /// Probability of stopping at `v` reached with `segments` segments.

@@ -12,7 +12,7 @@
 //! the surface: the material is two-sided for reflection and transmits
 //! nothing, so `wo` and `wi` on opposite sides give 0.
 
-use crate::math::{Frame, cosine_hemisphere, luminance, turn_fraction};
+use crate::math::{Frame, cosine_hemisphere, turn_fraction};
 use core::f32::consts::{FRAC_1_PI, PI};
 use glam::Vec3;
 
@@ -153,19 +153,37 @@ impl Material {
         }
     }
 
-    /// Probability of choosing the glossy lobe when sampling, proportional to
-    /// the lobes' luminance weights, but below 1 whenever the material has a
-    /// diffuse lobe: a diffuse weight under 2⁻²⁴ of the glossy one would
-    /// round the ratio to 1 and leave the diffuse lobe, which makes f > 0
-    /// over the whole hemisphere, with pdf 0 outside the glossy lobe (found
-    /// by the `brdf` fuzz target).
-    pub fn glossy_lobe_probability(&self) -> f32 {
-        let d = luminance(self.diffuse).max(0.0);
+    /// The largest channel of the diffuse reflectance and of the glossy
+    /// lobe's (0 without one): the lobes' weights for choosing between them
+    /// ([`Material::glossy_lobe_probability`]) and, summed, for continuing a
+    /// path (kernel/src/generator.rs, `extend_probability`).
+    pub fn lobe_weights(&self) -> (f32, f32) {
+        let d = self.diffuse.max_element().max(0.0);
         let s = if self.has_glossy_lobe() {
-            luminance(self.specular).max(0.0)
+            self.specular.max_element().max(0.0)
         } else {
             0.0
         };
+        (d, s)
+    }
+
+    /// Probability of choosing the glossy lobe when sampling, proportional to
+    /// the lobes' largest channels ([`Material::lobe_weights`]), but below 1
+    /// whenever the material has a diffuse lobe: a diffuse weight under
+    /// 2⁻²⁴ of the glossy one would round the ratio to 1 and leave the
+    /// diffuse lobe, which makes f > 0 over the whole hemisphere, with pdf 0
+    /// outside the glossy lobe (found by the `brdf` fuzz target).
+    ///
+    /// Not the luminance: the pdf of a coloured material is then the pdf of
+    /// the grey one of its largest channels, so its f·cos/pdf in any channel
+    /// is at most the grey one's. By luminance a saturated diffuse lobe
+    /// beside a grey glossy one was drawn as rarely as its luminance says:
+    /// the Cornell red (0.63, 0.065, 0.05) under a specular 0.3 weighed 1.8
+    /// times the grey bound in red on every diffuse draw
+    /// (`coloured_lobes_weigh_no_more_than_their_grey_bound`,
+    /// kernel/src/material/tests.rs).
+    pub fn glossy_lobe_probability(&self) -> f32 {
+        let (d, s) = self.lobe_weights();
         let p = if d + s > 0.0 { s / (d + s) } else { 0.0 };
         if self.diffuse.max_element() > 0.0 {
             p.min(1.0 - f32::EPSILON / 2.0)
@@ -205,7 +223,7 @@ impl Material {
     }
 
     /// Draws `wi` from the mixture: a lobe with probability proportional to
-    /// its luminance weight, then cosine-weighted (diffuse) or a Beckmann half
+    /// its largest channel, then cosine-weighted (diffuse) or a Beckmann half
     /// vector with density D(h)(N·H) mirrored about `h` (glossy). `u` are
     /// three independent uniforms in [0, 1). `None` when the draw leaves the
     /// hemisphere or the material does not reflect.

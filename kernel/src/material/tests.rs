@@ -1215,3 +1215,66 @@ fn sample_draws_beckmann_half_vectors() {
         }
     }
 }
+
+/// A coloured material's importance weight f·cos/pdf in any channel is at
+/// most that of the grey material of its lobes' largest channels
+/// ([`Material::lobe_weights`]): that grey material's diffuse draws weigh
+/// k_d + k_s ≤ 1 and its glossy ones what the Beckmann lobe gives, so a
+/// colour adds no weight (the generator's extend probability, the sum of
+/// the same weights, then keeps each bounce's f·cos/(p·ρ) near 1 in every
+/// channel: docs/method.md §16). Checked on 20 000 draws per material, wo
+/// from normal to grazing incidence, at the real and a relaxed glossiness:
+/// a saturated diffuse lobe under a grey glossy one, a glossy lobe that
+/// peaks in another channel than the diffuse one, a gold-like coloured
+/// glossy lobe over a faint blue diffuse one. With the lobe chosen by the
+/// luminance the test fails: the three weighed up to 1.78, 1.41 and 2.27
+/// times the grey bound (the saturated lobe in its peak channel, drawn as
+/// rarely as its luminance says).
+#[test]
+fn coloured_lobes_weigh_no_more_than_their_grey_bound() {
+    let normal = test_normal();
+    let n32 = f32v(normal);
+    let mut rng = Rng::new(11);
+    let materials = [
+        (Vec3::new(0.63, 0.065, 0.05), Vec3::splat(0.3), 50.0),
+        (
+            Vec3::new(0.14, 0.45, 0.091),
+            Vec3::new(0.1, 0.2, 0.45),
+            500.0,
+        ),
+        (Vec3::new(0.02, 0.03, 0.1), Vec3::new(0.9, 0.7, 0.3), 1000.0),
+    ];
+    for (kd, ks, n) in materials {
+        let coloured = Material::glossy(kd, ks, n);
+        let (d, s) = coloured.lobe_weights();
+        let grey = Material::glossy(Vec3::splat(d), Vec3::splat(s), n);
+        for relaxation in [Relaxation::NONE, Relaxation::with_glossiness_scale(0.05)] {
+            let mut worst = 0.0f64;
+            for _ in 0..20_000 {
+                let cos = rng.cosine();
+                let wo = with_cosine(&mut rng, normal, cos);
+                let wo32 = f32v(wo);
+                let Some(draw) = coloured.sample(n32, wo32, rng.u3(), relaxation) else {
+                    continue;
+                };
+                let cos = draw.wi.dot(n32).abs();
+                let bound = grey.eval(n32, wo32, draw.wi, relaxation) * cos
+                    / grey.pdf(n32, wo32, draw.wi, relaxation);
+                let weight = draw.value * cos / draw.pdf;
+                for c in 0..3 {
+                    let ratio = weight[c] as f64 / bound[c] as f64;
+                    assert!(
+                        ratio <= 1.0 + 1e-5,
+                        "{coloured:?} at {relaxation:?}, wo {wo32}, wi {}: channel {c} \
+                         weighs {} against the grey bound {}",
+                        draw.wi,
+                        weight[c],
+                        bound[c]
+                    );
+                    worst = worst.max(ratio);
+                }
+            }
+            std::println!("{kd} + {ks} at {relaxation:?}: largest weight / grey bound {worst}");
+        }
+    }
+}
