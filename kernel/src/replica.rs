@@ -31,6 +31,7 @@ pub mod feedback;
 mod hot_end;
 mod mixture;
 mod primary;
+mod sharp;
 
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
@@ -38,6 +39,7 @@ pub use feedback::GlossySwapStats;
 pub use hot_end::DEFAULT_DARK_SHARE;
 pub use mixture::{Estimator, LevelValues};
 pub use primary::{PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble, level_dimension};
+pub use sharp::{SHARP_CLASSES, sharp_vertices};
 
 /// Default capacity of the ladder: n_M up to 2^24 ≈ 1.7·10⁷ fits.
 pub const DEFAULT_MAX_LEVELS: usize = 24;
@@ -172,6 +174,11 @@ pub struct EnsembleStats<const L: usize = DEFAULT_MAX_LEVELS> {
     /// paths has a glossy vertex, what a ladder is placed by
     /// ([`feedback`]).
     pub glossy_swaps: [GlossySwapStats; L],
+    /// `sharp_swaps[i][j]`: the attempts of `swaps[0]` whose level-0 path
+    /// had i sharp vertices at level 0 and whose level-1 path j at level 1
+    /// ([`sharp_vertices`], the last class 3 or more): the pairs of paths
+    /// the ladder carries between the real scene and the first relaxed one.
+    pub sharp_swaps: [[GlossySwapStats; SHARP_CLASSES]; SHARP_CLASSES],
     /// Paths that reached level 0 after last visiting the top level.
     pub round_trips: u64,
     /// `normalization[k]`: level k's independent proposals (large steps)
@@ -186,6 +193,7 @@ impl<const L: usize> Default for EnsembleStats<L> {
             levels: [MltStats::default(); L],
             swaps: [ProposalStats::default(); L],
             glossy_swaps: [GlossySwapStats::default(); L],
+            sharp_swaps: [[GlossySwapStats::default(); SHARP_CLASSES]; SHARP_CLASSES],
             round_trips: 0,
             normalization: [NormalizationEstimate::default(); L],
         }
@@ -199,6 +207,11 @@ impl<const L: usize> ChainStats for EnsembleStats<L> {
             self.swaps[k].merge(&other.swaps[k]);
             self.glossy_swaps[k].merge(&other.glossy_swaps[k]);
             self.normalization[k].merge(&other.normalization[k]);
+        }
+        for (row, other) in self.sharp_swaps.iter_mut().zip(&other.sharp_swaps) {
+            for (cell, other) in row.iter_mut().zip(other) {
+                cell.merge(other);
+            }
         }
         self.round_trips += other.round_trips;
     }
@@ -216,6 +229,23 @@ impl<const L: usize> EnsembleStats<L> {
             self.glossy_swaps[k].add(a);
         }
     }
+}
+
+/// Counts a swap attempt between levels 0 and 1 by its paths' sharp
+/// vertices, each at the level that held it before the attempt. `now` are
+/// the paths levels 0 and 1 hold after it: an accepted swap has exchanged
+/// them already.
+pub(crate) fn record_sharp_swap<S: SceneQuery + ?Sized, const N: usize, const L: usize>(
+    stats: &mut EnsembleStats<L>,
+    scene: &S,
+    now: [&crate::path::Path<N>; 2],
+    configs: &[MltConfig],
+    (accepted, a): (bool, f32),
+) {
+    let [lower, upper] = if accepted { [now[1], now[0]] } else { now };
+    let i = sharp_vertices(scene, lower, configs[0].relaxation);
+    let j = sharp_vertices(scene, upper, configs[1].relaxation);
+    stats.sharp_swaps[i][j].add(a);
 }
 
 /// True when the path has a vertex with a glossy lobe (its targets differ
@@ -1048,6 +1078,10 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
         let glossy =
             has_glossy_vertex(&e.states[k].path) || has_glossy_vertex(&e.states[k + 1].path);
         e.stats.record_swap(k, accepted, a, glossy);
+        if k == 0 {
+            let now = [&e.states[0].path, &e.states[1].path];
+            record_sharp_swap(&mut e.stats, self.scene, now, &e.configs, (accepted, a));
+        }
     }
 }
 

@@ -236,6 +236,7 @@ fn metropolis_rendered<C, St>(
         levels: Vec::new(),
         swaps: Vec::new(),
         glossy_swaps: Vec::new(),
+        sharp_swaps: None,
         round_trips: None,
         ladder_warmup: None,
         dropped_non_finite: 0,
@@ -249,7 +250,7 @@ fn metropolis_rendered<C, St>(
     let films = settings.threads * (std::mem::size_of::<SplatFilm>() + pixels * 24);
     Rendered {
         image: result.image,
-        report: Report::Metropolis(report),
+        report: Report::Metropolis(Box::new(report)),
         interrupted: result.interrupted,
         state_bytes: settings.chains * std::mem::size_of::<C>() + films,
         lanes: sharded.then_some(Lanes::Metropolis {
@@ -459,6 +460,7 @@ where
                 let pairs = configs.len().saturating_sub(1);
                 report.swaps = stats.swaps[..pairs].to_vec();
                 report.glossy_swaps = stats.glossy_swaps[..pairs].to_vec();
+                report.sharp_swaps = (pairs > 0).then(|| Box::new(stats.sharp_swaps));
                 report.round_trips = Some(stats.round_trips);
                 if warmup != LadderWarmup::default() {
                     report.ladder_warmup = Some(Box::new(warmup));

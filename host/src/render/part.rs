@@ -654,6 +654,7 @@ pub fn merge_render(parts: &[(PathBuf, Part)]) -> Result<(crate::image::Image, R
                 // Neither is in a part: the merged report shows the
                 // ladder's levels only.
                 glossy_swaps: Vec::new(),
+                sharp_swaps: None,
                 round_trips: m0.round_trips.map(|_| 0),
                 ladder_warmup: None,
                 dropped_non_finite: 0,
@@ -729,7 +730,7 @@ pub fn merge_render(parts: &[(PathBuf, Part)]) -> Result<(crate::image::Image, R
                 super::metropolis::driver::combine_lanes(lanes, &bootstrap, pixels);
             report.normalization = b;
             report.bootstrap = bootstrap;
-            Ok((image, Report::Metropolis(report)))
+            Ok((image, Report::Metropolis(Box::new(report))))
         }
         PartStats::Reference { .. } => Err(Error::Part(format!(
             "{} is a reference's part: merge it into a reference (`tempera merge` does, given only reference parts)",

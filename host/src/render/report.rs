@@ -7,13 +7,14 @@ use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
 use std::fmt::Write;
 use std::time::Duration;
-use tempera_kernel::{GlossySwapStats, NormalizationEstimate, ProposalStats};
+use tempera_kernel::{GlossySwapStats, NormalizationEstimate, ProposalStats, SHARP_CLASSES};
 
 /// A finished render's account of itself.
 #[derive(Clone, Debug)]
 pub enum Report {
     PathTraced(PathTracedReport),
-    Metropolis(MetropolisReport),
+    /// Boxed: its tables make it several times the path tracer's report.
+    Metropolis(Box<MetropolisReport>),
 }
 
 impl Report {
@@ -168,6 +169,10 @@ pub struct MetropolisReport {
     /// Of those, the attempts where a path has a glossy vertex (empty when
     /// not known, as after a merge).
     pub glossy_swaps: Vec<GlossySwapStats>,
+    /// The 0<->1 attempts by the sharp vertices of level 0's path (rows)
+    /// and level 1's (columns), `None` with one level or after a merge
+    /// (docs/method.md §17).
+    pub sharp_swaps: Option<Box<SharpSwaps>>,
     pub round_trips: Option<u64>,
     /// How a warm-up chose the ladder (`--levels feedback`, `--levels
     /// bright`).
@@ -181,6 +186,9 @@ pub struct MetropolisReport {
     /// level's starts: their own bootstrap draws carried too little light.
     pub started_from_colder: Vec<usize>,
 }
+
+/// `EnsembleStats::sharp_swaps`: [level 0's path's class][level 1's].
+pub type SharpSwaps = [[GlossySwapStats; SHARP_CLASSES]; SHARP_CLASSES];
 
 /// How an mlt or remlt chain draws its large steps: the shares of light
 /// tracing and of the connection technique; the camera generator draws
@@ -227,6 +235,45 @@ fn glossy_columns(g: Option<&GlossySwapStats>) -> String {
 fn glossiness_list(ns: &[f32]) -> String {
     let ns: Vec<String> = ns.iter().map(|n| format!("{n:.4}")).collect();
     ns.join(" ")
+}
+
+/// The 0<->1 swaps by sharp vertices: attempts and mean acceptance per
+/// pair of classes, `-` where there were none.
+fn sharp_summary(s: &mut String, table: &SharpSwaps) {
+    let class = |i: usize| {
+        if i + 1 == SHARP_CLASSES {
+            format!("{i}+")
+        } else {
+            i.to_string()
+        }
+    };
+    let _ = writeln!(
+        s,
+        "0<->1 swaps by sharp vertices (glossy lobe above diffuse), attempts and mean a:"
+    );
+    let header: Vec<String> = (0..SHARP_CLASSES)
+        .map(|j| format!("{:>20}", format!("level 1: {}", class(j))))
+        .collect();
+    let _ = writeln!(s, "{:>12}{}", "", header.join(""));
+    for (i, row) in table.iter().enumerate() {
+        let cells: Vec<String> = row
+            .iter()
+            .map(|g| {
+                let cell = if g.attempts > 0 {
+                    format!("{} {:.2e}", g.attempts, g.rate())
+                } else {
+                    "-".into()
+                };
+                format!("{cell:>20}")
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "{:>12}{}",
+            format!("level 0: {}", class(i)),
+            cells.join("")
+        );
+    }
 }
 
 /// The summary's account of `--levels feedback`.
@@ -383,6 +430,9 @@ impl MetropolisReport {
                 );
             }
         }
+        if let Some(table) = &self.sharp_swaps {
+            sharp_summary(&mut s, table);
+        }
         if let Some(w) = &self.ladder_warmup {
             if let Some(f) = &w.feedback {
                 feedback_summary(&mut s, f);
@@ -453,6 +503,11 @@ impl MetropolisReport {
                 })
                 .collect(),
             round_trips: self.round_trips,
+            sharp_swaps: self.sharp_swaps.as_ref().map(|t| {
+                t.iter()
+                    .map(|row| row.iter().map(JsonGlossy::from).collect())
+                    .collect()
+            }),
             large_steps: self.large_steps.map(|l| JsonLargeSteps {
                 camera: l.camera().into(),
                 light_tracing: l.light_tracing.into(),
@@ -503,6 +558,11 @@ struct JsonReport<'a> {
     levels: Vec<JsonLevel<'a>>,
     swaps: Vec<JsonSwap>,
     round_trips: Option<u64>,
+    /// `sharp_swaps[i][j]`: the 0<->1 attempts whose level-0 path had i
+    /// sharp vertices and level-1 path j (the last class: that many or
+    /// more).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    sharp_swaps: Option<Vec<Vec<JsonGlossy>>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     large_steps: Option<JsonLargeSteps>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -678,6 +738,12 @@ mod tests {
                 attempts: 4,
                 acceptance: 1.0,
             }],
+            sharp_swaps: Some(Box::new(
+                [[GlossySwapStats {
+                    attempts: 2,
+                    acceptance: 0.5,
+                }; SHARP_CLASSES]; SHARP_CLASSES],
+            )),
             round_trips: Some(2),
             ladder_warmup: Some(Box::new(LadderWarmup {
                 feedback: Some(LadderFeedback {
@@ -714,7 +780,9 @@ mod tests {
             }),
             started_from_colder: vec![7, 9],
         };
-        let warning = Report::Metropolis(r.clone()).warning().expect("a warning");
+        let warning = Report::Metropolis(Box::new(r.clone()))
+            .warning()
+            .expect("a warning");
         assert!(warning.contains("level(s) 7, 9 of the ladder"), "{warning}");
         let j: Value = serde_json::from_str(&r.json()).expect("valid JSON");
         assert_eq!(j["large_steps"]["camera"], 0.25);
@@ -726,6 +794,9 @@ mod tests {
         assert_eq!(j["swaps"][0]["pair"], serde_json::json!([0, 1]));
         assert_eq!(j["swaps"][0]["stats"]["accepted"], 3);
         assert_eq!(j["round_trips"], 2);
+        assert_eq!(j["sharp_swaps"][3][1]["attempts"], 2);
+        assert_eq!(j["sharp_swaps"][3][1]["mean_acceptance"], 0.25);
+        assert!(r.summary().contains("level 0: 3+"), "{}", r.summary());
         let levels = j["levels"].as_array().unwrap();
         assert_eq!(levels.len(), 2);
         assert_eq!(levels[1]["level"], 1);

@@ -37,7 +37,7 @@
 //! generator, estimate every b_j pooled.
 
 use super::{EnsembleConfig, EnsembleStats, LevelConfigs, Replicas, SwapSchedule, counted_sweep};
-use super::{has_glossy_vertex, relabel_after_swap};
+use super::{has_glossy_vertex, record_sharp_swap, relabel_after_swap};
 use crate::chain::Chain;
 use crate::combined::{
     CombinedWeights, Independent, splat_chain, splat_chain_path, splat_large_step,
@@ -841,6 +841,10 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
         let glossy = |l: &Level<N, D>| has_glossy_vertex(&l.state.path);
         let glossy = glossy(&e.levels[k]) || glossy(&e.levels[k + 1]);
         e.stats.record_swap(k, accepted, a, glossy);
+        if k == 0 {
+            let now = [&e.levels[0].state.path, &e.levels[1].state.path];
+            record_sharp_swap(&mut e.stats, self.scene, now, &e.configs, (accepted, a));
+        }
     }
 }
 
