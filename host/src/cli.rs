@@ -117,7 +117,9 @@ pub struct RenderArgs {
     /// or `bright[:SHARE]`: the paper's ladder down to its first level whose
     /// light b_k is below SHARE · b_0 (default 0.5), measured by a probe of
     /// independent paths (its time part of --time; docs/method.md §8, "Where
-    /// the ladder breaks").
+    /// the ladder breaks"), or `blend[:W1,W2,..]`: level 0 and one level per
+    /// weight W in (0, 1], not decreasing, each the real lobe blended with the
+    /// lobe at n = 2 by W (default 0.1,0.4,1; docs/method.md §18).
     #[arg(long, value_parser = parse_levels)]
     pub levels: Option<Levels>,
     /// Which neighbouring replica levels a sweep tries to swap (remlt):
@@ -338,7 +340,8 @@ pub struct ConvergenceArgs {
     /// (--estimator), random, even-odd (--swaps), path, primary (--space),
     /// level0-moves=R (--level0-moves), path-moves=P (--path-moves),
     /// light-tracing=Q (--light-tracing), bidirectional=Q (--bidirectional),
-    /// large-step=P (--large-step-probability), levels=L (--levels),
+    /// large-step=P (--large-step-probability), levels=L (--levels; a
+    /// blend's weights separated by `/`, levels=blend:0.1/0.4/1),
     /// next-event (--independent next-event), chain-weight=C
     /// (--chain-weight): e.g.
     /// `mlt:level-angle,remlt:mixture+even-odd,remlt:primary+level0-moves=36+path-moves=0.3,mlt:light-tracing=0.5`.

@@ -260,6 +260,14 @@ fn bad_arguments_are_refused_with_the_option_named() {
         ),
         (&["render", "--levels", "brighter"], "`bright:SHARE`"),
         (
+            &["render", "--levels", "blend:0.4,0.2"],
+            "the weights of `blend:` must not decrease",
+        ),
+        (
+            &["render", "--levels", "blend:0.3,x"],
+            "weight 2 (\"x\") of `blend:W1/W2/..` must be a number in (0, 1]",
+        ),
+        (
             &["render", "--levels", "auto:0"],
             "the most levels of `auto:N` must be a number from 1 to 24",
         ),

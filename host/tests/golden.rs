@@ -139,6 +139,9 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// tracer's and PSSMLT's on `light-duct` and `reflector-room` and
 /// `light-duct`'s `remlt --space path`, whose 24×24 images the last place
 /// did not reach.
+/// The blended ladder's rows (`remlt --levels blend`, docs/method.md §18)
+/// were added with it; every older row kept its hash (a relaxation that
+/// does not blend evaluates every material as before, bit for bit).
 /// Path-space MLT and REMLT agree on `cornell` at one level-0 move per
 /// sweep, and so do their primary-space rows: without glossy material the
 /// ladder has one level, and a one-level ensemble is an MLT chain on the
@@ -907,6 +910,23 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     ("light-duct", "remlt", 0x946e2803c2d5f1af),
     ("light-duct", "remlt --space path", 0xfe00085e763d8637),
+    ("paper", "remlt --levels blend", 0x95efb349bedd0a42),
+    ("cornell", "remlt --levels blend", 0x6496509ff8d24911),
+    ("cornell-sphere", "remlt --levels blend", 0x65dd9b7bd81372f3),
+    (
+        "paper-small-light",
+        "remlt --levels blend",
+        0x9550375df55d35cc,
+    ),
+    ("paper-mirror", "remlt --levels blend", 0x2eaf0ec946cf67c1),
+    ("reflector-room", "remlt --levels blend", 0x2caf682d3ee62483),
+    (
+        "sphere-caustics",
+        "remlt --levels blend",
+        0x5290e25741779311,
+    ),
+    ("door-ajar", "remlt --levels blend", 0xacb520281c604eb8),
+    ("light-duct", "remlt --levels blend", 0x3deb3b44994bad8e),
 ];
 
 #[test]
@@ -947,6 +967,7 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
             "remlt --space path --levels auto",
             "remlt",
             "remlt --space path",
+            "remlt --levels blend",
         ] {
             let got = render_hash(scene, method);
             println!("(\"{scene}\", \"{method}\", 0x{got:016x}),");

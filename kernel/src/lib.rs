@@ -66,8 +66,8 @@ pub use pssmlt::{
 };
 pub use pt::{PathTracer, Radiance};
 pub use replica::{
-    DEFAULT_DARK_SHARE, DEFAULT_LEVEL_CAP, DEFAULT_MAX_LEVELS, Ensemble, EnsembleConfig,
-    EnsembleStats, Estimator, GlossySwapStats, Ladder, LevelConfigs, LevelValues,
+    BLEND_ROUGH_GLOSSINESS, DEFAULT_DARK_SHARE, DEFAULT_LEVEL_CAP, DEFAULT_MAX_LEVELS, Ensemble,
+    EnsembleConfig, EnsembleStats, Estimator, GlossySwapStats, Ladder, LevelConfigs, LevelValues,
     PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble, SHARP_CLASSES, SwapSchedule, feedback,
     sharp_vertices,
 };

@@ -31,18 +31,23 @@ const BECKMANN_EXPONENT_CUTOFF: f32 = 80.0;
 const MIN_COSINE: f32 = 1e-30;
 
 /// How far a level relaxes the scene's materials: every glossiness n is
-/// evaluated at `n · glossiness_scale` (docs/method.md §4). A value rather
-/// than a bare `f32`, so that a level's scale cannot be confused with a
+/// evaluated at `n · glossiness_scale` (docs/method.md §4), or, blended, as
+/// the mixture (1 − w)·lobe(n) + w·lobe(n · glossiness_scale) of the real
+/// lobe and the scaled one (§18), w the rough weight. A value rather than
+/// a bare `f32`, so that a level's scale cannot be confused with a
 /// glossiness, an angle or a probability on its way through the samplers.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Relaxation {
     glossiness_scale: f32,
+    /// w in [0, 1]: 1 is the paper's relaxation (the scaled lobe alone).
+    rough_weight: f32,
 }
 
 impl Relaxation {
     /// The real scene (level 0): glossiness unchanged.
     pub const NONE: Relaxation = Relaxation {
         glossiness_scale: 1.0,
+        rough_weight: 1.0,
     };
 
     /// Every glossiness multiplied by `scale` (n_k / n_M for level k). Any
@@ -51,7 +56,31 @@ impl Relaxation {
     pub const fn with_glossiness_scale(scale: f32) -> Relaxation {
         Relaxation {
             glossiness_scale: scale,
+            rough_weight: 1.0,
         }
+    }
+
+    /// The real lobe blended with the lobe at `scale` times its
+    /// glossiness, `rough_weight` (clamped to [0, 1], NaN read as 1) on
+    /// the latter. Neighbouring levels of a blended ladder weigh a path
+    /// within a bounded factor per glossy vertex, whatever its geometry
+    /// (docs/method.md §18), where scaled levels differ by the square of
+    /// their glossiness ratio at every sharp vertex (§17).
+    pub fn blend(scale: f32, rough_weight: f32) -> Relaxation {
+        let w = if rough_weight.is_nan() {
+            1.0
+        } else {
+            rough_weight.clamp(0.0, 1.0)
+        };
+        Relaxation {
+            glossiness_scale: scale,
+            rough_weight: w,
+        }
+    }
+
+    /// The weight of the scaled lobe: 1 unless blended.
+    pub const fn rough_weight(self) -> f32 {
+        self.rough_weight
     }
 
     /// The factor applied to every glossiness.
@@ -59,9 +88,33 @@ impl Relaxation {
         self.glossiness_scale
     }
 
-    /// The relaxed value of glossiness `n`.
+    /// The relaxed value of glossiness `n`; of a blend, the glossiness of
+    /// the lobe that carries most of the weight (what a perturbation sizes
+    /// its angle by: any function of the level keeps the transition
+    /// densities symmetric in the two paths).
     pub fn glossiness(self, n: f32) -> f32 {
-        n * self.glossiness_scale
+        if self.rough_weight >= 0.5 {
+            n * self.glossiness_scale
+        } else {
+            n
+        }
+    }
+
+    /// The glossy lobes as (glossiness, weight): the real one and the
+    /// scaled one; a weight of 0 is a lobe not evaluated (the paper's
+    /// relaxation has only the scaled one, evaluated exactly as before).
+    fn lobes(self, n: f32) -> [(f32, f32); 2] {
+        let w = self.rough_weight;
+        [(n, 1.0 - w), (n * self.glossiness_scale, w)]
+    }
+
+    /// Σ weight · `lobe(glossiness)` over the lobes of weight > 0.
+    fn mix(self, n: f32, lobe: impl Fn(f32) -> f32) -> f32 {
+        self.lobes(n)
+            .iter()
+            .filter(|(_, w)| *w > 0.0)
+            .map(|&(n, w)| w * lobe(n))
+            .sum()
     }
 }
 
@@ -200,7 +253,7 @@ impl Material {
         };
         let mut f = self.diffuse * FRAC_1_PI;
         if self.has_glossy_lobe() {
-            f += self.specular * g.cook_torrance(relaxation.glossiness(self.glossiness));
+            f += self.specular * relaxation.mix(self.glossiness, |n| g.cook_torrance(n));
         }
         f
     }
@@ -217,14 +270,15 @@ impl Material {
             pdf += (1.0 - p_glossy) * g.nl * FRAC_1_PI;
         }
         if p_glossy > 0.0 {
-            pdf += p_glossy * g.beckmann_reflection_pdf(relaxation.glossiness(self.glossiness));
+            pdf += p_glossy * relaxation.mix(self.glossiness, |n| g.beckmann_reflection_pdf(n));
         }
         pdf
     }
 
     /// Draws `wi` from the mixture: a lobe with probability proportional to
     /// its largest channel, then cosine-weighted (diffuse) or a Beckmann half
-    /// vector with density D(h)(N·H) mirrored about `h` (glossy). `u` are
+    /// vector with density D(h)(N·H) mirrored about `h` (glossy; of a blend,
+    /// the real lobe when u₀ < p_glossy·(1 − w), else the scaled one). `u` are
     /// three independent uniforms in [0, 1). `None` when the draw leaves the
     /// hemisphere or the material does not reflect.
     pub fn sample(
@@ -240,7 +294,13 @@ impl Material {
         let frame = side_frame(normal, wo);
         let p_glossy = self.glossy_lobe_probability();
         let wi = if u[0] < p_glossy {
-            let h = sample_beckmann_half_vector(relaxation.glossiness(self.glossiness), u[1], u[2]);
+            let [real, rough] = relaxation.lobes(self.glossiness);
+            let n = if u[0] < p_glossy * real.1 {
+                real.0
+            } else {
+                rough.0
+            };
+            let h = sample_beckmann_half_vector(n, u[1], u[2]);
             let h = frame.to_world(h);
             2.0 * wo.dot(h) * h - wo
         } else {
@@ -269,10 +329,11 @@ pub struct SamplePreimage {
 impl Material {
     /// The inverse of [`Material::sample`]: draws `u` that give `wi` from
     /// `wo`, from their distribution given `wi` when `u` is uniform. A
-    /// direction both lobes can make came from the glossy one with
-    /// probability p_g·p_glossy(wi) / pdf(wi), decided by `choose` (uniform
-    /// in [0, 1)). `None` when no lobe makes `wi`, or only a glossy draw
-    /// beyond the sampler's clamp of u₁ would.
+    /// direction several lobes can make came from each with probability
+    /// its share of pdf(wi) (p_g·p_glossy(wi) for the glossy one, split
+    /// between a blend's two lobes by their weights), decided by `choose`
+    /// (uniform in [0, 1)). `None` when no lobe makes `wi`, or only a
+    /// glossy draw beyond the sampler's clamp of u₁ would.
     pub fn sample_preimage(
         &self,
         normal: Vec3,
@@ -283,12 +344,20 @@ impl Material {
     ) -> Option<SamplePreimage> {
         let g = Geometry::new(normal, wo, wi)?;
         let p_glossy = self.glossy_lobe_probability();
-        let n = relaxation.glossiness(self.glossiness);
-        let glossy = if p_glossy > 0.0 {
-            p_glossy * g.beckmann_reflection_pdf(n)
-        } else {
-            0.0
+        let [real, rough] = relaxation.lobes(self.glossiness);
+        // The lobes' shares of pdf(wi), and the intervals of u₀ that pick
+        // them: [0, p_g·(1 − w)) the real lobe, [p_g·(1 − w), p_g) the
+        // scaled one (the whole of [0, p_g) unblended, w = 1).
+        let split = p_glossy * real.1;
+        let share = |(n, w): (f32, f32)| {
+            if p_glossy > 0.0 && w > 0.0 {
+                p_glossy * w * g.beckmann_reflection_pdf(n)
+            } else {
+                0.0
+            }
         };
+        let (real_share, rough_share) = (share(real), share(rough));
+        let glossy = real_share + rough_share;
         let diffuse = if p_glossy < 1.0 {
             (1.0 - p_glossy) * g.nl * FRAC_1_PI
         } else {
@@ -300,13 +369,18 @@ impl Material {
         }
         let frame = side_frame(normal, wo);
         if choose * total < glossy {
+            let (n, lobe) = if choose * total < real_share {
+                (real.0, (0.0, split))
+            } else {
+                (rough.0, (split, p_glossy))
+            };
             let (_, _, tan2) = g.half?;
             let h = crate::math::try_normalize(wo + wi)?;
             let local = frame.to_local(h);
             // The inverse of tan²θ = −ln(1 − u₁) / n².
             let u1 = -libm::expm1f(-n * n * tan2);
             (u1 <= BECKMANN_U1_CLAMP).then_some(SamplePreimage {
-                lobe: (0.0, p_glossy),
+                lobe,
                 u: [u1.max(0.0), turn_fraction(local.y, local.x)],
             })
         } else {

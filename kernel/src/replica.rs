@@ -41,6 +41,10 @@ pub use mixture::{Estimator, LevelValues};
 pub use primary::{PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble, level_dimension};
 pub use sharp::{SHARP_CLASSES, sharp_vertices};
 
+/// The glossiness of a blended ladder's rough lobe ([`Ladder::blended`]):
+/// the paper's ladder ends there too.
+pub const BLEND_ROUGH_GLOSSINESS: f32 = 2.0;
+
 /// Default capacity of the ladder: n_M up to 2^24 ≈ 1.7·10⁷ fits.
 pub const DEFAULT_MAX_LEVELS: usize = 24;
 
@@ -57,8 +61,13 @@ pub const DEFAULT_LEVEL_CAP: usize = 3;
 pub struct Ladder<const L: usize = DEFAULT_MAX_LEVELS> {
     /// n_M, the scene's largest glossiness (`None`: no glossy material).
     pub max_glossiness: Option<f32>,
-    /// n_k per level, level 0 first (n_0 = n_M).
+    /// n_k per level, level 0 first (n_0 = n_M); of a blended ladder, the
+    /// glossiness of each level's rough lobe.
     pub glossiness: heapless::Vec<f32, L>,
+    /// A blended ladder's weight w_k of each level's rough lobe, level 0's
+    /// 0 ([`Relaxation::blend`], docs/method.md §18); empty for the paper's
+    /// ladders, whose levels scale every glossiness.
+    pub rough_weights: heapless::Vec<f32, L>,
 }
 
 impl<const L: usize> Ladder<L> {
@@ -113,7 +122,28 @@ impl<const L: usize> Ladder<L> {
         Ladder {
             max_glossiness,
             glossiness,
+            rough_weights: heapless::Vec::new(),
         }
+    }
+
+    /// A blended ladder: level 0 the real scene, level k ≥ 1 the real lobe
+    /// of every glossy material blended with its lobe at n_M → 2 (the
+    /// paper's top level, [`BLEND_ROUGH_GLOSSINESS`]) with weight
+    /// `weights[k − 1]` on the latter (docs/method.md §18). Weights are
+    /// clamped to [0, 1] ([`Relaxation::blend`]) and at most L − 1 are
+    /// used; a scene without glossy material has one level.
+    pub fn blended(max_glossiness: Option<f32>, weights: &[f32]) -> Self {
+        let mut ladder = Self::with_levels(max_glossiness, 1);
+        if let Some(n_max) = max_glossiness.filter(|n| *n > 0.0 && n.is_finite()) {
+            let _ = ladder.rough_weights.push(0.0);
+            for &w in weights.iter().take(L - 1) {
+                let _ = ladder.glossiness.push(BLEND_ROUGH_GLOSSINESS.min(n_max));
+                let _ = ladder
+                    .rough_weights
+                    .push(Relaxation::blend(1.0, w).rough_weight());
+            }
+        }
+        ladder
     }
 
     /// m, the number of levels.
@@ -127,9 +157,18 @@ impl<const L: usize> Ladder<L> {
         match self.max_glossiness {
             Some(n_max) if n_max > 0.0 && n_max.is_finite() => {
                 let n = self.glossiness[k];
+                // A blended level perturbs by its heavier lobe's width.
+                let (relaxation, n_angle) = match self.rough_weights.get(k) {
+                    Some(&w) if w > 0.0 => {
+                        let r = Relaxation::blend(n / n_max, w);
+                        (r, r.glossiness(n_max))
+                    }
+                    Some(_) => (Relaxation::NONE, n_max),
+                    None => (Relaxation::with_glossiness_scale(n / n_max), n),
+                };
                 MltConfig {
-                    relaxation: Relaxation::with_glossiness_scale(n / n_max),
-                    max_angle: max_angle_for_glossiness(Some(n)),
+                    relaxation,
+                    max_angle: max_angle_for_glossiness(Some(n_angle)),
                     ..*base
                 }
             }

@@ -687,6 +687,32 @@ fn remlt_with_its_defaults_converges_to_the_path_tracer() {
     scene.assert_clean();
 }
 
+/// A blended ladder (`--levels blend`: level k the real lobe blended with
+/// the lobe at n = 2 by weight 0.1, 0.4, 1; docs/method.md §18) converges
+/// to the path tracer through the render the command line runs, with the
+/// other defaults: its levels' targets, the generator's density at a blend
+/// (the choice between the two glossy lobes) and the swaps' preimages (the
+/// interval of u₀ each lobe owns) all enter the level-0 chain through the
+/// swaps, which accept glossy paths there (docs/method.md §17). 192
+/// mutations per pixel for the reason of
+/// `remlt_with_even_odd_swaps_converges_to_the_path_tracer`.
+#[test]
+fn remlt_with_a_blended_ladder_converges_to_the_path_tracer() {
+    use tempera::render::{BlendWeights, Levels};
+    let (scene, _, n_max) = scene("paper", 32, 32);
+    assert_converges("paper (blended ladder)", &scene, |seed| {
+        convergence::image_with(
+            &scene,
+            n_max,
+            tempera::render::Method::Remlt,
+            seed,
+            192,
+            |m| m.levels = Levels::Blend(BlendWeights::DEFAULT),
+        )
+    });
+    scene.assert_clean();
+}
+
 /// A ladder placed by feedback (a fresh bootstrap on it after a warm-up
 /// that splats nothing) converges to the path tracer, through the render
 /// the command line runs. The ladder differs from seed to seed, as the

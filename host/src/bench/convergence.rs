@@ -788,6 +788,7 @@ pub fn build_references_in_shards(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::render::BlendWeights;
 
     /// Judges a reference extended by [`extension_seconds`] as the loop in
     /// [`run_bench`] does, with the reference's relMSE falling as 1/time
@@ -911,6 +912,11 @@ mod tests {
                 Levels::Feedback(tempera_kernel::feedback::DEFAULT_SWAP_TARGET),
             ),
             ("remlt:path+levels=feedback:0.25", Levels::Feedback(0.25)),
+            ("remlt:levels=blend", Levels::Blend(BlendWeights::DEFAULT)),
+            (
+                "remlt:levels=blend:0.1/0.4/1",
+                Levels::Blend(BlendWeights::DEFAULT),
+            ),
         ] {
             assert_eq!(
                 Variant::parse(text).unwrap().options.levels,
@@ -931,6 +937,11 @@ mod tests {
             "remlt:levels=feedback:1.5",
             "remlt:levels=",
             "remlt:levels=many",
+            "remlt:levels=blend:",
+            "remlt:levels=blend:0",
+            "remlt:levels=blend:0.5/0.2",
+            "remlt:levels=blend:1.5",
+            "remlt:levels=blend:0.1/0.1/0.1/0.1/0.1/0.1/0.1/0.1/0.1",
         ] {
             assert!(Variant::parse(text).is_err(), "{text}");
         }

@@ -237,6 +237,7 @@ fn metropolis_rendered<C, St>(
         swaps: Vec::new(),
         glossy_swaps: Vec::new(),
         sharp_swaps: None,
+        rough_weights: Vec::new(),
         round_trips: None,
         ladder_warmup: None,
         dropped_non_finite: 0,
@@ -345,6 +346,7 @@ fn remlt<S: SceneQuery + Sync + ?Sized>(
         Levels::Auto => Ladder::paper(max_glossiness),
         Levels::AtMost(n) => Ladder::paper_at_most(max_glossiness, n),
         Levels::Count(n) => Ladder::with_levels(max_glossiness, n),
+        Levels::Blend(w) => Ladder::blended(max_glossiness, w.weights()),
         // The warm-up's path-space ensembles place the ladder for either
         // space: a swap's acceptance reads only the paths' targets, whose
         // distribution at each level is f*_k in both.
@@ -461,6 +463,7 @@ where
                 report.swaps = stats.swaps[..pairs].to_vec();
                 report.glossy_swaps = stats.glossy_swaps[..pairs].to_vec();
                 report.sharp_swaps = (pairs > 0).then(|| Box::new(stats.sharp_swaps));
+                report.rough_weights = ladder.rough_weights.to_vec();
                 report.round_trips = Some(stats.round_trips);
                 if warmup != LadderWarmup::default() {
                     report.ladder_warmup = Some(Box::new(warmup));

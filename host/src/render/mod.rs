@@ -24,6 +24,6 @@ pub use methods::{Lanes, Rendered, render};
 pub use path_traced::{PathTracedSettings, PathTracedStats, render_path_traced};
 pub use report::Report;
 pub use settings::{
-    Budget, Estimator, Independent, Levels, Method, MetropolisOptions, PerturbationRule,
-    RenderSettings, Space, SwapSchedule,
+    BlendWeights, Budget, Estimator, Independent, Levels, Method, MetropolisOptions,
+    PerturbationRule, RenderSettings, Space, SwapSchedule,
 };

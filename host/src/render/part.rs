@@ -655,6 +655,8 @@ pub fn merge_render(parts: &[(PathBuf, Part)]) -> Result<(crate::image::Image, R
                 // ladder's levels only.
                 glossy_swaps: Vec::new(),
                 sharp_swaps: None,
+                // A merge shows the ladder's glossiness only.
+                rough_weights: Vec::new(),
                 round_trips: m0.round_trips.map(|_| 0),
                 ladder_warmup: None,
                 dropped_non_finite: 0,

@@ -173,6 +173,9 @@ pub struct MetropolisReport {
     /// and level 1's (columns), `None` with one level or after a merge
     /// (docs/method.md §17).
     pub sharp_swaps: Option<Box<SharpSwaps>>,
+    /// A blended ladder's rough-lobe weight per level (empty otherwise:
+    /// the paper's levels scale the glossiness).
+    pub rough_weights: Vec<f32>,
     pub round_trips: Option<u64>,
     /// How a warm-up chose the ladder (`--levels feedback`, `--levels
     /// bright`).
@@ -377,6 +380,15 @@ impl MetropolisReport {
             );
         }
         let multi = self.levels.len() > 1;
+        if !self.rough_weights.is_empty() {
+            let w: Vec<String> = self.rough_weights.iter().map(|w| format!("{w}")).collect();
+            let _ = writeln!(
+                s,
+                "blended ladder: level k is (1 - w_k) of the real lobe and w_k of the lobe at its \
+                 glossiness, w = {} (docs/method.md §18)",
+                w.join(" ")
+            );
+        }
         let _ = writeln!(
             s,
             "{:>5} {:>12} {:>10} {:>11}  {:<17} {:>12} {:>12} {:>8} {:>13}",
@@ -508,6 +520,7 @@ impl MetropolisReport {
                     .map(|row| row.iter().map(JsonGlossy::from).collect())
                     .collect()
             }),
+            rough_weights: self.rough_weights.clone(),
             large_steps: self.large_steps.map(|l| JsonLargeSteps {
                 camera: l.camera().into(),
                 light_tracing: l.light_tracing.into(),
@@ -563,6 +576,9 @@ struct JsonReport<'a> {
     /// more).
     #[serde(skip_serializing_if = "Option::is_none")]
     sharp_swaps: Option<Vec<Vec<JsonGlossy>>>,
+    /// A blended ladder's rough-lobe weights, level 0 first.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    rough_weights: Vec<f32>,
     #[serde(skip_serializing_if = "Option::is_none")]
     large_steps: Option<JsonLargeSteps>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -744,6 +760,7 @@ mod tests {
                     acceptance: 0.5,
                 }; SHARP_CLASSES]; SHARP_CLASSES],
             )),
+            rough_weights: vec![0.0, 0.5],
             round_trips: Some(2),
             ladder_warmup: Some(Box::new(LadderWarmup {
                 feedback: Some(LadderFeedback {
@@ -795,6 +812,8 @@ mod tests {
         assert_eq!(j["swaps"][0]["stats"]["accepted"], 3);
         assert_eq!(j["round_trips"], 2);
         assert_eq!(j["sharp_swaps"][3][1]["attempts"], 2);
+        assert_eq!(j["rough_weights"][1], 0.5);
+        assert!(r.summary().contains("w = 0 0.5"), "{}", r.summary());
         assert_eq!(j["sharp_swaps"][3][1]["mean_acceptance"], 0.25);
         assert!(r.summary().contains("level 0: 3+"), "{}", r.summary());
         let levels = j["levels"].as_array().unwrap();

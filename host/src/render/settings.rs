@@ -78,6 +78,35 @@ pub enum Levels {
     /// share of b_0, measured by a probe of independent draws
     /// ([`super::metropolis::warmup::bright_ladder`]).
     Bright(f64),
+    /// Level 0 and one level per weight, each blending the real lobe with
+    /// the lobe at n = 2 by that weight ([`tempera_kernel::Ladder::blended`],
+    /// docs/method.md §18).
+    Blend(BlendWeights),
+}
+
+/// The rough lobe's weight at each relaxed level of a blended ladder.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BlendWeights {
+    weights: [f32; BlendWeights::MAX],
+    len: usize,
+}
+
+impl BlendWeights {
+    /// The most relaxed levels a blended ladder takes on the command line.
+    pub const MAX: usize = 8;
+
+    /// `--levels blend`: three relaxed levels, the first mostly the real
+    /// scene, the last the paper's top level (the weights of the first
+    /// measurement, docs/method.md §18).
+    pub const DEFAULT: BlendWeights = BlendWeights {
+        weights: [0.1, 0.4, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        len: 3,
+    };
+
+    /// The weights, level 1 first.
+    pub fn weights(&self) -> &[f32] {
+        &self.weights[..self.len]
+    }
 }
 
 impl Default for Levels {
@@ -95,14 +124,27 @@ impl Levels {
             Levels::Count(n) => n.to_string(),
             Levels::Feedback(rate) => format!("feedback:{rate}"),
             Levels::Bright(share) => format!("bright:{share}"),
+            Levels::Blend(w) if w == BlendWeights::DEFAULT => "blend".into(),
+            Levels::Blend(w) => {
+                let w: Vec<String> = w.weights().iter().map(f32::to_string).collect();
+                format!("blend:{}", w.join("/"))
+            }
         }
     }
 
     /// Reads the command line's value (`--levels`, and the benchmark's
     /// `levels=` part): `auto`, `auto:N`, a count, `feedback`,
-    /// `feedback:RATE`, `bright` or `bright:SHARE`.
+    /// `feedback:RATE`, `bright`, `bright:SHARE`, `blend` or
+    /// `blend:W1/W2/..` (commas also separate the weights on the command
+    /// line; the benchmark's method list takes `/`).
     pub fn parse(s: &str) -> Result<Levels, String> {
         let max = tempera_kernel::DEFAULT_MAX_LEVELS;
+        if s == "blend" {
+            return Ok(Levels::Blend(BlendWeights::DEFAULT));
+        }
+        if let Some(list) = s.strip_prefix("blend:") {
+            return parse_blend(s, list);
+        }
         if s == "auto" {
             return Ok(Levels::Auto);
         }
@@ -144,10 +186,48 @@ impl Levels {
             Ok(n) if (1..=max).contains(&n) => Ok(Levels::Count(n)),
             _ => Err(format!(
                 "{s:?} must be `auto`, `auto:N`, a number of levels from 1 to {max}, \
-                 `feedback`, `feedback:RATE`, `bright` or `bright:SHARE`"
+                 `feedback`, `feedback:RATE`, `bright`, `bright:SHARE`, `blend` or \
+                 `blend:W1/W2/..`"
             )),
         }
     }
+}
+
+/// `blend:` weights: 1 to [`BlendWeights::MAX`] numbers in (0, 1], each at
+/// least the one before (a level is at least as rough as the one below).
+fn parse_blend(s: &str, list: &str) -> Result<Levels, String> {
+    let mut w = BlendWeights {
+        weights: [0.0; BlendWeights::MAX],
+        len: 0,
+    };
+    for (i, part) in list.split(['/', ',']).enumerate() {
+        let v = match part.trim().parse::<f32>() {
+            Ok(v) if v > 0.0 && v <= 1.0 => v,
+            _ => {
+                return Err(format!(
+                    "{s:?}: weight {} ({part:?}) of `blend:W1/W2/..` must be a number in (0, 1]",
+                    i + 1
+                ));
+            }
+        };
+        if i >= BlendWeights::MAX {
+            return Err(format!(
+                "{s:?}: `blend:` takes at most {} weights",
+                BlendWeights::MAX
+            ));
+        }
+        if i > 0 && v < w.weights[i - 1] {
+            return Err(format!(
+                "{s:?}: the weights of `blend:` must not decrease (level {} is {v}, below level {}'s {})",
+                i + 1,
+                i,
+                w.weights[i - 1]
+            ));
+        }
+        w.weights[i] = v;
+        w.len = i + 1;
+    }
+    Ok(Levels::Blend(w))
 }
 
 /// How the path-space chains size their perturbations (docs/method.md §8).

@@ -890,74 +890,110 @@ fn wo_at(normal: DVec3, deg: f64) -> DVec3 {
 /// form one more bin with P = 1 − ∫ pdf. N = 200 000 per configuration.
 #[test]
 fn sample_is_distributed_as_pdf() {
-    let normal = test_normal();
-    let n32 = f32v(normal);
     let mut rng = Rng::new(5);
-    let sectors = 8;
-    let draws = 200_000usize;
     let mut bins_tested = 0;
     for (m, deg) in lobe_configs() {
         if m.has_glossy_lobe() && m.glossiness < 0.5 {
             continue; // see sample_draws_beckmann_half_vectors
         }
-        let wo = wo_at(normal, deg);
-        let wo32 = f32v(wo);
-        let axis = mirror(normal, wo);
-        let edges = theta_edges(lobe_width(m.glossiness as f64));
-        let (s, t) = basis(axis);
-        let pdf = |d: DVec3| m.pdf(n32, wo32, f32v(d), Relaxation::NONE) as f64;
-        let coarse = sphere_bins(axis, &edges, sectors, 6, 8, pdf);
-        let fine = sphere_bins(axis, &edges, sectors, 12, 16, pdf);
-        let mut counts = std::vec![0usize; fine.len()];
-        let mut missing = 0usize;
-        for _ in 0..draws {
-            match m.sample(n32, wo32, rng.u3(), Relaxation::NONE) {
-                None => missing += 1,
-                Some(smp) => {
-                    let w = dv(smp.wi);
-                    let theta = w.cross(axis).length().atan2(w.dot(axis));
-                    let phi = w.dot(t).atan2(w.dot(s)).rem_euclid(2.0 * PI64);
-                    let i = edges
-                        .partition_point(|e| *e <= theta)
-                        .clamp(1, edges.len() - 1)
-                        - 1;
-                    let k = ((phi / (2.0 * PI64) * sectors as f64) as usize).min(sectors - 1);
-                    counts[i * sectors + k] += 1;
-                }
-            }
-        }
-        let nf = draws as f64;
-        let check = |what: &str, observed: usize, p: f64, dp: f64| {
-            let e = nf * p;
-            let tol = 5.0 * (e * (1.0 - p)).max(0.0).sqrt() + 2.0 * nf * dp;
-            assert!(
-                (observed as f64 - e).abs() <= tol,
-                "{m:?} at {deg}°: {what}: observed {observed}, expected {e:.1} ± {tol:.1}"
-            );
-        };
-        let (mut pool_o, mut pool_p, mut pool_dp) = (0usize, 0.0, 0.0);
-        for (b, (&p, &pc)) in fine.iter().zip(&coarse).enumerate() {
-            let dp = (p - pc).abs();
-            if nf * p < 20.0 {
-                pool_o += counts[b];
-                pool_p += p;
-                pool_dp += dp;
-            } else {
-                check(&std::format!("bin {b}"), counts[b], p, dp);
-                bins_tested += 1;
-            }
-        }
-        check("pooled small bins", pool_o, pool_p, pool_dp);
-        let total: f64 = fine.iter().sum();
-        let total_c: f64 = coarse.iter().sum();
-        check(
-            "left the hemisphere",
-            missing,
-            (1.0 - total).max(0.0),
-            (total - total_c).abs(),
-        );
+        bins_tested += assert_sampled_as_pdf(&m, deg, Relaxation::NONE, &mut rng);
     }
     std::println!("sample_is_distributed_as_pdf: {bins_tested} bins tested");
+}
+
+/// [`sample_is_distributed_as_pdf`] for blended relaxations (docs/method.md
+/// §18): the real lobe and the lobe at n·scale in the proportions 1 − w
+/// and w, each drawn from its own interval of u₀. The bins are placed for
+/// the real (narrower) lobe and double outward, so they resolve both.
+#[test]
+fn blended_lobes_are_sampled_as_their_pdf() {
+    let mut rng = Rng::new(12);
+    let mut bins_tested = 0;
+    let materials = [
+        glossy(0.1, 0.7, 1000.0),
+        glossy(0.0, 1.0, 200.0),
+        glossy(0.3, 0.6, 50.0),
+    ];
+    for m in materials {
+        for relaxation in [
+            Relaxation::blend(2.0 / m.glossiness, 0.1),
+            Relaxation::blend(2.0 / m.glossiness, 0.5),
+            Relaxation::blend(0.05, 0.9),
+        ] {
+            for deg in [0.0, 45.0, 80.0] {
+                bins_tested += assert_sampled_as_pdf(&m, deg, relaxation, &mut rng);
+            }
+        }
+    }
+    std::println!("blended_lobes_are_sampled_as_their_pdf: {bins_tested} bins tested");
+}
+
+/// 200 000 draws of `m.sample` from wo at `deg` against `m.pdf`'s bin
+/// probabilities (the test of [`sample_is_distributed_as_pdf`]); returns
+/// the number of bins tested on their own.
+fn assert_sampled_as_pdf(m: &Material, deg: f64, relaxation: Relaxation, rng: &mut Rng) -> usize {
+    let normal = test_normal();
+    let n32 = f32v(normal);
+    let sectors = 8;
+    let draws = 200_000usize;
+    let mut bins_tested = 0;
+    let wo = wo_at(normal, deg);
+    let wo32 = f32v(wo);
+    let axis = mirror(normal, wo);
+    let edges = theta_edges(lobe_width(m.glossiness as f64));
+    let (s, t) = basis(axis);
+    let pdf = |d: DVec3| m.pdf(n32, wo32, f32v(d), relaxation) as f64;
+    let coarse = sphere_bins(axis, &edges, sectors, 6, 8, pdf);
+    let fine = sphere_bins(axis, &edges, sectors, 12, 16, pdf);
+    let mut counts = std::vec![0usize; fine.len()];
+    let mut missing = 0usize;
+    for _ in 0..draws {
+        match m.sample(n32, wo32, rng.u3(), relaxation) {
+            None => missing += 1,
+            Some(smp) => {
+                let w = dv(smp.wi);
+                let theta = w.cross(axis).length().atan2(w.dot(axis));
+                let phi = w.dot(t).atan2(w.dot(s)).rem_euclid(2.0 * PI64);
+                let i = edges
+                    .partition_point(|e| *e <= theta)
+                    .clamp(1, edges.len() - 1)
+                    - 1;
+                let k = ((phi / (2.0 * PI64) * sectors as f64) as usize).min(sectors - 1);
+                counts[i * sectors + k] += 1;
+            }
+        }
+    }
+    let nf = draws as f64;
+    let check = |what: &str, observed: usize, p: f64, dp: f64| {
+        let e = nf * p;
+        let tol = 5.0 * (e * (1.0 - p)).max(0.0).sqrt() + 2.0 * nf * dp;
+        assert!(
+            (observed as f64 - e).abs() <= tol,
+            "{m:?} at {deg}°, {relaxation:?}: {what}: observed {observed}, expected {e:.1} ± {tol:.1}"
+        );
+    };
+    let (mut pool_o, mut pool_p, mut pool_dp) = (0usize, 0.0, 0.0);
+    for (b, (&p, &pc)) in fine.iter().zip(&coarse).enumerate() {
+        let dp = (p - pc).abs();
+        if nf * p < 20.0 {
+            pool_o += counts[b];
+            pool_p += p;
+            pool_dp += dp;
+        } else {
+            check(&std::format!("bin {b}"), counts[b], p, dp);
+            bins_tested += 1;
+        }
+    }
+    check("pooled small bins", pool_o, pool_p, pool_dp);
+    let total: f64 = fine.iter().sum();
+    let total_c: f64 = coarse.iter().sum();
+    check(
+        "left the hemisphere",
+        missing,
+        (1.0 - total).max(0.0),
+        (total - total_c).abs(),
+    );
+    bins_tested
 }
 
 /// The sampling density integrates to ≤ 1 over the sphere, to exactly 1

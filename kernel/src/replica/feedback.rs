@@ -181,6 +181,7 @@ impl<const L: usize> Ladder<L> {
             Ladder {
                 max_glossiness: self.max_glossiness,
                 glossiness: p.glossiness,
+                rough_weights: heapless::Vec::new(),
             },
             p.predicted_rate,
         )

@@ -48,6 +48,7 @@ impl<const L: usize> Ladder<L> {
         Ladder {
             max_glossiness: self.max_glossiness,
             glossiness: self.glossiness.iter().copied().take(keep).collect(),
+            rough_weights: self.rough_weights.iter().copied().take(keep).collect(),
         }
     }
 }

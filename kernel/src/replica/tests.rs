@@ -83,6 +83,55 @@ fn a_capped_ladder_keeps_the_papers_ends() {
     assert_eq!(Ladder::<24>::paper_at_most(Some(1000.0), 0).levels(), 1);
 }
 
+/// A blended ladder: level 0 the real scene, then one level per weight,
+/// each the real lobe and the lobe at n = 2 in the proportions 1 − w and w
+/// (the paper's top level when w = 1); weights clamped, at most L − 1
+/// relaxed levels, and one level without glossy material.
+#[test]
+fn a_blended_ladder_blends_each_level_toward_the_papers_top() {
+    use crate::material::Material;
+    use glam::Vec3;
+    let base = MltConfig::for_scene(Some(1000.0));
+    let l = Ladder::<24>::blended(Some(1000.0), &[0.1, 0.4, 1.0]);
+    assert_eq!(l.levels(), 4);
+    let configs = l.level_configs(&base, None);
+    assert_eq!(configs[0].relaxation, Relaxation::NONE);
+    for (k, w) in [(1, 0.1), (2, 0.4), (3, 1.0)] {
+        let r = configs[k].relaxation;
+        assert_eq!((r.glossiness_scale(), r.rough_weight()), (0.002, w), "{k}");
+    }
+    // The top level evaluates every material as the paper's top level does.
+    let paper_top = Ladder::<24>::paper_at_most(Some(1000.0), 3).level_config(2, &base);
+    let (m, n) = (
+        Material::glossy(Vec3::splat(0.1), Vec3::splat(0.7), 1000.0),
+        Vec3::Z,
+    );
+    let (wo, wi) = (
+        Vec3::new(0.3, 0.0, 1.0).normalize(),
+        Vec3::new(-0.2, 0.1, 1.0).normalize(),
+    );
+    assert_eq!(
+        m.eval(n, wo, wi, configs[3].relaxation),
+        m.eval(n, wo, wi, paper_top.relaxation)
+    );
+    // Level 1 weighs a path at the real lobe's mirror direction within
+    // 1 − w of level 0: the bounded factor per vertex (docs/method.md §18).
+    let mirror = Vec3::new(-0.3, 0.0, 1.0).normalize();
+    let (f0, f1) = (
+        m.eval(n, wo, mirror, Relaxation::NONE).x,
+        m.eval(n, wo, mirror, configs[1].relaxation).x,
+    );
+    assert!(f1 >= 0.9 * f0 && f1 < f0, "{f1} vs {f0}");
+    let clamped = Ladder::<24>::blended(Some(1000.0), &[-1.0, 2.0, f32::NAN]);
+    assert_eq!(&clamped.rough_weights[..], &[0.0, 0.0, 1.0, 1.0]);
+    assert_eq!(
+        clamped.level_configs(&base, None)[1].relaxation,
+        Relaxation::NONE
+    );
+    assert_eq!(Ladder::<24>::blended(Some(1000.0), &[0.5; 30]).levels(), 24);
+    assert_eq!(Ladder::<24>::blended(None, &[0.5]).levels(), 1);
+}
+
 trait ToVec {
     fn to_vec_f32(&self) -> std::vec::Vec<f32>;
 }

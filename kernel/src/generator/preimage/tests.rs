@@ -128,13 +128,25 @@ fn the_generator_draws_the_path_again_from_its_preimage() {
     }
 }
 
-/// Paths inverted and drawn again per technique and scale.
+/// Paths inverted and drawn again per technique and relaxation.
 const PATHS: u32 = 10_000;
+
+/// The relaxations the round trip is read at: the paper's scales, and two
+/// blends of the real lobe with the lobe at n = 2 (docs/method.md §18),
+/// whose preimages choose between the two glossy lobes.
+fn relaxations() -> [Relaxation; 5] {
+    [
+        Relaxation::with_glossiness_scale(1.0),
+        Relaxation::with_glossiness_scale(0.05),
+        Relaxation::with_glossiness_scale(0.001),
+        Relaxation::blend(0.01, 0.1),
+        Relaxation::blend(0.01, 0.5),
+    ]
+}
 
 fn draws_again(technique: Technique) {
     let scene = glossy_box::scene(32, 32).unwrap();
-    for scale in [1.0, 0.05, 0.001] {
-        let relaxation = Relaxation::with_glossiness_scale(scale);
+    for relaxation in relaxations() {
         let mut rng = PcgSampler::new(7, 1);
         let (mut paths, mut inverted, mut again) = (0, 0, 0);
         let mut numbers = [0u32; DIM];
@@ -168,7 +180,7 @@ fn draws_again(technique: Technique) {
             }
         }
         std::println!(
-            "{technique:?}, scale {scale}: {paths} paths, {inverted} inverted, {again} drawn again"
+            "{technique:?}, {relaxation:?}: {paths} paths, {inverted} inverted, {again} drawn again"
         );
         assert!(paths == PATHS, "{paths} paths in {draws} draws");
         // Draws beyond the Beckmann sampler's clamp of u₁ have no preimage,
@@ -205,13 +217,17 @@ fn preimage_numbers_are_distributed_as_the_generators_own() {
         (Technique::Light, [0, 1, 3, 4, 5, 6, 7, 9]),
         (Technique::Bidirectional, [0, 1, 2, 3, 4, 5, 6, 7]),
     ] {
-        distributed_as_own(technique, coords);
+        for relaxation in [
+            Relaxation::with_glossiness_scale(0.05),
+            Relaxation::blend(0.01, 0.5),
+        ] {
+            distributed_as_own(technique, coords, relaxation);
+        }
     }
 }
 
-fn distributed_as_own(technique: Technique, coords: [usize; 8]) {
+fn distributed_as_own(technique: Technique, coords: [usize; 8], relaxation: Relaxation) {
     let scene = glossy_box::scene(16, 16).unwrap();
-    let relaxation = Relaxation::with_glossiness_scale(0.05);
     let mut rng = PcgSampler::new(11, 3);
     const BINS: usize = 8;
 
@@ -256,7 +272,7 @@ fn distributed_as_own(technique: Technique, coords: [usize; 8]) {
             })
             .sum();
         std::println!(
-            "{technique:?} coordinate {}: χ² {chi2:.1} {:?} {:?}",
+            "{technique:?}, {relaxation:?}, coordinate {}: χ² {chi2:.1} {:?} {:?}",
             coords[c],
             own[c],
             inverse[c]
