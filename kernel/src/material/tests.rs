@@ -936,7 +936,6 @@ fn assert_sampled_as_pdf(m: &Material, deg: f64, relaxation: Relaxation, rng: &m
     let n32 = f32v(normal);
     let sectors = 8;
     let draws = 200_000usize;
-    let mut bins_tested = 0;
     let wo = wo_at(normal, deg);
     let wo32 = f32v(wo);
     let axis = mirror(normal, wo);
@@ -963,17 +962,35 @@ fn assert_sampled_as_pdf(m: &Material, deg: f64, relaxation: Relaxation, rng: &m
             }
         }
     }
+    let label = std::format!("{m:?} at {deg}°, {relaxation:?}");
+    assert_bin_counts(&label, &counts, missing, &fine, &coarse)
+}
+
+/// The observed `counts` of `draws` against bin probabilities `fine`
+/// (their quadrature error the difference from `coarse`): each bin with an
+/// expectation of 20 or more within 5σ + 2N|ΔP| on its own, the others
+/// pooled, and the `missing` draws (no direction) against 1 − ΣP. Returns
+/// the number of bins tested on their own.
+fn assert_bin_counts(
+    label: &str,
+    counts: &[usize],
+    missing: usize,
+    fine: &[f64],
+    coarse: &[f64],
+) -> usize {
+    let draws = counts.iter().sum::<usize>() + missing;
+    let mut bins_tested = 0;
     let nf = draws as f64;
     let check = |what: &str, observed: usize, p: f64, dp: f64| {
         let e = nf * p;
         let tol = 5.0 * (e * (1.0 - p)).max(0.0).sqrt() + 2.0 * nf * dp;
         assert!(
             (observed as f64 - e).abs() <= tol,
-            "{m:?} at {deg}°, {relaxation:?}: {what}: observed {observed}, expected {e:.1} ± {tol:.1}"
+            "{label}: {what}: observed {observed}, expected {e:.1} ± {tol:.1}"
         );
     };
     let (mut pool_o, mut pool_p, mut pool_dp) = (0usize, 0.0, 0.0);
-    for (b, (&p, &pc)) in fine.iter().zip(&coarse).enumerate() {
+    for (b, (&p, &pc)) in fine.iter().zip(coarse).enumerate() {
         let dp = (p - pc).abs();
         if nf * p < 20.0 {
             pool_o += counts[b];
@@ -1218,34 +1235,12 @@ fn sample_draws_beckmann_half_vectors() {
                     }
                 }
             }
-            let nf = draws as f64;
-            let check = |what: &str, observed: usize, p: f64, dp: f64| {
-                let e = nf * p;
-                let tol = 5.0 * (e * (1.0 - p)).max(0.0).sqrt() + 2.0 * nf * dp;
-                assert!(
-                    (observed as f64 - e).abs() <= tol,
-                    "n={n} at {deg}°: {what}: observed {observed}, expected {e:.1} ± {tol:.1}"
-                );
-            };
-            let (mut pool_o, mut pool_p, mut pool_dp) = (0usize, 0.0, 0.0);
-            for (b, (&p, &pc)) in fine.iter().zip(&coarse).enumerate() {
-                let dp = (p - pc).abs();
-                if nf * p < 20.0 {
-                    pool_o += counts[b];
-                    pool_p += p;
-                    pool_dp += dp;
-                } else {
-                    check(&std::format!("bin {b}"), counts[b], p, dp);
-                }
-            }
-            check("pooled small bins", pool_o, pool_p, pool_dp);
-            let total: f64 = fine.iter().sum();
-            let total_c: f64 = coarse.iter().sum();
-            check(
-                "left the hemisphere",
+            assert_bin_counts(
+                &std::format!("n={n} at {deg}°"),
+                &counts,
                 missing,
-                (1.0 - total).max(0.0),
-                (total - total_c).abs(),
+                &fine,
+                &coarse,
             );
             assert!(worst <= 1.0);
         }
