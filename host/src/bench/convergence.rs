@@ -480,9 +480,11 @@ fn extension_seconds(reference: f64, seconds: f64, best: f64) -> f64 {
 }
 
 /// A method's label as part of a file name (`mlt:bidirectional=0.5` →
-/// `mlt-bidirectional=0.5`): `:` is not allowed in a Windows file name.
+/// `mlt-bidirectional=0.5`, `remlt:levels=blend:0.3/1` →
+/// `remlt-levels=blend-0.3_1`): `:` is not allowed in a Windows file name,
+/// and a blend's `/` would name a directory.
 fn file_label(label: &str) -> String {
-    label.replace([':', '+'], "-")
+    label.replace([':', '+'], "-").replace(['/', '\\'], "_")
 }
 
 /// Ends a scene's measurement early: its finished runs are saved by
@@ -897,6 +899,17 @@ mod tests {
         ] {
             assert!(Variant::parse(text).is_err(), "{text}");
         }
+    }
+
+    /// Every label a method list can hold makes one plain file name.
+    #[test]
+    fn method_labels_make_file_names() {
+        assert_eq!(
+            file_label("remlt:levels=blend:0.3/1+mixture"),
+            "remlt-levels=blend-0.3_1-mixture"
+        );
+        assert_eq!(file_label("mlt:bidirectional=0.5"), "mlt-bidirectional=0.5");
+        assert!(!file_label("a\\b/c:d").contains(['/', '\\', ':']));
     }
 
     /// `levels=L` sets `--levels` for remlt with the command line's values,
