@@ -334,6 +334,7 @@ fuzz_target!(|input: Input| {
             Op::Sweep => {
                 if let Some(e) = ensemble.as_mut() {
                     e.set_level0_moves(level0_moves);
+                    let moves_before = e.stats().lineage.moves();
                     let steps = e.step(&scene, &mut splat);
                     // Level 0's moves, and one more when a swap of (0, 1)
                     // was tried.
@@ -341,6 +342,15 @@ fuzz_target!(|input: Input| {
                         steps == level0_moves || steps == level0_moves + 1,
                         "sweep with {level0_moves} level-0 moves made {steps} level-0 steps"
                     );
+                    // Every level-0 move is counted by its path's origin,
+                    // and no origin lies above the ladder's top.
+                    let lineage = &e.stats().lineage;
+                    assert_eq!(
+                        lineage.moves() - moves_before,
+                        u64::from(level0_moves),
+                        "a sweep's level-0 moves were miscounted by origin"
+                    );
+                    assert_eq!(lineage.share_from(e.levels()), 0.0, "an origin above the top");
                 }
             }
             Op::Step { level, count } => {

@@ -68,8 +68,8 @@ pub use pt::{PathTracer, Radiance};
 pub use replica::{
     BLEND_ROUGH_GLOSSINESS, DEFAULT_DARK_SHARE, DEFAULT_LEVEL_CAP, DEFAULT_MAX_LEVELS, Ensemble,
     EnsembleConfig, EnsembleStats, Estimator, GlossySwapStats, Ladder, LevelConfigs, LevelValues,
-    PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble, SHARP_CLASSES, SwapSchedule, feedback,
-    sharp_vertices,
+    Lineage, LineageCounters, LineageStats, PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble,
+    SHARP_CLASSES, SwapSchedule, feedback, sharp_vertices,
 };
 pub use sampler::{PcgSampler, Sampler};
 pub use scene::{EmitterPreimage, EmitterSample, Hit, SceneQuery};

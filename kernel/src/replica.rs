@@ -29,6 +29,7 @@ use crate::mlt::{
 
 pub mod feedback;
 mod hot_end;
+mod lineage;
 mod mixture;
 mod primary;
 mod sharp;
@@ -37,6 +38,7 @@ use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
 pub use feedback::GlossySwapStats;
 pub use hot_end::DEFAULT_DARK_SHARE;
+pub use lineage::{Lineage, LineageCounters, LineageStats};
 pub use mixture::{Estimator, LevelValues};
 pub use primary::{PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble, level_dimension};
 pub use sharp::{SHARP_CLASSES, sharp_vertices};
@@ -220,6 +222,8 @@ pub struct EnsembleStats<const L: usize = DEFAULT_MAX_LEVELS> {
     pub sharp_swaps: [[GlossySwapStats; SHARP_CLASSES]; SHARP_CLASSES],
     /// Paths that reached level 0 after last visiting the top level.
     pub round_trips: u64,
+    /// Level 0's moves by the origin of their path ([`lineage`]).
+    pub lineage: LineageStats<L>,
     /// `normalization[k]`: level k's independent proposals (large steps)
     /// as samples of b_k, with [`Estimator::Mixture`] (the bootstrap's not
     /// included).
@@ -234,6 +238,7 @@ impl<const L: usize> Default for EnsembleStats<L> {
             glossy_swaps: [GlossySwapStats::default(); L],
             sharp_swaps: [[GlossySwapStats::default(); SHARP_CLASSES]; SHARP_CLASSES],
             round_trips: 0,
+            lineage: LineageStats::default(),
             normalization: [NormalizationEstimate::default(); L],
         }
     }
@@ -253,6 +258,7 @@ impl<const L: usize> ChainStats for EnsembleStats<L> {
             }
         }
         self.round_trips += other.round_trips;
+        self.lineage.merge(&other.lineage);
     }
 }
 
@@ -399,6 +405,9 @@ pub struct Ensemble<const N: usize = DEFAULT_MAX_SEGMENTS, const L: usize = DEFA
     /// Per level: whether the path now there last visited the top level
     /// (it travels with the path through swaps).
     from_top: [bool; L],
+    /// Per level: the origin of the path now there ([`lineage`]; it
+    /// travels with the path too).
+    origins: [u8; L],
     scratch: State<N>,
     sampler: PcgSampler,
     normalization: NormalizationEstimate,
@@ -478,6 +487,7 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
             sweeps: 0,
             states: heapless::Vec::new(),
             from_top: [false; L],
+            origins: lineage::fresh(),
             scratch: State::default(),
             sampler,
             normalization: NormalizationEstimate::default(),
@@ -513,6 +523,7 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
         self.sweeps = 0;
         self.states.clear();
         self.from_top = [false; L];
+        self.origins = lineage::fresh();
         self.stats = EnsembleStats::default();
         self.normalization = NormalizationEstimate::default();
         self.level_normalization = [NormalizationEstimate::default(); L];
@@ -716,6 +727,7 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
         )?;
         e.swaps = config.swaps;
         e.estimator = config.estimator;
+        e.set_level0_moves(config.level0_moves);
         Ok(e)
     }
 
@@ -878,6 +890,12 @@ pub trait Replicas {
     fn commit_swap(&mut self, k: usize);
     /// Counts a swap attempt between levels k and k + 1.
     fn record_swap(&mut self, k: usize, accepted: bool, a: f32);
+    /// Level k's within-level moves accepted so far: (all, the large
+    /// steps among them).
+    fn accepted_moves(&self, k: usize) -> (u64, u64);
+    /// Every level's path's origin and the statistics they feed
+    /// ([`lineage`]).
+    fn lineage(&mut self) -> Lineage<'_>;
 }
 
 /// One sweep: `level0_moves` within-level moves at level 0 (at least one),
@@ -897,10 +915,10 @@ pub fn sweep<R: Replicas + ?Sized>(
     let m = r.levels();
     let moves = level0_moves.max(1);
     for _ in 0..moves {
-        r.move_within(0);
+        traced_move(r, 0);
     }
     for k in 1..m {
-        r.move_within(k);
+        traced_move(r, k);
     }
     if m < 2 {
         return moves;
@@ -934,6 +952,14 @@ pub(crate) fn counted_sweep<R: Replicas + ?Sized>(
     estimator.steps_of_sweep(level0_steps, level0_moves)
 }
 
+/// A within-level move at level k, its path's origin kept.
+fn traced_move<R: Replicas + ?Sized>(r: &mut R, k: usize) {
+    let before = r.accepted_moves(k);
+    r.move_within(k);
+    let after = r.accepted_moves(k);
+    lineage::after_move(r.lineage(), k, before, after);
+}
+
 /// One attempt to swap levels `k` and `k + 1`, accepted by (4); level 0's
 /// expected values are splatted when k = 0. Returns (a, accepted).
 pub fn attempt_swap<R: Replicas + ?Sized>(r: &mut R, k: usize) -> (f32, bool) {
@@ -947,6 +973,7 @@ pub fn attempt_swap<R: Replicas + ?Sized>(r: &mut R, k: usize) -> (f32, bool) {
     let accepted = a > 0.0 && r.uniform() < a;
     if accepted {
         r.commit_swap(k);
+        lineage::after_swap(r.lineage(), k);
     }
     r.record_swap(k, accepted, a);
     (a, accepted)
@@ -1120,6 +1147,18 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
         if k == 0 {
             let now = [&e.states[0].path, &e.states[1].path];
             record_sharp_swap(&mut e.stats, self.scene, now, &e.configs, (accepted, a));
+        }
+    }
+
+    fn accepted_moves(&self, k: usize) -> (u64, u64) {
+        lineage::accepted(&self.ensemble.stats.levels[k])
+    }
+
+    fn lineage(&mut self) -> Lineage<'_> {
+        let e = &mut *self.ensemble;
+        Lineage {
+            origins: &mut e.origins[..self.levels],
+            counters: e.stats.lineage.counters(),
         }
     }
 }

@@ -239,6 +239,8 @@ fn metropolis_rendered<C, St>(
         sharp_swaps: None,
         rough_weights: Vec::new(),
         round_trips: None,
+        lineage: Vec::new(),
+        arrivals: 0,
         ladder_warmup: None,
         dropped_non_finite: 0,
         large_steps: None,
@@ -465,6 +467,10 @@ where
                 report.sharp_swaps = (pairs > 0).then(|| Box::new(stats.sharp_swaps));
                 report.rough_weights = ladder.rough_weights.to_vec();
                 report.round_trips = Some(stats.round_trips);
+                if pairs > 0 {
+                    report.lineage = stats.lineage.level0_moves[..configs.len()].to_vec();
+                    report.arrivals = stats.lineage.arrivals;
+                }
                 if warmup != LadderWarmup::default() {
                     report.ladder_warmup = Some(Box::new(warmup));
                 }

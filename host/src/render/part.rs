@@ -658,6 +658,9 @@ pub fn merge_render(parts: &[(PathBuf, Part)]) -> Result<(crate::image::Image, R
                 // A merge shows the ladder's glossiness only.
                 rough_weights: Vec::new(),
                 round_trips: m0.round_trips.map(|_| 0),
+                // Not kept in a part, as the sharp-vertex table is not.
+                lineage: Vec::new(),
+                arrivals: 0,
                 ladder_warmup: None,
                 dropped_non_finite: 0,
                 large_steps: large_step_shares(&first.options),

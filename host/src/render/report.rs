@@ -177,6 +177,11 @@ pub struct MetropolisReport {
     /// the paper's levels scale the glossiness).
     pub rough_weights: Vec<f32>,
     pub round_trips: Option<u64>,
+    /// Level 0's moves by the origin of their path, level 0 first
+    /// (docs/method.md §19); empty with one level or after a merge.
+    pub lineage: Vec<u64>,
+    /// Swaps that brought level 0 a path of a relaxed origin.
+    pub arrivals: u64,
     /// How a warm-up chose the ladder (`--levels feedback`, `--levels
     /// bright`).
     pub ladder_warmup: Option<Box<LadderWarmup>>,
@@ -477,6 +482,18 @@ impl MetropolisReport {
                 "round trips (top level down to level 0): {r} ({per_second:.1} per second)"
             );
         }
+        let moves: u64 = self.lineage.iter().sum();
+        if moves > 0 {
+            let shares: Vec<String> = (self.lineage.iter())
+                .map(|&n| format!("{:.2}%", 100.0 * n as f64 / moves as f64))
+                .collect();
+            let _ = writeln!(
+                s,
+                "level 0's moves by the hottest level that changed their path (level 0 first): {} ({} arrivals by swap)",
+                shares.join(" "),
+                self.arrivals
+            );
+        }
         dropped_warning(&mut s, self.dropped_non_finite);
         s
     }
@@ -515,6 +532,10 @@ impl MetropolisReport {
                 })
                 .collect(),
             round_trips: self.round_trips,
+            level0_moves_by_origin: (!self.lineage.is_empty()).then(|| JsonLineage {
+                moves: self.lineage.clone(),
+                arrivals: self.arrivals,
+            }),
             sharp_swaps: self.sharp_swaps.as_ref().map(|t| {
                 t.iter()
                     .map(|row| row.iter().map(JsonGlossy::from).collect())
@@ -571,6 +592,10 @@ struct JsonReport<'a> {
     levels: Vec<JsonLevel<'a>>,
     swaps: Vec<JsonSwap>,
     round_trips: Option<u64>,
+    /// Level 0's moves by the hottest level that changed their path
+    /// (level 0 first), and the swaps that brought such paths.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    level0_moves_by_origin: Option<JsonLineage>,
     /// `sharp_swaps[i][j]`: the 0<->1 attempts whose level-0 path had i
     /// sharp vertices and level-1 path j (the last class: that many or
     /// more).
@@ -585,6 +610,12 @@ struct JsonReport<'a> {
     ladder_feedback: Option<JsonFeedback>,
     #[serde(skip_serializing_if = "Option::is_none")]
     ladder_cut: Option<JsonCut>,
+}
+
+#[derive(Serialize)]
+struct JsonLineage {
+    moves: Vec<u64>,
+    arrivals: u64,
 }
 
 #[derive(Serialize)]
@@ -762,6 +793,8 @@ mod tests {
             )),
             rough_weights: vec![0.0, 0.5],
             round_trips: Some(2),
+            lineage: vec![300, 100],
+            arrivals: 3,
             ladder_warmup: Some(Box::new(LadderWarmup {
                 feedback: Some(LadderFeedback {
                     target: 0.3,
@@ -811,6 +844,14 @@ mod tests {
         assert_eq!(j["swaps"][0]["pair"], serde_json::json!([0, 1]));
         assert_eq!(j["swaps"][0]["stats"]["accepted"], 3);
         assert_eq!(j["round_trips"], 2);
+        assert_eq!(j["level0_moves_by_origin"]["moves"][1], 100);
+        assert_eq!(j["level0_moves_by_origin"]["arrivals"], 3);
+        assert!(
+            r.summary()
+                .contains("(level 0 first): 75.00% 25.00% (3 arrivals"),
+            "{}",
+            r.summary()
+        );
         assert_eq!(j["sharp_swaps"][3][1]["attempts"], 2);
         assert_eq!(j["rough_weights"][1], 0.5);
         assert!(r.summary().contains("w = 0 0.5"), "{}", r.summary());

@@ -37,6 +37,7 @@
 //! generator, estimate every b_j pooled.
 
 use super::{EnsembleConfig, EnsembleStats, LevelConfigs, Replicas, SwapSchedule, counted_sweep};
+use super::{Lineage, lineage};
 use super::{has_glossy_vertex, record_sharp_swap, relabel_after_swap};
 use crate::chain::Chain;
 use crate::combined::{
@@ -112,6 +113,9 @@ pub struct PrimaryEnsemble<
     levels: heapless::Vec<Level<N, D>, L>,
     /// Per level: whether the path now there last visited the top level.
     from_top: [bool; L],
+    /// Per level: the origin of the path now there (`lineage`; it travels
+    /// with the path too).
+    origins: [u8; L],
     proposal: State<N>,
     /// A swap's two paths at their new levels: level k + 1's at k, then
     /// level k's at k + 1, with the numbers that make them there.
@@ -157,6 +161,7 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
             sweeps: 0,
             levels: heapless::Vec::new(),
             from_top: [false; L],
+            origins: lineage::fresh(),
             proposal: State::default(),
             exchanged: [State::default(), State::default()],
             preimages: [[0; D]; 2],
@@ -844,6 +849,19 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
         if k == 0 {
             let now = [&e.levels[0].state.path, &e.levels[1].state.path];
             record_sharp_swap(&mut e.stats, self.scene, now, &e.configs, (accepted, a));
+        }
+    }
+
+    fn accepted_moves(&self, k: usize) -> (u64, u64) {
+        lineage::accepted(&self.ensemble.stats.levels[k])
+    }
+
+    fn lineage(&mut self) -> Lineage<'_> {
+        let e = &mut *self.ensemble;
+        let levels = e.levels.len();
+        Lineage {
+            origins: &mut e.origins[..levels],
+            counters: e.stats.lineage.counters(),
         }
     }
 }

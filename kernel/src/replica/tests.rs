@@ -181,6 +181,35 @@ struct Toy {
     rng: PcgSampler,
     splats: std::vec::Vec<f64>,
     swaps: bool,
+    /// Per level: (accepted moves, accepted uniform draws).
+    accepted: std::vec::Vec<(u64, u64)>,
+    origins: std::vec::Vec<u8>,
+    lineage: LineageStats<4>,
+    /// The toy's own record of the same: each state's origin as its moves
+    /// and swaps made it, level 0's moves by origin, and the arrivals.
+    own_origins: std::vec::Vec<u8>,
+    moves_by_origin: [u64; 4],
+    arrivals: u64,
+}
+
+impl Toy {
+    fn new(states: &[usize], betas: &[f64], f0: &[f64], rng: PcgSampler, swaps: bool) -> Toy {
+        let origins: std::vec::Vec<u8> = (0..states.len() as u8).collect();
+        Toy {
+            states: states.to_vec(),
+            betas: betas.to_vec(),
+            f0: f0.to_vec(),
+            rng,
+            splats: std::vec![0.0; f0.len()],
+            swaps,
+            accepted: std::vec![(0, 0); states.len()],
+            own_origins: origins.clone(),
+            origins,
+            lineage: LineageStats::default(),
+            moves_by_origin: [0; 4],
+            arrivals: 0,
+        }
+    }
 }
 
 impl Toy {
@@ -199,7 +228,8 @@ impl Replicas for Toy {
     fn move_within(&mut self, k: usize) -> f32 {
         let n = self.f0.len();
         let x = self.states[k];
-        let y = if self.uniform() < 0.3 {
+        let uniform = self.uniform() < 0.3;
+        let y = if uniform {
             ((self.uniform() * n as f32) as usize).min(n - 1)
         } else if self.uniform() < 0.5 {
             (x + 1) % n
@@ -211,8 +241,19 @@ impl Replicas for Toy {
             self.splats[x] += (1.0 - a) as f64;
             self.splats[y] += a as f64;
         }
+        if k == 0 {
+            self.moves_by_origin[usize::from(self.own_origins[0])] += 1;
+        }
         if self.uniform() < a {
             self.states[k] = y;
+            self.accepted[k].0 += 1;
+            self.accepted[k].1 += u64::from(uniform);
+            let o = &mut self.own_origins[k];
+            if k > 0 {
+                *o = (*o).max(k as u8);
+            } else if uniform {
+                *o = 0;
+            }
         }
         a
     }
@@ -232,9 +273,61 @@ impl Replicas for Toy {
     }
     fn commit_swap(&mut self, k: usize) {
         self.states.swap(k, k + 1);
+        self.own_origins.swap(k, k + 1);
+        if k == 0 && self.own_origins[0] > 0 {
+            self.arrivals += 1;
+        }
     }
     fn record_swap(&mut self, _k: usize, _accepted: bool, a: f32) {
         assert!((0.0..=1.0).contains(&a));
+    }
+    fn accepted_moves(&self, k: usize) -> (u64, u64) {
+        self.accepted[k]
+    }
+    fn lineage(&mut self) -> Lineage<'_> {
+        let levels = self.levels();
+        Lineage {
+            origins: &mut self.origins[..levels],
+            counters: self.lineage.counters(),
+        }
+    }
+}
+
+/// The sweep keeps each level's path's origin as the toy's states' own
+/// histories have it (docs/method.md §19): level 0's moves by origin and
+/// the arrivals agree with the toy's record, every level-0 move is
+/// counted, and without swaps nothing comes from above.
+#[test]
+fn the_sweep_traces_where_level_zeros_paths_come_from() {
+    let f0 = [1.0, 2.0, 8.0, 3.0, 1.0, 0.5, 6.0, 2.0];
+    for (swaps, schedule, level0_moves) in [
+        (true, SwapSchedule::RandomPair, 1),
+        (true, SwapSchedule::EvenOdd, 3),
+        (false, SwapSchedule::RandomPair, 2),
+    ] {
+        let rng = PcgSampler::new(4, 7);
+        let mut toy = Toy::new(&[0, 3, 5, 7], &[1.0, 0.6, 0.3, 0.1], &f0, rng, swaps);
+        let mut steps = 0;
+        for i in 0..5000 {
+            steps += u64::from(sweep(&mut toy, schedule, i, level0_moves));
+        }
+        let l = toy.lineage;
+        let label = std::format!("swaps {swaps}, {schedule:?}, {level0_moves} level-0 moves");
+        assert_eq!(l.moves(), 5000 * u64::from(level0_moves), "{label}");
+        assert_eq!(l.level0_moves, toy.moves_by_origin, "{label}");
+        assert_eq!(l.arrivals, toy.arrivals, "{label}");
+        if swaps {
+            // The toy's levels overlap: a good part of level 0's time is
+            // spent on paths the ladder brought, the top's among them,
+            // never all of it.
+            let share = l.share_from(1);
+            assert!((0.05..0.95).contains(&share), "{label}: {share}");
+            assert!(l.share_from(3) > 0.0, "{label}: {l:?}");
+            assert!(l.arrivals > 100, "{label}: {l:?}");
+            assert!(steps > l.moves(), "{label}");
+        } else {
+            assert_eq!((l.share_from(1), l.arrivals), (0.0, 0), "{label}");
+        }
     }
 }
 
@@ -257,19 +350,13 @@ fn toy_ensemble_samples_level_zero_exactly() {
         (true, SwapSchedule::EvenOdd, 4),
     ];
     for (case, (swaps, schedule, level0_moves)) in cases.into_iter().enumerate() {
-        let mut toy = Toy {
-            states: std::vec![0, 3, 5, 7],
-            betas: std::vec![1.0, 0.6, 0.3, 0.1],
-            f0: f0.clone(),
-            // Streams 0–2 for the paper's schedule, 10 on for several
-            // level-0 moves: the test's z-scores are calibrated (RMS
-            // 0.97–1.07 per case over seeds 50–89, measured when the
-            // multi-move cases were added), and stream 4 happened to put
-            // one of its 40 means 4.3σ out (with 10× the sweeps, in range).
-            rng: PcgSampler::new(9, if level0_moves > 1 { 10 + case } else { case } as u64),
-            splats: std::vec![0.0; 8],
-            swaps,
-        };
+        // Streams 0–2 for the paper's schedule, 10 on for several level-0
+        // moves: the test's z-scores are calibrated (RMS 0.97–1.07 per
+        // case over seeds 50–89, measured when the multi-move cases were
+        // added), and stream 4 happened to put one of its 40 means 4.3σ
+        // out (with 10× the sweeps, in range).
+        let rng = PcgSampler::new(9, if level0_moves > 1 { 10 + case } else { case } as u64);
+        let mut toy = Toy::new(&[0, 3, 5, 7], &[1.0, 0.6, 0.3, 0.1], &f0, rng, swaps);
         let mut hist = [0u64; 8];
         let batches = 20;
         let mut batch_means = std::vec::Vec::new();
@@ -346,4 +433,50 @@ fn combined_weights_follow_a_bootstrap_in_place() {
     // The paper's estimator uses no weights.
     e.set_estimator(Estimator::Level0);
     assert_eq!(e.combined_weights(), CombinedWeights::NONE);
+}
+
+/// Both ensembles keep the changed-above bits through their own moves and
+/// swaps: every level-0 move is counted, arrivals are accepted 0↔1 swaps,
+/// and on a glossy box with three levels part (never all) of level 0's
+/// moves start from paths the ladder brought; one level has none.
+#[test]
+fn ensembles_count_level_zeros_moves_from_above() {
+    fn check<C: Chain<Config = EnsembleConfig, Stats = EnsembleStats>>(space: &str) {
+        let scene = crate::analytic::glossy_box::scene(16, 16).unwrap();
+        let n = Some(crate::analytic::glossy_box::MAX_GLOSSINESS);
+        let base = MltConfig::for_scene(n);
+        for levels in [1, 3] {
+            let ladder: Ladder = Ladder::with_levels(n, levels);
+            let config = EnsembleConfig {
+                level0_moves: 4,
+                ..EnsembleConfig::new(ladder.level_configs(&base, None))
+            };
+            let mut e = C::bootstrap(&scene, &config, 11, 2, 1024).unwrap();
+            for _ in 0..3000 {
+                e.step(&scene, &mut crate::NoSplat);
+            }
+            let s = e.stats();
+            let l = s.lineage;
+            let level0 = &s.levels[0];
+            let moves = level0.large_step.proposed
+                + level0.perturbation.proposed
+                + level0.path_perturbation.proposed;
+            let label = std::format!("{space}, {levels} levels: {:?}", &l.level0_moves[..3]);
+            std::println!("{label}, {} arrivals", l.arrivals);
+            assert_eq!(l.moves(), moves, "{label}");
+            assert_eq!(l.moves(), 3000 * 4, "{label}");
+            assert!(l.arrivals <= s.swaps[0].accepted, "{label}");
+            // No origin above the ladder's top.
+            assert_eq!(l.share_from(levels), 0.0, "{label}");
+            if levels == 1 {
+                assert_eq!(l.arrivals, 0, "{label}");
+            } else {
+                assert!(l.arrivals > 0, "{label}");
+                let share = l.share_from(1);
+                assert!(share > 0.0 && share < 1.0, "{label}");
+            }
+        }
+    }
+    check::<Ensemble>("path space");
+    check::<PrimaryEnsemble>("primary space");
 }
