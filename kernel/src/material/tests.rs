@@ -928,6 +928,16 @@ fn blended_lobes_are_sampled_as_their_pdf() {
     std::println!("blended_lobes_are_sampled_as_their_pdf: {bins_tested} bins tested");
 }
 
+/// The bin of a draw at radial coordinate `x` (between `edges`, the
+/// outermost ring taking everything past the last edge) and azimuth `phi`
+/// in [0, 2π) of `sectors` sectors: the layout of `sphere_bins` and
+/// `half_vector_bin_probabilities`.
+fn bin_index(edges: &[f64], sectors: usize, x: f64, phi: f64) -> usize {
+    let ring = edges.partition_point(|e| *e <= x).clamp(1, edges.len() - 1) - 1;
+    let sector = ((phi / (2.0 * PI64) * sectors as f64) as usize).min(sectors - 1);
+    ring * sectors + sector
+}
+
 /// 200 000 draws of `m.sample` from wo at `deg` against `m.pdf`'s bin
 /// probabilities (the test of [`sample_is_distributed_as_pdf`]); returns
 /// the number of bins tested on their own.
@@ -953,12 +963,7 @@ fn assert_sampled_as_pdf(m: &Material, deg: f64, relaxation: Relaxation, rng: &m
                 let w = dv(smp.wi);
                 let theta = w.cross(axis).length().atan2(w.dot(axis));
                 let phi = w.dot(t).atan2(w.dot(s)).rem_euclid(2.0 * PI64);
-                let i = edges
-                    .partition_point(|e| *e <= theta)
-                    .clamp(1, edges.len() - 1)
-                    - 1;
-                let k = ((phi / (2.0 * PI64) * sectors as f64) as usize).min(sectors - 1);
-                counts[i * sectors + k] += 1;
+                counts[bin_index(&edges, sectors, theta, phi)] += 1;
             }
         }
     }
@@ -1226,12 +1231,7 @@ fn sample_draws_beckmann_half_vectors() {
                         let h = (wo + dv(smp.wi).normalize()).normalize();
                         let tt = n * n * (h.cross(normal).length() / h.dot(normal)).powi(2);
                         let phi = h.dot(t).atan2(h.dot(s)).rem_euclid(2.0 * PI64);
-                        let i = edges
-                            .partition_point(|e| *e <= tt)
-                            .clamp(1, edges.len() - 1)
-                            - 1;
-                        let k = ((phi / (2.0 * PI64) * sectors as f64) as usize).min(sectors - 1);
-                        counts[i * sectors + k] += 1;
+                        counts[bin_index(&edges, sectors, tt, phi)] += 1;
                     }
                 }
             }

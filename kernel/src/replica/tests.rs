@@ -210,9 +210,7 @@ impl Toy {
             arrivals: 0,
         }
     }
-}
 
-impl Toy {
     fn f(&self, level: usize, state: usize) -> f64 {
         self.f0[state].powf(self.betas[level])
     }
@@ -435,7 +433,7 @@ fn combined_weights_follow_a_bootstrap_in_place() {
     assert_eq!(e.combined_weights(), CombinedWeights::NONE);
 }
 
-/// Both ensembles keep the changed-above bits through their own moves and
+/// Both ensembles keep their paths' origins through their own moves and
 /// swaps: every level-0 move is counted, arrivals are accepted 0↔1 swaps,
 /// and on a glossy box with three levels part (never all) of level 0's
 /// moves start from paths the ladder brought; one level has none.
