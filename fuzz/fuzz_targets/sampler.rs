@@ -110,7 +110,10 @@ struct Input {
     /// its chain (`Estimator::Combined`); with it, bit 2 makes the
     /// primary-space ensemble's independent samples next-event walks
     /// (`Independent::NextEvent`) and bit 3 counts a chain step as 0.1 of
-    /// one (`EnsembleConfig::chain_weight`).
+    /// one (`EnsembleConfig::chain_weight`), and the mixture estimators
+    /// are `Estimator::MixtureCombined` (every level's large steps splatted
+    /// as independent samples). Bit 4 gives the bootstrapped path-space
+    /// ensemble a mixture estimator.
     connections: u8,
     ops: Vec<Op>,
 }
@@ -172,6 +175,11 @@ fuzz_target!(|input: Input| {
     } else {
         Estimator::Level0
     };
+    let mixture_estimator = if combined {
+        Estimator::MixtureCombined
+    } else {
+        Estimator::Mixture
+    };
     let pss_config = PssmltConfig {
         tracer,
         large_step_probability: base.large_step_probability,
@@ -218,7 +226,11 @@ fuzz_target!(|input: Input| {
                         Ok(mut e) => {
                             check::normalization(e.normalization());
                             assert_eq!(e.levels(), configs.len().min(L));
-                            e.set_estimator(one_level_estimator);
+                            e.set_estimator(if input.connections & 16 != 0 {
+                                mixture_estimator
+                            } else {
+                                one_level_estimator
+                            });
                             ensemble = Some(e);
                         }
                         Err(_) => ensemble = None,
@@ -446,7 +458,7 @@ fuzz_target!(|input: Input| {
                         levels: LevelConfigs::from_slice(&configs[..configs.len().min(L)])
                             .unwrap_or_default(),
                         estimator: if mixture {
-                            Estimator::Mixture
+                            mixture_estimator
                         } else {
                             one_level_estimator
                         },

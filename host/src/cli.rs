@@ -140,8 +140,12 @@ pub struct RenderArgs {
     /// paper's), `combined` (pssmlt, mlt, remlt: level 0's chain and its
     /// large steps as independent samples, weighted by the balance
     /// heuristic between the two, Kelemen et al. 2002; docs/method.md §14)
-    /// or `mixture` (remlt: every level's chain, weighted by the balance
-    /// heuristic over the levels' targets f*_k/b_k; docs/method.md §8).
+    /// `mixture` (remlt: every level's chain, weighted by the balance
+    /// heuristic over the levels' targets f*_k/b_k; docs/method.md §8) or
+    /// `mixture-combined` (remlt: every level's chain and every level's
+    /// large steps as independent samples, the balance heuristic over the
+    /// targets and the generators' densities; large-step probability 0.5
+    /// unless given; docs/method.md §20).
     /// Default: combined for mlt (measured best on five of the six
     /// benchmark scenes) and remlt (at large-step probability 0.5, below
     /// level0's error on four of the six in one sitting, on all six in
@@ -336,8 +340,8 @@ pub struct ConvergenceArgs {
     )]
     pub scenes: Vec<String>,
     /// Methods, comma separated, each `METHOD[:PART+PART…]` with parts
-    /// level-angle, per-vertex (--perturbation), level0, combined, mixture
-    /// (--estimator), random, even-odd (--swaps), path, primary (--space),
+    /// level-angle, per-vertex (--perturbation), level0, combined, mixture,
+    /// mixture-combined (--estimator), random, even-odd (--swaps), path, primary (--space),
     /// level0-moves=R (--level0-moves), path-moves=P (--path-moves),
     /// light-tracing=Q (--light-tracing), bidirectional=Q (--bidirectional),
     /// large-step=P (--large-step-probability), levels=L (--levels; a
@@ -504,8 +508,9 @@ pub fn parse_estimator(s: &str) -> Result<Estimator> {
         "level0" => Ok(Estimator::Level0),
         "mixture" => Ok(Estimator::Mixture),
         "combined" => Ok(Estimator::Combined),
+        "mixture-combined" => Ok(Estimator::MixtureCombined),
         _ => Err(Error::InvalidValue(format!(
-            "{s:?} must be `level0`, `combined` or `mixture`"
+            "{s:?} must be `level0`, `combined`, `mixture` or `mixture-combined`"
         ))),
     }
 }
@@ -760,6 +765,10 @@ impl RenderArgs {
             (
                 self.estimator == Some(Estimator::Mixture),
                 "--estimator mixture",
+            ),
+            (
+                self.estimator == Some(Estimator::MixtureCombined),
+                "--estimator mixture-combined",
             ),
             (self.level0_moves.is_some(), "--level0-moves"),
         ];

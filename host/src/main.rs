@@ -217,6 +217,9 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
         }
         tempera::render::Estimator::Combined => light_text,
         tempera::render::Estimator::Mixture => format!("{light_text}, mixture estimator"),
+        tempera::render::Estimator::MixtureCombined => {
+            format!("{light_text}, mixture estimator with every level's large steps")
+        }
     };
     let light_text = match settings.metropolis.chain_weight {
         Some(w) => format!("{light_text}, chain weight {w}"),

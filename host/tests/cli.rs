@@ -50,6 +50,30 @@ fn bad_arguments_are_refused_with_the_option_named() {
             "--estimator mixture is only for --method remlt",
         ),
         (
+            &[
+                "render",
+                "--method",
+                "pssmlt",
+                "--estimator",
+                "mixture-combined",
+            ],
+            "--estimator mixture-combined is only for --method remlt",
+        ),
+        (
+            &[
+                "render",
+                "--method",
+                "remlt",
+                "--space",
+                "primary",
+                "--estimator",
+                "mixture-combined",
+                "--independent",
+                "next-event",
+            ],
+            "--estimator combined",
+        ),
+        (
             &["render", "--method", "pt", "--estimator", "combined"],
             "--estimator",
         ),
@@ -386,6 +410,8 @@ fn metropolis_methods_render_and_report() {
         "remlt --levels feedback:0.25",
         "remlt --levels auto",
         "remlt --level0-moves 8 --estimator mixture",
+        "remlt --estimator mixture-combined --level0-moves 4",
+        "remlt --space primary --estimator mixture-combined --path-moves 0.3",
         "mlt --space primary --path-moves 0.3",
         "mlt --light-tracing 0.5",
         "remlt --light-tracing 0.5",
@@ -445,15 +471,22 @@ fn metropolis_methods_render_and_report() {
         // combine their large steps with the chain by default, at
         // probability 0.5 (pssmlt keeps its own).
         let chains = method == "mlt" || method == "remlt";
-        let combined = variant.contains("combined") || (chains && !variant.contains("--estimator"));
+        let every_level = variant.contains("mixture-combined");
+        let combined = (variant.contains("combined") && !every_level)
+            || (chains && !variant.contains("--estimator"));
         assert_eq!(
             header.contains("large steps combined with the chain"),
             combined,
             "{variant}: {header}"
         );
         assert_eq!(
+            header.contains("mixture estimator with every level's large steps"),
+            every_level,
+            "{variant}: {header}"
+        );
+        assert_eq!(
             header.contains("large-step probability 0.5"),
-            chains && combined,
+            chains && (combined || every_level),
             "{variant}: {header}"
         );
         let j = std::fs::read_to_string(&json).unwrap();

@@ -125,6 +125,7 @@ fn shards_merged_are_the_single_run_to_the_byte_for_every_method() {
         "pssmlt --estimator combined",
         "mlt --space path --estimator combined",
         "remlt --estimator combined --path-moves 0.3",
+        "remlt --estimator mixture-combined --level0-moves 4",
     ] {
         let single = dir.join(format!("{}-single.exr", method.replace(' ', "")));
         ok(

@@ -333,7 +333,7 @@ pub struct PssmltConfig {
     pub small_step: SmallStep,
     /// Which samples make the picture: the chain's alone
     /// ([`Estimator::Level0`], the default) or with its large steps
-    /// ([`Estimator::Combined`]); [`Estimator::Mixture`] needs levels and is
+    /// ([`Estimator::Combined`]); the mixture estimators need levels and are
     /// not valid here.
     pub estimator: Estimator,
 }
@@ -355,7 +355,7 @@ impl PssmltConfig {
     pub fn is_valid(&self) -> bool {
         (0.0..=1.0).contains(&self.large_step_probability)
             && self.small_step.is_valid()
-            && self.estimator != Estimator::Mixture
+            && !self.estimator.is_mixture()
     }
 
     /// The weights of [`Estimator::Combined`] with b estimated as `b` (a

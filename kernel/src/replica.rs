@@ -39,7 +39,7 @@ use crate::scene::SceneQuery;
 pub use feedback::GlossySwapStats;
 pub use hot_end::DEFAULT_DARK_SHARE;
 pub use lineage::{Lineage, LineageCounters, LineageStats};
-pub use mixture::{Estimator, LevelValues};
+pub use mixture::{Estimator, LevelValues, MixtureWeights};
 pub use primary::{PRIMARY_DIMENSION, PrimaryCandidate, PrimaryEnsemble, level_dimension};
 pub use sharp::{SHARP_CLASSES, sharp_vertices};
 
@@ -295,6 +295,22 @@ pub(crate) fn record_sharp_swap<S: SceneQuery + ?Sized, const N: usize, const L:
 
 /// True when the path has a vertex with a glossy lobe (its targets differ
 /// between levels).
+/// A path's values at every level, with every level's generator density
+/// when `pdfs` ([`Estimator::MixtureCombined`]).
+pub(crate) fn evaluate_values<S: SceneQuery + ?Sized, const N: usize, const L: usize>(
+    values: &mut LevelValues<L>,
+    scene: &S,
+    path: &crate::path::Path<N>,
+    configs: &[MltConfig],
+    pdfs: bool,
+) {
+    if pdfs {
+        values.evaluate_with_pdfs(scene, path, configs);
+    } else {
+        values.evaluate(scene, path, configs);
+    }
+}
+
 pub(crate) fn has_glossy_vertex<const N: usize>(path: &crate::path::Path<N>) -> bool {
     path.vertices.iter().any(|v| v.material.has_glossy_lobe())
 }
@@ -422,8 +438,9 @@ pub struct Ensemble<const N: usize = DEFAULT_MAX_SEGMENTS, const L: usize = DEFA
     scratch_values: LevelValues<L>,
     /// False when `values` may not match the states (after `states_mut`).
     values_fresh: bool,
-    /// Mixture estimator: b_0/b_k, set at the start of each sweep.
-    ratios: [f64; L],
+    /// Mixture estimators: the weights' coefficients, set at the start of
+    /// each sweep.
+    weights: MixtureWeights<L>,
     /// Combined estimator: the weights of level 0's chain and large steps,
     /// fixed at the first sweep ([`Ensemble::combined_weights`]).
     combined: CombinedWeights,
@@ -497,7 +514,7 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
             values: [LevelValues::default(); L],
             scratch_values: LevelValues::default(),
             values_fresh: false,
-            ratios: [0.0; L],
+            weights: MixtureWeights::default(),
             combined: CombinedWeights::NONE,
         }
     }
@@ -641,13 +658,27 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
 
     /// Makes the mixture estimator's cached values those of the states.
     fn refresh_values<S: SceneQuery + ?Sized>(&mut self, scene: &S) {
-        if self.estimator == Estimator::Mixture && !self.values_fresh {
+        if self.estimator.is_mixture() && !self.values_fresh {
             let configs = &self.configs[..self.states.len()];
+            let pdfs = self.estimator == Estimator::MixtureCombined;
             for (v, state) in self.values.iter_mut().zip(&self.states) {
-                v.evaluate(scene, &state.path, configs);
+                evaluate_values(v, scene, &state.path, configs, pdfs);
             }
             self.values_fresh = true;
         }
+    }
+
+    /// The mixture estimators' weights for the sweep to come, from the
+    /// levels' estimates of b now.
+    fn refresh_weights(&mut self) {
+        let levels = self.states.len();
+        self.weights.set_for_levels(
+            &self.level_normalization[..levels],
+            self.level0_moves,
+            &self.configs[..levels],
+            0.0,
+            self.estimator == Estimator::MixtureCombined,
+        );
     }
 
     /// One within-level move at level `k` alone (the sweep's first part;
@@ -662,11 +693,7 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
     ) -> Option<f32> {
         if k < self.levels() {
             self.refresh_values(scene);
-            mixture::ratios(
-                &self.level_normalization[..self.states.len()],
-                self.level0_moves,
-                &mut self.ratios,
-            );
+            self.refresh_weights();
             Some(self.replicas(scene, splat).move_within(k))
         } else {
             None
@@ -741,8 +768,7 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
         self.sweeps += 1;
         self.refresh_values(scene);
         self.combined_weights();
-        let levels = self.states.len();
-        mixture::ratios(&self.level_normalization[..levels], moves, &mut self.ratios);
+        self.refresh_weights();
         counted_sweep(&mut self.replicas(scene, splat), schedule)
     }
 
@@ -856,7 +882,7 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
         shares: &[f64],
         out: &mut [f64],
     ) -> bool {
-        if config.estimator != Estimator::Mixture {
+        if !config.estimator.is_mixture() {
             return false;
         }
         out.iter_mut().for_each(|o| *o = 0.0);
@@ -1006,11 +1032,21 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize>
         );
         // A failed draw (pdf 0) or a proposal that cannot be accepted is
         // never splatted nor counted in the b_k: no need for its values.
+        let combined = e.estimator == Estimator::MixtureCombined;
         if step.a > 0.0 || (step.large && e.scratch.pdf > 0.0) {
-            e.scratch_values
-                .evaluate(self.scene, &e.scratch.path, &e.configs[..levels]);
+            let configs = &e.configs[..levels];
+            evaluate_values(
+                &mut e.scratch_values,
+                self.scene,
+                &e.scratch.path,
+                configs,
+                combined,
+            );
         }
         if step.large {
+            if e.scratch.pdf > 0.0 {
+                mixture::splat_independent(self.splat, &e.scratch_values, &e.weights);
+            }
             mixture::add_large_step(
                 self.scene,
                 &e.scratch,
@@ -1022,8 +1058,13 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize>
                 &mut e.normalization,
             );
         }
-        let ratios = &e.ratios[..levels];
-        mixture::splat_move(self.splat, &e.values[k], &e.scratch_values, ratios, step.a);
+        mixture::splat_move(
+            self.splat,
+            &e.values[k],
+            &e.scratch_values,
+            &e.weights,
+            step.a,
+        );
         if accept_step(
             &mut e.sampler,
             &mut e.states[k],
@@ -1050,7 +1091,7 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
 
     fn move_within(&mut self, k: usize) -> f32 {
         let e = &mut *self.ensemble;
-        if e.estimator == Estimator::Mixture {
+        if e.estimator.is_mixture() {
             return self.move_within_mixture(k);
         }
         let weights = if e.estimator == Estimator::Combined {
@@ -1079,7 +1120,7 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
     /// every level already.
     fn swap_targets(&mut self, k: usize) -> [f64; 4] {
         let e = &mut *self.ensemble;
-        if e.estimator == Estimator::Mixture {
+        if e.estimator.is_mixture() {
             let (lower, upper) = (&e.values[k], &e.values[k + 1]);
             return [
                 lower.targets[k],
@@ -1108,7 +1149,7 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize> 
     fn splat_swap(&mut self, a: f32) {
         let e = &mut *self.ensemble;
         match e.estimator {
-            Estimator::Mixture => {}
+            Estimator::Mixture | Estimator::MixtureCombined => {}
             Estimator::Level0 => {
                 splat_expected(self.splat, &e.states[0].path, 1.0 - a);
                 splat_expected(self.splat, &e.scratch.path, a);
@@ -1181,10 +1222,12 @@ mod size {
         let stats = core::mem::size_of::<super::EnsembleStats>();
         // The ensemble owns its level configurations.
         let configs = core::mem::size_of::<super::LevelConfigs>();
-        // The mixture estimator's caches: every state's (and the
-        // proposal's) values at every level, the levels' b_k and ratios.
+        // The mixture estimators' caches: every state's (and the
+        // proposal's) values and densities at every level, the levels' b_k
+        // and the weights' coefficients.
         let values = 25 * core::mem::size_of::<super::LevelValues<24>>();
-        let estimates = 24 * core::mem::size_of::<crate::mh::NormalizationEstimate>() + 24 * 8;
+        let estimates = 24 * core::mem::size_of::<crate::mh::NormalizationEstimate>()
+            + core::mem::size_of::<super::MixtureWeights<24>>();
         std::println!(
             "of which the mixture estimator's caches: {} B",
             values + estimates

@@ -304,6 +304,51 @@ fn remlt_with_large_steps_combined_converges_to_the_path_tracer() {
     scene.assert_clean();
 }
 
+/// The mixture estimator with every level's large steps as independent
+/// samples (docs/method.md §20) converges to the path tracer, through the
+/// render the command line runs: in path space on the paper's ladder
+/// (light-traced large steps, so each generator density is a mixture of
+/// two techniques) and on the blended ladder with every level moving once
+/// a sweep (the relaxed levels' samples then a third and more of the
+/// picture), and in primary space with path moves (whose share is not a
+/// large step's). A generator term with the wrong rate, a level's density
+/// at the wrong glossiness, an independent splat at the wrong scale or a
+/// swap that leaves a path's densities behind would show here as a bias.
+/// 96 mutations per pixel, the other mixture checks' (the relaxed levels'
+/// start-up bias enters the picture from the first sweep).
+#[test]
+fn remlt_with_every_levels_large_steps_converges_to_the_path_tracer() {
+    use tempera::render::{BlendWeights, Levels, Method, Space};
+    use tempera_kernel::Estimator::MixtureCombined;
+    let (scene, _, n_max) = scene("paper", 32, 32);
+    let image = |seed, options: &dyn Fn(&mut tempera::render::MetropolisOptions)| {
+        convergence::image_with(&scene, n_max, Method::Remlt, seed, 96, |m| {
+            m.estimator = Some(MixtureCombined);
+            options(m)
+        })
+    };
+    assert_converges("paper (mixture-combined, path space)", &scene, |seed| {
+        image(seed, &|m| {
+            m.light_tracing = Some(0.25);
+            m.level0_moves = Some(3);
+        })
+    });
+    assert_converges("paper (mixture-combined, blend, R = 1)", &scene, |seed| {
+        image(seed, &|m| {
+            m.levels = Levels::Blend(BlendWeights::DEFAULT);
+            m.level0_moves = Some(1);
+        })
+    });
+    assert_converges("paper (mixture-combined, primary space)", &scene, |seed| {
+        image(seed, &|m| {
+            m.space = Space::Primary;
+            m.path_moves = 0.3;
+            m.level0_moves = Some(3);
+        })
+    });
+    scene.assert_clean();
+}
+
 #[test]
 fn remlt_with_per_vertex_sizes_converges_to_the_path_tracer() {
     let (scene, config, n_max) = scene("paper", 32, 32);

@@ -82,13 +82,14 @@ impl Variant {
                     };
                     "mlt, remlt"
                 }
-                "level0" | "mixture" | "combined" => {
+                "level0" | "mixture" | "combined" | "mixture-combined" => {
                     o.estimator = Some(match part {
                         "level0" => Estimator::Level0,
                         "mixture" => Estimator::Mixture,
+                        "mixture-combined" => Estimator::MixtureCombined,
                         _ => Estimator::Combined,
                     });
-                    if part == "mixture" {
+                    if part.starts_with("mixture") {
                         "remlt"
                     } else {
                         "pssmlt, mlt, remlt"

@@ -415,7 +415,7 @@ where
         independent: settings.metropolis.independent,
         chain_weight: settings.metropolis.chain_weight.unwrap_or(1.0),
     };
-    let mixture = settings.metropolis.estimator(settings.method) == Estimator::Mixture;
+    let mixture = settings.metropolis.estimator(settings.method).is_mixture();
     let primary = settings.metropolis.space == Space::Primary;
     let path_moves = primary && settings.metropolis.path_moves > 0.0;
     let configs = &config.levels;

@@ -836,6 +836,7 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
             match m.estimator(settings.method) {
                 super::Estimator::Level0 => "level0",
                 super::Estimator::Mixture => "mixture",
+                super::Estimator::MixtureCombined => "mixture-combined",
                 super::Estimator::Combined => "combined",
             }
             .into(),

@@ -396,9 +396,12 @@ impl MetropolisOptions {
     /// (the paper's 0.3).
     pub fn large_step_probability(&self, method: Method) -> Option<f32> {
         let chains = matches!(method, Method::Mlt | Method::Remlt);
-        self.large_step_probability
-            .or((chains && self.estimator(method) == Estimator::Combined)
-                .then_some(COMBINED_LARGE_STEP_PROBABILITY))
+        self.large_step_probability.or((chains
+            && matches!(
+                self.estimator(method),
+                Estimator::Combined | Estimator::MixtureCombined
+            ))
+        .then_some(COMBINED_LARGE_STEP_PROBABILITY))
     }
 
     /// Which samples make `method`'s picture: the estimator given, else

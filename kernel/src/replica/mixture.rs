@@ -29,7 +29,24 @@
 //! the same number. A path's values at every level are its own, so they
 //! travel with it through swaps and acceptances, and only a new proposal's
 //! are computed.
+//!
+//! [`Estimator::MixtureCombined`] completes the denominator of §8 with the
+//! generators: level i also draws q_i n_i independent paths a sweep from
+//! p_i (its large steps, q_i their share of its moves), so
+//!
+//!   D(z) = Σ_i n_i f*_i(z) / b_i + Σ_i q_i n_i p_i(z)
+//!
+//! and every large step's path y, of any level, is an independent sample
+//! too: it adds h(y) f_0(y) / D(y) a sweep. In the chains' scale (times
+//! b_0/n_0) the chain splat is f_0 / D' and the independent one
+//! b_0 f_0 / D', D' = Σ_i r_i f*_i + b_0 Σ_i q_i (n_i/n_0) p_i, the
+//! latter resolved times N_pixels / M with no b at all, as
+//! kernel/src/combined.rs does with level 0's alone (one level: exactly
+//! its weights). The weights partition unity for whatever positive b_i
+//! they use, so the independent samples are unbiased given the chains'
+//! splats' b; all of it is docs/method.md §20.
 
+use crate::combined::CombinedWeights;
 use crate::mh::{NormalizationEstimate, Splat};
 use crate::mlt::independent_pdf;
 use crate::mlt::{MltConfig, State};
@@ -49,6 +66,10 @@ pub enum Estimator {
     /// balance-heuristic weights between the two (Kelemen et al. 2002;
     /// [`crate::CombinedWeights`]). Also plain MLT's and PSSMLT's.
     Combined,
+    /// Every level's chain and every level's large steps as independent
+    /// samples, balance-heuristic weights over all of them (the full
+    /// denominator of docs/method.md §8; this module).
+    MixtureCombined,
 }
 
 impl Estimator {
@@ -59,8 +80,14 @@ impl Estimator {
     pub(crate) fn steps_of_sweep(self, level0_steps: u32, level0_moves: u32) -> u32 {
         match self {
             Estimator::Level0 | Estimator::Combined => level0_steps,
-            Estimator::Mixture => level0_moves.max(1),
+            Estimator::Mixture | Estimator::MixtureCombined => level0_moves.max(1),
         }
+    }
+
+    /// Whether every level's moves make the picture (this module's
+    /// estimators).
+    pub fn is_mixture(self) -> bool {
+        matches!(self, Estimator::Mixture | Estimator::MixtureCombined)
     }
 }
 
@@ -73,6 +100,11 @@ pub struct LevelValues<const L: usize> {
     pub color0: Vec3,
     /// Raster position of the path's first segment.
     pub film: Vec2,
+    /// p_i, level i's generator density of the path
+    /// ([`LevelValues::evaluate_with_pdfs`]; zeros otherwise).
+    pub pdfs: [f64; L],
+    /// Whether `pdfs` were evaluated.
+    pub pdfs_known: bool,
 }
 
 impl<const L: usize> Default for LevelValues<L> {
@@ -81,6 +113,8 @@ impl<const L: usize> Default for LevelValues<L> {
             targets: [0.0; L],
             color0: Vec3::ZERO,
             film: Vec2::ZERO,
+            pdfs: [0.0; L],
+            pdfs_known: false,
         }
     }
 }
@@ -114,20 +148,172 @@ impl<const L: usize> LevelValues<L> {
         }
     }
 
-    /// The splat of docs/method.md §8 for this path, `ratios[i]` = b_0/b_i:
-    /// f_0 / Σ_i r_i f*_i (zero when f_0 is).
-    pub fn splat_value(&self, ratios: &[f64]) -> Vec3 {
+    /// [`LevelValues::evaluate`], and every level's generator density of
+    /// the path (for [`Estimator::MixtureCombined`]); a path that carries
+    /// no light at any level needs none.
+    pub fn evaluate_with_pdfs<S: SceneQuery + ?Sized, const N: usize>(
+        &mut self,
+        scene: &S,
+        path: &Path<N>,
+        configs: &[MltConfig],
+    ) {
+        self.evaluate(scene, path, configs);
+        self.pdfs_known = true;
+        if self.targets.iter().all(|t| !(*t > 0.0)) {
+            return;
+        }
+        let glossy = super::has_glossy_vertex(path);
+        for (i, config) in configs.iter().take(L).enumerate() {
+            self.pdfs[i] = if i > 0 && !glossy {
+                self.pdfs[0]
+            } else {
+                independent_pdf(scene, &path.vertices, config)
+            };
+        }
+    }
+
+    /// D' of the module docs for this path (0 and below: no sample of any
+    /// technique could have made it).
+    fn denominator(&self, weights: &MixtureWeights<L>) -> f64 {
+        let chains: f64 = weights
+            .ratios
+            .iter()
+            .zip(&self.targets)
+            .map(|(r, t)| r * t)
+            .sum();
+        if weights.combines() {
+            let generators: f64 = weights
+                .generators
+                .iter()
+                .zip(&self.pdfs)
+                .map(|(g, p)| g * p)
+                .sum();
+            chains + generators
+        } else {
+            chains
+        }
+    }
+
+    /// The chain splat of docs/method.md §8 for this path, with
+    /// `weights.ratios[i]` = r_i = (n_i/n_0) b_0/b_i: f_0 / D' (zero when
+    /// f_0 is).
+    pub fn splat_value(&self, weights: &MixtureWeights<L>) -> Vec3 {
         if !(self.targets[0] > 0.0) {
             return Vec3::ZERO;
         }
-        let d: f64 = ratios.iter().zip(&self.targets).map(|(r, t)| r * t).sum();
-        let w = self.targets[0] / d;
+        let w = self.targets[0] / self.denominator(weights);
         if w.is_finite() && w > 0.0 {
             self.color0 * w as f32
         } else {
             Vec3::ZERO
         }
     }
+
+    /// The independent splat of a large step's path: b̂_0 f_0 / D' (zero
+    /// without the generators' terms, or when f_0 is).
+    pub fn independent_value(&self, weights: &MixtureWeights<L>) -> Vec3 {
+        if !(weights.combines() && self.targets[0] > 0.0) {
+            return Vec3::ZERO;
+        }
+        let w = weights.b0 * self.targets[0] / self.denominator(weights);
+        if w.is_finite() && w > 0.0 {
+            self.color0 * w as f32
+        } else {
+            Vec3::ZERO
+        }
+    }
+}
+
+/// The coefficients of the mixture estimators' denominator D' (module
+/// docs), set from the levels' estimates of b at the start of each sweep.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MixtureWeights<const L: usize> {
+    /// r_i = (n_i/n_0) b̂_0/b̂_i.
+    pub ratios: [f64; L],
+    /// b̂_0 q_i n_i/n_0: level i's large steps per level-0 move, times b̂_0
+    /// (zeros for [`Estimator::Mixture`]).
+    pub generators: [f64; L],
+    /// b̂_0, the scale of the independent splats.
+    pub b0: f64,
+}
+
+impl<const L: usize> Default for MixtureWeights<L> {
+    fn default() -> Self {
+        MixtureWeights {
+            ratios: [0.0; L],
+            generators: [0.0; L],
+            b0: 0.0,
+        }
+    }
+}
+
+impl<const L: usize> MixtureWeights<L> {
+    /// The weights from the levels' estimates, with n_0 = `level0_moves`
+    /// and n_i = 1 above; with `large_rates` (q_i, level i's large steps
+    /// per move) the generators' terms too, else none. A level whose
+    /// estimate is still 0 (it has seen no light-carrying independent
+    /// path, which the bootstrap rules out) gets r_i = 0, dropping its
+    /// chain's term.
+    pub fn set(
+        &mut self,
+        estimates: &[NormalizationEstimate],
+        level0_moves: u32,
+        large_rates: Option<&[f64]>,
+    ) {
+        ratios(estimates, level0_moves, &mut self.ratios);
+        let b0 = estimates.first().map_or(0.0, NormalizationEstimate::mean);
+        let n0 = f64::from(level0_moves.max(1));
+        self.generators = [0.0; L];
+        self.b0 = 0.0;
+        if let Some(rates) = large_rates
+            && b0 > 0.0
+            && b0.is_finite()
+        {
+            self.b0 = b0;
+            for (i, (g, q)) in self.generators.iter_mut().zip(rates).enumerate() {
+                let moves = if i == 0 { 1.0 } else { 1.0 / n0 };
+                *g = b0 * q * moves;
+            }
+        }
+    }
+
+    /// [`MixtureWeights::set`] for an ensemble of levels `configs` whose
+    /// moves are, a share `other_moves` of them first (path moves in
+    /// primary space), large steps with each level's probability; the
+    /// generators' terms only when `combined`.
+    pub(crate) fn set_for_levels(
+        &mut self,
+        estimates: &[NormalizationEstimate],
+        level0_moves: u32,
+        configs: &[MltConfig],
+        other_moves: f32,
+        combined: bool,
+    ) {
+        let mut rates = [0.0; L];
+        for (q, config) in rates.iter_mut().zip(configs) {
+            *q = large_step_rate(config.large_step_probability, other_moves);
+        }
+        let rates = &rates[..configs.len().min(L)];
+        self.set(estimates, level0_moves, combined.then_some(rates));
+    }
+
+    /// Whether the denominator has the generators' terms (and large steps
+    /// are splatted as independent samples).
+    pub fn combines(&self) -> bool {
+        self.b0 > 0.0 && self.generators.iter().any(|g| *g > 0.0)
+    }
+}
+
+/// q of a level whose moves are large steps with probability
+/// `large_step_probability`, `other_moves` of them (path moves in primary
+/// space) drawn first.
+fn large_step_rate(large_step_probability: f32, other_moves: f32) -> f64 {
+    let other = if other_moves > 0.0 {
+        f64::from(other_moves.min(1.0))
+    } else {
+        0.0
+    };
+    CombinedWeights::large_step_rate(large_step_probability) * (1.0 - other)
 }
 
 /// out[j] = f*_j(y) / Σ_i shares[i] p_i(y): what an independent path y,
@@ -147,7 +333,9 @@ pub fn pooled_weights<S: SceneQuery + ?Sized, const N: usize, const L: usize>(
     let mut p0 = 0.0;
     let mut mixture = 0.0;
     for (i, (config, share)) in configs.iter().zip(shares).enumerate() {
-        let p = if i > 0 && !glossy {
+        let p = if values.pdfs_known {
+            values.pdfs[i]
+        } else if i > 0 && !glossy {
             p0
         } else {
             independent_pdf(scene, &path.vertices, config)
@@ -235,19 +423,122 @@ pub(crate) fn splat_move<F: Splat + ?Sized, const L: usize>(
     splat: &mut F,
     current: &LevelValues<L>,
     proposal: &LevelValues<L>,
-    ratios: &[f64],
+    weights: &MixtureWeights<L>,
     a: f32,
 ) {
     if a < 1.0 {
-        let c = current.splat_value(ratios) * (1.0 - a);
+        let c = current.splat_value(weights) * (1.0 - a);
         if c != Vec3::ZERO {
             splat.splat(current.film, c);
         }
     }
     if a > 0.0 {
-        let c = proposal.splat_value(ratios) * a;
+        let c = proposal.splat_value(weights) * a;
         if c != Vec3::ZERO {
             splat.splat(proposal.film, c);
+        }
+    }
+}
+
+/// A large step's path as an independent sample of level 0's picture
+/// ([`Estimator::MixtureCombined`]; nothing when `weights` do not
+/// combine).
+pub(crate) fn splat_independent<F: Splat + ?Sized, const L: usize>(
+    splat: &mut F,
+    proposal: &LevelValues<L>,
+    weights: &MixtureWeights<L>,
+) {
+    let c = proposal.independent_value(weights);
+    if c != Vec3::ZERO {
+        splat.splat_independent(proposal.film, c);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn estimate(b: f64) -> NormalizationEstimate {
+        let mut e = NormalizationEstimate::default();
+        e.add(b);
+        e
+    }
+
+    /// A path's weights over every technique, the levels' chains and their
+    /// generators, sum to 1 whatever the levels' values and coefficients:
+    /// n_i π_i/D for each chain and q_i n_i p_i/D for each generator, read
+    /// back from the chain splat f_0/D' and the independent one
+    /// b̂_0 f_0/D' (docs/method.md §20).
+    #[test]
+    fn every_techniques_weights_partition_unity() {
+        let estimates = [estimate(0.14), estimate(0.2), estimate(0.05)];
+        let rates = [0.5, 0.3, 0.5];
+        for level0_moves in [1, 36] {
+            let mut w = MixtureWeights::<3>::default();
+            w.set(&estimates, level0_moves, Some(&rates));
+            assert!(w.combines());
+            for (targets, pdfs) in [
+                ([1.0, 2.0, 0.5], [3.0, 1.0, 0.01]),
+                ([1e-6, 1e-4, 1e-3], [1e4, 1e2, 1.0]),
+                ([7.0, 0.0, 7.0], [0.0, 0.0, 2.0]),
+            ] {
+                let v = LevelValues::<3> {
+                    targets,
+                    pdfs,
+                    pdfs_known: true,
+                    color0: Vec3::ONE,
+                    film: Vec2::ZERO,
+                };
+                let s = v.splat_value(&w).x as f64 / targets[0];
+                let u = v.independent_value(&w).x as f64 / targets[0];
+                let chains: f64 = w.ratios.iter().zip(&targets).map(|(r, t)| r * t).sum();
+                let generators: f64 = w.generators.iter().zip(&pdfs).map(|(g, p)| g * p).sum();
+                let total = chains * s + generators * u / w.b0;
+                assert!((total - 1.0).abs() < 1e-5, "{targets:?} {pdfs:?}: {total}");
+            }
+        }
+        // Without the generators (the mixture estimator) the chains' weights
+        // alone sum to 1 and nothing is splatted as an independent sample.
+        let mut w = MixtureWeights::<3>::default();
+        w.set(&estimates, 4, None);
+        assert!(!w.combines());
+        let v = LevelValues::<3> {
+            targets: [1.0, 2.0, 0.5],
+            pdfs: [3.0, 1.0, 0.01],
+            pdfs_known: true,
+            color0: Vec3::ONE,
+            film: Vec2::ZERO,
+        };
+        let chains: f64 = w.ratios.iter().zip(&v.targets).map(|(r, t)| r * t).sum();
+        assert!((chains * v.splat_value(&w).x as f64 - 1.0).abs() < 1e-6);
+        assert_eq!(v.independent_value(&w), Vec3::ZERO);
+    }
+
+    /// With one level the weights are Kelemen's combination of the chain
+    /// with its own large steps, as kernel/src/combined.rs has them.
+    #[test]
+    fn one_level_is_the_combined_estimator() {
+        let (b, q) = (0.14, 0.5);
+        let mut w = MixtureWeights::<1>::default();
+        w.set(&[estimate(b)], 1, Some(&[q]));
+        let combined = CombinedWeights::new(q, b);
+        for (target, pdf) in [(1.0, 1.0), (0.02, 3.0), (40.0, 0.1), (1e-9, 1e6)] {
+            let v = LevelValues::<1> {
+                targets: [target],
+                pdfs: [pdf],
+                pdfs_known: true,
+                color0: Vec3::ONE,
+                film: Vec2::ZERO,
+            };
+            let f = target / pdf;
+            // The unit colour: the splats are the weights themselves.
+            let chain = v.splat_value(&w).x;
+            let independent = v.independent_value(&w).x;
+            assert!((chain - combined.chain(f)).abs() < 1e-6, "{chain}");
+            // kernel/src/combined.rs splats w_large·F/r = b̂·w_chain times
+            // the colour f/f*, as b̂ f_0/D' is here.
+            let expected = combined.independent(f);
+            assert!((independent - expected).abs() < 1e-6 * expected.max(1.0));
         }
     }
 }

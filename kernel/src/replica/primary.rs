@@ -38,7 +38,7 @@
 
 use super::{EnsembleConfig, EnsembleStats, LevelConfigs, Replicas, SwapSchedule, counted_sweep};
 use super::{Lineage, lineage};
-use super::{has_glossy_vertex, record_sharp_swap, relabel_after_swap};
+use super::{evaluate_values, has_glossy_vertex, record_sharp_swap, relabel_after_swap};
 use crate::chain::Chain;
 use crate::combined::{
     CombinedWeights, Independent, splat_chain, splat_chain_path, splat_large_step,
@@ -55,7 +55,7 @@ use crate::mlt::{
 };
 use crate::path::Path;
 use crate::pssmlt::{PrimarySamples, Recording, SmallStep};
-use crate::replica::mixture::{self, LevelValues};
+use crate::replica::mixture::{self, LevelValues, MixtureWeights};
 use crate::replica::{DEFAULT_MAX_LEVELS, Estimator};
 use crate::sampler::{PcgSampler, Sampler};
 use crate::scene::SceneQuery;
@@ -135,8 +135,9 @@ pub struct PrimaryEnsemble<
     /// proposal's.
     values: [LevelValues<L>; L],
     proposal_values: LevelValues<L>,
-    /// Mixture estimator: b_0/b_k, set at the start of each sweep.
-    ratios: [f64; L],
+    /// Mixture estimators: the weights' coefficients, set at the start of
+    /// each sweep.
+    weights: MixtureWeights<L>,
     /// Combined estimator: the weights of level 0's chain and large steps
     /// ([`PrimaryEnsemble::combine_large_steps`]).
     combined: CombinedWeights,
@@ -174,7 +175,7 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
             level_normalization: [NormalizationEstimate::default(); L],
             values: [LevelValues::default(); L],
             proposal_values: LevelValues::default(),
-            ratios: [0.0; L],
+            weights: MixtureWeights::default(),
             combined: CombinedWeights::NONE,
             independent: config.independent,
             chain_weight: if config.chain_weight > 0.0 && config.chain_weight <= 1.0 {
@@ -222,11 +223,26 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
     fn finish_levels<S: SceneQuery + ?Sized>(&mut self, scene: &S) {
         let top = self.levels.len().saturating_sub(1);
         self.from_top[top] = self.levels.len() > 1;
-        if self.estimator == Estimator::Mixture {
+        if self.estimator.is_mixture() {
+            let pdfs = self.estimator == Estimator::MixtureCombined;
             for (v, level) in self.values.iter_mut().zip(&self.levels) {
-                v.evaluate(scene, &level.state.path, &self.configs);
+                evaluate_values(v, scene, &level.state.path, &self.configs, pdfs);
             }
         }
+    }
+
+    /// The mixture estimators' weights for the sweep to come, from the
+    /// levels' estimates of b now (a level's large steps are its share of
+    /// the moves that are not path moves).
+    fn refresh_weights(&mut self) {
+        let levels = self.levels.len();
+        self.weights.set_for_levels(
+            &self.level_normalization[..levels],
+            self.level0_moves,
+            &self.configs[..levels],
+            self.path_moves,
+            self.estimator == Estimator::MixtureCombined,
+        );
     }
 
     /// Which samples make the picture.
@@ -333,8 +349,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         let moves = self.level0_moves;
         let schedule = (self.swaps, self.sweeps, moves, self.estimator);
         self.sweeps += 1;
-        let levels = self.levels.len();
-        mixture::ratios(&self.level_normalization[..levels], moves, &mut self.ratios);
+        self.refresh_weights();
         counted_sweep(&mut self.replicas(scene, splat), schedule)
     }
 
@@ -453,7 +468,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
         shares: &[f64],
         out: &mut [f64],
     ) -> bool {
-        if config.estimator != Estimator::Mixture {
+        if !config.estimator.is_mixture() {
             return false;
         }
         out.iter_mut().for_each(|o| *o = 0.0);
@@ -589,13 +604,20 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
                     splat_level0(scene, self.splat, &e.combined, i, config, current, 1.0 - a);
                 }
             }
-            Estimator::Mixture => {
+            Estimator::Mixture | Estimator::MixtureCombined => {
                 if a > 0.0 {
-                    e.proposal_values
-                        .evaluate(scene, &e.proposal.path, &e.configs[..levels]);
+                    let pdfs = e.estimator == Estimator::MixtureCombined;
+                    let configs = &e.configs[..levels];
+                    evaluate_values(
+                        &mut e.proposal_values,
+                        scene,
+                        &e.proposal.path,
+                        configs,
+                        pdfs,
+                    );
                 }
-                let ratios = &e.ratios[..levels];
-                mixture::splat_move(self.splat, &e.values[k], &e.proposal_values, ratios, a);
+                let w = &e.weights;
+                mixture::splat_move(self.splat, &e.values[k], &e.proposal_values, w, a);
             }
         }
         if a > 0.0 && e.sampler.next_f32() < a {
@@ -604,7 +626,7 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
             level
                 .samples
                 .adopt(&e.preimages[0][..e.preimage_lengths[0].min(D)]);
-            if e.estimator == Estimator::Mixture {
+            if e.estimator.is_mixture() {
                 core::mem::swap(&mut e.values[k], &mut e.proposal_values);
             }
             e.stats.levels[k].path_perturbation.accepted += 1;
@@ -716,14 +738,18 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
                     splat_level0(scene, self.splat, c, i, config, &level.state, 1.0 - a);
                 }
             }
-            Estimator::Mixture => {
+            Estimator::Mixture | Estimator::MixtureCombined => {
                 // A failed draw or a proposal that cannot be accepted is
                 // never splatted nor counted in the b_k.
+                let pdfs = e.estimator == Estimator::MixtureCombined;
                 if a > 0.0 || (large && e.proposal.pdf > 0.0) {
-                    e.proposal_values
-                        .evaluate(self.scene, &e.proposal.path, &e.configs[..levels]);
+                    let (path, configs) = (&e.proposal.path, &e.configs[..levels]);
+                    evaluate_values(&mut e.proposal_values, self.scene, path, configs, pdfs);
                 }
                 if large {
+                    if e.proposal.pdf > 0.0 {
+                        mixture::splat_independent(self.splat, &e.proposal_values, &e.weights);
+                    }
                     mixture::add_large_step(
                         self.scene,
                         &e.proposal,
@@ -735,15 +761,15 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
                         &mut e.normalization,
                     );
                 }
-                let ratios = &e.ratios[..levels];
-                mixture::splat_move(self.splat, &e.values[k], &e.proposal_values, ratios, a);
+                let w = &e.weights;
+                mixture::splat_move(self.splat, &e.values[k], &e.proposal_values, w, a);
             }
         }
         let level = &mut e.levels[k];
         if a > 0.0 && level.samples.uniform() < a {
             level.samples.accept();
             core::mem::swap(&mut level.state, &mut e.proposal);
-            if e.estimator == Estimator::Mixture {
+            if e.estimator.is_mixture() {
                 core::mem::swap(&mut e.values[k], &mut e.proposal_values);
             }
             stats.accepted += 1;
@@ -818,7 +844,7 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
     /// levels, it draws no new sample.
     fn splat_swap(&mut self, a: f32) {
         let e = &*self.ensemble;
-        if e.estimator == Estimator::Mixture {
+        if e.estimator.is_mixture() {
             return;
         }
         let (scene, i, c, level0) = (self.scene, e.independent, &e.combined, &e.configs[0]);
