@@ -34,7 +34,7 @@ use tempera_kernel::path_space::generate;
 use tempera_kernel::path_space::offset_point;
 use tempera_kernel::path_space::segment;
 use tempera_kernel::path_space::{
-    angle_between, material_at, propose, rotate_like, transition_density,
+    ChainRule, angle_between, material_at, propose, rotate_like, transition_density,
 };
 use tempera_kernel::{LobeSizes, PcgSampler, PerturbationSizes, SceneQuery, Vec3};
 use tempera_kernel::{acceptance, max_angle_for_glossiness};
@@ -133,6 +133,8 @@ struct Input {
     /// Glossiness scale 2^(−(s % 20)).
     scale: u8,
     max_segments: u8,
+    /// Proposals tried, 1 + a % 32; bit 7 chooses (s, e) by
+    /// `ChainRule::Reconnect` instead of the path length.
     attempts: u8,
     /// Per-vertex sizes instead of the largest angle.
     per_vertex: bool,
@@ -163,13 +165,18 @@ fuzz_target!(|input: Input| {
         }
     };
     let max_segments = 1 + input.max_segments as usize % N;
+    let rule = if input.attempts & 0x80 != 0 {
+        ChainRule::Reconnect
+    } else {
+        ChainRule::Uniform
+    };
     let mut rng = PcgSampler::new(input.seed, 0);
     let (mut x, mut y) = (Path::<N>::new(), Path::<N>::new());
     for _ in 0..1 + input.attempts % 32 {
         if !generate(&scene, &mut rng, max_segments, relaxation, &mut x) {
             continue;
         }
-        let Some(p) = propose(&scene, &mut rng, &x, relaxation, &sizes, &mut y) else {
+        let Some(p) = propose(&scene, &mut rng, &x, relaxation, &sizes, rule, &mut y) else {
             continue;
         };
         if !(y.target > 0.0) {
@@ -183,8 +190,8 @@ fuzz_target!(|input: Input| {
         );
         let r = p.reverse_over_forward;
         assert!(r.is_finite() && r > 0.0, "closed-form ratio {r}");
-        let t_fwd = transition_density(&scene, &x, &y, p.s, p.e, &sizes, relaxation);
-        let t_rev = transition_density(&scene, &y, &x, p.s, p.e, &sizes, relaxation);
+        let t_fwd = transition_density(&scene, &x, &y, p.s, p.e, &sizes, relaxation, rule);
+        let t_rev = transition_density(&scene, &y, &x, p.s, p.e, &sizes, relaxation, rule);
         let context = || {
             format!(
                 "s={} e={} n={} sizes={sizes:?} scale={gscale} T={t_fwd:e}/{t_rev:e} closed form {r:e}; f*={:e}/{:e}; x={:?} y={:?}",

@@ -113,7 +113,9 @@ struct Input {
     /// one (`EnsembleConfig::chain_weight`), and the mixture estimators
     /// are `Estimator::MixtureCombined` (every level's large steps splatted
     /// as independent samples). Bit 4 gives the bootstrapped path-space
-    /// ensemble a mixture estimator.
+    /// ensemble a mixture estimator. Bit 5 makes half of every chain's
+    /// path-space perturbations reconnect at their first diffuse vertex
+    /// (`MltConfig::reconnection`).
     connections: u8,
     ops: Vec<Op>,
 }
@@ -143,6 +145,7 @@ fuzz_target!(|input: Input| {
     // independent paths by light tracing, in every chain but PSSMLT's.
     base.light_tracing = if input.max_segments & 0x40 != 0 { 0.5 } else { 0.0 };
     base.bidirectional = if input.connections & 1 != 0 { 0.3 } else { 0.0 };
+    base.reconnection = if input.connections & 32 != 0 { 0.5 } else { 0.0 };
     let ladder = if input.levels == 0 {
         Ladder::<L>::paper(n_max)
     } else {

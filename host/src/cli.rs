@@ -182,6 +182,14 @@ pub struct RenderArgs {
     /// directly.
     #[arg(long, default_value_t = 0.0, value_parser = parse_light_tracing)]
     pub bidirectional: f32,
+    /// Probability that a path-space perturbation (mlt and remlt in path
+    /// space, or their path moves in primary space) re-traces from its
+    /// start only up to the first diffuse vertex after it and reconnects
+    /// there to the unchanged rest, as Veach's lens and caustic
+    /// perturbations do, instead of choosing its end by the path length
+    /// alone (docs/method.md §21). Default 0, never.
+    #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
+    pub reconnection: f32,
     /// What the combined estimator's independent samples are (mlt and
     /// remlt in primary space): `large-steps` (the default: each of level
     /// 0's large steps' own path, Kelemen et al.'s combination) or
@@ -344,6 +352,7 @@ pub struct ConvergenceArgs {
     /// mixture-combined (--estimator), random, even-odd (--swaps), path, primary (--space),
     /// level0-moves=R (--level0-moves), path-moves=P (--path-moves),
     /// light-tracing=Q (--light-tracing), bidirectional=Q (--bidirectional),
+    /// reconnection=P (--reconnection),
     /// large-step=P (--large-step-probability), levels=L (--levels; a
     /// blend's weights separated by `/`, levels=blend:0.1/0.4/1),
     /// next-event (--independent next-event), chain-weight=C
@@ -812,6 +821,20 @@ impl RenderArgs {
                 )));
             }
         }
+        if self.reconnection > 0.0 {
+            if !matches!(method, Method::Mlt | Method::Remlt) {
+                return Err(Error::MethodOption {
+                    option: "--reconnection",
+                    methods: "--method mlt or remlt (their path-space perturbations)",
+                });
+            }
+            if space == Space::Primary && self.path_moves == 0.0 {
+                return Err(Error::MethodOption {
+                    option: "--reconnection",
+                    methods: "--space path, or --path-moves P > 0 (a primary-space chain perturbs paths only in its path moves)",
+                });
+            }
+        }
         let independent = MetropolisOptions {
             estimator: self.estimator,
             space,
@@ -951,6 +974,7 @@ impl RenderArgs {
                 path_moves: self.path_moves,
                 light_tracing: self.light_tracing,
                 bidirectional: self.bidirectional,
+                reconnection: self.reconnection,
                 independent: self.independent,
                 chain_weight: self.chain_weight,
             },

@@ -204,6 +204,10 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
     } else {
         light_text
     };
+    let light_text = match settings.metropolis.reconnection {
+        r if r > 0.0 => format!("{light_text}, reconnection {r}"),
+        _ => light_text,
+    };
     // Which samples make the picture, when not the chain's alone.
     let light_text = match settings.metropolis.estimator(settings.method) {
         tempera::render::Estimator::Level0 => light_text,

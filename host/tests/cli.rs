@@ -46,6 +46,26 @@ fn bad_arguments_are_refused_with_the_option_named() {
         ),
         (&["render", "--swaps", "sometimes"], "--swaps"),
         (
+            &["render", "--method", "pssmlt", "--reconnection", "0.5"],
+            "--reconnection is only for --method mlt or remlt",
+        ),
+        (
+            &["render", "--method", "mlt", "--reconnection", "0.5"],
+            "--reconnection is only for --space path, or --path-moves",
+        ),
+        (
+            &[
+                "render",
+                "--method",
+                "mlt",
+                "--space",
+                "path",
+                "--reconnection",
+                "2",
+            ],
+            "--reconnection",
+        ),
+        (
             &["render", "--method", "mlt", "--estimator", "mixture"],
             "--estimator mixture is only for --method remlt",
         ),
@@ -412,6 +432,8 @@ fn metropolis_methods_render_and_report() {
         "remlt --level0-moves 8 --estimator mixture",
         "remlt --estimator mixture-combined --level0-moves 4",
         "remlt --space primary --estimator mixture-combined --path-moves 0.3",
+        "mlt --space path --reconnection 0.5",
+        "remlt --space primary --path-moves 0.3 --reconnection 1",
         "mlt --space primary --path-moves 0.3",
         "mlt --light-tracing 0.5",
         "remlt --light-tracing 0.5",
@@ -477,6 +499,11 @@ fn metropolis_methods_render_and_report() {
         assert_eq!(
             header.contains("large steps combined with the chain"),
             combined,
+            "{variant}: {header}"
+        );
+        assert_eq!(
+            header.contains(", reconnection "),
+            variant.contains("--reconnection"),
             "{variant}: {header}"
         );
         assert_eq!(

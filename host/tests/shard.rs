@@ -126,6 +126,7 @@ fn shards_merged_are_the_single_run_to_the_byte_for_every_method() {
         "mlt --space path --estimator combined",
         "remlt --estimator combined --path-moves 0.3",
         "remlt --estimator mixture-combined --level0-moves 4",
+        "remlt --space path --reconnection 0.5",
     ] {
         let single = dir.join(format!("{}-single.exr", method.replace(' ', "")));
         ok(

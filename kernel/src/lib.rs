@@ -92,8 +92,9 @@ pub mod path_space {
     };
     pub use crate::path::{Evaluation, Path, Vertex, measurement_contribution, segment};
     pub use crate::perturb::{
-        Band, PerturbationProposal, Radial, angle_between, base_direction, chain_probability,
-        choose_chain, direction_density, material_at, perturb_direction, propose, rotate_like,
+        Band, ChainRule, PerturbationProposal, Radial, angle_between, base_direction,
+        chain_probability, choose_chain, choose_reconnecting_chain, direction_density, is_diffuse,
+        material_at, perturb_direction, propose, reconnecting_chain_probability, rotate_like,
         trace_origin, traced_segment, transition_density,
     };
     pub use crate::pssmlt::PrimarySamples;

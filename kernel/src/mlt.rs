@@ -74,6 +74,12 @@ pub struct MltConfig {
     /// summed over the splits and mixed with the others' (docs/method.md
     /// §13). 0: not used.
     pub bidirectional: f32,
+    /// Probability that a perturbation re-traces only up to the first
+    /// diffuse vertex after its start and reconnects there
+    /// ([`perturb::ChainRule::Reconnect`], docs/method.md §21) instead of
+    /// choosing its end by the path length alone. 0: never (the paper's
+    /// rule), and no number drawn for the choice.
+    pub reconnection: f32,
 }
 
 impl MltConfig {
@@ -106,6 +112,7 @@ impl MltConfig {
             relaxation: Relaxation::NONE,
             light_tracing: 0.0,
             bidirectional: 0.0,
+            reconnection: 0.0,
         }
     }
 
@@ -596,12 +603,18 @@ pub fn propose_perturbation<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
     current: &State<N>,
     out: &mut State<N>,
 ) -> f32 {
+    let rule = if config.reconnection > 0.0 && sampler.next_f32() < config.reconnection {
+        perturb::ChainRule::Reconnect
+    } else {
+        perturb::ChainRule::Uniform
+    };
     let built = perturb::propose(
         scene,
         sampler,
         &current.path,
         config.relaxation,
         &config.perturbation_sizes(),
+        rule,
         &mut out.path,
     );
     match built {

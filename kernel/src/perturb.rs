@@ -16,6 +16,16 @@
 //! Vertex index −1 is the camera: perturbing there moves the film position,
 //! and a film position outside the image gets W_e = 0, so f = 0.
 //!
+//! [`ChainRule::Reconnect`] chooses (s, e) from the path's materials
+//! instead: e is the first diffuse vertex after s (before the light
+//! vertex), so that the move re-traces s's glossy successors and then
+//! reconnects where the BRDF does not depend on the directions, as Veach's
+//! lens and caustic perturbations do (docs/method.md §21). The new path
+//! must have its first diffuse vertex after s at e too, so that the
+//! reverse move chooses the same pair; the number of choices of s depends
+//! only on the vertices the move keeps, so it is the same both ways and
+//! the transition ratio is the uniform rule's.
+//!
 //! Because the direction densities are radially symmetric and rotations keep
 //! angles, the forward and reverse moves turn each direction by the same
 //! angle, and T(x'→x)/T(x→x') is the product over traced vertices of the
@@ -48,6 +58,61 @@ pub fn choose_chain(n: usize, u1: f32, u2: f32) -> Option<(isize, isize)> {
     let choices = (n as isize - 1 - s) as usize;
     let e = s + 1 + ((u2 * choices as f32) as usize).min(choices - 1) as isize;
     Some((s, e))
+}
+
+/// Which (s, e) a perturbation re-traces.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ChainRule {
+    /// [`choose_chain`]: from the path length alone.
+    #[default]
+    Uniform,
+    /// [`choose_reconnecting_chain`]: up to the first diffuse vertex after
+    /// s, reconnected there.
+    Reconnect,
+}
+
+/// True for a vertex whose BRDF does not depend on the directions (a
+/// reflecting material without a glossy lobe): where a reconnection keeps
+/// the path's contribution smooth.
+pub fn is_diffuse(m: &Material) -> bool {
+    m.reflects() && !m.has_glossy_lobe()
+}
+
+/// The last diffuse vertex a path of `n` segments can reconnect at (one
+/// before the light vertex at most).
+fn last_reconnection<const N: usize>(path: &Path<N>) -> Option<usize> {
+    let n = path.vertices.len();
+    (0..n.saturating_sub(1))
+        .rev()
+        .find(|&j| is_diffuse(&path.vertices[j].material))
+}
+
+/// The first diffuse vertex after `s` (before the light vertex).
+fn first_reconnection_after<const N: usize>(path: &Path<N>, s: isize) -> Option<isize> {
+    let n = path.vertices.len() as isize;
+    (s + 1..n - 1).find(|&j| is_diffuse(&path.vertices[j as usize].material))
+}
+
+/// The (s, e) pair of [`ChainRule::Reconnect`]: s uniform over the
+/// vertices (−1 the camera) that have a diffuse vertex after them before
+/// the light vertex, e the first of those. `None` when the path has none.
+pub fn choose_reconnecting_chain<const N: usize>(path: &Path<N>, u: f32) -> Option<(isize, isize)> {
+    let last = last_reconnection(path)?;
+    let choices = last + 1;
+    let s = ((u * choices as f32) as usize).min(choices - 1) as isize - 1;
+    Some((s, first_reconnection_after(path, s)?))
+}
+
+/// Probability of [`choose_reconnecting_chain`] picking (s, e) for `path`.
+pub fn reconnecting_chain_probability<const N: usize>(path: &Path<N>, s: isize, e: isize) -> f32 {
+    match last_reconnection(path) {
+        Some(last)
+            if s >= -1 && s < last as isize && first_reconnection_after(path, s) == Some(e) =>
+        {
+            1.0 / (last + 1) as f32
+        }
+        _ => 0.0,
+    }
 }
 
 /// Probability of `choose_chain` picking (s, e) for a path of n segments.
@@ -202,16 +267,19 @@ pub struct PerturbationProposal {
 }
 
 /// Builds a chain perturbation of `current` into `out` at
-/// `relaxation`, its moves sized by `sizes`. `None` when the
-/// proposal failed to build (a traced ray missed, the rotation was
-/// undefined): it has f = 0 and is rejected. On success `out` is evaluated
-/// (its target may still be 0, e.g. a reconnection that is occluded).
+/// `relaxation`, its moves sized by `sizes`, its (s, e) chosen by `rule`.
+/// `None` when the proposal failed to build (a traced ray missed, the
+/// rotation was undefined, the new path's diffuse vertices do not give the
+/// reverse move the same pair): it has f = 0 and is rejected. On success
+/// `out` is evaluated (its target may still be 0, e.g. a reconnection that
+/// is occluded).
 pub fn propose<S, R, const N: usize>(
     scene: &S,
     sampler: &mut R,
     current: &Path<N>,
     relaxation: Relaxation,
     sizes: &PerturbationSizes,
+    rule: ChainRule,
     out: &mut Path<N>,
 ) -> Option<PerturbationProposal>
 where
@@ -219,7 +287,10 @@ where
     R: Sampler,
 {
     let n = current.vertices.len();
-    let (s, e) = choose_chain(n, sampler.next_f32(), sampler.next_f32())?;
+    let (s, e) = match rule {
+        ChainRule::Uniform => choose_chain(n, sampler.next_f32(), sampler.next_f32())?,
+        ChainRule::Reconnect => choose_reconnecting_chain(current, sampler.next_f32())?,
+    };
     let eps = scene.ray_epsilon();
     out.clone_from(current);
     let mut ratio = 1.0f64;
@@ -251,6 +322,9 @@ where
         let new_factor = traced_segment(scene, out, j)?.1;
         ratio *= old_factor / new_factor;
     }
+    if rule == ChainRule::Reconnect && first_reconnection_after(out, s) != Some(e) {
+        return None;
+    }
     if (e as usize) + 1 < n {
         // Reconnect the new vertex e to the unchanged rest.
         let a = out.vertices[e as usize];
@@ -279,7 +353,8 @@ where
 /// chain perturbation over (s, e). Assumes the two paths agree outside
 /// s+1..=e, as perturbations leave them. Computed from the two paths alone,
 /// it is the reverse move's own code path when called with them swapped.
-/// `sizes` and `relaxation` are the proposal's.
+/// `sizes`, `relaxation` and `rule` are the proposal's.
+#[allow(clippy::too_many_arguments)]
 pub fn transition_density<S: SceneQuery + ?Sized, const N: usize>(
     scene: &S,
     from: &Path<N>,
@@ -288,12 +363,21 @@ pub fn transition_density<S: SceneQuery + ?Sized, const N: usize>(
     e: isize,
     sizes: &PerturbationSizes,
     relaxation: Relaxation,
+    rule: ChainRule,
 ) -> f64 {
     let n = from.vertices.len();
     if to.vertices.len() != n {
         return 0.0;
     }
-    let mut density = chain_probability(n, s, e) as f64;
+    let mut density = match rule {
+        ChainRule::Uniform => chain_probability(n, s, e) as f64,
+        // The move from `from` can only make a `to` whose first diffuse
+        // vertex after s is e as well.
+        ChainRule::Reconnect if first_reconnection_after(to, s) == Some(e) => {
+            reconnecting_chain_probability(from, s, e) as f64
+        }
+        ChainRule::Reconnect => 0.0,
+    };
     for j in s..e {
         let Some(base) = base_direction(scene, from, to, s, j) else {
             return 0.0;

@@ -293,8 +293,6 @@ pub(crate) fn record_sharp_swap<S: SceneQuery + ?Sized, const N: usize, const L:
     stats.sharp_swaps[i][j].add(a);
 }
 
-/// True when the path has a vertex with a glossy lobe (its targets differ
-/// between levels).
 /// A path's values at every level, with every level's generator density
 /// when `pdfs` ([`Estimator::MixtureCombined`]).
 pub(crate) fn evaluate_values<S: SceneQuery + ?Sized, const N: usize, const L: usize>(
@@ -311,6 +309,8 @@ pub(crate) fn evaluate_values<S: SceneQuery + ?Sized, const N: usize, const L: u
     }
 }
 
+/// True when the path has a vertex with a glossy lobe (its targets differ
+/// between levels).
 pub(crate) fn has_glossy_vertex<const N: usize>(path: &crate::path::Path<N>) -> bool {
     path.vertices.iter().any(|v| v.material.has_glossy_lobe())
 }

@@ -30,8 +30,8 @@ use tempera::scene::load::builtin_scene;
 use tempera_kernel::Relaxation;
 use tempera_kernel::Sampler;
 use tempera_kernel::path_space::State;
-use tempera_kernel::path_space::propose;
 use tempera_kernel::path_space::sample_beckmann_half_vector;
+use tempera_kernel::path_space::{ChainRule, propose};
 use tempera_kernel::path_space::{Frame, is_finite3};
 use tempera_kernel::path_space::{Path, Vertex, measurement_contribution};
 use tempera_kernel::path_space::{generate, path_pdf};
@@ -523,9 +523,12 @@ fn zero_length_segments_are_rejected() {
             PerturbationSizes::LevelAngle { max_angle: 0.1 },
             PerturbationSizes::PerVertex(LobeSizes::DEFAULT),
         ] {
-            for _ in 0..100 {
-                if propose(&scene, &mut rng, &path, Relaxation::NONE, &sizes, &mut out).is_some() {
-                    assert!(out.target.is_finite() && out.target >= 0.0);
+            for rule in [ChainRule::Uniform, ChainRule::Reconnect] {
+                for _ in 0..100 {
+                    let none = Relaxation::NONE;
+                    if propose(&scene, &mut rng, &path, none, &sizes, rule, &mut out).is_some() {
+                        assert!(out.target.is_finite() && out.target >= 0.0);
+                    }
                 }
             }
         }

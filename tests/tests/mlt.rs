@@ -15,14 +15,14 @@ use tempera_kernel::CheckedScene;
 use tempera_kernel::NormalizationEstimate;
 use tempera_kernel::PssmltConfig;
 use tempera_kernel::Relaxation;
+use tempera_kernel::path_space::{
+    ChainRule, angle_between, base_direction, material_at, propose, trace_origin, traced_segment,
+    transition_density,
+};
 use tempera_kernel::path_space::{Path, measurement_contribution};
 use tempera_kernel::path_space::{
     State, bidirectional_path_pdf, draw_independent, generate, generate_bidirectional,
     generate_light, light_path_pdf, next_event_pdf, path_pdf, walk_next_event,
-};
-use tempera_kernel::path_space::{
-    angle_between, base_direction, material_at, propose, trace_origin, traced_segment,
-    transition_density,
 };
 use tempera_kernel::{Estimator, MltChain, MltConfig, PssmltChain, acceptance};
 use tempera_kernel::{LobeSizes, PerturbationSizes, SceneQuery, Vec3};
@@ -387,7 +387,8 @@ fn connection_density_matches_the_camera_generator() {
 /// angles, [`angle_conditioning`]); also check the cached f against a fresh
 /// evaluation with visibility. Every sizing rule: the paper's level angle
 /// (the scene's, and two larger ones) and per-vertex lobe sizes, at the
-/// real scene and at a relaxed level.
+/// real scene and at a relaxed level; and the chains that reconnect at the
+/// first diffuse vertex (docs/method.md §21) with both sizing rules.
 #[test]
 fn perturbation_satisfies_detailed_balance() {
     for name in SCENES {
@@ -415,8 +416,21 @@ fn perturbation_satisfies_detailed_balance() {
                 PerturbationSizes::PerVertex(LobeSizes::DEFAULT),
                 Relaxation::with_glossiness_scale(0.02),
             ),
+        ]
+        .map(|(sizes, relaxation)| (sizes, relaxation, ChainRule::Uniform));
+        let reconnecting = [
+            (
+                PerturbationSizes::LevelAngle { max_angle: 0.1 },
+                Relaxation::NONE,
+                ChainRule::Reconnect,
+            ),
+            (
+                PerturbationSizes::PerVertex(LobeSizes::DEFAULT),
+                Relaxation::NONE,
+                ChainRule::Reconnect,
+            ),
         ];
-        for (sizes, relaxation) in rules {
+        for (sizes, relaxation, rule) in rules.into_iter().chain(reconnecting) {
             let mut rng = PcgSampler::new(5, 1);
             let (mut x, mut y) = (Path::<16>::new(), Path::<16>::new());
             let mut checked = 0;
@@ -427,7 +441,8 @@ fn perturbation_satisfies_detailed_balance() {
                 if !generate(&scene, &mut rng, config.max_segments, relaxation, &mut x) {
                     continue;
                 }
-                let Some(p) = propose(&scene, &mut rng, &x, relaxation, &sizes, &mut y) else {
+                let Some(p) = propose(&scene, &mut rng, &x, relaxation, &sizes, rule, &mut y)
+                else {
                     continue;
                 };
                 if y.target <= 0.0 {
@@ -459,8 +474,8 @@ fn perturbation_satisfies_detailed_balance() {
                 };
                 let tolerance = 1e-4 + conditioning;
                 sharp += (tolerance < 2e-2) as u32;
-                let t_fwd = transition_density(&scene, &x, &y, p.s, p.e, &sizes, relaxation);
-                let t_rev = transition_density(&scene, &y, &x, p.s, p.e, &sizes, relaxation);
+                let t_fwd = transition_density(&scene, &x, &y, p.s, p.e, &sizes, relaxation, rule);
+                let t_rev = transition_density(&scene, &y, &x, p.s, p.e, &sizes, relaxation, rule);
                 assert!(
                     t_fwd > 0.0 && t_rev > 0.0,
                     "{name} {sizes:?}: densities {t_fwd} {t_rev} s={} e={}",
@@ -565,6 +580,43 @@ fn mlt_converges_to_the_path_tracer() {
         let (scene, config, _) = scene(name, 32, 32);
         assert_converges(name, &scene, |seed| {
             metropolis_image::<_, MltChain>(&scene, &config, seed, 128)
+        });
+        scene.assert_clean();
+    }
+}
+
+/// Perturbations that reconnect at the first diffuse vertex after their
+/// start (docs/method.md §21), mixed with the uniform rule, converge to the
+/// path tracer through the render the command line runs: path-space MLT
+/// on `cornell-sphere` (every vertex diffuse but the sphere's) and `paper`
+/// (glossy back wall and spheres, so most chains trace through glossy
+/// vertices first), the replica method in path space (every level
+/// reconnects, at its own glossiness), and primary-space MLT whose path
+/// moves reconnect (the new path's numbers drawn by inverting the
+/// generator). A pair the reverse move would not choose, or a choice count
+/// that differs between the two paths, would show here as a bias; the
+/// detailed-balance test checks the densities move by move.
+#[test]
+fn chains_that_reconnect_at_diffuse_vertices_converge_to_the_path_tracer() {
+    use tempera::render::{Method, Space};
+    for (name, method, space, path_moves, reconnection) in [
+        ("cornell-sphere", Method::Mlt, Space::Path, 0.0, 0.5),
+        ("paper", Method::Mlt, Space::Path, 0.0, 0.5),
+        ("paper", Method::Remlt, Space::Path, 0.0, 1.0),
+        ("paper", Method::Mlt, Space::Primary, 0.3, 1.0),
+    ] {
+        let (scene, _, n_max) = scene(name, 32, 32);
+        let label = format!(
+            "{name} ({} in {} space, reconnection {reconnection})",
+            method.name(),
+            space.name()
+        );
+        assert_converges(&label, &scene, |seed| {
+            image_with(&scene, n_max, method, seed, 64, |o| {
+                o.space = space;
+                o.path_moves = path_moves;
+                o.reconnection = reconnection;
+            })
         });
         scene.assert_clean();
     }

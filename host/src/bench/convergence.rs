@@ -33,6 +33,7 @@ use std::time::Duration;
 /// `even-odd` (`--swaps`), `path`, `primary` (`--space`),
 /// `level0-moves=R` (`--level0-moves`), `path-moves=P` (`--path-moves`),
 /// `light-tracing=Q` (`--light-tracing`), `bidirectional=Q` (`--bidirectional`),
+/// `reconnection=P` (`--reconnection`),
 /// `large-step=P` (`--large-step-probability`), `levels=L` (`--levels`:
 /// `auto`, a count, `feedback`, `feedback:RATE`):
 /// `remlt:mixture+even-odd`. The name
@@ -125,6 +126,11 @@ impl Variant {
                     )?;
                     "mlt, remlt"
                 }
+                _ if part.starts_with("reconnection=") => {
+                    o.reconnection =
+                        part_value(text, part, 0.0..=1.0, "a probability from 0 to 1")?;
+                    "mlt, remlt"
+                }
                 _ if part.starts_with("large-step=") => {
                     o.large_step_probability = Some(part_value(
                         text,
@@ -168,7 +174,7 @@ impl Variant {
                 }
                 _ => {
                     return Err(Error::InvalidValue(format!(
-                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, next-event, chain-weight=C, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q, large-step=P, levels=L)"
+                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, next-event, chain-weight=C, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q, reconnection=P, large-step=P, levels=L)"
                     )));
                 }
             };

@@ -210,6 +210,7 @@ fn mlt_config(max_glossiness: Option<f32>, settings: &RenderSettings) -> Result<
     // come from this one, so b is estimated with the render's generator.
     config.light_tracing = settings.metropolis.light_tracing_share(settings.method);
     config.bidirectional = settings.metropolis.bidirectional_share(settings.method);
+    config.reconnection = settings.metropolis.reconnection;
     Ok(config)
 }
 

@@ -850,6 +850,9 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
         );
         // Only when used, so that parts written before the option existed
         // still merge with parts that do not use it.
+        if m.reconnection > 0.0 {
+            put("reconnection", m.reconnection.to_string());
+        }
         let bidirectional = m.bidirectional_share(settings.method);
         if bidirectional > 0.0 {
             put("bidirectional", bidirectional.to_string());

@@ -318,6 +318,10 @@ pub struct MetropolisOptions {
     /// the connection technique (a camera subpath joined to a light
     /// subpath); 0, the default, never.
     pub bidirectional: f32,
+    /// Probability that a path-space perturbation of mlt or remlt
+    /// reconnects at the first diffuse vertex after its start
+    /// (docs/method.md §21); 0, the default, never.
+    pub reconnection: f32,
     /// With the combined estimator, what level 0's independent samples
     /// are: its large steps' paths (the default) or a next-event walk at
     /// each large step (primary space only; docs/method.md §15).
