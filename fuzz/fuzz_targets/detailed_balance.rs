@@ -34,7 +34,7 @@ use tempera_kernel::path_space::generate;
 use tempera_kernel::path_space::offset_point;
 use tempera_kernel::path_space::segment;
 use tempera_kernel::path_space::{
-    ChainRule, angle_between, material_at, propose, rotate_like, transition_density,
+    ChainRule, angle_between, material_at, propose, retraced, rotate_like, transition_density,
 };
 use tempera_kernel::{LobeSizes, PcgSampler, PerturbationSizes, SceneQuery, Vec3};
 use tempera_kernel::{acceptance, max_angle_for_glossiness};
@@ -62,10 +62,10 @@ fn position(scene: &impl SceneQuery, p: &Path<N>, i: isize) -> Vec3 {
     }
 }
 
-/// The traced segment from vertex `i` to `i + 1`, as `perturb` measures
-/// it: from the offset origin. Returns (direction, origin, end).
-fn traced(scene: &impl SceneQuery, p: &Path<N>, i: isize) -> Option<(Vec3, Vec3, Vec3)> {
-    let next = p.vertices.get((i + 1) as usize)?.position;
+/// The traced segment from vertex `i` to vertex `to` (i ± 1), as `perturb`
+/// measures it: from the offset origin. Returns (direction, origin, end).
+fn traced(scene: &impl SceneQuery, p: &Path<N>, i: isize, to: isize) -> Option<(Vec3, Vec3, Vec3)> {
+    let next = p.vertices.get(usize::try_from(to).ok()?)?.position;
     let origin = if i < 0 {
         scene.camera().position
     } else {
@@ -77,8 +77,9 @@ fn traced(scene: &impl SceneQuery, p: &Path<N>, i: isize) -> Option<(Vec3, Vec3,
 }
 
 /// The perturbation angle at vertex j of the move `from` → `to` over
-/// (s, e), recomputed as `perturb::transition_density` does (the base
-/// direction carried over by the rotation of mirror directions), and a bound
+/// (s, e), walked by `step` (+1 from the eye, −1 from the light, as
+/// `ChainRule::step`), recomputed as `perturb::transition_density` does (the
+/// base direction carried over by the rotation of mirror directions), and a bound
 /// on its f32 error against the angle the proposal actually drew.
 ///
 /// Error: the proposal traced direction d from the origin o and stored the
@@ -95,13 +96,14 @@ fn angle_and_error(
     to: &Path<N>,
     s: isize,
     j: isize,
+    step: isize,
 ) -> Option<(f32, f32)> {
-    let (old_out, o1, p1) = traced(scene, from, j)?;
+    let (old_out, o1, p1) = traced(scene, from, j, j + step)?;
     let base = if j == s {
         old_out
     } else {
-        let (old_in, _) = segment(position(scene, from, j), position(scene, from, j - 1))?;
-        let (new_in, _) = segment(position(scene, to, j), position(scene, to, j - 1))?;
+        let (old_in, _) = segment(position(scene, from, j), position(scene, from, j - step))?;
+        let (new_in, _) = segment(position(scene, to, j), position(scene, to, j - step))?;
         let mirror = |w: Vec3, n: Vec3| 2.0 * w.dot(n) * n - w;
         rotate_like(
             mirror(old_in, from.vertices[j as usize].normal),
@@ -109,15 +111,15 @@ fn angle_and_error(
             old_out,
         )?
     };
-    let (dir, o2, p2) = traced(scene, to, j)?;
+    let (dir, o2, p2) = traced(scene, to, j, j + step)?;
     let term = |o: Vec3, p: Vec3| {
         1.7321 * U * (o.length() + 2.0 * p.length()) / (p - o).length().max(f32::MIN_POSITIVE)
             + 4.0 * U
     };
     let mut worst = term(o1, p1).max(term(o2, p2));
-    if j > s {
+    if j != s {
         for path in [from, to] {
-            let (a, b) = (position(scene, path, j - 1), position(scene, path, j));
+            let (a, b) = (position(scene, path, j - step), position(scene, path, j));
             worst = worst.max(term(a, b));
         }
     }
@@ -134,7 +136,8 @@ struct Input {
     scale: u8,
     max_segments: u8,
     /// Proposals tried, 1 + a % 32; bit 7 chooses (s, e) by
-    /// `ChainRule::Reconnect` instead of the path length.
+    /// `ChainRule::Reconnect` instead of the path length, else bit 6 by
+    /// `ChainRule::Caustic` (walked from the light).
     attempts: u8,
     /// Per-vertex sizes instead of the largest angle.
     per_vertex: bool,
@@ -167,9 +170,12 @@ fuzz_target!(|input: Input| {
     let max_segments = 1 + input.max_segments as usize % N;
     let rule = if input.attempts & 0x80 != 0 {
         ChainRule::Reconnect
+    } else if input.attempts & 0x40 != 0 {
+        ChainRule::Caustic
     } else {
         ChainRule::Uniform
     };
+    let step = rule.step();
     let mut rng = PcgSampler::new(input.seed, 0);
     let (mut x, mut y) = (Path::<N>::new(), Path::<N>::new());
     for _ in 0..1 + input.attempts % 32 {
@@ -210,9 +216,9 @@ fuzz_target!(|input: Input| {
             // a recomputed angle lies within its rounding error of the
             // largest angle, beyond which the density is cut off (see
             // `angle_and_error`): f32 cannot tell such angles apart.
-            let near_cut_off = (p.s..p.e).any(|j| {
+            let near_cut_off = retraced(rule, p.s, p.e).any(|(j, _)| {
                 [(&x, &y), (&y, &x)].iter().any(|(a, b)| {
-                    angle_and_error(&scene, a, b, p.s, j)
+                    angle_and_error(&scene, a, b, p.s, j, step)
                         .is_some_and(|(alpha, err)| near_edge(b, j, alpha, err))
                 })
             });
@@ -232,11 +238,11 @@ fuzz_target!(|input: Input| {
         // a band's end may see the other band's density only (a jump by
         // that band's share, not 0): such moves are skipped, as f32 cannot
         // tell which side of the end they are on.
-        let conditioning: f64 = (p.s..p.e)
-            .filter_map(|j| {
+        let conditioning: f64 = retraced(rule, p.s, p.e)
+            .filter_map(|(j, _)| {
                 [(&x, &y), (&y, &x)]
                     .iter()
-                    .filter_map(|(a, b)| angle_and_error(&scene, a, b, p.s, j))
+                    .filter_map(|(a, b)| angle_and_error(&scene, a, b, p.s, j, step))
                     .map(|(alpha, err)| {
                         let alpha = alpha as f64;
                         let k = match sizes {
@@ -258,9 +264,9 @@ fuzz_target!(|input: Input| {
             .map(|e| 2.0 * e)
             .sum();
         if matches!(sizes, PerturbationSizes::PerVertex(_))
-            && (p.s..p.e).any(|j| {
+            && retraced(rule, p.s, p.e).any(|(j, _)| {
                 [(&x, &y), (&y, &x)].iter().any(|(a, b)| {
-                    angle_and_error(&scene, a, b, p.s, j)
+                    angle_and_error(&scene, a, b, p.s, j, step)
                         .is_some_and(|(alpha, err)| near_edge(b, j, alpha, err))
                 })
             })

@@ -115,7 +115,8 @@ struct Input {
     /// as independent samples). Bit 4 gives the bootstrapped path-space
     /// ensemble a mixture estimator. Bit 5 makes half of every chain's
     /// path-space perturbations reconnect at their first diffuse vertex
-    /// (`MltConfig::reconnection`).
+    /// (`MltConfig::reconnection`), bit 6 a third of them caustic
+    /// perturbations, re-traced from the light (`MltConfig::caustic`).
     connections: u8,
     ops: Vec<Op>,
 }
@@ -146,6 +147,7 @@ fuzz_target!(|input: Input| {
     base.light_tracing = if input.max_segments & 0x40 != 0 { 0.5 } else { 0.0 };
     base.bidirectional = if input.connections & 1 != 0 { 0.3 } else { 0.0 };
     base.reconnection = if input.connections & 32 != 0 { 0.5 } else { 0.0 };
+    base.caustic = if input.connections & 64 != 0 { 0.3 } else { 0.0 };
     let ladder = if input.levels == 0 {
         Ladder::<L>::paper(n_max)
     } else {

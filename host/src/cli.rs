@@ -190,6 +190,14 @@ pub struct RenderArgs {
     /// alone (docs/method.md §21). Default 0, never.
     #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
     pub reconnection: f32,
+    /// Probability that a path-space perturbation (where --reconnection
+    /// applies) is Veach's caustic perturbation: the direction the light
+    /// leaves its emitter in is turned and re-traced toward the camera,
+    /// through the glossy vertices, to the last diffuse vertex, which
+    /// reconnects to the unchanged rest (docs/method.md §22). With
+    /// --reconnection at most 1 in all. Default 0, never.
+    #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
+    pub caustic: f32,
     /// What the combined estimator's independent samples are (mlt and
     /// remlt in primary space): `large-steps` (the default: each of level
     /// 0's large steps' own path, Kelemen et al.'s combination) or
@@ -352,7 +360,7 @@ pub struct ConvergenceArgs {
     /// mixture-combined (--estimator), random, even-odd (--swaps), path, primary (--space),
     /// level0-moves=R (--level0-moves), path-moves=P (--path-moves),
     /// light-tracing=Q (--light-tracing), bidirectional=Q (--bidirectional),
-    /// reconnection=P (--reconnection),
+    /// reconnection=P (--reconnection), caustic=P (--caustic),
     /// large-step=P (--large-step-probability), levels=L (--levels; a
     /// blend's weights separated by `/`, levels=blend:0.1/0.4/1),
     /// next-event (--independent next-event), chain-weight=C
@@ -821,19 +829,30 @@ impl RenderArgs {
                 )));
             }
         }
-        if self.reconnection > 0.0 {
-            if !matches!(method, Method::Mlt | Method::Remlt) {
-                return Err(Error::MethodOption {
-                    option: "--reconnection",
-                    methods: "--method mlt or remlt (their path-space perturbations)",
-                });
+        for (option, p) in [
+            ("--reconnection", self.reconnection),
+            ("--caustic", self.caustic),
+        ] {
+            if p > 0.0 {
+                if !matches!(method, Method::Mlt | Method::Remlt) {
+                    return Err(Error::MethodOption {
+                        option,
+                        methods: "--method mlt or remlt (their path-space perturbations)",
+                    });
+                }
+                if space == Space::Primary && self.path_moves == 0.0 {
+                    return Err(Error::MethodOption {
+                        option,
+                        methods: "--space path, or --path-moves P > 0 (a primary-space chain perturbs paths only in its path moves)",
+                    });
+                }
             }
-            if space == Space::Primary && self.path_moves == 0.0 {
-                return Err(Error::MethodOption {
-                    option: "--reconnection",
-                    methods: "--space path, or --path-moves P > 0 (a primary-space chain perturbs paths only in its path moves)",
-                });
-            }
+        }
+        if self.reconnection + self.caustic > 1.0 {
+            return Err(Error::InvalidValue(format!(
+                "--reconnection {} with --caustic {}: the two shares of the perturbations add up to more than 1",
+                self.reconnection, self.caustic
+            )));
         }
         let independent = MetropolisOptions {
             estimator: self.estimator,
@@ -975,6 +994,7 @@ impl RenderArgs {
                 light_tracing: self.light_tracing,
                 bidirectional: self.bidirectional,
                 reconnection: self.reconnection,
+                caustic: self.caustic,
                 independent: self.independent,
                 chain_weight: self.chain_weight,
             },

@@ -208,6 +208,10 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
         r if r > 0.0 => format!("{light_text}, reconnection {r}"),
         _ => light_text,
     };
+    let light_text = match settings.metropolis.caustic {
+        c if c > 0.0 => format!("{light_text}, caustic perturbations {c}"),
+        _ => light_text,
+    };
     // Which samples make the picture, when not the chain's alone.
     let light_text = match settings.metropolis.estimator(settings.method) {
         tempera::render::Estimator::Level0 => light_text,

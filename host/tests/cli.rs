@@ -54,6 +54,28 @@ fn bad_arguments_are_refused_with_the_option_named() {
             "--reconnection is only for --space path, or --path-moves",
         ),
         (
+            &["render", "--method", "pt", "--caustic", "0.5"],
+            "--caustic is only for --method mlt or remlt",
+        ),
+        (
+            &["render", "--method", "remlt", "--caustic", "0.5"],
+            "--caustic is only for --space path, or --path-moves",
+        ),
+        (
+            &[
+                "render",
+                "--method",
+                "mlt",
+                "--space",
+                "path",
+                "--reconnection",
+                "0.6",
+                "--caustic",
+                "0.5",
+            ],
+            "--reconnection 0.6 with --caustic 0.5: the two shares of the perturbations add up to more than 1",
+        ),
+        (
             &[
                 "render",
                 "--method",
@@ -434,6 +456,8 @@ fn metropolis_methods_render_and_report() {
         "remlt --space primary --estimator mixture-combined --path-moves 0.3",
         "mlt --space path --reconnection 0.5",
         "remlt --space primary --path-moves 0.3 --reconnection 1",
+        "mlt --space path --caustic 0.5",
+        "remlt --space primary --path-moves 0.3 --reconnection 0.5 --caustic 0.5",
         "mlt --space primary --path-moves 0.3",
         "mlt --light-tracing 0.5",
         "remlt --light-tracing 0.5",
@@ -504,6 +528,11 @@ fn metropolis_methods_render_and_report() {
         assert_eq!(
             header.contains(", reconnection "),
             variant.contains("--reconnection"),
+            "{variant}: {header}"
+        );
+        assert_eq!(
+            header.contains(", caustic perturbations "),
+            variant.contains("--caustic"),
             "{variant}: {header}"
         );
         assert_eq!(

@@ -127,6 +127,7 @@ fn shards_merged_are_the_single_run_to_the_byte_for_every_method() {
         "remlt --estimator combined --path-moves 0.3",
         "remlt --estimator mixture-combined --level0-moves 4",
         "remlt --space path --reconnection 0.5",
+        "mlt --space path --reconnection 0.3 --caustic 0.4",
     ] {
         let single = dir.join(format!("{}-single.exr", method.replace(' ', "")));
         ok(

@@ -93,9 +93,10 @@ pub mod path_space {
     pub use crate::path::{Evaluation, Path, Vertex, measurement_contribution, segment};
     pub use crate::perturb::{
         Band, ChainRule, PerturbationProposal, Radial, angle_between, base_direction,
-        chain_probability, choose_chain, choose_reconnecting_chain, direction_density, is_diffuse,
-        material_at, perturb_direction, propose, reconnecting_chain_probability, rotate_like,
-        trace_origin, traced_segment, transition_density,
+        base_direction_along, caustic_chain_probability, chain_probability, choose_caustic_chain,
+        choose_chain, choose_reconnecting_chain, direction_density, is_diffuse, material_at,
+        perturb_direction, propose, reconnecting_chain_probability, retraced, rotate_like,
+        trace_origin, traced_segment, traced_segment_to, transition_density,
     };
     pub use crate::pssmlt::PrimarySamples;
     pub use crate::replica::{Replicas, attempt_swap, level_dimension, sweep};

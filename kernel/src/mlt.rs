@@ -80,6 +80,12 @@ pub struct MltConfig {
     /// choosing its end by the path length alone. 0: never (the paper's
     /// rule), and no number drawn for the choice.
     pub reconnection: f32,
+    /// Probability that a perturbation is a caustic perturbation: the
+    /// emitted direction turned and re-traced toward the camera to the last
+    /// diffuse vertex, reconnected there ([`perturb::ChainRule::Caustic`],
+    /// docs/method.md §22). Taken after `reconnection` from the same number;
+    /// with both 0 no number is drawn.
+    pub caustic: f32,
 }
 
 impl MltConfig {
@@ -113,6 +119,7 @@ impl MltConfig {
             light_tracing: 0.0,
             bidirectional: 0.0,
             reconnection: 0.0,
+            caustic: 0.0,
         }
     }
 
@@ -594,6 +601,23 @@ pub fn accept_step<R: Sampler, const N: usize>(
     accepted
 }
 
+/// Which (s, e) rule a perturbation uses: `reconnection`, then `caustic`,
+/// from one number, else the uniform rule (no number drawn when both are
+/// 0, so that chains without them replay bit for bit).
+fn chain_rule<R: Sampler>(config: &MltConfig, sampler: &mut R) -> perturb::ChainRule {
+    if !(config.reconnection > 0.0 || config.caustic > 0.0) {
+        return perturb::ChainRule::Uniform;
+    }
+    let u = sampler.next_f32();
+    if u < config.reconnection {
+        perturb::ChainRule::Reconnect
+    } else if u < config.reconnection + config.caustic {
+        perturb::ChainRule::Caustic
+    } else {
+        perturb::ChainRule::Uniform
+    }
+}
+
 /// Builds a chain perturbation of `current` into `out` and returns its
 /// acceptance probability (0 when it failed or has f = 0).
 pub fn propose_perturbation<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
@@ -603,11 +627,7 @@ pub fn propose_perturbation<S: SceneQuery + ?Sized, R: Sampler, const N: usize>(
     current: &State<N>,
     out: &mut State<N>,
 ) -> f32 {
-    let rule = if config.reconnection > 0.0 && sampler.next_f32() < config.reconnection {
-        perturb::ChainRule::Reconnect
-    } else {
-        perturb::ChainRule::Uniform
-    };
+    let rule = chain_rule(config, sampler);
     let built = perturb::propose(
         scene,
         sampler,

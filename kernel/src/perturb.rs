@@ -26,6 +26,16 @@
 //! only on the vertices the move keeps, so it is the same both ways and
 //! the transition ratio is the uniform rule's.
 //!
+//! [`ChainRule::Caustic`] walks the other way, as Veach's caustic
+//! perturbation does: s is the light vertex, e the last diffuse vertex
+//! before it; the emitted direction is turned and traced toward the
+//! camera, through the glossy vertices (turned as above, mirrors carried
+//! over) to a new vertex e, which reconnects to vertex e − 1 (or the
+//! camera). A light's path through mirrors to a diffuse surface stays a
+//! path through the same mirrors, where a move from the eye side would
+//! have to land on the light's image in them (docs/method.md §22). Every
+//! step below is written once for both walks ([`retraced`]).
+//!
 //! Because the direction densities are radially symmetric and rotations keep
 //! angles, the forward and reverse moves turn each direction by the same
 //! angle, and T(x'→x)/T(x→x') is the product over traced vertices of the
@@ -69,6 +79,65 @@ pub enum ChainRule {
     /// [`choose_reconnecting_chain`]: up to the first diffuse vertex after
     /// s, reconnected there.
     Reconnect,
+    /// [`choose_caustic_chain`]: from the light vertex back to the last
+    /// diffuse vertex, reconnected to the vertex before it.
+    Caustic,
+}
+
+impl ChainRule {
+    /// The index step of the walk: +1 from the eye toward the light, −1
+    /// from the light toward the eye.
+    pub fn step(self) -> isize {
+        match self {
+            ChainRule::Caustic => -1,
+            ChainRule::Uniform | ChainRule::Reconnect => 1,
+        }
+    }
+
+    /// The probability that this rule picks (s, e) for `path`.
+    pub fn probability<const N: usize>(self, path: &Path<N>, s: isize, e: isize) -> f32 {
+        match self {
+            ChainRule::Uniform => chain_probability(path.vertices.len(), s, e),
+            ChainRule::Reconnect => reconnecting_chain_probability(path, s, e),
+            ChainRule::Caustic => caustic_chain_probability(path, s, e),
+        }
+    }
+
+    /// Whether `to`, built from a path by a move over (s, e), lets the
+    /// reverse move choose (s, e) too: the pair depends on the vertices the
+    /// move re-traces for the rules that look at materials.
+    fn keeps_pair<const N: usize>(self, to: &Path<N>, s: isize, e: isize) -> bool {
+        match self {
+            ChainRule::Uniform => true,
+            ChainRule::Reconnect => first_reconnection_after(to, s) == Some(e),
+            ChainRule::Caustic => last_reconnection(to) == Some(e as usize),
+        }
+    }
+}
+
+/// The traced steps of a move over (s, e) by `rule`: each vertex j a ray
+/// leaves, with the vertex it lands on, (s, s + 1), …, (e − 1, e) from the
+/// eye side, (s, s − 1), …, (e + 1, e) from the light.
+pub fn retraced(rule: ChainRule, s: isize, e: isize) -> impl Iterator<Item = (isize, isize)> {
+    let step = rule.step();
+    let count = ((e - s) * step).max(0);
+    (0..count).map(move |k| {
+        let j = s + k * step;
+        (j, j + step)
+    })
+}
+
+/// The (s, e) pair of [`ChainRule::Caustic`]: the light vertex and the last
+/// diffuse vertex before it. `None` when the path has none.
+pub fn choose_caustic_chain<const N: usize>(path: &Path<N>) -> Option<(isize, isize)> {
+    let light = path.vertices.len().checked_sub(1)?;
+    Some((light as isize, last_reconnection(path)? as isize))
+}
+
+/// Probability of [`choose_caustic_chain`] picking (s, e) for `path`: 1 or 0.
+pub fn caustic_chain_probability<const N: usize>(path: &Path<N>, s: isize, e: isize) -> f32 {
+    let chosen = choose_caustic_chain(path) == Some((s, e));
+    if chosen { 1.0 } else { 0.0 }
 }
 
 /// True for a vertex whose BRDF does not depend on the directions (a
@@ -226,7 +295,18 @@ pub fn traced_segment<S: SceneQuery + ?Sized, const N: usize>(
     path: &Path<N>,
     i: isize,
 ) -> Option<(Vec3, f64)> {
-    let next = path.vertices.get((i + 1) as usize)?;
+    traced_segment_to(scene, path, i, i + 1)
+}
+
+/// [`traced_segment`] from vertex `i` to vertex `to` (a vertex, not the
+/// camera), either way along the path.
+pub fn traced_segment_to<S: SceneQuery + ?Sized, const N: usize>(
+    scene: &S,
+    path: &Path<N>,
+    i: isize,
+    to: isize,
+) -> Option<(Vec3, f64)> {
+    let next = path.vertices.get(usize::try_from(to).ok()?)?;
     let (dir, d2) = segment(trace_origin(scene, path, i, next.position), next.position)?;
     Some((dir, next.normal.dot(dir).abs() as f64 / d2 as f64))
 }
@@ -242,12 +322,26 @@ pub fn base_direction<S: SceneQuery + ?Sized, const N: usize>(
     s: isize,
     j: isize,
 ) -> Option<Vec3> {
-    let (old_out, _) = traced_segment(scene, from, j)?;
+    base_direction_along(scene, from, to, s, j, 1)
+}
+
+/// [`base_direction`] for a walk by `step` ([`ChainRule::step`]): the
+/// outgoing direction points to vertex j + step, the incoming one to
+/// j − step.
+pub fn base_direction_along<S: SceneQuery + ?Sized, const N: usize>(
+    scene: &S,
+    from: &Path<N>,
+    to: &Path<N>,
+    s: isize,
+    j: isize,
+    step: isize,
+) -> Option<Vec3> {
+    let (old_out, _) = traced_segment_to(scene, from, j, j + step)?;
     if j == s {
         return Some(old_out);
     }
-    let (old_in, _) = segment(position(scene, from, j), position(scene, from, j - 1))?;
-    let (new_in, _) = segment(position(scene, to, j), position(scene, to, j - 1))?;
+    let (old_in, _) = segment(position(scene, from, j), position(scene, from, j - step))?;
+    let (new_in, _) = segment(position(scene, to, j), position(scene, to, j - step))?;
     let old_mirror = mirror(old_in, from.vertices[j as usize].normal);
     let new_mirror = mirror(new_in, to.vertices[j as usize].normal);
     rotate_like(old_mirror, new_mirror, old_out)
@@ -290,15 +384,17 @@ where
     let (s, e) = match rule {
         ChainRule::Uniform => choose_chain(n, sampler.next_f32(), sampler.next_f32())?,
         ChainRule::Reconnect => choose_reconnecting_chain(current, sampler.next_f32())?,
+        ChainRule::Caustic => choose_caustic_chain(current)?,
     };
+    let step = rule.step();
     let eps = scene.ray_epsilon();
     out.clone_from(current);
     let mut ratio = 1.0f64;
-    for j in s..e {
-        let base = base_direction(scene, current, out, s, j)?;
+    for (j, next) in retraced(rule, s, e) {
+        let base = base_direction_along(scene, current, out, s, j, step)?;
         let forward = sizes.at(scene.camera(), material_at(out, j), relaxation);
         let (dir, theta) = forward.sample(base, sampler);
-        if j > s {
+        if j != s {
             // Vertex j is new: the reverse move sizes its turn by the old
             // vertex j, which may be another material. Both densities are
             // taken at the angle drawn, not one recomputed from the unit
@@ -317,18 +413,30 @@ where
         };
         let hit = scene.intersect(&Ray::new(origin, dir), f32::INFINITY)?;
         let new_v = Vertex::from_hit(&hit)?;
-        out.vertices[(j + 1) as usize] = new_v;
-        let old_factor = traced_segment(scene, current, j)?.1;
-        let new_factor = traced_segment(scene, out, j)?.1;
+        out.vertices[next as usize] = new_v;
+        let old_factor = traced_segment_to(scene, current, j, next)?.1;
+        let new_factor = traced_segment_to(scene, out, j, next)?.1;
         ratio *= old_factor / new_factor;
     }
-    if rule == ChainRule::Reconnect && first_reconnection_after(out, s) != Some(e) {
+    if !rule.keeps_pair(out, s, e) {
         return None;
     }
-    if (e as usize) + 1 < n {
+    let rest = e + step;
+    if rest < 0 {
+        // A walk from the light ended at the first vertex: the camera sees
+        // it or not (its film position is the evaluation's).
+        let a = out.vertices[0];
+        let (wo, _) = segment(a.position, scene.camera().position)?;
+        if !scene.visible(
+            scene.camera().position,
+            offset_point(a.position, a.normal, wo, eps),
+        ) {
+            return None;
+        }
+    } else if (rest as usize) < n {
         // Reconnect the new vertex e to the unchanged rest.
         let a = out.vertices[e as usize];
-        let b = out.vertices[e as usize + 1];
+        let b = out.vertices[rest as usize];
         let (wi, _) = segment(a.position, b.position)?;
         if !scene.visible(
             offset_point(a.position, a.normal, wi, eps),
@@ -369,20 +477,17 @@ pub fn transition_density<S: SceneQuery + ?Sized, const N: usize>(
     if to.vertices.len() != n {
         return 0.0;
     }
-    let mut density = match rule {
-        ChainRule::Uniform => chain_probability(n, s, e) as f64,
-        // The move from `from` can only make a `to` whose first diffuse
-        // vertex after s is e as well.
-        ChainRule::Reconnect if first_reconnection_after(to, s) == Some(e) => {
-            reconnecting_chain_probability(from, s, e) as f64
-        }
-        ChainRule::Reconnect => 0.0,
-    };
-    for j in s..e {
-        let Some(base) = base_direction(scene, from, to, s, j) else {
+    // The move from `from` can only make a `to` that gives the reverse
+    // move the same pair.
+    if !rule.keeps_pair(to, s, e) {
+        return 0.0;
+    }
+    let mut density = rule.probability(from, s, e) as f64;
+    for (j, next) in retraced(rule, s, e) {
+        let Some(base) = base_direction_along(scene, from, to, s, j, rule.step()) else {
             return 0.0;
         };
-        let Some((dir, area_factor)) = traced_segment(scene, to, j) else {
+        let Some((dir, area_factor)) = traced_segment_to(scene, to, j, next) else {
             return 0.0;
         };
         let radial = sizes.at(scene.camera(), material_at(to, j), relaxation);

@@ -293,22 +293,6 @@ pub(crate) fn record_sharp_swap<S: SceneQuery + ?Sized, const N: usize, const L:
     stats.sharp_swaps[i][j].add(a);
 }
 
-/// A path's values at every level, with every level's generator density
-/// when `pdfs` ([`Estimator::MixtureCombined`]).
-pub(crate) fn evaluate_values<S: SceneQuery + ?Sized, const N: usize, const L: usize>(
-    values: &mut LevelValues<L>,
-    scene: &S,
-    path: &crate::path::Path<N>,
-    configs: &[MltConfig],
-    pdfs: bool,
-) {
-    if pdfs {
-        values.evaluate_with_pdfs(scene, path, configs);
-    } else {
-        values.evaluate(scene, path, configs);
-    }
-}
-
 /// True when the path has a vertex with a glossy lobe (its targets differ
 /// between levels).
 pub(crate) fn has_glossy_vertex<const N: usize>(path: &crate::path::Path<N>) -> bool {
@@ -660,9 +644,8 @@ impl<const N: usize, const L: usize> Ensemble<N, L> {
     fn refresh_values<S: SceneQuery + ?Sized>(&mut self, scene: &S) {
         if self.estimator.is_mixture() && !self.values_fresh {
             let configs = &self.configs[..self.states.len()];
-            let pdfs = self.estimator == Estimator::MixtureCombined;
             for (v, state) in self.values.iter_mut().zip(&self.states) {
-                evaluate_values(v, scene, &state.path, configs, pdfs);
+                v.evaluate_for(self.estimator, scene, &state.path, configs);
             }
             self.values_fresh = true;
         }
@@ -1032,16 +1015,11 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize>
         );
         // A failed draw (pdf 0) or a proposal that cannot be accepted is
         // never splatted nor counted in the b_k: no need for its values.
-        let combined = e.estimator == Estimator::MixtureCombined;
         if step.a > 0.0 || (step.large && e.scratch.pdf > 0.0) {
             let configs = &e.configs[..levels];
-            evaluate_values(
-                &mut e.scratch_values,
-                self.scene,
-                &e.scratch.path,
-                configs,
-                combined,
-            );
+            let path = &e.scratch.path;
+            e.scratch_values
+                .evaluate_for(e.estimator, self.scene, path, configs);
         }
         if step.large {
             if e.scratch.pdf > 0.0 {

@@ -523,7 +523,7 @@ fn zero_length_segments_are_rejected() {
             PerturbationSizes::LevelAngle { max_angle: 0.1 },
             PerturbationSizes::PerVertex(LobeSizes::DEFAULT),
         ] {
-            for rule in [ChainRule::Uniform, ChainRule::Reconnect] {
+            for rule in [ChainRule::Uniform, ChainRule::Reconnect, ChainRule::Caustic] {
                 for _ in 0..100 {
                     let none = Relaxation::NONE;
                     if propose(&scene, &mut rng, &path, none, &sizes, rule, &mut out).is_some() {

@@ -16,8 +16,8 @@ use tempera_kernel::NormalizationEstimate;
 use tempera_kernel::PssmltConfig;
 use tempera_kernel::Relaxation;
 use tempera_kernel::path_space::{
-    ChainRule, angle_between, base_direction, material_at, propose, trace_origin, traced_segment,
-    transition_density,
+    ChainRule, angle_between, base_direction_along, material_at, propose, retraced, trace_origin,
+    traced_segment_to, transition_density,
 };
 use tempera_kernel::path_space::{Path, measurement_contribution};
 use tempera_kernel::path_space::{
@@ -387,8 +387,10 @@ fn connection_density_matches_the_camera_generator() {
 /// angles, [`angle_conditioning`]); also check the cached f against a fresh
 /// evaluation with visibility. Every sizing rule: the paper's level angle
 /// (the scene's, and two larger ones) and per-vertex lobe sizes, at the
-/// real scene and at a relaxed level; and the chains that reconnect at the
-/// first diffuse vertex (docs/method.md §21) with both sizing rules.
+/// real scene and at a relaxed level; the chains that reconnect at the
+/// first diffuse vertex (docs/method.md §21) with both sizing rules; and
+/// caustic perturbations, walked from the light (§22), with both, the
+/// per-vertex sizes also at a relaxed level.
 #[test]
 fn perturbation_satisfies_detailed_balance() {
     for name in SCENES {
@@ -429,6 +431,21 @@ fn perturbation_satisfies_detailed_balance() {
                 Relaxation::NONE,
                 ChainRule::Reconnect,
             ),
+            (
+                PerturbationSizes::LevelAngle { max_angle: 0.1 },
+                Relaxation::NONE,
+                ChainRule::Caustic,
+            ),
+            (
+                PerturbationSizes::PerVertex(LobeSizes::DEFAULT),
+                Relaxation::NONE,
+                ChainRule::Caustic,
+            ),
+            (
+                PerturbationSizes::PerVertex(LobeSizes::DEFAULT),
+                Relaxation::with_glossiness_scale(0.02),
+                ChainRule::Caustic,
+            ),
         ];
         for (sizes, relaxation, rule) in rules.into_iter().chain(reconnecting) {
             let mut rng = PcgSampler::new(5, 1);
@@ -465,7 +482,7 @@ fn perturbation_satisfies_detailed_balance() {
                 let conditioning = match sizes {
                     PerturbationSizes::LevelAngle { .. } => Some(0.0),
                     PerturbationSizes::PerVertex(_) => {
-                        angle_conditioning(&scene, &x, &y, p.s, p.e, &sizes, relaxation)
+                        angle_conditioning(&scene, &x, &y, p.s, p.e, &sizes, relaxation, rule)
                     }
                 };
                 let Some(conditioning) = conditioning else {
@@ -527,7 +544,9 @@ fn perturbation_satisfies_detailed_balance() {
 /// points across the segment, then normalization); the base direction is
 /// built from several such directions, and the reverse move recomputes all
 /// of them on the other path: 16 times the worst term bounds the angle's
-/// error (as the detailed_balance fuzz target argues).
+/// error (as the detailed_balance fuzz target argues). `rule` gives the
+/// walk's direction.
+#[allow(clippy::too_many_arguments)]
 fn angle_conditioning(
     scene: &impl SceneQuery,
     from: &Path<16>,
@@ -536,6 +555,7 @@ fn angle_conditioning(
     e: isize,
     sizes: &PerturbationSizes,
     relaxation: Relaxation,
+    rule: ChainRule,
 ) -> Option<f64> {
     const U: f32 = f32::EPSILON / 2.0;
     let position = |p: &Path<16>, i: isize| {
@@ -550,16 +570,17 @@ fn angle_conditioning(
             + 4.0 * U
     };
     let mut total = 0.0;
-    for j in s..e {
-        let base = base_direction(scene, from, to, s, j)?;
-        let (dir, _) = traced_segment(scene, to, j)?;
+    let step = rule.step();
+    for (j, next) in retraced(rule, s, e) {
+        let base = base_direction_along(scene, from, to, s, j, step)?;
+        let (dir, _) = traced_segment_to(scene, to, j, next)?;
         let alpha = angle_between(base, dir);
         let mut worst = 0.0f32;
         for path in [from, to] {
-            let next = path.vertices[(j + 1) as usize].position;
+            let next = path.vertices[next as usize].position;
             worst = worst.max(term(trace_origin(scene, path, j, next), next));
-            if j > s {
-                worst = worst.max(term(position(path, j - 1), position(path, j)));
+            if j != s {
+                worst = worst.max(term(position(path, j - step), position(path, j)));
             }
         }
         let error = 16.0 * worst;
@@ -599,15 +620,60 @@ fn mlt_converges_to_the_path_tracer() {
 #[test]
 fn chains_that_reconnect_at_diffuse_vertices_converge_to_the_path_tracer() {
     use tempera::render::{Method, Space};
-    for (name, method, space, path_moves, reconnection) in [
-        ("cornell-sphere", Method::Mlt, Space::Path, 0.0, 0.5),
-        ("paper", Method::Mlt, Space::Path, 0.0, 0.5),
-        ("paper", Method::Remlt, Space::Path, 0.0, 1.0),
-        ("paper", Method::Mlt, Space::Primary, 0.3, 1.0),
-    ] {
+    assert_rules_converge(
+        &[
+            ("cornell-sphere", Method::Mlt, Space::Path, 0.0, 0.5, 0.0),
+            ("paper", Method::Mlt, Space::Path, 0.0, 0.5, 0.0),
+            ("paper", Method::Remlt, Space::Path, 0.0, 1.0, 0.0),
+            ("paper", Method::Mlt, Space::Primary, 0.3, 1.0, 0.0),
+        ],
+        false,
+    );
+}
+
+/// Caustic perturbations (docs/method.md §22), walked from the light to
+/// the last diffuse vertex, converge to the path tracer: path-space MLT on
+/// `cornell-sphere` (the ceiling light's caustic through the glossy
+/// sphere) and on `paper` with all three (s, e) rules mixed, the replica
+/// method in path space, and primary-space MLT whose path moves are all
+/// caustic. Level 0's chain alone makes the picture, at a large-step
+/// probability of 0.1, so that the perturbations shape it (with the
+/// default combined estimator at 0.5 the large steps carry much of it). A
+/// walk whose area factors drop the 1/d² fails it at once; the sharp check
+/// of every factor is `perturbation_satisfies_detailed_balance`.
+#[test]
+fn caustic_perturbations_converge_to_the_path_tracer() {
+    use tempera::render::{Method, Space};
+    assert_rules_converge(
+        &[
+            ("cornell-sphere", Method::Mlt, Space::Path, 0.0, 0.0, 0.5),
+            ("paper", Method::Mlt, Space::Path, 0.0, 0.3, 0.4),
+            ("paper", Method::Remlt, Space::Path, 0.0, 0.0, 0.5),
+            ("paper", Method::Mlt, Space::Primary, 0.3, 0.0, 1.0),
+        ],
+        true,
+    );
+}
+
+/// Renders each (scene, method, space, path moves, reconnection, caustic)
+/// through the command line's render and checks it against the path tracer;
+/// `chain_only`: with level 0's chain alone at a large-step probability of
+/// 0.1.
+fn assert_rules_converge(
+    rows: &[(
+        &str,
+        tempera::render::Method,
+        tempera::render::Space,
+        f32,
+        f32,
+        f32,
+    )],
+    chain_only: bool,
+) {
+    for &(name, method, space, path_moves, reconnection, caustic) in rows {
         let (scene, _, n_max) = scene(name, 32, 32);
         let label = format!(
-            "{name} ({} in {} space, reconnection {reconnection})",
+            "{name} ({} in {} space, reconnection {reconnection}, caustic {caustic})",
             method.name(),
             space.name()
         );
@@ -616,6 +682,11 @@ fn chains_that_reconnect_at_diffuse_vertices_converge_to_the_path_tracer() {
                 o.space = space;
                 o.path_moves = path_moves;
                 o.reconnection = reconnection;
+                o.caustic = caustic;
+                if chain_only {
+                    o.estimator = Some(tempera::render::Estimator::Level0);
+                    o.large_step_probability = Some(0.1);
+                }
             })
         });
         scene.assert_clean();

@@ -33,7 +33,7 @@ use std::time::Duration;
 /// `even-odd` (`--swaps`), `path`, `primary` (`--space`),
 /// `level0-moves=R` (`--level0-moves`), `path-moves=P` (`--path-moves`),
 /// `light-tracing=Q` (`--light-tracing`), `bidirectional=Q` (`--bidirectional`),
-/// `reconnection=P` (`--reconnection`),
+/// `reconnection=P` (`--reconnection`), `caustic=P` (`--caustic`),
 /// `large-step=P` (`--large-step-probability`), `levels=L` (`--levels`:
 /// `auto`, a count, `feedback`, `feedback:RATE`):
 /// `remlt:mixture+even-odd`. The name
@@ -131,6 +131,10 @@ impl Variant {
                         part_value(text, part, 0.0..=1.0, "a probability from 0 to 1")?;
                     "mlt, remlt"
                 }
+                _ if part.starts_with("caustic=") => {
+                    o.caustic = part_value(text, part, 0.0..=1.0, "a probability from 0 to 1")?;
+                    "mlt, remlt"
+                }
                 _ if part.starts_with("large-step=") => {
                     o.large_step_probability = Some(part_value(
                         text,
@@ -174,7 +178,7 @@ impl Variant {
                 }
                 _ => {
                     return Err(Error::InvalidValue(format!(
-                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, next-event, chain-weight=C, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q, reconnection=P, large-step=P, levels=L)"
+                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, next-event, chain-weight=C, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q, reconnection=P, caustic=P, large-step=P, levels=L)"
                     )));
                 }
             };
@@ -187,6 +191,17 @@ impl Variant {
         if variant.options.path_moves > 0.0 && variant.options.space != Space::Primary {
             return Err(Error::InvalidValue(format!(
                 "{text:?}: path-moves is only for primary (path-space chains make only path-space moves)"
+            )));
+        }
+        let rules = variant.options.reconnection > 0.0 || variant.options.caustic > 0.0;
+        if rules && variant.options.space == Space::Primary && variant.options.path_moves == 0.0 {
+            return Err(Error::InvalidValue(format!(
+                "{text:?}: reconnection and caustic are only for path, or primary with path-moves                  (a primary-space chain perturbs paths only in its path moves)"
+            )));
+        }
+        if variant.options.reconnection + variant.options.caustic > 1.0 {
+            return Err(Error::InvalidValue(format!(
+                "{text:?}: reconnection and caustic shares add up to more than 1"
             )));
         }
         let light = variant
@@ -874,6 +889,32 @@ mod tests {
             "mlt:light-tracing=-0.1",
             "mlt:light-tracing=nan",
             "mlt:light-tracing=",
+        ] {
+            assert!(Variant::parse(text).is_err(), "{text}");
+        }
+    }
+
+    /// `caustic=P` sets `--caustic P` where render takes it: mlt and remlt
+    /// in path space or with path moves, with `reconnection=P` at most 1
+    /// in all.
+    #[test]
+    fn caustic_parts_set_the_option_where_render_takes_it() {
+        for text in [
+            "mlt:path+caustic=0.5",
+            "remlt:path-moves=0.3+reconnection=0.5+caustic=0.5",
+        ] {
+            let v = Variant::parse(text).unwrap();
+            assert_eq!(v.options.caustic, 0.5, "{text}");
+        }
+        assert_eq!(Variant::parse("mlt").unwrap().options.caustic, 0.0);
+        for text in [
+            "pt:caustic=0.5",
+            "pssmlt:caustic=0.5",
+            "mlt:caustic=0.5",
+            "remlt:reconnection=1",
+            "mlt:path+reconnection=0.6+caustic=0.5",
+            "mlt:path+caustic=1.5",
+            "mlt:path+caustic=",
         ] {
             assert!(Variant::parse(text).is_err(), "{text}");
         }

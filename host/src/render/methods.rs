@@ -211,6 +211,7 @@ fn mlt_config(max_glossiness: Option<f32>, settings: &RenderSettings) -> Result<
     config.light_tracing = settings.metropolis.light_tracing_share(settings.method);
     config.bidirectional = settings.metropolis.bidirectional_share(settings.method);
     config.reconnection = settings.metropolis.reconnection;
+    config.caustic = settings.metropolis.caustic;
     Ok(config)
 }
 

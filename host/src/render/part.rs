@@ -853,6 +853,9 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
         if m.reconnection > 0.0 {
             put("reconnection", m.reconnection.to_string());
         }
+        if m.caustic > 0.0 {
+            put("caustic", m.caustic.to_string());
+        }
         let bidirectional = m.bidirectional_share(settings.method);
         if bidirectional > 0.0 {
             put("bidirectional", bidirectional.to_string());

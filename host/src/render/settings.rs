@@ -322,6 +322,10 @@ pub struct MetropolisOptions {
     /// reconnects at the first diffuse vertex after its start
     /// (docs/method.md §21); 0, the default, never.
     pub reconnection: f32,
+    /// Share of path-space perturbations that are caustic perturbations,
+    /// re-traced from the light to the last diffuse vertex
+    /// (docs/method.md §22); 0, the default, never.
+    pub caustic: f32,
     /// With the combined estimator, what level 0's independent samples
     /// are: its large steps' paths (the default) or a next-event walk at
     /// each large step (primary space only; docs/method.md §15).

@@ -172,6 +172,24 @@ impl<const L: usize> LevelValues<L> {
         }
     }
 
+    /// The values `estimator` needs: [`LevelValues::evaluate_with_pdfs`]
+    /// for [`Estimator::MixtureCombined`], whose independent samples are
+    /// weighed by every level's generator density, else
+    /// [`LevelValues::evaluate`].
+    pub fn evaluate_for<S: SceneQuery + ?Sized, const N: usize>(
+        &mut self,
+        estimator: Estimator,
+        scene: &S,
+        path: &Path<N>,
+        configs: &[MltConfig],
+    ) {
+        if estimator == Estimator::MixtureCombined {
+            self.evaluate_with_pdfs(scene, path, configs);
+        } else {
+            self.evaluate(scene, path, configs);
+        }
+    }
+
     /// D' of the module docs for this path (0 and below: no sample of any
     /// technique could have made it).
     fn denominator(&self, weights: &MixtureWeights<L>) -> f64 {

@@ -38,7 +38,7 @@
 
 use super::{EnsembleConfig, EnsembleStats, LevelConfigs, Replicas, SwapSchedule, counted_sweep};
 use super::{Lineage, lineage};
-use super::{evaluate_values, has_glossy_vertex, record_sharp_swap, relabel_after_swap};
+use super::{has_glossy_vertex, record_sharp_swap, relabel_after_swap};
 use crate::chain::Chain;
 use crate::combined::{
     CombinedWeights, Independent, splat_chain, splat_chain_path, splat_large_step,
@@ -224,9 +224,8 @@ impl<const N: usize, const L: usize, const D: usize> PrimaryEnsemble<N, L, D> {
         let top = self.levels.len().saturating_sub(1);
         self.from_top[top] = self.levels.len() > 1;
         if self.estimator.is_mixture() {
-            let pdfs = self.estimator == Estimator::MixtureCombined;
             for (v, level) in self.values.iter_mut().zip(&self.levels) {
-                evaluate_values(v, scene, &level.state.path, &self.configs, pdfs);
+                v.evaluate_for(self.estimator, scene, &level.state.path, &self.configs);
             }
         }
     }
@@ -606,15 +605,9 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
             }
             Estimator::Mixture | Estimator::MixtureCombined => {
                 if a > 0.0 {
-                    let pdfs = e.estimator == Estimator::MixtureCombined;
-                    let configs = &e.configs[..levels];
-                    evaluate_values(
-                        &mut e.proposal_values,
-                        scene,
-                        &e.proposal.path,
-                        configs,
-                        pdfs,
-                    );
+                    let (path, configs) = (&e.proposal.path, &e.configs[..levels]);
+                    e.proposal_values
+                        .evaluate_for(e.estimator, scene, path, configs);
                 }
                 let w = &e.weights;
                 mixture::splat_move(self.splat, &e.values[k], &e.proposal_values, w, a);
@@ -741,10 +734,10 @@ impl<S: SceneQuery + ?Sized, F: Splat + ?Sized, const N: usize, const L: usize, 
             Estimator::Mixture | Estimator::MixtureCombined => {
                 // A failed draw or a proposal that cannot be accepted is
                 // never splatted nor counted in the b_k.
-                let pdfs = e.estimator == Estimator::MixtureCombined;
                 if a > 0.0 || (large && e.proposal.pdf > 0.0) {
                     let (path, configs) = (&e.proposal.path, &e.configs[..levels]);
-                    evaluate_values(&mut e.proposal_values, self.scene, path, configs, pdfs);
+                    e.proposal_values
+                        .evaluate_for(e.estimator, self.scene, path, configs);
                 }
                 if large {
                     if e.proposal.pdf > 0.0 {
