@@ -196,7 +196,8 @@ impl Variant {
         let rules = variant.options.reconnection > 0.0 || variant.options.caustic > 0.0;
         if rules && variant.options.space == Space::Primary && variant.options.path_moves == 0.0 {
             return Err(Error::InvalidValue(format!(
-                "{text:?}: reconnection and caustic are only for path, or primary with path-moves                  (a primary-space chain perturbs paths only in its path moves)"
+                "{text:?}: reconnection and caustic are only for path, or primary with path-moves \
+                 (a primary-space chain perturbs paths only in its path moves)"
             )));
         }
         if variant.options.reconnection + variant.options.caustic > 1.0 {
