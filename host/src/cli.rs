@@ -161,9 +161,10 @@ pub struct RenderArgs {
     /// Probability that a within-level move of a primary-space chain (mlt
     /// or remlt with --space primary) is a path-space perturbation, after
     /// which the chain takes numbers that make the new path (docs/method.md
-    /// §11); 0, the default, never.
-    #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
-    pub path_moves: f32,
+    /// §11). Default 0.1 (README, "Perturbations that reconnect at a
+    /// diffuse vertex"); 0 never, as Kelemen's chains.
+    #[arg(long, value_parser = parse_probability)]
+    pub path_moves: Option<f32>,
     /// Share of large steps drawn by light tracing (from the emitters,
     /// connected to the camera) instead of from the camera (mlt and remlt,
     /// in either space: a primary-space chain's first number chooses the
@@ -185,17 +186,20 @@ pub struct RenderArgs {
     /// Probability that a path-space perturbation (mlt and remlt in path
     /// space, or their path moves in primary space) re-traces from its
     /// start only up to the first diffuse vertex after it and reconnects
-    /// there to the unchanged rest, as Veach's lens and caustic
-    /// perturbations do, instead of choosing its end by the path length
-    /// alone (docs/method.md §21). Default 0, never.
-    #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
-    pub reconnection: f32,
+    /// there to the unchanged rest, as Veach's lens perturbation does,
+    /// instead of choosing its end by the path length alone
+    /// (docs/method.md §21). Default 1 in primary space's path moves and
+    /// 0.5 in path space, the shares measured (README, "Perturbations that
+    /// reconnect at a diffuse vertex"), less what --caustic takes; 0 never.
+    #[arg(long, value_parser = parse_probability)]
+    pub reconnection: Option<f32>,
     /// Probability that a path-space perturbation (where --reconnection
     /// applies) is Veach's caustic perturbation: the direction the light
     /// leaves its emitter in is turned and re-traced toward the camera,
     /// through the glossy vertices, to the last diffuse vertex, which
     /// reconnects to the unchanged rest (docs/method.md §22). With
-    /// --reconnection at most 1 in all. Default 0, never.
+    /// --reconnection at most 1 in all (the default reconnection share
+    /// gives way to it). Default 0, never.
     #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
     pub caustic: f32,
     /// What the combined estimator's independent samples are (mlt and
@@ -800,12 +804,26 @@ impl RenderArgs {
             }
         }
         let space = self.space.unwrap_or_default();
-        if self.path_moves > 0.0 && space != Space::Primary {
+        let given_path_moves = self.path_moves.is_some_and(|p| p > 0.0);
+        if given_path_moves && !matches!(method, Method::Mlt | Method::Remlt) {
+            return Err(Error::MethodOption {
+                option: "--path-moves",
+                methods: "--method mlt or remlt (pssmlt's and pt's paths are not perturbed in path space)",
+            });
+        }
+        if given_path_moves && space != Space::Primary {
             return Err(Error::MethodOption {
                 option: "--path-moves",
                 methods: "--space primary (path-space chains make only path-space moves)",
             });
         }
+        let shares = MetropolisOptions {
+            space,
+            path_moves: self.path_moves,
+            reconnection: self.reconnection,
+            caustic: self.caustic,
+            ..MetropolisOptions::default()
+        };
         if self.light_tracing.is_some_and(|q| q > 0.0)
             && !matches!(method, Method::Mlt | Method::Remlt)
         {
@@ -830,7 +848,7 @@ impl RenderArgs {
             }
         }
         for (option, p) in [
-            ("--reconnection", self.reconnection),
+            ("--reconnection", self.reconnection.unwrap_or(0.0)),
             ("--caustic", self.caustic),
         ] {
             if p > 0.0 {
@@ -840,18 +858,19 @@ impl RenderArgs {
                         methods: "--method mlt or remlt (their path-space perturbations)",
                     });
                 }
-                if space == Space::Primary && self.path_moves == 0.0 {
+                if space == Space::Primary && shares.path_moves_share(method) == 0.0 {
                     return Err(Error::MethodOption {
                         option,
-                        methods: "--space path, or --path-moves P > 0 (a primary-space chain perturbs paths only in its path moves)",
+                        methods: "--space path, or path moves (--path-moves P > 0; a primary-space chain perturbs paths only in its path moves)",
                     });
                 }
             }
         }
-        if self.reconnection + self.caustic > 1.0 {
+        let reconnection = shares.reconnection_share(method);
+        if reconnection + self.caustic > 1.0 {
             return Err(Error::InvalidValue(format!(
-                "--reconnection {} with --caustic {}: the two shares of the perturbations add up to more than 1",
-                self.reconnection, self.caustic
+                "--reconnection {reconnection} with --caustic {}: the two shares of the perturbations add up to more than 1",
+                self.caustic
             )));
         }
         let independent = MetropolisOptions {

@@ -204,7 +204,11 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
     } else {
         light_text
     };
-    let light_text = match settings.metropolis.reconnection {
+    let light_text = match settings.metropolis.path_moves_share(settings.method) {
+        p if p > 0.0 => format!("{light_text}, path moves {p}"),
+        _ => light_text,
+    };
+    let light_text = match settings.metropolis.reconnection_share(settings.method) {
         r if r > 0.0 => format!("{light_text}, reconnection {r}"),
         _ => light_text,
     };

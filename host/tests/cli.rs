@@ -50,16 +50,52 @@ fn bad_arguments_are_refused_with_the_option_named() {
             "--reconnection is only for --method mlt or remlt",
         ),
         (
-            &["render", "--method", "mlt", "--reconnection", "0.5"],
-            "--reconnection is only for --space path, or --path-moves",
+            &[
+                "render",
+                "--method",
+                "mlt",
+                "--path-moves",
+                "0",
+                "--reconnection",
+                "0.5",
+            ],
+            "--reconnection is only for --space path, or path moves",
+        ),
+        (
+            &["render", "--method", "pt", "--path-moves", "0.5"],
+            "--path-moves is only for --method mlt or remlt",
+        ),
+        (
+            &["render", "--method", "pssmlt", "--path-moves", "0.5"],
+            "--path-moves is only for --method mlt or remlt",
         ),
         (
             &["render", "--method", "pt", "--caustic", "0.5"],
             "--caustic is only for --method mlt or remlt",
         ),
         (
-            &["render", "--method", "remlt", "--caustic", "0.5"],
-            "--caustic is only for --space path, or --path-moves",
+            &[
+                "render",
+                "--method",
+                "remlt",
+                "--path-moves",
+                "0",
+                "--caustic",
+                "0.5",
+            ],
+            "--caustic is only for --space path, or path moves",
+        ),
+        (
+            &[
+                "render",
+                "--method",
+                "remlt",
+                "--reconnection",
+                "0.5",
+                "--caustic",
+                "0.75",
+            ],
+            "--reconnection 0.5 with --caustic 0.75",
         ),
         (
             &[
@@ -459,6 +495,9 @@ fn metropolis_methods_render_and_report() {
         "mlt --space path --caustic 0.5",
         "remlt --space primary --path-moves 0.3 --reconnection 0.5 --caustic 0.5",
         "mlt --space primary --path-moves 0.3",
+        "mlt --path-moves 0",
+        "remlt --reconnection 0",
+        "mlt --caustic 0.25",
         "mlt --light-tracing 0.5",
         "remlt --light-tracing 0.5",
         "mlt --light-tracing 0",
@@ -525,11 +564,41 @@ fn metropolis_methods_render_and_report() {
             combined,
             "{variant}: {header}"
         );
-        assert_eq!(
-            header.contains(", reconnection "),
-            variant.contains("--reconnection"),
-            "{variant}: {header}"
-        );
+        // Path moves and reconnection by their defaults
+        // (host/src/render/settings.rs) or as given.
+        let given = |option: &str| {
+            variant
+                .split(option)
+                .nth(1)
+                .and_then(|rest| rest.split_whitespace().next())
+                .map(|v| v.parse::<f32>().unwrap())
+        };
+        let caustic = given(" --caustic ").unwrap_or(0.0);
+        let path_space = variant.contains("--space path");
+        let path_moves =
+            given(" --path-moves ").unwrap_or(if chains && !path_space { 0.1 } else { 0.0 });
+        let reconnection = given(" --reconnection ").unwrap_or(if !chains {
+            0.0
+        } else if path_space {
+            0.5f32.min(1.0 - caustic)
+        } else if path_moves > 0.0 {
+            1.0f32.min(1.0 - caustic)
+        } else {
+            0.0
+        });
+        for (what, share) in [
+            (", path moves ", path_moves),
+            (", reconnection ", reconnection),
+        ] {
+            if share > 0.0 {
+                assert!(
+                    header.contains(&format!("{what}{share}")),
+                    "{variant}: {header}"
+                );
+            } else {
+                assert!(!header.contains(what), "{variant}: {header}");
+            }
+        }
         assert_eq!(
             header.contains(", caustic perturbations "),
             variant.contains("--caustic"),

@@ -680,8 +680,8 @@ fn assert_rules_converge(
         assert_converges(&label, &scene, |seed| {
             image_with(&scene, n_max, method, seed, 64, |o| {
                 o.space = space;
-                o.path_moves = path_moves;
-                o.reconnection = reconnection;
+                o.path_moves = Some(path_moves);
+                o.reconnection = Some(reconnection);
                 o.caustic = caustic;
                 if chain_only {
                     o.estimator = Some(tempera::render::Estimator::Level0);

@@ -342,7 +342,7 @@ fn remlt_with_every_levels_large_steps_converges_to_the_path_tracer() {
     assert_converges("paper (mixture-combined, primary space)", &scene, |seed| {
         image(seed, &|m| {
             m.space = Space::Primary;
-            m.path_moves = 0.3;
+            m.path_moves = Some(0.3);
             m.level0_moves = Some(3);
         })
     });

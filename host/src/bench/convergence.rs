@@ -105,7 +105,12 @@ impl Variant {
                     "mlt, remlt"
                 }
                 _ if part.starts_with("path-moves=") => {
-                    o.path_moves = part_value(text, part, 0.0..=1.0, "a probability from 0 to 1")?;
+                    o.path_moves = Some(part_value(
+                        text,
+                        part,
+                        0.0..=1.0,
+                        "a probability from 0 to 1",
+                    )?);
                     "mlt, remlt"
                 }
                 _ if part.starts_with("light-tracing=") => {
@@ -127,8 +132,12 @@ impl Variant {
                     "mlt, remlt"
                 }
                 _ if part.starts_with("reconnection=") => {
-                    o.reconnection =
-                        part_value(text, part, 0.0..=1.0, "a probability from 0 to 1")?;
+                    o.reconnection = Some(part_value(
+                        text,
+                        part,
+                        0.0..=1.0,
+                        "a probability from 0 to 1",
+                    )?);
                     "mlt, remlt"
                 }
                 _ if part.starts_with("caustic=") => {
@@ -188,19 +197,21 @@ impl Variant {
                 )));
             }
         }
-        if variant.options.path_moves > 0.0 && variant.options.space != Space::Primary {
+        let o = &variant.options;
+        if o.path_moves.is_some_and(|p| p > 0.0) && o.space != Space::Primary {
             return Err(Error::InvalidValue(format!(
                 "{text:?}: path-moves is only for primary (path-space chains make only path-space moves)"
             )));
         }
-        let rules = variant.options.reconnection > 0.0 || variant.options.caustic > 0.0;
-        if rules && variant.options.space == Space::Primary && variant.options.path_moves == 0.0 {
+        let rules = o.reconnection.is_some_and(|p| p > 0.0) || o.caustic > 0.0;
+        if rules && o.space == Space::Primary && o.path_moves_share(method) == 0.0 {
             return Err(Error::InvalidValue(format!(
-                "{text:?}: reconnection and caustic are only for path, or primary with path-moves \
-                 (a primary-space chain perturbs paths only in its path moves)"
+                "{text:?}: reconnection and caustic are only for path, or primary with path moves \
+                 (path-moves=0 leaves none: a primary-space chain perturbs paths only in its path \
+                 moves)"
             )));
         }
-        if variant.options.reconnection + variant.options.caustic > 1.0 {
+        if o.reconnection_share(method) + o.caustic > 1.0 {
             return Err(Error::InvalidValue(format!(
                 "{text:?}: reconnection and caustic shares add up to more than 1"
             )));
@@ -896,23 +907,31 @@ mod tests {
     }
 
     /// `caustic=P` sets `--caustic P` where render takes it: mlt and remlt
-    /// in path space or with path moves, with `reconnection=P` at most 1
-    /// in all.
+    /// in path space or with path moves (the default's too), with
+    /// `reconnection=P` at most 1 in all; the default reconnection share
+    /// gives way to it.
     #[test]
     fn caustic_parts_set_the_option_where_render_takes_it() {
-        for text in [
-            "mlt:path+caustic=0.5",
-            "remlt:path-moves=0.3+reconnection=0.5+caustic=0.5",
+        for (text, reconnection) in [
+            ("mlt:path+caustic=0.5", 0.5),
+            ("mlt:caustic=0.5", 0.5),
+            ("mlt:path+caustic=0.75", 0.25),
+            ("remlt:path-moves=0.3+reconnection=0.5+caustic=0.5", 0.5),
         ] {
             let v = Variant::parse(text).unwrap();
-            assert_eq!(v.options.caustic, 0.5, "{text}");
+            assert!(v.options.caustic >= 0.5, "{text}");
+            assert_eq!(
+                v.options.reconnection_share(v.method),
+                reconnection,
+                "{text}"
+            );
         }
         assert_eq!(Variant::parse("mlt").unwrap().options.caustic, 0.0);
         for text in [
             "pt:caustic=0.5",
             "pssmlt:caustic=0.5",
-            "mlt:caustic=0.5",
-            "remlt:reconnection=1",
+            "mlt:path-moves=0+caustic=0.5",
+            "remlt:path-moves=0+reconnection=1",
             "mlt:path+reconnection=0.6+caustic=0.5",
             "mlt:path+caustic=1.5",
             "mlt:path+caustic=",

@@ -210,7 +210,7 @@ fn mlt_config(max_glossiness: Option<f32>, settings: &RenderSettings) -> Result<
     // come from this one, so b is estimated with the render's generator.
     config.light_tracing = settings.metropolis.light_tracing_share(settings.method);
     config.bidirectional = settings.metropolis.bidirectional_share(settings.method);
-    config.reconnection = settings.metropolis.reconnection;
+    config.reconnection = settings.metropolis.reconnection_share(settings.method);
     config.caustic = settings.metropolis.caustic;
     Ok(config)
 }
@@ -413,13 +413,13 @@ where
         swaps: settings.metropolis.swaps,
         estimator: settings.metropolis.estimator(settings.method),
         level0_moves: settings.metropolis.level0_moves(settings.method),
-        path_moves: settings.metropolis.path_moves,
+        path_moves: settings.metropolis.path_moves_share(settings.method),
         independent: settings.metropolis.independent,
         chain_weight: settings.metropolis.chain_weight.unwrap_or(1.0),
     };
     let mixture = settings.metropolis.estimator(settings.method).is_mixture();
     let primary = settings.metropolis.space == Space::Primary;
-    let path_moves = primary && settings.metropolis.path_moves > 0.0;
+    let path_moves = primary && settings.metropolis.path_moves_share(settings.method) > 0.0;
     let configs = &config.levels;
     let mut driver = metropolis_settings(settings);
     let warmup_time = warmup.elapsed();

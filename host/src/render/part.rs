@@ -843,15 +843,19 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
         );
         put("space", m.space.name().into());
         put("level0-moves", m.level0_moves(settings.method).to_string());
-        put("path-moves", m.path_moves.to_string());
+        put(
+            "path-moves",
+            m.path_moves_share(settings.method).to_string(),
+        );
         put(
             "light-tracing",
             m.light_tracing_share(settings.method).to_string(),
         );
         // Only when used, so that parts written before the option existed
         // still merge with parts that do not use it.
-        if m.reconnection > 0.0 {
-            put("reconnection", m.reconnection.to_string());
+        let reconnection = m.reconnection_share(settings.method);
+        if reconnection > 0.0 {
+            put("reconnection", reconnection.to_string());
         }
         if m.caustic > 0.0 {
             put("caustic", m.caustic.to_string());

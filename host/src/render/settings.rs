@@ -308,8 +308,9 @@ pub struct MetropolisOptions {
     /// Level 0's moves per replica sweep (remlt); `None` is
     /// [`DEFAULT_LEVEL0_MOVES`] ([`MetropolisOptions::level0_moves`]).
     pub level0_moves: Option<u32>,
-    /// Probability of a path-space move per move of a primary-space chain.
-    pub path_moves: f32,
+    /// Probability of a path-space move per move of a primary-space chain;
+    /// `None` is [`DEFAULT_PATH_MOVES`] ([`MetropolisOptions::path_moves_share`]).
+    pub path_moves: Option<f32>,
     /// Probability that a large step of an mlt or remlt chain (every level,
     /// either space) is drawn by light tracing instead of from the camera;
     /// `None` is [`DEFAULT_LIGHT_TRACING`] ([`MetropolisOptions::light_tracing_share`]).
@@ -320,8 +321,9 @@ pub struct MetropolisOptions {
     pub bidirectional: f32,
     /// Probability that a path-space perturbation of mlt or remlt
     /// reconnects at the first diffuse vertex after its start
-    /// (docs/method.md §21); 0, the default, never.
-    pub reconnection: f32,
+    /// (docs/method.md §21); `None` is each space's default
+    /// ([`MetropolisOptions::reconnection_share`]).
+    pub reconnection: Option<f32>,
     /// Share of path-space perturbations that are caustic perturbations,
     /// re-traced from the light to the last diffuse vertex
     /// (docs/method.md §22); 0, the default, never.
@@ -364,6 +366,24 @@ pub const DEFAULT_REMLT_ESTIMATOR: Estimator = Estimator::Combined;
 /// path tracer's sample as well as a proposal, so more of them pay where
 /// the paper's 0.3 was chosen for proposals alone.
 pub const COMBINED_LARGE_STEP_PROBABILITY: f32 = 0.5;
+
+/// The share of a primary-space mlt or remlt chain's moves that are
+/// path-space perturbations when none is given (docs/method.md §11). With
+/// [`DEFAULT_RECONNECTION`] it lowered or kept both chains' error on all
+/// six benchmark scenes over ten seeds in two sittings (README,
+/// "Perturbations that reconnect at a diffuse vertex").
+pub const DEFAULT_PATH_MOVES: f32 = 0.1;
+
+/// The share of a primary-space chain's path moves that reconnect at the
+/// first diffuse vertex (docs/method.md §21) when none is given: all of
+/// them, measured with [`DEFAULT_PATH_MOVES`].
+pub const DEFAULT_RECONNECTION: f32 = 1.0;
+
+/// The share of a path-space chain's perturbations that reconnect when
+/// none is given: the share measured there, which lowered MLT's error on
+/// all five scenes it ran on (README, "Perturbations that reconnect at a
+/// diffuse vertex"); all of them was not measured in that space.
+pub const DEFAULT_PATH_SPACE_RECONNECTION: f32 = 0.5;
 
 /// Level 0's moves per replica sweep when none is given: the paper's
 /// schedule (1) spends most of a sweep on the relaxed levels, whose samples
@@ -443,6 +463,40 @@ impl MetropolisOptions {
         }
     }
 
+    /// The share of `method`'s moves that are path-space perturbations in
+    /// a primary-space chain: the one given, else [`DEFAULT_PATH_MOVES`]
+    /// for mlt and remlt in primary space, else 0 (a path-space chain
+    /// makes nothing else; pt and pssmlt have no such moves).
+    pub fn path_moves_share(&self, method: Method) -> f32 {
+        let chains = matches!(method, Method::Mlt | Method::Remlt);
+        match self.path_moves {
+            Some(p) => p,
+            None if chains && self.space == Space::Primary => DEFAULT_PATH_MOVES,
+            None => 0.0,
+        }
+    }
+
+    /// The share of `method`'s path-space perturbations that reconnect at
+    /// the first diffuse vertex: the one given, else for mlt and remlt
+    /// [`DEFAULT_PATH_SPACE_RECONNECTION`] in path space and
+    /// [`DEFAULT_RECONNECTION`] in primary space with path moves, in
+    /// either case at most what the caustic perturbations leave (the two
+    /// are shares of the same perturbations); 0 where there are no
+    /// path-space perturbations.
+    pub fn reconnection_share(&self, method: Method) -> f32 {
+        let chains = matches!(method, Method::Mlt | Method::Remlt);
+        let default = match self.space {
+            Space::Path => DEFAULT_PATH_SPACE_RECONNECTION,
+            Space::Primary if self.path_moves_share(method) > 0.0 => DEFAULT_RECONNECTION,
+            Space::Primary => 0.0,
+        };
+        match self.reconnection {
+            Some(p) => p,
+            None if chains => default.min(1.0 - self.caustic).max(0.0),
+            None => 0.0,
+        }
+    }
+
     /// The connection technique's share of `method`'s large steps: the one
     /// given for mlt and remlt, 0 for the others.
     pub fn bidirectional_share(&self, method: Method) -> f32 {
@@ -484,6 +538,54 @@ impl RenderSettings {
             max_length: 16,
             metropolis: MetropolisOptions::default(),
             shard: None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shares a render uses when none is given: path moves only where
+    /// a primary-space chain can make them, reconnection only where there
+    /// are path-space perturbations, and never more than the caustic
+    /// perturbations leave.
+    #[test]
+    fn path_moves_and_reconnection_default_where_they_apply() {
+        let primary = MetropolisOptions::default();
+        let path = MetropolisOptions {
+            space: Space::Path,
+            ..primary
+        };
+        for method in [Method::Mlt, Method::Remlt] {
+            assert_eq!(primary.path_moves_share(method), DEFAULT_PATH_MOVES);
+            assert_eq!(primary.reconnection_share(method), DEFAULT_RECONNECTION);
+            assert_eq!(path.path_moves_share(method), 0.0);
+            assert_eq!(
+                path.reconnection_share(method),
+                DEFAULT_PATH_SPACE_RECONNECTION
+            );
+            let no_moves = MetropolisOptions {
+                path_moves: Some(0.0),
+                ..primary
+            };
+            assert_eq!(no_moves.reconnection_share(method), 0.0);
+            let caustic = MetropolisOptions {
+                caustic: 0.75,
+                ..primary
+            };
+            assert_eq!(caustic.reconnection_share(method), 0.25);
+            let given = MetropolisOptions {
+                reconnection: Some(0.2),
+                path_moves: Some(0.4),
+                ..primary
+            };
+            assert_eq!(given.path_moves_share(method), 0.4);
+            assert_eq!(given.reconnection_share(method), 0.2);
+        }
+        for method in [Method::Pt, Method::Pssmlt] {
+            assert_eq!(primary.path_moves_share(method), 0.0);
+            assert_eq!(primary.reconnection_share(method), 0.0);
         }
     }
 }
