@@ -315,32 +315,38 @@ fn remlt_with_large_steps_combined_converges_to_the_path_tracer() {
 /// at the wrong glossiness, an independent splat at the wrong scale or a
 /// swap that leaves a path's densities behind would show here as a bias.
 /// 96 mutations per pixel, the other mixture checks' (the relaxed levels'
-/// start-up bias enters the picture from the first sweep).
+/// start-up bias enters the picture from the first sweep), 384 in path
+/// space: the path-space case ran in primary space until it set its space
+/// (the default is primary), and at 96 its first 16 seeds put the image
+/// mean 1.4% ± 0.8% high, where 64 other seeds gave 0.9986 ± 0.0028 of a
+/// path tracer of 64 × 384 samples; at 384 the same 16 seeds give
+/// 1.0013 ± 0.0032 (at 192, 1.0086 ± 0.0046).
 #[test]
 fn remlt_with_every_levels_large_steps_converges_to_the_path_tracer() {
     use tempera::render::{BlendWeights, Levels, Method, Space};
     use tempera_kernel::Estimator::MixtureCombined;
     let (scene, _, n_max) = scene("paper", 32, 32);
-    let image = |seed, options: &dyn Fn(&mut tempera::render::MetropolisOptions)| {
-        convergence::image_with(&scene, n_max, Method::Remlt, seed, 96, |m| {
+    let image = |seed, per_pixel, options: &dyn Fn(&mut tempera::render::MetropolisOptions)| {
+        convergence::image_with(&scene, n_max, Method::Remlt, seed, per_pixel, |m| {
             m.estimator = Some(MixtureCombined);
             options(m)
         })
     };
     assert_converges("paper (mixture-combined, path space)", &scene, |seed| {
-        image(seed, &|m| {
+        image(seed, 384, &|m| {
+            m.space = Space::Path;
             m.light_tracing = Some(0.25);
             m.level0_moves = Some(3);
         })
     });
     assert_converges("paper (mixture-combined, blend, R = 1)", &scene, |seed| {
-        image(seed, &|m| {
+        image(seed, 96, &|m| {
             m.levels = Levels::Blend(BlendWeights::DEFAULT);
             m.level0_moves = Some(1);
         })
     });
     assert_converges("paper (mixture-combined, primary space)", &scene, |seed| {
-        image(seed, &|m| {
+        image(seed, 96, &|m| {
             m.space = Space::Primary;
             m.path_moves = Some(0.3);
             m.level0_moves = Some(3);
