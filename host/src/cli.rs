@@ -188,9 +188,10 @@ pub struct RenderArgs {
     /// start only up to the first diffuse vertex after it and reconnects
     /// there to the unchanged rest, as Veach's lens perturbation does,
     /// instead of choosing its end by the path length alone
-    /// (docs/method.md §21). Default 1 in primary space's path moves and
-    /// 0.5 in path space, the shares measured (README, "Perturbations that
-    /// reconnect at a diffuse vertex"), less what --caustic takes; 0 never.
+    /// (docs/method.md §21). Default 1, in path space and in primary
+    /// space's path moves, the share measured best (README, "Perturbations
+    /// that reconnect at a diffuse vertex"), less what --caustic takes; 0
+    /// never.
     #[arg(long, value_parser = parse_probability)]
     pub reconnection: Option<f32>,
     /// Probability that a path-space perturbation (where --reconnection

@@ -577,15 +577,12 @@ fn metropolis_methods_render_and_report() {
         let path_space = variant.contains("--space path");
         let path_moves =
             given(" --path-moves ").unwrap_or(if chains && !path_space { 0.1 } else { 0.0 });
-        let reconnection = given(" --reconnection ").unwrap_or(if !chains {
-            0.0
-        } else if path_space {
-            0.5f32.min(1.0 - caustic)
-        } else if path_moves > 0.0 {
-            1.0f32.min(1.0 - caustic)
-        } else {
-            0.0
-        });
+        let reconnection =
+            given(" --reconnection ").unwrap_or(if chains && (path_space || path_moves > 0.0) {
+                1.0f32.min(1.0 - caustic)
+            } else {
+                0.0
+            });
         for (what, share) in [
             (", path moves ", path_moves),
             (", reconnection ", reconnection),

@@ -151,7 +151,10 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// half the perturbations reconnecting the path-space chains'
 /// (docs/method.md §21), every older mlt and remlt row was pinned with
 /// `--path-moves 0` or `--reconnection 0` and kept its hash (a share of 0
-/// draws no number), and the defaults' rows were added again.
+/// draws no number), and the defaults' rows were added again. When every
+/// path-space perturbation became a reconnecting one by default in path
+/// space too, those rows were pinned with `--reconnection 0.5` and kept
+/// their hashes, and the new defaults' rows were added.
 const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper", "pt", 0x6aaf175834d065e3),
     (
@@ -1094,45 +1097,135 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         0x3deb3b44994bad8e,
     ),
     ("paper", "mlt", 0x939b80f80b5e3048),
-    ("paper", "mlt --space path", 0xf06187db685523ae),
+    (
+        "paper",
+        "mlt --space path --reconnection 0.5",
+        0xf06187db685523ae,
+    ),
     ("paper", "remlt", 0xd78ecdae9f057ee1),
-    ("paper", "remlt --space path", 0xfadcff1e57651cba),
+    (
+        "paper",
+        "remlt --space path --reconnection 0.5",
+        0xfadcff1e57651cba,
+    ),
     ("cornell", "mlt", 0x3f518bb9dc216748),
-    ("cornell", "mlt --space path", 0x2beee84dd443bcd7),
+    (
+        "cornell",
+        "mlt --space path --reconnection 0.5",
+        0x2beee84dd443bcd7,
+    ),
     ("cornell", "remlt", 0x6cc310bb65911052),
-    ("cornell", "remlt --space path", 0x22e8619220267869),
+    (
+        "cornell",
+        "remlt --space path --reconnection 0.5",
+        0x22e8619220267869,
+    ),
     ("cornell-sphere", "mlt", 0x99569386f8b255f9),
-    ("cornell-sphere", "mlt --space path", 0x27c4a69c5430395f),
+    (
+        "cornell-sphere",
+        "mlt --space path --reconnection 0.5",
+        0x27c4a69c5430395f,
+    ),
     ("cornell-sphere", "remlt", 0xdfb1cbbb2ef77be4),
-    ("cornell-sphere", "remlt --space path", 0x87e2c1819ad4d967),
+    (
+        "cornell-sphere",
+        "remlt --space path --reconnection 0.5",
+        0x87e2c1819ad4d967,
+    ),
     ("paper-small-light", "mlt", 0x9f3cea9eeb59deb6),
-    ("paper-small-light", "mlt --space path", 0x6b6bffabe2fe9644),
+    (
+        "paper-small-light",
+        "mlt --space path --reconnection 0.5",
+        0x6b6bffabe2fe9644,
+    ),
     ("paper-small-light", "remlt", 0xb2b208c8527a224a),
     (
         "paper-small-light",
-        "remlt --space path",
+        "remlt --space path --reconnection 0.5",
         0x178f02e6759e2094,
     ),
     ("paper-mirror", "mlt", 0x9de5c4422a31742c),
-    ("paper-mirror", "mlt --space path", 0xf5bee3b64c9dccd1),
+    (
+        "paper-mirror",
+        "mlt --space path --reconnection 0.5",
+        0xf5bee3b64c9dccd1,
+    ),
     ("paper-mirror", "remlt", 0xcc75c909849996ae),
-    ("paper-mirror", "remlt --space path", 0x397687ce472615cf),
+    (
+        "paper-mirror",
+        "remlt --space path --reconnection 0.5",
+        0x397687ce472615cf,
+    ),
     ("reflector-room", "mlt", 0x49b11ed67f276d33),
-    ("reflector-room", "mlt --space path", 0xe635047bdd8a2080),
+    (
+        "reflector-room",
+        "mlt --space path --reconnection 0.5",
+        0xe635047bdd8a2080,
+    ),
     ("reflector-room", "remlt", 0x3a11197e8b5b8dee),
-    ("reflector-room", "remlt --space path", 0x7f88f598333b2232),
+    (
+        "reflector-room",
+        "remlt --space path --reconnection 0.5",
+        0x7f88f598333b2232,
+    ),
     ("sphere-caustics", "mlt", 0x52254d1836b7f2ff),
-    ("sphere-caustics", "mlt --space path", 0x0e1cfd21521d2bfd),
+    (
+        "sphere-caustics",
+        "mlt --space path --reconnection 0.5",
+        0x0e1cfd21521d2bfd,
+    ),
     ("sphere-caustics", "remlt", 0x0ff94a6830510b62),
-    ("sphere-caustics", "remlt --space path", 0x89a83d804278636b),
+    (
+        "sphere-caustics",
+        "remlt --space path --reconnection 0.5",
+        0x89a83d804278636b,
+    ),
     ("door-ajar", "mlt", 0x4291de0ccd154bae),
-    ("door-ajar", "mlt --space path", 0x36f0f0180f12b909),
+    (
+        "door-ajar",
+        "mlt --space path --reconnection 0.5",
+        0x36f0f0180f12b909,
+    ),
     ("door-ajar", "remlt", 0xfb1f7d12b6943ded),
-    ("door-ajar", "remlt --space path", 0x6c74932ccddab42e),
+    (
+        "door-ajar",
+        "remlt --space path --reconnection 0.5",
+        0x6c74932ccddab42e,
+    ),
     ("light-duct", "mlt", 0x21be6811e220dbb5),
-    ("light-duct", "mlt --space path", 0xe9c251d9e9fc4605),
+    (
+        "light-duct",
+        "mlt --space path --reconnection 0.5",
+        0xe9c251d9e9fc4605,
+    ),
     ("light-duct", "remlt", 0x1a847df1feca31ff),
-    ("light-duct", "remlt --space path", 0xa57dc7f776d0834a),
+    (
+        "light-duct",
+        "remlt --space path --reconnection 0.5",
+        0xa57dc7f776d0834a,
+    ),
+    ("paper", "mlt --space path", 0x12b1689ce96d1572),
+    ("paper", "remlt --space path", 0xae04ddcacf7bd8a9),
+    ("cornell", "mlt --space path", 0x757a519c163a38b6),
+    ("cornell", "remlt --space path", 0x71eda9c9c30042d0),
+    ("cornell-sphere", "mlt --space path", 0xb812fe5fb4b3c8a8),
+    ("cornell-sphere", "remlt --space path", 0xb915be8170292b06),
+    ("paper-small-light", "mlt --space path", 0xf7009c16ba8ceeeb),
+    (
+        "paper-small-light",
+        "remlt --space path",
+        0xf5ec6d438e182207,
+    ),
+    ("paper-mirror", "mlt --space path", 0xe44b8b57ce5efabb),
+    ("paper-mirror", "remlt --space path", 0x7c5d8117d7492d0a),
+    ("reflector-room", "mlt --space path", 0x28b83fd0402a47c1),
+    ("reflector-room", "remlt --space path", 0x49a4541cea61745c),
+    ("sphere-caustics", "mlt --space path", 0x4dd3bb498f110c28),
+    ("sphere-caustics", "remlt --space path", 0xaaa0fcce3afc03e6),
+    ("door-ajar", "mlt --space path", 0x1374a3660556d6d4),
+    ("door-ajar", "remlt --space path", 0x7216daa2768b9cbb),
+    ("light-duct", "mlt --space path", 0x886e052773113a93),
+    ("light-duct", "remlt --space path", 0xa52b65139014c169),
 ];
 
 #[test]
@@ -1175,8 +1268,10 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
             "remlt --space path --reconnection 0",
             "remlt --levels blend --path-moves 0",
             "mlt",
-            "mlt --space path",
+            "mlt --space path --reconnection 0.5",
             "remlt",
+            "remlt --space path --reconnection 0.5",
+            "mlt --space path",
             "remlt --space path",
         ] {
             let got = render_hash(scene, method);

@@ -374,16 +374,14 @@ pub const COMBINED_LARGE_STEP_PROBABILITY: f32 = 0.5;
 /// "Perturbations that reconnect at a diffuse vertex").
 pub const DEFAULT_PATH_MOVES: f32 = 0.1;
 
-/// The share of a primary-space chain's path moves that reconnect at the
-/// first diffuse vertex (docs/method.md §21) when none is given: all of
-/// them, measured with [`DEFAULT_PATH_MOVES`].
+/// The share of the path-space perturbations that reconnect at the first
+/// diffuse vertex (docs/method.md §21) when none is given, in either
+/// space: all of them. Measured with [`DEFAULT_PATH_MOVES`] in primary
+/// space; in path space, against the half measured first, it lowered or
+/// kept plain MLT's error on all six benchmark scenes over two sittings
+/// (0.56× on `light-duct`) and the replica method's on four (README,
+/// "Perturbations that reconnect at a diffuse vertex").
 pub const DEFAULT_RECONNECTION: f32 = 1.0;
-
-/// The share of a path-space chain's perturbations that reconnect when
-/// none is given: the share measured there, which lowered MLT's error on
-/// all five scenes it ran on (README, "Perturbations that reconnect at a
-/// diffuse vertex"); all of them was not measured in that space.
-pub const DEFAULT_PATH_SPACE_RECONNECTION: f32 = 0.5;
 
 /// Level 0's moves per replica sweep when none is given: the paper's
 /// schedule (1) spends most of a sweep on the relaxed levels, whose samples
@@ -478,18 +476,14 @@ impl MetropolisOptions {
 
     /// The share of `method`'s path-space perturbations that reconnect at
     /// the first diffuse vertex: the one given, else for mlt and remlt
-    /// [`DEFAULT_PATH_SPACE_RECONNECTION`] in path space and
-    /// [`DEFAULT_RECONNECTION`] in primary space with path moves, in
-    /// either case at most what the caustic perturbations leave (the two
-    /// are shares of the same perturbations); 0 where there are no
-    /// path-space perturbations.
+    /// [`DEFAULT_RECONNECTION`] in path space and in primary space with
+    /// path moves, in either case at most what the caustic perturbations
+    /// leave (the two are shares of the same perturbations); 0 where there
+    /// are no path-space perturbations.
     pub fn reconnection_share(&self, method: Method) -> f32 {
         let chains = matches!(method, Method::Mlt | Method::Remlt);
-        let default = match self.space {
-            Space::Path => DEFAULT_PATH_SPACE_RECONNECTION,
-            Space::Primary if self.path_moves_share(method) > 0.0 => DEFAULT_RECONNECTION,
-            Space::Primary => 0.0,
-        };
+        let perturbs = self.space == Space::Path || self.path_moves_share(method) > 0.0;
+        let default = if perturbs { DEFAULT_RECONNECTION } else { 0.0 };
         match self.reconnection {
             Some(p) => p,
             None if chains => default.min(1.0 - self.caustic).max(0.0),
@@ -561,10 +555,7 @@ mod tests {
             assert_eq!(primary.path_moves_share(method), DEFAULT_PATH_MOVES);
             assert_eq!(primary.reconnection_share(method), DEFAULT_RECONNECTION);
             assert_eq!(path.path_moves_share(method), 0.0);
-            assert_eq!(
-                path.reconnection_share(method),
-                DEFAULT_PATH_SPACE_RECONNECTION
-            );
+            assert_eq!(path.reconnection_share(method), DEFAULT_RECONNECTION);
             let no_moves = MetropolisOptions {
                 path_moves: Some(0.0),
                 ..primary
@@ -575,6 +566,11 @@ mod tests {
                 ..primary
             };
             assert_eq!(caustic.reconnection_share(method), 0.25);
+            let path_caustic = MetropolisOptions {
+                caustic: 0.25,
+                ..path
+            };
+            assert_eq!(path_caustic.reconnection_share(method), 0.75);
             let given = MetropolisOptions {
                 reconnection: Some(0.2),
                 path_moves: Some(0.4),
