@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
+use tempera::render::settings::{DEFAULT_PATH_MOVES, DEFAULT_RECONNECTION};
 
 fn tempera(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_tempera"))
@@ -575,11 +576,14 @@ fn metropolis_methods_render_and_report() {
         };
         let caustic = given(" --caustic ").unwrap_or(0.0);
         let path_space = variant.contains("--space path");
-        let path_moves =
-            given(" --path-moves ").unwrap_or(if chains && !path_space { 0.1 } else { 0.0 });
+        let path_moves = given(" --path-moves ").unwrap_or(if chains && !path_space {
+            DEFAULT_PATH_MOVES
+        } else {
+            0.0
+        });
         let reconnection =
             given(" --reconnection ").unwrap_or(if chains && (path_space || path_moves > 0.0) {
-                1.0f32.min(1.0 - caustic)
+                DEFAULT_RECONNECTION.min(1.0 - caustic)
             } else {
                 0.0
             });
