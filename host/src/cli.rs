@@ -12,8 +12,8 @@ use tempera::bench::reference::ReferenceSettings;
 use tempera::render::settings::DEFAULT_LIGHT_TRACING;
 use tempera::render::shard::Shard;
 use tempera::render::{
-    Budget, Estimator, Independent, Levels, Method, MetropolisOptions, PerturbationRule,
-    RenderSettings, Space, SwapSchedule,
+    BootstrapSamples, Budget, Estimator, Independent, Levels, Method, MetropolisOptions,
+    PerturbationRule, RenderSettings, Space, SwapSchedule,
 };
 use tempera::{Error, Result};
 use tempera_kernel::{DEFAULT_MAX_SEGMENTS, MAX_LIGHT_TRACING};
@@ -219,6 +219,14 @@ pub struct RenderArgs {
     /// weights (docs/method.md §15).
     #[arg(long, value_parser = parse_chain_weight)]
     pub chain_weight: Option<f32>,
+    /// What the bootstrap's level-0 paths do besides estimating b and
+    /// starting the chains, where the estimator splats large steps as
+    /// independent samples (combined, with --independent large-steps):
+    /// `splat` (the default: they join the picture as more independent
+    /// samples of the large steps' generator, weighed alike;
+    /// docs/method.md §23) or `discard` (they are dropped, as before).
+    #[arg(long, value_parser = parse_bootstrap_samples)]
+    pub bootstrap_samples: Option<BootstrapSamples>,
     /// Where the chains of mlt and remlt move: `primary` (the default: on
     /// the random numbers of each level's path generator, by Kelemen's
     /// small steps; remlt's levels swap paths by inverting the generator;
@@ -369,7 +377,8 @@ pub struct ConvergenceArgs {
     /// large-step=P (--large-step-probability), levels=L (--levels; a
     /// blend's weights separated by `/`, levels=blend:0.1/0.4/1),
     /// next-event (--independent next-event), chain-weight=C
-    /// (--chain-weight): e.g.
+    /// (--chain-weight), bootstrap=splat, bootstrap=discard
+    /// (--bootstrap-samples): e.g.
     /// `mlt:level-angle,remlt:mixture+even-odd,remlt:primary+level0-moves=36+path-moves=0.3,mlt:light-tracing=0.5`.
     #[arg(
         long,
@@ -554,6 +563,16 @@ pub fn parse_independent(s: &str) -> Result<Independent> {
         "next-event" => Ok(Independent::NextEvent),
         _ => Err(Error::InvalidValue(format!(
             "{s:?} must be `large-steps` or `next-event`"
+        ))),
+    }
+}
+
+pub fn parse_bootstrap_samples(s: &str) -> Result<BootstrapSamples> {
+    match s {
+        "splat" => Ok(BootstrapSamples::Splat),
+        "discard" => Ok(BootstrapSamples::Discard),
+        _ => Err(Error::InvalidValue(format!(
+            "{s:?} must be `splat` or `discard`"
         ))),
     }
 }
@@ -891,6 +910,12 @@ impl RenderArgs {
                 methods,
             });
         }
+        if self.bootstrap_samples.is_some() && !independent.combines_large_steps(method) {
+            return Err(Error::MethodOption {
+                option: "--bootstrap-samples",
+                methods: "the combined estimator over large steps (mlt and remlt by default, pssmlt with --estimator combined; not --independent next-event)",
+            });
+        }
         if self.space.is_some() && !matches!(method, Method::Mlt | Method::Remlt) {
             return Err(Error::MethodOption {
                 option: "--space",
@@ -1017,6 +1042,7 @@ impl RenderArgs {
                 caustic: self.caustic,
                 independent: self.independent,
                 chain_weight: self.chain_weight,
+                bootstrap_samples: self.bootstrap_samples,
             },
             shard: self.shard,
         })

@@ -224,6 +224,11 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
         {
             format!("{light_text}, next-event walks combined with the chain")
         }
+        tempera::render::Estimator::Combined
+            if settings.metropolis.splats_bootstrap(settings.method) =>
+        {
+            format!("{light_text}, large steps and the bootstrap's paths combined with the chain")
+        }
         tempera::render::Estimator::Combined if settings.method.is_metropolis() => {
             format!("{light_text}, large steps combined with the chain")
         }

@@ -274,6 +274,60 @@ fn bad_arguments_are_refused_with_the_option_named() {
             &["convergence", "--methods", "pssmlt:level0-moves=4"],
             "level0-moves=4 is only for remlt",
         ),
+        // The bootstrap's paths join only the large steps of the combined
+        // estimator (docs/method.md §23).
+        (
+            &["render", "--method", "pt", "--bootstrap-samples", "discard"],
+            "--bootstrap-samples is only for the combined estimator",
+        ),
+        (
+            &[
+                "render",
+                "--method",
+                "pssmlt",
+                "--bootstrap-samples",
+                "splat",
+            ],
+            "--bootstrap-samples is only for the combined estimator",
+        ),
+        (
+            &[
+                "render",
+                "--method",
+                "mlt",
+                "--estimator",
+                "level0",
+                "--bootstrap-samples",
+                "splat",
+            ],
+            "--bootstrap-samples is only for the combined estimator",
+        ),
+        (
+            &[
+                "render",
+                "--independent",
+                "next-event",
+                "--bootstrap-samples",
+                "discard",
+            ],
+            "--bootstrap-samples is only for the combined estimator",
+        ),
+        (
+            &["render", "--method", "remlt", "--bootstrap-samples", "keep"],
+            "--bootstrap-samples",
+        ),
+        (
+            &[
+                "convergence",
+                "--methods",
+                "remlt:mixture+bootstrap=discard",
+            ],
+            "bootstrap=… is only for the combined estimator",
+        ),
+        (
+            &["convergence", "--methods", "pt:bootstrap=splat"],
+            "bootstrap=splat is only for pssmlt, mlt, remlt",
+        ),
         (&["render", "--perturbation", "huge"], "--perturbation"),
         (&["render", "--space", "vector"], "--space"),
         (
@@ -511,6 +565,8 @@ fn metropolis_methods_render_and_report() {
         "remlt --estimator combined --space path",
         "mlt --estimator level0",
         "remlt --estimator level0",
+        "mlt --bootstrap-samples discard",
+        "pssmlt --estimator combined --bootstrap-samples discard",
     ] {
         let mut words = variant.split(' ');
         let method = words.next().unwrap();
@@ -560,10 +616,20 @@ fn metropolis_methods_render_and_report() {
         let every_level = variant.contains("mixture-combined");
         let combined = (variant.contains("combined") && !every_level)
             || (chains && !variant.contains("--estimator"));
+        // The bootstrap's paths join the large steps unless discarded
+        // (docs/method.md §23), and the summary says how many.
+        let pool = combined && !variant.contains("--bootstrap-samples discard");
+        let with_pool = "large steps and the bootstrap's paths combined with the chain";
         assert_eq!(
-            header.contains("large steps combined with the chain"),
+            header.contains("large steps combined with the chain") || header.contains(with_pool),
             combined,
             "{variant}: {header}"
+        );
+        assert_eq!(header.contains(with_pool), pool, "{variant}: {header}");
+        assert_eq!(
+            e.contains("bootstrap's first") && e.contains("paths are in the picture too"),
+            pool,
+            "{variant}: {e}"
         );
         // Path moves and reconnection by their defaults
         // (host/src/render/settings.rs) or as given.

@@ -6,6 +6,7 @@
 //! resolves the image from their normalization and step counts; it needs
 //! nothing else of them.
 
+use crate::combined::{CombinedWeights, PoolSample};
 use crate::error::Error;
 use crate::mh::{NormalizationEstimate, Splat};
 use crate::sampler::PcgSampler;
@@ -132,6 +133,43 @@ pub trait Chain {
     /// stays the driver's.
     fn seed_level_normalizations(&mut self, levels: &[NormalizationEstimate]) {
         let _ = levels;
+    }
+
+    /// Whether chains of `config` splat level 0's large steps as
+    /// independent samples of the generator that draws level 0's pool
+    /// candidates (the combined estimator over large steps, docs/method.md
+    /// §14), so that a pool's level-0 draws can join them as independent
+    /// samples of their own ([`Chain::pool_sample`], docs/method.md §23).
+    fn splats_pool_samples(config: &Self::Config) -> bool {
+        let _ = config;
+        false
+    }
+
+    /// A level-0 candidate (from [`Chain::draw_candidate`] at level 0) as
+    /// the independent sample one of level 0's large steps would splat;
+    /// `None` when it carries no light, or where
+    /// [`Chain::splats_pool_samples`] is false.
+    fn pool_sample(config: &Self::Config, candidate: &Self::Candidate) -> Option<PoolSample> {
+        let _ = (config, candidate);
+        None
+    }
+
+    /// The weights a chain started by [`Chain::start_from`] (and given the
+    /// pool's estimates by [`Chain::seed_level_normalizations`]) gives its
+    /// large steps' independent samples: every chain of a render has the
+    /// same, and the pool's samples are splatted with them.
+    /// [`CombinedWeights::NONE`] where it splats none.
+    fn large_step_weights(&mut self) -> CombinedWeights {
+        CombinedWeights::NONE
+    }
+
+    /// Weighs `extra` more independent samples per counted step into the
+    /// weights of [`Chain::large_step_weights`] (the pool's draws that join
+    /// the picture: [`CombinedWeights::with_extra_rate`]); every chain of a
+    /// render is given the same before it steps. Nothing where it splats
+    /// none.
+    fn weigh_pool_samples(&mut self, extra: f64) {
+        let _ = extra;
     }
 
     /// For chains that estimate every level's b_k from the independent

@@ -31,6 +31,7 @@
 use crate::mh::Splat;
 use crate::mlt::{State, splat_expected};
 use crate::path::Path;
+use glam::{Vec2, Vec3};
 
 /// The balance-heuristic weights of one chain and its large steps.
 /// [`CombinedWeights::NONE`] (no large steps, or no estimate of b yet)
@@ -66,6 +67,28 @@ impl CombinedWeights {
             CombinedWeights { rate, rate_b }
         } else {
             CombinedWeights::NONE
+        }
+    }
+
+    /// These weights with `extra` more independent samples per counted step
+    /// weighed in (a bootstrap pool's draws, [`PoolSample`]): the balance
+    /// heuristic's r·b̂ becomes (r + extra)·b̂, while an independent sample
+    /// is still divided by r, the driver counting the extra ones in its
+    /// scale. Unchanged when `extra` is not positive and finite, or
+    /// without combination.
+    pub fn with_extra_rate(self, extra: f64) -> CombinedWeights {
+        if !(self.combines() && extra > 0.0 && extra.is_finite()) {
+            return self;
+        }
+        let b = self.rate_b / self.rate;
+        let rate_b = (self.rate + extra) * b;
+        if rate_b.is_finite() {
+            CombinedWeights {
+                rate: self.rate,
+                rate_b,
+            }
+        } else {
+            self
         }
     }
 
@@ -116,6 +139,47 @@ impl CombinedWeights {
 pub fn f_over_p<const N: usize>(path: &Path<N>, pdf: f64) -> f64 {
     let f = path.target / pdf;
     if pdf > 0.0 && f.is_finite() { f } else { 0.0 }
+}
+
+/// A bootstrap pool's level-0 draw, kept as the independent sample one of
+/// level 0's large steps would have splatted (it is a draw of the same
+/// generator): where it lands on the film, its colour of unit luminance
+/// c = f/f* and F = f*/p. The pool is drawn before b̂, and so the weights,
+/// is known; a driver keeps these and splats them once the chains have
+/// their [`CombinedWeights`] ([`PoolSample::splat`]). Each is one more
+/// independent sample: the driver's count of them (K draws, light-carrying
+/// or not) joins the large steps' in the independent samples' scale,
+/// N_pixels / (M + K/r) (docs/method.md §23).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoolSample {
+    /// Raster position.
+    pub film: Vec2,
+    /// c = f/f*, of unit luminance.
+    pub color: Vec3,
+    /// F = f*/p, what the weights read.
+    pub f_over_p: f64,
+}
+
+impl PoolSample {
+    /// The sample of a drawn `path` of generator density `pdf`; `None`
+    /// when it carries no light or the generator cannot make it (such a
+    /// draw still counts among the K).
+    pub fn of_path<const N: usize>(path: &Path<N>, pdf: f64) -> Option<PoolSample> {
+        let f_over_p = f_over_p(path, pdf);
+        (f_over_p > 0.0 && path.target > 0.0).then(|| PoolSample {
+            film: path.film,
+            color: path.normalized_color(),
+            f_over_p,
+        })
+    }
+
+    /// Splats the sample as [`splat_large_step`] splats a large step's path.
+    pub fn splat<F: Splat + ?Sized>(&self, splat: &mut F, weights: &CombinedWeights) {
+        let w = weights.independent(self.f_over_p);
+        if w > 0.0 {
+            splat.splat_independent(self.film, self.color * w);
+        }
+    }
 }
 
 /// What the combined estimator's independent samples are, each weighed
@@ -171,9 +235,8 @@ pub fn splat_large_step<F: Splat + ?Sized, const N: usize>(
     path: &Path<N>,
     pdf: f64,
 ) {
-    let w = weights.independent(f_over_p(path, pdf));
-    if w > 0.0 && path.target > 0.0 {
-        splat.splat_independent(path.film, path.normalized_color() * w);
+    if let Some(sample) = PoolSample::of_path(path, pdf) {
+        sample.splat(splat, weights);
     }
 }
 
@@ -213,5 +276,65 @@ mod tests {
         // A path the generator cannot make is the chain's alone.
         assert_eq!(w.chain(0.0), 1.0);
         assert_eq!(w.independent(f64::INFINITY), 0.0);
+    }
+
+    /// With a pool's samples weighed in, the weights still sum to 1 (an
+    /// independent sample still divided by the large steps' rate r), the
+    /// independent samples weigh more, and an extra that is not positive
+    /// and finite changes nothing.
+    #[test]
+    fn extra_samples_keep_the_partition_of_unity() {
+        let (rate, b, extra) = (0.5, 0.14, 0.3);
+        let plain = CombinedWeights::new(rate, b);
+        let w = plain.with_extra_rate(extra);
+        assert_eq!(w.rate(), rate);
+        for f in [1e-30, 1e-6, 0.01, 0.042, 0.112, 1.0, 1e6, 1e30] {
+            let chain = w.chain(f) as f64;
+            let large = w.independent(f) as f64 * rate / f;
+            assert!(
+                (chain + large - 1.0).abs() < 1e-6,
+                "F = {f}: {chain} + {large}"
+            );
+            assert!(chain <= plain.chain(f) as f64, "F = {f}");
+        }
+        // Equal densities now at F = (r + extra)·b̂.
+        assert!((w.chain((rate + extra) * b) - 0.5).abs() < 1e-6);
+        for none in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert_eq!(plain.with_extra_rate(none), plain);
+        }
+        assert_eq!(
+            CombinedWeights::NONE.with_extra_rate(extra),
+            CombinedWeights::NONE
+        );
+    }
+
+    /// A pool's sample splats what a large step of the same path splats,
+    /// bit for bit, and nothing when it carries no light.
+    #[test]
+    fn a_pool_sample_splats_as_its_large_step() {
+        use crate::mh::Splat;
+        #[derive(Default)]
+        struct Record(heapless::Vec<(Vec2, Vec3), 4>);
+        impl Splat for Record {
+            fn splat(&mut self, _: Vec2, _: Vec3) {
+                unreachable!("independent samples only")
+            }
+            fn splat_independent(&mut self, film: Vec2, value: Vec3) {
+                self.0.push((film, value)).unwrap();
+            }
+        }
+        let mut path = Path::<8>::new();
+        path.film = Vec2::new(3.25, 7.5);
+        path.target = 0.37;
+        path.color = Vec3::new(1.2, 0.9, 0.4);
+        let w = CombinedWeights::new(0.5, 0.14);
+        let (mut a, mut b) = (Record::default(), Record::default());
+        splat_large_step(&mut a, &w, &path, 2.5);
+        PoolSample::of_path(&path, 2.5).unwrap().splat(&mut b, &w);
+        assert_eq!(a.0, b.0);
+        assert_eq!(a.0.len(), 1);
+        assert!(PoolSample::of_path(&path, 0.0).is_none());
+        path.target = 0.0;
+        assert!(PoolSample::of_path(&path, 2.5).is_none());
     }
 }

@@ -49,7 +49,7 @@ pub use camera::Camera;
 pub use chain::{Chain, ChainStats};
 #[cfg(target_has_atomic = "32")]
 pub use checked::CheckedScene;
-pub use combined::{CombinedWeights, Independent};
+pub use combined::{CombinedWeights, Independent, PoolSample};
 pub use error::Error;
 pub use glam::{Vec2, Vec3};
 pub use material::{Material, MaterialSample, Relaxation};

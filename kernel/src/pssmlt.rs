@@ -29,7 +29,7 @@
 //! path tracer reads it.
 
 use crate::chain::{Chain, ChainStats};
-use crate::combined::CombinedWeights;
+use crate::combined::{CombinedWeights, PoolSample};
 use crate::error::Error;
 use crate::math::{is_finite3, luminance, u32_to_unit_f32};
 use crate::mh::{NormalizationEstimate, ProposalStats, Reservoir, Splat, acceptance};
@@ -683,6 +683,29 @@ impl<const D: usize> Chain for PssmltChain<D> {
         if let Some(b) = levels.first() {
             self.combined = self.config.combined_weights(b);
         }
+    }
+
+    /// A pool candidate is a large step's uniform numbers and what they
+    /// made, F = f* (their density is 1).
+    fn splats_pool_samples(config: &PssmltConfig) -> bool {
+        config.estimator == Estimator::Combined
+    }
+
+    fn pool_sample(config: &PssmltConfig, candidate: &PssmltCandidate<D>) -> Option<PoolSample> {
+        let f = target_of(candidate.contribution)?;
+        Self::splats_pool_samples(config).then(|| PoolSample {
+            film: candidate.film,
+            color: candidate.contribution / f,
+            f_over_p: f as f64,
+        })
+    }
+
+    fn large_step_weights(&mut self) -> CombinedWeights {
+        self.combined
+    }
+
+    fn weigh_pool_samples(&mut self, extra: f64) {
+        self.combined = self.combined.with_extra_rate(extra);
     }
 }
 

@@ -17,7 +17,7 @@
 //! Σ splats with M the number of level-0 steps.
 
 use crate::chain::{Chain, ChainStats};
-use crate::combined::{CombinedWeights, Independent, splat_chain};
+use crate::combined::{CombinedWeights, Independent, PoolSample, splat_chain};
 use crate::error::Error;
 use crate::material::Relaxation;
 use crate::mh::{NormalizationEstimate, ProposalStats, Splat, acceptance};
@@ -856,6 +856,27 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
 
     fn seed_level_normalizations(&mut self, levels: &[NormalizationEstimate]) {
         self.set_level_normalizations(levels);
+    }
+
+    /// Level 0's pool draws are its large steps' generator's
+    /// ([`Chain::draw_candidate`]), so with the combined estimator they are
+    /// independent samples of the same density.
+    fn splats_pool_samples(config: &EnsembleConfig<L>) -> bool {
+        config.estimator == Estimator::Combined && config.independent == Independent::LargeSteps
+    }
+
+    fn pool_sample(config: &EnsembleConfig<L>, candidate: &State<N>) -> Option<PoolSample> {
+        Self::splats_pool_samples(config)
+            .then(|| PoolSample::of_path(&candidate.path, candidate.pdf))
+            .flatten()
+    }
+
+    fn large_step_weights(&mut self) -> CombinedWeights {
+        self.combined_weights()
+    }
+
+    fn weigh_pool_samples(&mut self, extra: f64) {
+        self.combined = self.combined_weights().with_extra_rate(extra);
     }
 
     fn pooled_level_weights<S: SceneQuery + ?Sized>(

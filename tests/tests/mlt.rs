@@ -617,6 +617,17 @@ fn mlt_converges_to_the_path_tracer() {
 /// generator). A pair the reverse move would not choose, or a choice count
 /// that differs between the two paths, would show here as a bias; the
 /// detailed-balance test checks the densities move by move.
+///
+/// At 128 mutations per pixel, not 64: when the bootstrap's paths joined
+/// the picture (docs/method.md §23) seeds 0–15 put `paper`'s block 8
+/// (third row, first column) 5.2σ low for primary-space MLT with path moves
+/// (0.0435 against 0.0474). Over 48 seeds at 64 that block is 0.966 ±
+/// 0.016 of a 32 768-sample path tracer with the pool's paths and 0.967 ±
+/// 0.023 without, its seeds' median 0.93 and their largest 1.6–1.7: a
+/// short run's seed means skewed low where rare bright paths carry the
+/// block, the same with the pool or without (the pool narrows the seeds'
+/// spread, and the 4σ bound with it). At 128, seeds 0–31: 0.998 ± 0.023
+/// and 1.004 ± 0.030.
 #[test]
 fn chains_that_reconnect_at_diffuse_vertices_converge_to_the_path_tracer() {
     use tempera::render::{Method, Space};
@@ -628,6 +639,7 @@ fn chains_that_reconnect_at_diffuse_vertices_converge_to_the_path_tracer() {
             ("paper", Method::Mlt, Space::Primary, 0.3, 1.0, 0.0),
         ],
         false,
+        128,
     );
 }
 
@@ -652,13 +664,14 @@ fn caustic_perturbations_converge_to_the_path_tracer() {
             ("paper", Method::Mlt, Space::Primary, 0.3, 0.0, 1.0),
         ],
         true,
+        64,
     );
 }
 
 /// Renders each (scene, method, space, path moves, reconnection, caustic)
 /// through the command line's render and checks it against the path tracer;
 /// `chain_only`: with level 0's chain alone at a large-step probability of
-/// 0.1.
+/// 0.1; `per_pixel` mutations per pixel.
 fn assert_rules_converge(
     rows: &[(
         &str,
@@ -669,6 +682,7 @@ fn assert_rules_converge(
         f32,
     )],
     chain_only: bool,
+    per_pixel: u32,
 ) {
     for &(name, method, space, path_moves, reconnection, caustic) in rows {
         let (scene, _, n_max) = scene(name, 32, 32);
@@ -678,7 +692,7 @@ fn assert_rules_converge(
             space.name()
         );
         assert_converges(&label, &scene, |seed| {
-            image_with(&scene, n_max, method, seed, 64, |o| {
+            image_with(&scene, n_max, method, seed, per_pixel, |o| {
                 o.space = space;
                 o.path_moves = Some(path_moves);
                 o.reconnection = Some(reconnection);
@@ -804,6 +818,48 @@ fn pssmlt_with_its_large_steps_combined_converges_to_the_path_tracer() {
     }
 }
 
+/// The bootstrap's level-0 paths in the picture as independent samples
+/// (docs/method.md §23), as many as the large steps (a pool of 2¹⁶ draws
+/// against 128 · 1024 / 2), 128 mutations per pixel as
+/// `mlt_with_its_defaults_converges_to_the_path_tracer` (at 64, `paper`'s
+/// image mean spreads 2.8% from seed to seed with the pool or without,
+/// too much for the 1% bound over 16 seeds): a pool sample weighed otherwise than a
+/// large step, the film's independent samples scaled by the large steps'
+/// count alone, or the pool counted twice would show here as a bias.
+/// Through the render the command line runs, in both spaces and for
+/// PSSMLT (the replica method's defaults splat theirs too: tests/tests/remlt.rs). (At 8 mutations per pixel against a pool of 2¹⁸, where
+/// the weights give the pool nearly all of the picture, path-space MLT's
+/// image mean spread 1.1% from seed to seed on `cornell-sphere`, 0.48%
+/// with the pool discarded: a mean of 16 seeds is then too loose for the
+/// 1% bound, though the 2×2-block relMSE is lower with the pool.)
+#[test]
+fn the_bootstrap_in_the_picture_converges_to_the_path_tracer() {
+    use tempera::render::{Method, Space};
+    for name in ["cornell-sphere", "paper"] {
+        let (scene, _, n_max) = scene(name, 32, 32);
+        for (label, method, space) in [
+            ("mlt", Method::Mlt, Space::Primary),
+            ("mlt, path space", Method::Mlt, Space::Path),
+            ("pssmlt, combined", Method::Pssmlt, Space::Primary),
+        ] {
+            assert_converges(
+                &format!("{name} ({label}, bootstrap splatted)"),
+                &scene,
+                |seed| {
+                    image_with(&scene, n_max, method, seed, 128, |m| {
+                        m.space = space;
+                        m.bootstrap = Some(1 << 16);
+                        if method == Method::Pssmlt {
+                            m.estimator = Some(tempera::render::Estimator::Combined);
+                        }
+                    })
+                },
+            );
+        }
+        scene.assert_clean();
+    }
+}
+
 /// The same seed and thread count give the identical image twice; another
 /// seed gives another image.
 #[test]
@@ -817,6 +873,7 @@ fn mlt_is_reproducible() {
             seed,
             chains: 6,
             bootstrap: Some(6000),
+            pool_samples: true,
         };
         render_metropolis::<_, MltChain>(&scene, &config, &settings, Controls::new(&stop))
             .unwrap()
@@ -853,6 +910,7 @@ fn no_light_carrying_path_is_a_clear_error() {
         seed: 1,
         chains: 2,
         bootstrap: Some(20_000),
+        pool_samples: true,
     };
     let stop = AtomicBool::new(false);
     let err = render_metropolis::<_, MltChain>(&scene, &config, &settings, Controls::new(&stop))

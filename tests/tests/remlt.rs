@@ -284,8 +284,15 @@ fn remlt_with_large_steps_combined_converges_to_the_path_tracer() {
         level0_moves: 3,
         ..paper_ensemble(&ladder_configs(n_max, &config))
     };
+    // At 192 mutations per pixel, not 48: when the bootstrap's paths
+    // joined the picture (docs/method.md §23) seeds 0–15 put block 8 (third
+    // row, first column) 8σ low (0.0424 against 0.0474). Over 48 seeds at
+    // 48 that block is 0.966 ± 0.012 of a 32 768-sample path tracer with
+    // the pool's paths and 0.939 ± 0.023 without, median 0.93–0.94: skewed
+    // low in short runs either way, the pool's narrower spread tightening
+    // the bound; at 192, seeds 0–31, 0.999 ± 0.015 and 1.013 ± 0.023.
     assert_converges("paper (primary space, combined)", &scene, |seed| {
-        metropolis_image::<_, PrimaryEnsemble>(&scene, &primary, seed, 48)
+        metropolis_image::<_, PrimaryEnsemble>(&scene, &primary, seed, 192)
     });
     // At 192 mutations per pixel, not 48: at 48 seeds 0–15 put block 0
     // (a corner of the ceiling) 4.9σ low (0.0299 against the path
@@ -381,6 +388,7 @@ fn one_level_is_exactly_mlt() {
         seed: 12,
         chains: 4,
         bootstrap: None,
+        pool_samples: true,
     };
     let stop = AtomicBool::new(false);
     let (mlt, _) =

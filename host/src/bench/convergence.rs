@@ -15,8 +15,8 @@ use crate::accel::BvhScene;
 use crate::image::compare::compare;
 use crate::image::{Image, io};
 use crate::render::{
-    Budget, Controls, Estimator, Independent, Levels, Method, MetropolisOptions, PerturbationRule,
-    RenderSettings, Space, SwapSchedule, render,
+    BootstrapSamples, Budget, Controls, Estimator, Independent, Levels, Method, MetropolisOptions,
+    PerturbationRule, RenderSettings, Space, SwapSchedule, render,
 };
 use crate::scene::SceneDescription;
 use crate::{Error, Result};
@@ -35,7 +35,8 @@ use std::time::Duration;
 /// `light-tracing=Q` (`--light-tracing`), `bidirectional=Q` (`--bidirectional`),
 /// `reconnection=P` (`--reconnection`), `caustic=P` (`--caustic`),
 /// `large-step=P` (`--large-step-probability`), `levels=L` (`--levels`:
-/// `auto`, a count, `feedback`, `feedback:RATE`):
+/// `auto`, a count, `feedback`, `feedback:RATE`), `bootstrap=splat`,
+/// `bootstrap=discard` (`--bootstrap-samples`):
 /// `remlt:mixture+even-odd`. The name
 /// is the label
 /// in every table.
@@ -177,6 +178,14 @@ impl Variant {
                     o.independent = Independent::NextEvent;
                     "mlt, remlt"
                 }
+                "bootstrap=splat" | "bootstrap=discard" => {
+                    o.bootstrap_samples = Some(if part == "bootstrap=splat" {
+                        BootstrapSamples::Splat
+                    } else {
+                        BootstrapSamples::Discard
+                    });
+                    "pssmlt, mlt, remlt"
+                }
                 "random" | "even-odd" => {
                     o.swaps = if part == "random" {
                         SwapSchedule::RandomPair
@@ -187,7 +196,7 @@ impl Variant {
                 }
                 _ => {
                     return Err(Error::InvalidValue(format!(
-                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, next-event, chain-weight=C, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q, reconnection=P, caustic=P, large-step=P, levels=L)"
+                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, next-event, chain-weight=C, bootstrap=splat, bootstrap=discard, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q, reconnection=P, caustic=P, large-step=P, levels=L)"
                     )));
                 }
             };
@@ -231,6 +240,14 @@ impl Variant {
         if let Some(methods) = variant.options.independent_refusal(method) {
             return Err(Error::InvalidValue(format!(
                 "{text:?}: next-event and chain-weight are only for {methods}"
+            )));
+        }
+        if variant.options.bootstrap_samples.is_some()
+            && !variant.options.combines_large_steps(method)
+        {
+            return Err(Error::InvalidValue(format!(
+                "{text:?}: bootstrap=… is only for the combined estimator over large steps \
+                 (mlt, remlt; pssmlt with combined; not next-event)"
             )));
         }
         if sized && variant.options.space == Space::Primary {

@@ -176,6 +176,7 @@ fn metropolis_settings(settings: &RenderSettings) -> MetropolisSettings {
         seed: settings.seed,
         chains,
         bootstrap: settings.metropolis.bootstrap,
+        pool_samples: settings.metropolis.splats_bootstrap(settings.method),
     }
 }
 
@@ -235,6 +236,7 @@ fn metropolis_rendered<C, St>(
         bootstrap: bootstrap.normalization,
         bootstrap_light_carrying: bootstrap.light_carrying,
         bootstrap_elapsed: bootstrap.elapsed,
+        bootstrap_in_picture: bootstrap.sampled_draws,
         levels: Vec::new(),
         swaps: Vec::new(),
         glossy_swaps: Vec::new(),

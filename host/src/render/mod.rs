@@ -24,6 +24,6 @@ pub use methods::{Lanes, Rendered, render};
 pub use path_traced::{PathTracedSettings, PathTracedStats, render_path_traced};
 pub use report::Report;
 pub use settings::{
-    BlendWeights, Budget, Estimator, Independent, Levels, Method, MetropolisOptions,
-    PerturbationRule, RenderSettings, Space, SwapSchedule,
+    BlendWeights, BootstrapSamples, Budget, Estimator, Independent, Levels, Method,
+    MetropolisOptions, PerturbationRule, RenderSettings, Space, SwapSchedule,
 };

@@ -1,7 +1,7 @@
 //! A shard's part file: what one shard of a render or reference did, in a
 //! form another process can merge to the bit.
 //!
-//! Layout (little-endian): the magic `TMPPART2`, a u64 length and that
+//! Layout (little-endian): the magic `TMPPART3`, a u64 length and that
 //! many bytes of JSON ([`PartHeader`]: what was rendered, with which
 //! options, which shard, statistics), a u64 length and that many bytes of
 //! sums (films, b's sums: binary, since JSON does not give back every f64
@@ -23,8 +23,9 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 use tempera_kernel::{NormalizationEstimate, ProposalStats};
 
-/// `TMPPART1` parts (before the films' independent sums) are refused by it.
-const MAGIC: &[u8; 8] = b"TMPPART2";
+/// `TMPPART1` parts (before the films' independent sums) and `TMPPART2`
+/// (before a lane's bootstrap samples) are refused by it.
+const MAGIC: &[u8; 8] = b"TMPPART3";
 
 /// What a part holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -88,6 +89,7 @@ pub struct MetropolisStats {
     pub bootstrap_candidates: u64,
     pub bootstrap_light_carrying: u64,
     pub bootstrap_seconds: f64,
+    pub bootstrap_in_picture: u64,
     pub levels: Vec<LevelStats>,
     /// (proposed, accepted, rejected f = 0) between levels k and k + 1.
     pub swaps: Vec<[u64; 3]>,
@@ -167,6 +169,7 @@ impl PartStats {
                 bootstrap_candidates: r.bootstrap.count,
                 bootstrap_light_carrying: r.bootstrap_light_carrying,
                 bootstrap_seconds: r.bootstrap_elapsed.as_secs_f64(),
+                bootstrap_in_picture: r.bootstrap_in_picture,
                 levels: r
                     .levels
                     .iter()
@@ -289,6 +292,7 @@ impl Part {
                     sums.u64(t.lane as u64);
                     sums.u64(t.mutations);
                     sums.u64(t.steps);
+                    sums.f64(t.pool_moves);
                     sums.u64(t.b.len() as u64);
                     for (chain, b) in &t.b {
                         sums.u64(*chain);
@@ -378,6 +382,13 @@ impl Part {
                     let lane = r.count("a lane index", 1 << 20)?;
                     let mutations = r.u64("a lane's mutations")?;
                     let steps = r.u64("a lane's steps")?;
+                    let pool_moves = r.f64("a lane's bootstrap samples")?;
+                    if !(pool_moves >= 0.0 && pool_moves.is_finite()) {
+                        return Err(format!(
+                            "lane {lane}'s bootstrap samples count as {pool_moves} moves, not a \
+                             finite number from 0"
+                        ));
+                    }
                     let chains = r.count("a lane's chain count", 1 << 24)?;
                     let mut b = Vec::with_capacity(chains);
                     for _ in 0..chains {
@@ -405,6 +416,7 @@ impl Part {
                         b,
                         mutations,
                         steps,
+                        pool_moves,
                     });
                 }
                 PartData::Metropolis { lanes, bootstrap }
@@ -649,6 +661,7 @@ pub fn merge_render(parts: &[(PathBuf, Part)]) -> Result<(crate::image::Image, R
                 bootstrap: NormalizationEstimate::default(),
                 bootstrap_light_carrying: m0.bootstrap_light_carrying,
                 bootstrap_elapsed: Duration::from_secs_f64(m0.bootstrap_seconds),
+                bootstrap_in_picture: m0.bootstrap_in_picture,
                 levels: Vec::new(),
                 swaps: vec![ProposalStats::default(); m0.swaps.len()],
                 // Neither is in a part: the merged report shows the
@@ -914,6 +927,7 @@ mod tests {
                 bootstrap_candidates: 3,
                 bootstrap_light_carrying: 1,
                 bootstrap_seconds: 0.1,
+                bootstrap_in_picture: 3,
                 levels: vec![],
                 swaps: vec![],
                 round_trips: None,
@@ -926,6 +940,7 @@ mod tests {
                     b: vec![(1, b)],
                     mutations: 5,
                     steps: 4,
+                    pool_moves: 0.1 + 0.2,
                 }],
                 bootstrap: b,
             },

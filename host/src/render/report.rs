@@ -163,6 +163,9 @@ pub struct MetropolisReport {
     /// time (part of `elapsed`).
     pub bootstrap_light_carrying: u64,
     pub bootstrap_elapsed: Duration,
+    /// Bootstrap draws whose light joined the picture as independent
+    /// samples (docs/method.md §23).
+    pub bootstrap_in_picture: u64,
     pub levels: Vec<LevelReport>,
     /// Between levels k and k + 1 (replica exchange only).
     pub swaps: Vec<ProposalStats>,
@@ -375,6 +378,13 @@ impl MetropolisReport {
             boot.mean(),
             100.0 * boot.relative_standard_error(),
         );
+        if self.bootstrap_in_picture > 0 {
+            let _ = writeln!(
+                s,
+                "the bootstrap's first {} paths are in the picture too, as independent samples weighed as the large steps are",
+                self.bootstrap_in_picture
+            );
+        }
         if let Some(l) = &self.large_steps {
             let _ = writeln!(
                 s,
@@ -513,6 +523,7 @@ impl MetropolisReport {
                 estimate: (&self.bootstrap).into(),
                 light_carrying: self.bootstrap_light_carrying,
                 seconds: self.bootstrap_elapsed.as_secs_f64(),
+                in_picture: self.bootstrap_in_picture,
             },
             levels: (self.levels.iter().enumerate())
                 .map(|(k, l)| JsonLevel {
@@ -672,6 +683,7 @@ struct JsonBootstrap {
     estimate: JsonEstimate,
     light_carrying: u64,
     seconds: f64,
+    in_picture: u64,
 }
 
 #[derive(Serialize)]
@@ -767,6 +779,7 @@ mod tests {
             bootstrap: NormalizationEstimate::default(),
             bootstrap_light_carrying: 0,
             bootstrap_elapsed: Duration::ZERO,
+            bootstrap_in_picture: 0,
             levels: [1000.0, 2.0]
                 .iter()
                 .map(|&n| LevelReport {

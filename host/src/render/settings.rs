@@ -255,6 +255,30 @@ impl PerturbationRule {
     }
 }
 
+/// What the bootstrap pool's level-0 paths do besides estimating b and
+/// starting the chains, with the estimators that splat level 0's large
+/// steps as independent samples (docs/method.md §23).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BootstrapSamples {
+    /// They join the picture as independent samples of the same generator
+    /// as the large steps, weighed alike.
+    #[default]
+    Splat,
+    /// They are dropped once b is estimated and the starts are drawn (the
+    /// renders before docs/method.md §23).
+    Discard,
+}
+
+impl BootstrapSamples {
+    /// The command line's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            BootstrapSamples::Splat => "splat",
+            BootstrapSamples::Discard => "discard",
+        }
+    }
+}
+
 /// Where the path-space methods' chains (mlt, remlt) move
 /// (docs/method.md §9). Primary sample space is the default: with light
 /// tracing it had the lower error for mlt on five scenes of six, and with
@@ -336,6 +360,10 @@ pub struct MetropolisOptions {
     /// independent sample in the balance heuristic; `None` is 1, Kelemen
     /// et al.'s weights (primary space only; docs/method.md §15).
     pub chain_weight: Option<f32>,
+    /// What the bootstrap's level-0 paths do besides estimating b and
+    /// starting the chains; `None` is [`BootstrapSamples::Splat`] where the
+    /// estimator takes them ([`MetropolisOptions::splats_bootstrap`]).
+    pub bootstrap_samples: Option<BootstrapSamples>,
 }
 
 /// The light-tracing share of mlt's and remlt's large steps when none is
@@ -459,6 +487,24 @@ impl MetropolisOptions {
         } else {
             None
         }
+    }
+
+    /// Whether `method`'s estimator splats level 0's large steps as
+    /// independent samples, of which the bootstrap pool's level-0 draws
+    /// can be more: the combined estimator of mlt, remlt and pssmlt, with
+    /// large steps (not next-event walks) as its independent samples.
+    pub fn combines_large_steps(&self, method: Method) -> bool {
+        method != Method::Pt
+            && self.estimator(method) == Estimator::Combined
+            && self.independent == Independent::LargeSteps
+    }
+
+    /// Whether `method`'s bootstrap pool's level-0 draws join the picture
+    /// (docs/method.md §23): where it [combines large
+    /// steps](MetropolisOptions::combines_large_steps), unless discarded.
+    pub fn splats_bootstrap(&self, method: Method) -> bool {
+        self.combines_large_steps(method)
+            && self.bootstrap_samples.unwrap_or_default() == BootstrapSamples::Splat
     }
 
     /// The share of `method`'s moves that are path-space perturbations in

@@ -41,7 +41,7 @@ use super::{Lineage, lineage};
 use super::{has_glossy_vertex, record_sharp_swap, relabel_after_swap};
 use crate::chain::Chain;
 use crate::combined::{
-    CombinedWeights, Independent, splat_chain, splat_chain_path, splat_large_step,
+    CombinedWeights, Independent, PoolSample, splat_chain, splat_chain_path, splat_large_step,
 };
 use crate::error::Error;
 use crate::generator::{
@@ -458,6 +458,37 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
             *own = *given;
         }
         self.combine_large_steps();
+    }
+
+    /// As the path-space ensemble's: level 0's pool draws are its large
+    /// steps' generator's (a large step's numbers are uniform, and F is
+    /// f*/p of the path they make either way). Not with next-event walks,
+    /// whose independent samples have another density.
+    fn splats_pool_samples(config: &EnsembleConfig<L>) -> bool {
+        config.estimator == Estimator::Combined && config.independent == Independent::LargeSteps
+    }
+
+    fn pool_sample(
+        config: &EnsembleConfig<L>,
+        candidate: &PrimaryCandidate<N, D>,
+    ) -> Option<PoolSample> {
+        Self::splats_pool_samples(config)
+            .then(|| PoolSample::of_path(&candidate.state.path, candidate.state.pdf))
+            .flatten()
+    }
+
+    fn large_step_weights(&mut self) -> CombinedWeights {
+        if self.independent == Independent::LargeSteps {
+            self.combined
+        } else {
+            CombinedWeights::NONE
+        }
+    }
+
+    fn weigh_pool_samples(&mut self, extra: f64) {
+        if self.independent == Independent::LargeSteps {
+            self.combined = self.combined.with_extra_rate(extra);
+        }
     }
 
     fn pooled_level_weights<S: SceneQuery + ?Sized>(

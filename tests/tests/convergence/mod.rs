@@ -45,6 +45,7 @@ where
         seed,
         chains: 8,
         bootstrap: None,
+        pool_samples: true,
     };
     render_metropolis::<S, C>(scene, config, &settings, Controls::default())
         .unwrap()

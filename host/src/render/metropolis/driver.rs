@@ -51,6 +51,20 @@ pub struct LaneTally {
     pub mutations: u64,
     /// Level-0 steps splatted (M of the normalization).
     pub steps: u64,
+    /// The bootstrap pool's level-0 draws splatted into this lane's film
+    /// as independent samples, counted as the level-0 moves whose large
+    /// steps would be as many (K/r; lane 0's only: [`PoolPicture`]).
+    pub pool_moves: f64,
+}
+
+/// The bootstrap pool's level-0 draws as independent samples of the
+/// combined estimator (docs/method.md §23): their splats, and K/r, the
+/// level-0 moves whose large steps they are worth (r large steps per
+/// move). Lane 0 holds them, so that the shards of a render add them once.
+#[derive(Clone, Debug)]
+pub struct PoolPicture {
+    pub film: SplatFilm,
+    pub moves: f64,
 }
 
 fn normalized_image(
@@ -75,7 +89,7 @@ pub fn combine_lanes<'a>(
 ) -> (Image, SplatFilm, NormalizationEstimate, u64) {
     let mut film: Option<SplatFilm> = None;
     let mut per_chain = Vec::new();
-    let (mut mutations, mut steps) = (0, 0);
+    let (mut mutations, mut steps, mut pool_moves) = (0, 0, 0.0);
     for t in lanes {
         match &mut film {
             Some(f) => f.merge(&t.film),
@@ -84,6 +98,7 @@ pub fn combine_lanes<'a>(
         per_chain.extend_from_slice(&t.b);
         mutations += t.mutations;
         steps += t.steps;
+        pool_moves += t.pool_moves;
     }
     // Pooled in chain order, whatever the threads: b is then the same for
     // a seed with any thread count.
@@ -94,11 +109,13 @@ pub fn combine_lanes<'a>(
     }
     let film = film.expect("at least one thread");
     let scale = b.image_scale(pixels, steps);
-    // Independent samples (the combined estimator's large steps) were
-    // splatted already divided by their rate per level-0 move
-    // (kernel/src/combined.rs): N_pixels / M, with M the moves.
-    let independent_scale = if mutations > 0 {
-        pixels as f64 / mutations as f64
+    // Independent samples (the combined estimator's large steps, and the
+    // pool's level-0 draws) were splatted already divided by their rate per
+    // level-0 move (kernel/src/combined.rs): N_pixels / M, with M the moves
+    // and the pool's draws' worth of them.
+    let moves = mutations as f64 + pool_moves;
+    let independent_scale = if moves > 0.0 {
+        pixels as f64 / moves
     } else {
         0.0
     };
@@ -114,11 +131,14 @@ pub fn lane_count(threads: usize, chains: usize) -> usize {
 /// the chains' own estimates do not hold) on `scene`'s film on `threads`
 /// lanes, or only on the lanes `run` (a shard: the other lanes' chains are
 /// dropped), a thread per lane; a per-pixel budget counts mutations, every
-/// chain's share of it the same whichever lanes run.
+/// chain's share of it the same whichever lanes run. Lane 0's film starts
+/// with `pool`'s splats, when given and lane 0 runs.
+#[allow(clippy::too_many_arguments)]
 pub fn run_chains<S, C>(
     scene: &S,
     mut chains: Vec<C>,
     bootstrap: NormalizationEstimate,
+    mut pool: Option<PoolPicture>,
     threads: usize,
     run: Option<Range<usize>>,
     budget: Budget,
@@ -166,12 +186,18 @@ where
     let tallies: Vec<Mutex<LaneTally>> = per_thread
         .iter()
         .map(|(lane, mine)| {
+            let pool = if *lane == 0 { pool.take() } else { None };
+            let (film, pool_moves) = match pool {
+                Some(p) => (p.film, p.moves),
+                None => (SplatFilm::new(width, height), 0.0),
+            };
             Mutex::new(LaneTally {
                 lane: *lane,
-                film: SplatFilm::new(width, height),
+                film,
                 b: mine.iter().map(|(i, c)| (*i, *c.normalization())).collect(),
                 mutations: 0,
                 steps: 0,
+                pool_moves,
             })
         })
         .collect();

@@ -27,6 +27,10 @@ pub struct MetropolisSettings {
     /// Level-0 bootstrap candidates in all; `None` = adaptive (see
     /// [`bootstrap::bootstrap_chains`]).
     pub bootstrap: Option<u64>,
+    /// The pool's level-0 draws join the picture as independent samples
+    /// where the chains splat their large steps as such (docs/method.md
+    /// §23); otherwise they only estimate b and start the chains.
+    pub pool_samples: bool,
 }
 
 /// A full Metropolis render with chains of type `C` (path-space MLT, a
@@ -70,8 +74,13 @@ where
         threads: run.as_ref().map_or(settings.threads, |r| r.len().max(1)),
         ..*settings
     };
-    let (chains, report) =
-        bootstrap::bootstrap_chains::<S, C>(scene, config, &pool_settings, &controls)?;
+    let (chains, pool, report) = bootstrap::bootstrap_chains::<S, C>(
+        scene,
+        config,
+        &pool_settings,
+        run.is_none(),
+        &controls,
+    )?;
     // A time budget covers the whole render, bootstrap included, so that
     // methods with costlier bootstraps are not favoured at equal time.
     let budget = match settings.budget {
@@ -82,6 +91,7 @@ where
         scene,
         chains,
         report.normalization,
+        pool,
         settings.threads,
         run,
         budget,

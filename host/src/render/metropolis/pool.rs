@@ -16,7 +16,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
-use tempera_kernel::{Chain, NormalizationEstimate, PcgSampler, SceneQuery};
+use tempera_kernel::{Chain, NormalizationEstimate, PcgSampler, PoolSample, SceneQuery};
 
 /// Candidates per batch: large enough that merging costs little, small
 /// enough that a time limit or a signal is honoured within milliseconds.
@@ -178,7 +178,18 @@ pub struct PoolLimits {
     /// pool drawn only for its estimates of b_k (the ladder's hot end,
     /// [`super::warmup::bright_ladder`]) returns no starts instead.
     pub starts: bool,
+    /// Keep level 0's draws as independent samples for the picture
+    /// ([`Pool::samples`]), where the chains splat their large steps as
+    /// such ([`Chain::splats_pool_samples`]).
+    pub samples: bool,
 }
+
+/// Level-0 draws of the first batches only are kept as samples
+/// ([`Pool::samples`]): a pool may grow to [`super::bootstrap::MAX_BOOTSTRAP`],
+/// and the samples of 2²² draws, if every one carried light, hold 128 MiB.
+/// The cut is by batch index, so which draws join the picture depends on
+/// the seed alone, never on what they found.
+pub const MAX_SAMPLED_DRAWS: u64 = 1 << 22;
 
 /// The pool's outcome: every chain's start states and what was learnt.
 #[derive(Clone, Debug)]
@@ -196,6 +207,13 @@ pub struct Pool<T> {
     pub pooled: bool,
     /// Candidates with f* > 0.
     pub light_carrying: u64,
+    /// Level 0's light-carrying draws as independent samples, in batch
+    /// order, when [`PoolLimits::samples`] and the chains take them (empty
+    /// otherwise) …
+    pub samples: Vec<PoolSample>,
+    /// … out of this many level-0 draws (K: those that carried no light
+    /// count too).
+    pub sampled_draws: u64,
     /// Relaxed levels whose own draws left some chain without a start, so
     /// that it starts from its colder neighbour's
     /// ([`SlotReservoirs::fill_from_colder`]).
@@ -273,22 +291,30 @@ fn relaxed_count(count: u64, index: u64, pools_levels: bool) -> u64 {
     }
 }
 
+/// What one batch found.
+struct Batch<T> {
+    slots: SlotReservoirs<T>,
+    /// b over its level-0 draws.
+    b: NormalizationEstimate,
+    light_carrying: u64,
+    /// b_k over each level's draws (or every level's, pooled).
+    levels: Vec<NormalizationEstimate>,
+    pooled: bool,
+    /// Its level-0 draws as samples, when kept.
+    samples: Option<Vec<PoolSample>>,
+}
+
 /// One batch on stream `POOL_STREAMS + index`: `count` candidates at level
-/// 0, [`relaxed_count`] at every other level.
+/// 0, [`relaxed_count`] at every other level; level 0's kept as samples
+/// when `keep`.
 fn draw_batch<S, C>(
     scene: &S,
     config: &C::Config,
     seed: u64,
-    index: u64,
-    count: u64,
+    (index, count): (u64, u64),
     chains: usize,
-) -> (
-    SlotReservoirs<C::Candidate>,
-    NormalizationEstimate,
-    u64,
-    Vec<NormalizationEstimate>,
-    bool,
-)
+    keep: bool,
+) -> Batch<C::Candidate>
 where
     S: SceneQuery + ?Sized,
     C: Chain,
@@ -315,6 +341,7 @@ where
         .collect();
     let mut pooled = vec![0.0; levels];
     let mut pools_levels = false;
+    let mut samples = keep.then(Vec::new);
     for level in 0..levels {
         // A relaxed level's draws only pick its starts (b is level 0's),
         // unless the chains pool them: a sixteenth of level 0's, then a
@@ -331,6 +358,11 @@ where
             if level == 0 {
                 b.add(w);
                 light_carrying += (w > 0.0 && w.is_finite()) as u64;
+                if let Some(kept) = &mut samples
+                    && let Some(sample) = C::pool_sample(config, &candidate)
+                {
+                    kept.push(sample);
+                }
             }
             if C::pooled_level_weights(scene, config, &candidate, &shares, &mut pooled) {
                 pools_levels = true;
@@ -343,7 +375,14 @@ where
             slots.offer(&mut rng, level, w, &candidate);
         }
     }
-    (slots, b, light_carrying, level_b, pools_levels)
+    Batch {
+        slots,
+        b,
+        light_carrying,
+        levels: level_b,
+        pooled: pools_levels,
+        samples,
+    }
 }
 
 /// Grows one pool for `chains` chains of type `C` on `threads` threads,
@@ -376,6 +415,9 @@ where
     let mut level_b = vec![NormalizationEstimate::default(); levels];
     let mut pooled = false;
     let mut light_carrying = 0u64;
+    let keeps = limits.samples && C::splats_pool_samples(config);
+    let mut samples = Vec::new();
+    let mut sampled_draws = 0u64;
     let mut merge_rng = PcgSampler::new(seed, POOL_STREAMS - 1);
     let wanted = limits.fixed.unwrap_or(limits.max).max(1);
     let done = |b: &NormalizationEstimate, slots: &SlotReservoirs<C::Candidate>| match limits.fixed
@@ -413,7 +455,10 @@ where
             let handles: Vec<_> = round
                 .iter()
                 .map(|&(index, count)| {
-                    s.spawn(move || draw_batch::<S, C>(scene, config, seed, index, count, chains))
+                    let keep = keeps && index * BATCH < MAX_SAMPLED_DRAWS;
+                    s.spawn(move || {
+                        draw_batch::<S, C>(scene, config, seed, (index, count), chains, keep)
+                    })
                 })
                 .collect();
             handles
@@ -421,17 +466,21 @@ where
                 .map(|h| h.join().expect("bootstrap thread panicked"))
                 .collect::<Vec<_>>()
         });
-        for (batch_slots, batch_b, batch_light, batch_levels, batch_pooled) in batches {
+        for batch in batches {
             if done(&b, &slots) {
                 break;
             }
-            slots.merge(batch_slots, &mut merge_rng);
-            b.merge(&batch_b);
-            for (mine, theirs) in level_b.iter_mut().zip(&batch_levels) {
+            slots.merge(batch.slots, &mut merge_rng);
+            b.merge(&batch.b);
+            for (mine, theirs) in level_b.iter_mut().zip(&batch.levels) {
                 mine.merge(theirs);
             }
-            pooled |= batch_pooled;
-            light_carrying += batch_light;
+            pooled |= batch.pooled;
+            light_carrying += batch.light_carrying;
+            if let Some(kept) = batch.samples {
+                samples.extend(kept);
+                sampled_draws += batch.b.count;
+            }
         }
         let by_count = b.count as f64 / wanted as f64;
         let fraction = match (limits.fixed, limits.deadline) {
@@ -475,6 +524,8 @@ where
         levels: level_b,
         pooled,
         light_carrying,
+        samples,
+        sampled_draws,
         started_from_colder,
         elapsed: started.elapsed(),
     })
@@ -566,6 +617,7 @@ mod tests {
             target_relative_error: 0.05,
             deadline: None,
             starts: true,
+            samples: false,
         };
         let stop = AtomicBool::new(false);
         let pool = |threads| {
@@ -605,6 +657,7 @@ mod tests {
                 target_relative_error: 0.0,
                 deadline: Some(Instant::now()),
                 starts,
+                samples: false,
             };
             build_pool::<_, tempera_kernel::MltChain>(
                 &scene,
@@ -649,6 +702,7 @@ mod tests {
             target_relative_error: 0.0,
             deadline: None,
             starts: true,
+            samples: false,
         };
         let stop = AtomicBool::new(false);
         let pool = |config: &EnsembleConfig, threads| {

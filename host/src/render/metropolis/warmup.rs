@@ -138,6 +138,7 @@ pub fn feedback_ladder<S: SceneQuery + Sync + ?Sized>(
             target_relative_error: f64::INFINITY,
             deadline: None,
             starts: true,
+            samples: false,
         };
         let pool = build_pool::<S, Ensemble>(
             scene,
@@ -258,6 +259,7 @@ pub fn bright_ladder<S: SceneQuery + Sync + ?Sized>(
             target_relative_error: PROBE_RELATIVE_ERROR,
             deadline: None,
             starts: false,
+            samples: false,
         };
         if let Ok(pool) = build_pool::<S, Ensemble>(
             inputs.scene,
