@@ -9,11 +9,10 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 use tempera::bench::convergence::{BenchSettings, Variant};
 use tempera::bench::reference::ReferenceSettings;
-use tempera::render::settings::DEFAULT_LIGHT_TRACING;
 use tempera::render::shard::Shard;
 use tempera::render::{
     BootstrapSamples, Budget, Estimator, Independent, Levels, Method, MetropolisOptions,
-    PerturbationRule, RenderSettings, Space, SwapSchedule,
+    OptionConflict, PerturbationRule, PerturbationShare, RenderSettings, Space, SwapSchedule,
 };
 use tempera::{Error, Result};
 use tempera_kernel::{DEFAULT_MAX_SEGMENTS, MAX_LIGHT_TRACING};
@@ -779,6 +778,48 @@ impl RenderArgs {
         outputs
     }
 
+    /// A conflict between these arguments' Metropolis options, in the
+    /// command line's words.
+    fn conflict_error(&self, conflict: OptionConflict) -> Error {
+        match conflict {
+            OptionConflict::PathMovesInPathSpace => Error::MethodOption {
+                option: "--path-moves",
+                methods: "--space primary (path-space chains make only path-space moves)",
+            },
+            OptionConflict::RuleWithoutPathMoves(share) => Error::MethodOption {
+                option: match share {
+                    PerturbationShare::Reconnection => "--reconnection",
+                    PerturbationShare::Caustic => "--caustic",
+                },
+                methods: "--space path, or path moves (--path-moves P > 0; a primary-space chain perturbs paths only in its path moves)",
+            },
+            OptionConflict::PerturbationShares {
+                reconnection,
+                caustic,
+            } => Error::InvalidValue(format!(
+                "--reconnection {reconnection} with --caustic {caustic}: the two shares of the perturbations add up to more than 1"
+            )),
+            OptionConflict::LargeStepShares {
+                light_tracing,
+                bidirectional,
+            } => Error::InvalidValue(format!(
+                "--bidirectional {bidirectional} with light tracing {light_tracing}: the two shares add up to more than {MAX_LIGHT_TRACING} (the camera generator keeps the rest: it alone draws paths that see an emitter directly)"
+            )),
+            OptionConflict::Independent { needs } => Error::MethodOption {
+                option: if self.independent == Independent::NextEvent {
+                    "--independent next-event"
+                } else {
+                    "--chain-weight"
+                },
+                methods: needs,
+            },
+            OptionConflict::BootstrapSamples => Error::MethodOption {
+                option: "--bootstrap-samples",
+                methods: "the combined estimator over large steps (mlt and remlt by default, pssmlt with --estimator combined; not --independent next-event)",
+            },
+        }
+    }
+
     /// The render these arguments ask for, or the option that does not go
     /// with the method.
     pub fn settings(&self) -> Result<RenderSettings> {
@@ -831,19 +872,6 @@ impl RenderArgs {
                 methods: "--method mlt or remlt (pssmlt's and pt's paths are not perturbed in path space)",
             });
         }
-        if given_path_moves && space != Space::Primary {
-            return Err(Error::MethodOption {
-                option: "--path-moves",
-                methods: "--space primary (path-space chains make only path-space moves)",
-            });
-        }
-        let shares = MetropolisOptions {
-            space,
-            path_moves: self.path_moves,
-            reconnection: self.reconnection,
-            caustic: self.caustic,
-            ..MetropolisOptions::default()
-        };
         if self.light_tracing.is_some_and(|q| q > 0.0)
             && !matches!(method, Method::Mlt | Method::Remlt)
         {
@@ -852,69 +880,38 @@ impl RenderArgs {
                 methods: "--method mlt or remlt (pssmlt's path tracer and pt have no large steps to share)",
             });
         }
-        if self.bidirectional > 0.0 {
-            if !matches!(method, Method::Mlt | Method::Remlt) {
-                return Err(Error::MethodOption {
-                    option: "--bidirectional",
-                    methods: "--method mlt or remlt (pssmlt's path tracer and pt have no large steps to share)",
-                });
-            }
-            let light = self.light_tracing.unwrap_or(DEFAULT_LIGHT_TRACING);
-            if light + self.bidirectional > MAX_LIGHT_TRACING {
-                return Err(Error::InvalidValue(format!(
-                    "--bidirectional {} with light tracing {light}: the two shares add up to more than {MAX_LIGHT_TRACING} (the camera generator keeps the rest: it alone draws paths that see an emitter directly)",
-                    self.bidirectional
-                )));
-            }
+        if self.bidirectional > 0.0 && !matches!(method, Method::Mlt | Method::Remlt) {
+            return Err(Error::MethodOption {
+                option: "--bidirectional",
+                methods: "--method mlt or remlt (pssmlt's path tracer and pt have no large steps to share)",
+            });
         }
         for (option, p) in [
             ("--reconnection", self.reconnection.unwrap_or(0.0)),
             ("--caustic", self.caustic),
         ] {
-            if p > 0.0 {
-                if !matches!(method, Method::Mlt | Method::Remlt) {
-                    return Err(Error::MethodOption {
-                        option,
-                        methods: "--method mlt or remlt (their path-space perturbations)",
-                    });
-                }
-                if space == Space::Primary && shares.path_moves_share(method) == 0.0 {
-                    return Err(Error::MethodOption {
-                        option,
-                        methods: "--space path, or path moves (--path-moves P > 0; a primary-space chain perturbs paths only in its path moves)",
-                    });
-                }
+            if p > 0.0 && !matches!(method, Method::Mlt | Method::Remlt) {
+                return Err(Error::MethodOption {
+                    option,
+                    methods: "--method mlt or remlt (their path-space perturbations)",
+                });
             }
         }
-        let reconnection = shares.reconnection_share(method);
-        if reconnection + self.caustic > 1.0 {
-            return Err(Error::InvalidValue(format!(
-                "--reconnection {reconnection} with --caustic {}: the two shares of the perturbations add up to more than 1",
-                self.caustic
-            )));
-        }
-        let independent = MetropolisOptions {
-            estimator: self.estimator,
+        let options = MetropolisOptions {
             space,
+            path_moves: self.path_moves,
+            reconnection: self.reconnection,
+            caustic: self.caustic,
+            light_tracing: self.light_tracing,
+            bidirectional: self.bidirectional,
+            estimator: self.estimator,
             independent: self.independent,
             chain_weight: self.chain_weight,
+            bootstrap_samples: self.bootstrap_samples,
             ..MetropolisOptions::default()
         };
-        if let Some(methods) = independent.independent_refusal(method) {
-            return Err(Error::MethodOption {
-                option: if self.independent == Independent::NextEvent {
-                    "--independent next-event"
-                } else {
-                    "--chain-weight"
-                },
-                methods,
-            });
-        }
-        if self.bootstrap_samples.is_some() && !independent.combines_large_steps(method) {
-            return Err(Error::MethodOption {
-                option: "--bootstrap-samples",
-                methods: "the combined estimator over large steps (mlt and remlt by default, pssmlt with --estimator combined; not --independent next-event)",
-            });
+        if let Some(conflict) = options.conflict(method) {
+            return Err(self.conflict_error(conflict));
         }
         if self.space.is_some() && !matches!(method, Method::Mlt | Method::Remlt) {
             return Err(Error::MethodOption {
@@ -1032,17 +1029,8 @@ impl RenderArgs {
                 } else {
                     PerturbationRule::default()
                 }),
-                estimator: self.estimator,
-                space: self.space.unwrap_or_default(),
                 level0_moves: self.level0_moves,
-                path_moves: self.path_moves,
-                light_tracing: self.light_tracing,
-                bidirectional: self.bidirectional,
-                reconnection: self.reconnection,
-                caustic: self.caustic,
-                independent: self.independent,
-                chain_weight: self.chain_weight,
-                bootstrap_samples: self.bootstrap_samples,
+                ..options
             },
             shard: self.shard,
         })

@@ -370,6 +370,14 @@ pub struct EnsembleConfig<const L: usize = DEFAULT_MAX_LEVELS> {
 }
 
 impl<const L: usize> EnsembleConfig<L> {
+    /// Whether level 0's large steps are weighed with its chain (the
+    /// combined estimator over large steps, not next-event walks), so that
+    /// the bootstrap's level-0 draws can join them as more of the same
+    /// independent samples (docs/method.md §23).
+    pub fn combines_large_steps(&self) -> bool {
+        self.estimator == Estimator::Combined && self.independent == Independent::LargeSteps
+    }
+
     /// `levels` with the paper's swap schedule, estimator and moves.
     pub fn new(levels: LevelConfigs<L>) -> Self {
         EnsembleConfig {
@@ -862,7 +870,7 @@ impl<const N: usize, const L: usize> Chain for Ensemble<N, L> {
     /// ([`Chain::draw_candidate`]), so with the combined estimator they are
     /// independent samples of the same density.
     fn splats_pool_samples(config: &EnsembleConfig<L>) -> bool {
-        config.estimator == Estimator::Combined && config.independent == Independent::LargeSteps
+        config.combines_large_steps()
     }
 
     fn pool_sample(config: &EnsembleConfig<L>, candidate: &State<N>) -> Option<PoolSample> {

@@ -16,7 +16,7 @@ use crate::image::compare::compare;
 use crate::image::{Image, io};
 use crate::render::{
     BootstrapSamples, Budget, Controls, Estimator, Independent, Levels, Method, MetropolisOptions,
-    PerturbationRule, RenderSettings, Space, SwapSchedule, render,
+    OptionConflict, PerturbationRule, RenderSettings, Space, SwapSchedule, render,
 };
 use crate::scene::SceneDescription;
 use crate::{Error, Result};
@@ -206,49 +206,32 @@ impl Variant {
                 )));
             }
         }
-        let o = &variant.options;
-        if o.path_moves.is_some_and(|p| p > 0.0) && o.space != Space::Primary {
-            return Err(Error::InvalidValue(format!(
-                "{text:?}: path-moves is only for primary (path-space chains make only path-space moves)"
-            )));
-        }
-        let rules = o.reconnection.is_some_and(|p| p > 0.0) || o.caustic > 0.0;
-        if rules && o.space == Space::Primary && o.path_moves_share(method) == 0.0 {
-            return Err(Error::InvalidValue(format!(
-                "{text:?}: reconnection and caustic are only for path, or primary with path moves \
-                 (path-moves=0 leaves none: a primary-space chain perturbs paths only in its path \
-                 moves)"
-            )));
-        }
-        if o.reconnection_share(method) + o.caustic > 1.0 {
-            return Err(Error::InvalidValue(format!(
-                "{text:?}: reconnection and caustic shares add up to more than 1"
-            )));
-        }
-        let light = variant
-            .options
-            .light_tracing
-            .unwrap_or(crate::render::settings::DEFAULT_LIGHT_TRACING);
-        if variant.options.bidirectional > 0.0
-            && light + variant.options.bidirectional > tempera_kernel::MAX_LIGHT_TRACING
-        {
-            return Err(Error::InvalidValue(format!(
-                "{text:?}: light-tracing and bidirectional shares add up to more than 0.95 (the \
-                 camera generator keeps the rest)"
-            )));
-        }
-        if let Some(methods) = variant.options.independent_refusal(method) {
-            return Err(Error::InvalidValue(format!(
-                "{text:?}: next-event and chain-weight are only for {methods}"
-            )));
-        }
-        if variant.options.bootstrap_samples.is_some()
-            && !variant.options.combines_large_steps(method)
-        {
-            return Err(Error::InvalidValue(format!(
-                "{text:?}: bootstrap=… is only for the combined estimator over large steps \
-                 (mlt, remlt; pssmlt with combined; not next-event)"
-            )));
+        if let Some(conflict) = variant.options.conflict(method) {
+            let why = match conflict {
+                OptionConflict::PathMovesInPathSpace => "path-moves is only for primary \
+                     (path-space chains make only path-space moves)"
+                    .to_string(),
+                OptionConflict::RuleWithoutPathMoves(_) => "reconnection and caustic are only \
+                     for path, or primary with path moves (path-moves=0 leaves none: a \
+                     primary-space chain perturbs paths only in its path moves)"
+                    .to_string(),
+                OptionConflict::PerturbationShares { .. } => {
+                    "reconnection and caustic shares add up to more than 1".to_string()
+                }
+                OptionConflict::LargeStepShares { .. } => format!(
+                    "light-tracing and bidirectional shares add up to more than {} (the \
+                     camera generator keeps the rest)",
+                    tempera_kernel::MAX_LIGHT_TRACING
+                ),
+                OptionConflict::Independent { needs } => {
+                    format!("next-event and chain-weight are only for {needs}")
+                }
+                OptionConflict::BootstrapSamples => "bootstrap=… is only for the combined \
+                     estimator over large steps (mlt, remlt; pssmlt with combined; not \
+                     next-event)"
+                    .to_string(),
+            };
+            return Err(Error::InvalidValue(format!("{text:?}: {why}")));
         }
         if sized && variant.options.space == Space::Primary {
             return Err(Error::InvalidValue(format!(

@@ -25,5 +25,6 @@ pub use path_traced::{PathTracedSettings, PathTracedStats, render_path_traced};
 pub use report::Report;
 pub use settings::{
     BlendWeights, BootstrapSamples, Budget, Estimator, Independent, Levels, Method,
-    MetropolisOptions, PerturbationRule, RenderSettings, Space, SwapSchedule,
+    MetropolisOptions, OptionConflict, PerturbationRule, PerturbationShare, RenderSettings, Space,
+    SwapSchedule,
 };

@@ -548,6 +548,93 @@ impl MetropolisOptions {
     }
 }
 
+/// Options of the Metropolis methods that do not go together, found by
+/// [`MetropolisOptions::conflict`] for the command line's flags and a
+/// benchmark variant's parts alike (one set of rules, so that a render and
+/// the benchmark refuse the same combinations); each caller words it in
+/// its own spelling. Which option goes with which method is the callers'
+/// own check, made first.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum OptionConflict {
+    /// Path moves (a share above 0) in a path-space chain, which makes
+    /// only path-space moves.
+    PathMovesInPathSpace,
+    /// A reconnection or caustic share in a primary-space chain without
+    /// path moves: it perturbs paths only in its path moves.
+    RuleWithoutPathMoves(PerturbationShare),
+    /// The reconnection and caustic shares, shares of the same
+    /// perturbations, add up to more than 1.
+    PerturbationShares { reconnection: f32, caustic: f32 },
+    /// The light-tracing and connection shares of the large steps add up
+    /// to more than [`tempera_kernel::MAX_LIGHT_TRACING`]: the camera
+    /// generator keeps the rest (it alone draws paths that see an emitter
+    /// directly).
+    LargeStepShares {
+        light_tracing: f32,
+        bidirectional: f32,
+    },
+    /// Next-event walks or a chain weight where they are not taken:
+    /// [`MetropolisOptions::independent_refusal`]'s reason.
+    Independent { needs: &'static str },
+    /// The bootstrap's samples kept or dropped where the estimator does
+    /// not [combine large steps](MetropolisOptions::combines_large_steps).
+    BootstrapSamples,
+}
+
+/// One of the two shares of the path-space perturbations that follow a
+/// rule of their own.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PerturbationShare {
+    Reconnection,
+    Caustic,
+}
+
+impl MetropolisOptions {
+    /// The first combination of these options that does not go with
+    /// `method`, if any (see [`OptionConflict`]).
+    pub fn conflict(&self, method: Method) -> Option<OptionConflict> {
+        if self.path_moves.is_some_and(|p| p > 0.0) && self.space != Space::Primary {
+            return Some(OptionConflict::PathMovesInPathSpace);
+        }
+        if self.space == Space::Primary && self.path_moves_share(method) == 0.0 {
+            for (p, share) in [
+                (
+                    self.reconnection.unwrap_or(0.0),
+                    PerturbationShare::Reconnection,
+                ),
+                (self.caustic, PerturbationShare::Caustic),
+            ] {
+                if p > 0.0 {
+                    return Some(OptionConflict::RuleWithoutPathMoves(share));
+                }
+            }
+        }
+        let reconnection = self.reconnection_share(method);
+        if reconnection + self.caustic > 1.0 {
+            return Some(OptionConflict::PerturbationShares {
+                reconnection,
+                caustic: self.caustic,
+            });
+        }
+        let light_tracing = self.light_tracing.unwrap_or(DEFAULT_LIGHT_TRACING);
+        if self.bidirectional > 0.0
+            && light_tracing + self.bidirectional > tempera_kernel::MAX_LIGHT_TRACING
+        {
+            return Some(OptionConflict::LargeStepShares {
+                light_tracing,
+                bidirectional: self.bidirectional,
+            });
+        }
+        if let Some(needs) = self.independent_refusal(method) {
+            return Some(OptionConflict::Independent { needs });
+        }
+        if self.bootstrap_samples.is_some() && !self.combines_large_steps(method) {
+            return Some(OptionConflict::BootstrapSamples);
+        }
+        None
+    }
+}
+
 /// One render: a method and everything it needs besides the scene.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderSettings {
@@ -585,6 +672,101 @@ impl RenderSettings {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every method at its defaults goes together, and each rule of
+    /// [`MetropolisOptions::conflict`] refuses the combination it is for
+    /// (the command line and the benchmark word these; host/tests/cli.rs
+    /// checks their words).
+    #[test]
+    fn conflicting_options_are_found() {
+        let defaults = MetropolisOptions::default();
+        for method in Method::ALL {
+            assert_eq!(defaults.conflict(method), None, "{method:?}");
+        }
+        let path = MetropolisOptions {
+            space: Space::Path,
+            ..defaults
+        };
+        let cases = [
+            (
+                MetropolisOptions {
+                    path_moves: Some(0.3),
+                    ..path
+                },
+                Method::Mlt,
+                OptionConflict::PathMovesInPathSpace,
+            ),
+            (
+                MetropolisOptions {
+                    path_moves: Some(0.0),
+                    caustic: 0.5,
+                    ..defaults
+                },
+                Method::Remlt,
+                OptionConflict::RuleWithoutPathMoves(PerturbationShare::Caustic),
+            ),
+            (
+                MetropolisOptions {
+                    path_moves: Some(0.0),
+                    reconnection: Some(0.5),
+                    ..defaults
+                },
+                Method::Mlt,
+                OptionConflict::RuleWithoutPathMoves(PerturbationShare::Reconnection),
+            ),
+            (
+                MetropolisOptions {
+                    reconnection: Some(0.75),
+                    caustic: 0.5,
+                    ..path
+                },
+                Method::Mlt,
+                OptionConflict::PerturbationShares {
+                    reconnection: 0.75,
+                    caustic: 0.5,
+                },
+            ),
+            (
+                MetropolisOptions {
+                    bidirectional: 0.8,
+                    ..defaults
+                },
+                Method::Remlt,
+                OptionConflict::LargeStepShares {
+                    light_tracing: DEFAULT_LIGHT_TRACING,
+                    bidirectional: 0.8,
+                },
+            ),
+            (
+                MetropolisOptions {
+                    independent: Independent::NextEvent,
+                    ..path
+                },
+                Method::Mlt,
+                OptionConflict::Independent {
+                    needs: "--space primary (the path-space chains combine their large steps only)",
+                },
+            ),
+            (
+                MetropolisOptions {
+                    bootstrap_samples: Some(BootstrapSamples::Discard),
+                    ..defaults
+                },
+                Method::Pssmlt,
+                OptionConflict::BootstrapSamples,
+            ),
+        ];
+        for (options, method, conflict) in cases {
+            assert_eq!(options.conflict(method), Some(conflict), "{options:?}");
+        }
+        // The caustic share leaves the default reconnection what is left:
+        // given alone, it goes.
+        let caustic = MetropolisOptions {
+            caustic: 0.5,
+            ..path
+        };
+        assert_eq!(caustic.conflict(Method::Mlt), None);
+    }
 
     /// The shares a render uses when none is given: path moves only where
     /// a primary-space chain can make them, reconnection only where there

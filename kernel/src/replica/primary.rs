@@ -465,7 +465,7 @@ impl<const N: usize, const L: usize, const D: usize> Chain for PrimaryEnsemble<N
     /// f*/p of the path they make either way). Not with next-event walks,
     /// whose independent samples have another density.
     fn splats_pool_samples(config: &EnsembleConfig<L>) -> bool {
-        config.estimator == Estimator::Combined && config.independent == Independent::LargeSteps
+        config.combines_large_steps()
     }
 
     fn pool_sample(
