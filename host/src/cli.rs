@@ -214,8 +214,9 @@ pub struct RenderArgs {
     /// With the combined estimator (mlt and remlt in primary space), the
     /// share of an independent sample that one chain step counts as in the
     /// balance heuristic, in (0, 1]: a chain's samples are correlated, so
-    /// they are worth fewer than their number. Default 1, Kelemen et al.'s
-    /// weights (docs/method.md §15).
+    /// they are worth fewer than their number. Default 0.1 with large
+    /// steps (docs/method.md §24), 1 (Kelemen et al.'s weights) with
+    /// next-event walks (§15).
     #[arg(long, value_parser = parse_chain_weight)]
     pub chain_weight: Option<f32>,
     /// What the bootstrap's level-0 paths do besides estimating b and

@@ -238,9 +238,11 @@ fn render_scene(mut args: RenderArgs) -> Result<ExitCode> {
             format!("{light_text}, mixture estimator with every level's large steps")
         }
     };
-    let light_text = match settings.metropolis.chain_weight {
-        Some(w) => format!("{light_text}, chain weight {w}"),
-        None => light_text,
+    let chain_weight = settings.metropolis.chain_weight(settings.method);
+    let light_text = if chain_weight == 1.0 {
+        light_text
+    } else {
+        format!("{light_text}, chain weight {chain_weight}")
     };
     // Only the Metropolis methods take or default one (pt refuses it).
     let light_text = match settings.metropolis.large_step_probability(settings.method) {

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-use tempera::render::settings::{DEFAULT_PATH_MOVES, DEFAULT_RECONNECTION};
+use tempera::render::settings::{DEFAULT_CHAIN_WEIGHT, DEFAULT_PATH_MOVES, DEFAULT_RECONNECTION};
 
 fn tempera(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_tempera"))
@@ -567,6 +567,8 @@ fn metropolis_methods_render_and_report() {
         "remlt --estimator level0",
         "mlt --bootstrap-samples discard",
         "pssmlt --estimator combined --bootstrap-samples discard",
+        "mlt --chain-weight 0.5",
+        "remlt --chain-weight 1",
     ] {
         let mut words = variant.split(' ');
         let method = words.next().unwrap();
@@ -681,6 +683,24 @@ fn metropolis_methods_render_and_report() {
             chains && (combined || every_level),
             "{variant}: {header}"
         );
+        // A chain step counts as DEFAULT_CHAIN_WEIGHT of a large step where
+        // primary-space chains combine their large steps (docs/method.md
+        // §24), else as one, which the header leaves unsaid.
+        let chain_weight = given(" --chain-weight ").unwrap_or(
+            if chains && combined && !path_space && !variant.contains("next-event") {
+                DEFAULT_CHAIN_WEIGHT
+            } else {
+                1.0
+            },
+        );
+        if chain_weight != 1.0 {
+            assert!(
+                header.contains(&format!(", chain weight {chain_weight}")),
+                "{variant}: {header}"
+            );
+        } else {
+            assert!(!header.contains("chain weight"), "{variant}: {header}");
+        }
         let j = std::fs::read_to_string(&json).unwrap();
         assert!(j.contains(&format!("\"method\": \"{method}\"")), "{j}");
         if method == "remlt" {

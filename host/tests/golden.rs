@@ -161,6 +161,11 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// `--bootstrap-samples discard` and kept its hash (discarded, the pool's
 /// draws are not kept and the weights are the large steps' alone), and the
 /// defaults' rows were added again.
+/// When a chain step came to count as a tenth of a large step in the
+/// primary-space chains' combined weights by default (docs/method.md §24),
+/// every row those weights reach was pinned with `--chain-weight 1` and
+/// kept its hash (1 is Kelemen's weights, the old default, bit for bit),
+/// and the defaults' rows were added again.
 const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper", "pt", 0x6aaf175834d065e3),
     (
@@ -226,7 +231,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper",
-        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard",
+        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x5e1218e798d8142a,
     ),
     (
@@ -236,12 +241,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper",
-        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x4ac084deab275f52,
     ),
     (
         "paper",
-        "mlt --path-moves 0 --bootstrap-samples discard",
+        "mlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x6575ece3bb3707a0,
     ),
     (
@@ -251,7 +256,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper",
-        "remlt --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0xca124521fdac8cc5,
     ),
     (
@@ -261,7 +266,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper",
-        "remlt --path-moves 0 --bootstrap-samples discard",
+        "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x6790d1df80a28751,
     ),
     (
@@ -269,6 +274,47 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
         0xdedfd1b49619b3fe,
     ),
+    (
+        "paper",
+        "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
+        0x95efb349bedd0a42,
+    ),
+    (
+        "paper",
+        "mlt --bootstrap-samples discard --chain-weight 1",
+        0x939b80f80b5e3048,
+    ),
+    (
+        "paper",
+        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0xf06187db685523ae,
+    ),
+    (
+        "paper",
+        "remlt --bootstrap-samples discard --chain-weight 1",
+        0xd78ecdae9f057ee1,
+    ),
+    (
+        "paper",
+        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0xfadcff1e57651cba,
+    ),
+    (
+        "paper",
+        "mlt --space path --bootstrap-samples discard",
+        0x12b1689ce96d1572,
+    ),
+    (
+        "paper",
+        "remlt --space path --bootstrap-samples discard",
+        0xae04ddcacf7bd8a9,
+    ),
+    ("paper", "mlt --chain-weight 1", 0xffeb73b7a61cd2b5),
+    ("paper", "mlt", 0x5b28f95fbcef8edc),
+    ("paper", "remlt --chain-weight 1", 0xed2cff4589e74414),
+    ("paper", "remlt", 0xe559c58d91e3d684),
+    ("paper", "mlt --space path", 0xc1c92c2ae1b240b1),
+    ("paper", "remlt --space path", 0x5e75864e0c7e4aa8),
     ("cornell", "pt", 0x0e4f05c4cc16b163),
     (
         "cornell",
@@ -333,7 +379,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell",
-        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard",
+        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x34282a2b2090dc0e,
     ),
     (
@@ -343,12 +389,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell",
-        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x1fa71a2af085fbeb,
     ),
     (
         "cornell",
-        "mlt --path-moves 0 --bootstrap-samples discard",
+        "mlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x54837fb16e1fdc5e,
     ),
     (
@@ -358,7 +404,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell",
-        "remlt --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x6496509ff8d24911,
     ),
     (
@@ -368,7 +414,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell",
-        "remlt --path-moves 0 --bootstrap-samples discard",
+        "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x6496509ff8d24911,
     ),
     (
@@ -376,6 +422,47 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
         0x7d2cefa566407e81,
     ),
+    (
+        "cornell",
+        "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
+        0x6496509ff8d24911,
+    ),
+    (
+        "cornell",
+        "mlt --bootstrap-samples discard --chain-weight 1",
+        0x3f518bb9dc216748,
+    ),
+    (
+        "cornell",
+        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0x2beee84dd443bcd7,
+    ),
+    (
+        "cornell",
+        "remlt --bootstrap-samples discard --chain-weight 1",
+        0x6cc310bb65911052,
+    ),
+    (
+        "cornell",
+        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0x22e8619220267869,
+    ),
+    (
+        "cornell",
+        "mlt --space path --bootstrap-samples discard",
+        0x757a519c163a38b6,
+    ),
+    (
+        "cornell",
+        "remlt --space path --bootstrap-samples discard",
+        0x71eda9c9c30042d0,
+    ),
+    ("cornell", "mlt --chain-weight 1", 0x5c0f13da88ed1593),
+    ("cornell", "mlt", 0xfa59c528fd134f2e),
+    ("cornell", "remlt --chain-weight 1", 0x2218825b1557b2ac),
+    ("cornell", "remlt", 0x7fc129cc6d5187e3),
+    ("cornell", "mlt --space path", 0xb0183f0bcbf7ea06),
+    ("cornell", "remlt --space path", 0xd8d891a27fabc3f3),
     ("cornell-sphere", "pt", 0x8a345894cc705664),
     (
         "cornell-sphere",
@@ -440,7 +527,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard",
+        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x7bc704bcedc810c9,
     ),
     (
@@ -450,12 +537,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0xb81d7588ac832611,
     ),
     (
         "cornell-sphere",
-        "mlt --path-moves 0 --bootstrap-samples discard",
+        "mlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x9c1fe48b4e085a06,
     ),
     (
@@ -465,7 +552,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "remlt --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x7d4b08476fd693b8,
     ),
     (
@@ -475,7 +562,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "cornell-sphere",
-        "remlt --path-moves 0 --bootstrap-samples discard",
+        "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x7d4b08476fd693b8,
     ),
     (
@@ -483,6 +570,51 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
         0x486ebbd09fb0992f,
     ),
+    (
+        "cornell-sphere",
+        "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
+        0x65dd9b7bd81372f3,
+    ),
+    (
+        "cornell-sphere",
+        "mlt --bootstrap-samples discard --chain-weight 1",
+        0x99569386f8b255f9,
+    ),
+    (
+        "cornell-sphere",
+        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0x27c4a69c5430395f,
+    ),
+    (
+        "cornell-sphere",
+        "remlt --bootstrap-samples discard --chain-weight 1",
+        0xdfb1cbbb2ef77be4,
+    ),
+    (
+        "cornell-sphere",
+        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0x87e2c1819ad4d967,
+    ),
+    (
+        "cornell-sphere",
+        "mlt --space path --bootstrap-samples discard",
+        0xb812fe5fb4b3c8a8,
+    ),
+    (
+        "cornell-sphere",
+        "remlt --space path --bootstrap-samples discard",
+        0xb915be8170292b06,
+    ),
+    ("cornell-sphere", "mlt --chain-weight 1", 0x70c618087877c8a2),
+    ("cornell-sphere", "mlt", 0xb2fa8b6afedad0f0),
+    (
+        "cornell-sphere",
+        "remlt --chain-weight 1",
+        0xeacbafcd4884849e,
+    ),
+    ("cornell-sphere", "remlt", 0x4c0c169091039bec),
+    ("cornell-sphere", "mlt --space path", 0xa721f02a8e5c3aae),
+    ("cornell-sphere", "remlt --space path", 0x91df136ae58ae906),
     ("paper-small-light", "pt", 0xf3297a758f0c1a19),
     (
         "paper-small-light",
@@ -547,7 +679,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard",
+        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0xaa4124637337265c,
     ),
     (
@@ -557,12 +689,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x1e61c265eac3e63d,
     ),
     (
         "paper-small-light",
-        "mlt --path-moves 0 --bootstrap-samples discard",
+        "mlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x577fe2f2fa0751d5,
     ),
     (
@@ -572,7 +704,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "remlt --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0xbcc1d08080bab02b,
     ),
     (
@@ -582,13 +714,66 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-small-light",
-        "remlt --path-moves 0 --bootstrap-samples discard",
+        "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0xe334c688ca503f91,
     ),
     (
         "paper-small-light",
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
         0xf70ee7b4c880e160,
+    ),
+    (
+        "paper-small-light",
+        "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
+        0x9550375df55d35cc,
+    ),
+    (
+        "paper-small-light",
+        "mlt --bootstrap-samples discard --chain-weight 1",
+        0x9f3cea9eeb59deb6,
+    ),
+    (
+        "paper-small-light",
+        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0x6b6bffabe2fe9644,
+    ),
+    (
+        "paper-small-light",
+        "remlt --bootstrap-samples discard --chain-weight 1",
+        0xb2b208c8527a224a,
+    ),
+    (
+        "paper-small-light",
+        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0x178f02e6759e2094,
+    ),
+    (
+        "paper-small-light",
+        "mlt --space path --bootstrap-samples discard",
+        0xf7009c16ba8ceeeb,
+    ),
+    (
+        "paper-small-light",
+        "remlt --space path --bootstrap-samples discard",
+        0xf5ec6d438e182207,
+    ),
+    (
+        "paper-small-light",
+        "mlt --chain-weight 1",
+        0x3e8e3e941c0f6351,
+    ),
+    ("paper-small-light", "mlt", 0x14c79f228e15725c),
+    (
+        "paper-small-light",
+        "remlt --chain-weight 1",
+        0x8ec9e99f3834268b,
+    ),
+    ("paper-small-light", "remlt", 0x238b8c457765adee),
+    ("paper-small-light", "mlt --space path", 0x22a5bb6832c5dd95),
+    (
+        "paper-small-light",
+        "remlt --space path",
+        0xca37f5bd70e85ea2,
     ),
     ("paper-mirror", "pt", 0xb4fecb7c16e17f14),
     (
@@ -654,7 +839,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard",
+        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x4ca3228d3a85cfb0,
     ),
     (
@@ -664,12 +849,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x99467935fcf67727,
     ),
     (
         "paper-mirror",
-        "mlt --path-moves 0 --bootstrap-samples discard",
+        "mlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0xfcacd217f6a78b3f,
     ),
     (
@@ -679,7 +864,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "remlt --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x4f39d8d171a83e99,
     ),
     (
@@ -689,7 +874,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "paper-mirror",
-        "remlt --path-moves 0 --bootstrap-samples discard",
+        "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0xd5629ce3fef67f49,
     ),
     (
@@ -697,6 +882,47 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
         0xcfb1c68e9bdf563e,
     ),
+    (
+        "paper-mirror",
+        "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
+        0x2eaf0ec946cf67c1,
+    ),
+    (
+        "paper-mirror",
+        "mlt --bootstrap-samples discard --chain-weight 1",
+        0x9de5c4422a31742c,
+    ),
+    (
+        "paper-mirror",
+        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0xf5bee3b64c9dccd1,
+    ),
+    (
+        "paper-mirror",
+        "remlt --bootstrap-samples discard --chain-weight 1",
+        0xcc75c909849996ae,
+    ),
+    (
+        "paper-mirror",
+        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0x397687ce472615cf,
+    ),
+    (
+        "paper-mirror",
+        "mlt --space path --bootstrap-samples discard",
+        0xe44b8b57ce5efabb,
+    ),
+    (
+        "paper-mirror",
+        "remlt --space path --bootstrap-samples discard",
+        0x7c5d8117d7492d0a,
+    ),
+    ("paper-mirror", "mlt --chain-weight 1", 0xe8f8cbef448c4363),
+    ("paper-mirror", "mlt", 0x4b039f6df2452961),
+    ("paper-mirror", "remlt --chain-weight 1", 0x6be667a0dffb9e52),
+    ("paper-mirror", "remlt", 0x41288c404079a1fc),
+    ("paper-mirror", "mlt --space path", 0x8add4aa8ec2ee436),
+    ("paper-mirror", "remlt --space path", 0x67ee8be92eb485cd),
     ("reflector-room", "pt", 0x97b91da7fb029cb8),
     (
         "reflector-room",
@@ -761,7 +987,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard",
+        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x4d115f1494eea934,
     ),
     (
@@ -771,12 +997,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0xc460644c2a46c775,
     ),
     (
         "reflector-room",
-        "mlt --path-moves 0 --bootstrap-samples discard",
+        "mlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0xde168820b6cbe1fb,
     ),
     (
@@ -786,7 +1012,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "remlt --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x6d4b4e9bd22968d5,
     ),
     (
@@ -796,7 +1022,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "reflector-room",
-        "remlt --path-moves 0 --bootstrap-samples discard",
+        "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0xa24d807fb84d9460,
     ),
     (
@@ -804,6 +1030,51 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
         0x78d05c3fabc05e18,
     ),
+    (
+        "reflector-room",
+        "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
+        0x2caf682d3ee62483,
+    ),
+    (
+        "reflector-room",
+        "mlt --bootstrap-samples discard --chain-weight 1",
+        0x49b11ed67f276d33,
+    ),
+    (
+        "reflector-room",
+        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0xe635047bdd8a2080,
+    ),
+    (
+        "reflector-room",
+        "remlt --bootstrap-samples discard --chain-weight 1",
+        0x3a11197e8b5b8dee,
+    ),
+    (
+        "reflector-room",
+        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0x7f88f598333b2232,
+    ),
+    (
+        "reflector-room",
+        "mlt --space path --bootstrap-samples discard",
+        0x28b83fd0402a47c1,
+    ),
+    (
+        "reflector-room",
+        "remlt --space path --bootstrap-samples discard",
+        0x49a4541cea61745c,
+    ),
+    ("reflector-room", "mlt --chain-weight 1", 0x26121f15e9765f17),
+    ("reflector-room", "mlt", 0x28f45cad77ea7d0f),
+    (
+        "reflector-room",
+        "remlt --chain-weight 1",
+        0xa66511fd8b2bab92,
+    ),
+    ("reflector-room", "remlt", 0x52228b3b8d0e4dfa),
+    ("reflector-room", "mlt --space path", 0x4e271271a5df0116),
+    ("reflector-room", "remlt --space path", 0x151b2beeaa8e5ba8),
     ("sphere-caustics", "pt", 0x00afdd18072d6eb4),
     (
         "sphere-caustics",
@@ -868,7 +1139,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard",
+        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0xb77500c13298278e,
     ),
     (
@@ -878,12 +1149,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x613af7051025302d,
     ),
     (
         "sphere-caustics",
-        "mlt --path-moves 0 --bootstrap-samples discard",
+        "mlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x75fe356f6921afe6,
     ),
     (
@@ -893,7 +1164,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "remlt --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x16f498b0fb549a96,
     ),
     (
@@ -903,7 +1174,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "sphere-caustics",
-        "remlt --path-moves 0 --bootstrap-samples discard",
+        "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x056045bfc91d6505,
     ),
     (
@@ -911,6 +1182,55 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
         0xcb2d1d78c6b7eb00,
     ),
+    (
+        "sphere-caustics",
+        "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
+        0x5290e25741779311,
+    ),
+    (
+        "sphere-caustics",
+        "mlt --bootstrap-samples discard --chain-weight 1",
+        0x52254d1836b7f2ff,
+    ),
+    (
+        "sphere-caustics",
+        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0x0e1cfd21521d2bfd,
+    ),
+    (
+        "sphere-caustics",
+        "remlt --bootstrap-samples discard --chain-weight 1",
+        0x0ff94a6830510b62,
+    ),
+    (
+        "sphere-caustics",
+        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0x89a83d804278636b,
+    ),
+    (
+        "sphere-caustics",
+        "mlt --space path --bootstrap-samples discard",
+        0x4dd3bb498f110c28,
+    ),
+    (
+        "sphere-caustics",
+        "remlt --space path --bootstrap-samples discard",
+        0xaaa0fcce3afc03e6,
+    ),
+    (
+        "sphere-caustics",
+        "mlt --chain-weight 1",
+        0xa26837d132ce4058,
+    ),
+    ("sphere-caustics", "mlt", 0x6edb740bc7cb0c2a),
+    (
+        "sphere-caustics",
+        "remlt --chain-weight 1",
+        0x40c536d0b3761f2c,
+    ),
+    ("sphere-caustics", "remlt", 0x22a2dfef35b5ed69),
+    ("sphere-caustics", "mlt --space path", 0xd56838b7bf015d2a),
+    ("sphere-caustics", "remlt --space path", 0xaffc4d34dd99a3d3),
     ("door-ajar", "pt", 0x32e7c5a6a701316a),
     (
         "door-ajar",
@@ -975,7 +1295,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "door-ajar",
-        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard",
+        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0xaead85236c60a114,
     ),
     (
@@ -985,12 +1305,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "door-ajar",
-        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x67b9dbfae42c6811,
     ),
     (
         "door-ajar",
-        "mlt --path-moves 0 --bootstrap-samples discard",
+        "mlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x8310f2d864d1a814,
     ),
     (
@@ -1000,7 +1320,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "door-ajar",
-        "remlt --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x4653dad5f4837010,
     ),
     (
@@ -1010,7 +1330,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "door-ajar",
-        "remlt --path-moves 0 --bootstrap-samples discard",
+        "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x678d8d2b81eff903,
     ),
     (
@@ -1018,6 +1338,47 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
         0x67ce1c959c5ccfc7,
     ),
+    (
+        "door-ajar",
+        "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
+        0xacb520281c604eb8,
+    ),
+    (
+        "door-ajar",
+        "mlt --bootstrap-samples discard --chain-weight 1",
+        0x4291de0ccd154bae,
+    ),
+    (
+        "door-ajar",
+        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0x36f0f0180f12b909,
+    ),
+    (
+        "door-ajar",
+        "remlt --bootstrap-samples discard --chain-weight 1",
+        0xfb1f7d12b6943ded,
+    ),
+    (
+        "door-ajar",
+        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
+        0x6c74932ccddab42e,
+    ),
+    (
+        "door-ajar",
+        "mlt --space path --bootstrap-samples discard",
+        0x1374a3660556d6d4,
+    ),
+    (
+        "door-ajar",
+        "remlt --space path --bootstrap-samples discard",
+        0x7216daa2768b9cbb,
+    ),
+    ("door-ajar", "mlt --chain-weight 1", 0x32839bfd5bd4a7a7),
+    ("door-ajar", "mlt", 0x7051da168ae0c0ed),
+    ("door-ajar", "remlt --chain-weight 1", 0xd98c1c73a280c06a),
+    ("door-ajar", "remlt", 0xe8f7c965b4aa2189),
+    ("door-ajar", "mlt --space path", 0xf08950e43cb79750),
+    ("door-ajar", "remlt --space path", 0x66f69e21902b4ab1),
     ("light-duct", "pt", 0x5553e193a36bac41),
     (
         "light-duct",
@@ -1082,7 +1443,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "light-duct",
-        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard",
+        "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0xd99738fd23b35983,
     ),
     (
@@ -1092,12 +1453,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "light-duct",
-        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x8192b4bbceb0c9cd,
     ),
     (
         "light-duct",
-        "mlt --path-moves 0 --bootstrap-samples discard",
+        "mlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x88405d8a31af4d31,
     ),
     (
@@ -1107,7 +1468,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "light-duct",
-        "remlt --levels auto --path-moves 0 --bootstrap-samples discard",
+        "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x4caba927c3e784fb,
     ),
     (
@@ -1117,7 +1478,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "light-duct",
-        "remlt --path-moves 0 --bootstrap-samples discard",
+        "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x946e2803c2d5f1af,
     ),
     (
@@ -1126,213 +1487,13 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         0xfe00085e763d8637,
     ),
     (
-        "paper",
-        "remlt --levels blend --path-moves 0 --bootstrap-samples discard",
-        0x95efb349bedd0a42,
-    ),
-    (
-        "cornell",
-        "remlt --levels blend --path-moves 0 --bootstrap-samples discard",
-        0x6496509ff8d24911,
-    ),
-    (
-        "cornell-sphere",
-        "remlt --levels blend --path-moves 0 --bootstrap-samples discard",
-        0x65dd9b7bd81372f3,
-    ),
-    (
-        "paper-small-light",
-        "remlt --levels blend --path-moves 0 --bootstrap-samples discard",
-        0x9550375df55d35cc,
-    ),
-    (
-        "paper-mirror",
-        "remlt --levels blend --path-moves 0 --bootstrap-samples discard",
-        0x2eaf0ec946cf67c1,
-    ),
-    (
-        "reflector-room",
-        "remlt --levels blend --path-moves 0 --bootstrap-samples discard",
-        0x2caf682d3ee62483,
-    ),
-    (
-        "sphere-caustics",
-        "remlt --levels blend --path-moves 0 --bootstrap-samples discard",
-        0x5290e25741779311,
-    ),
-    (
-        "door-ajar",
-        "remlt --levels blend --path-moves 0 --bootstrap-samples discard",
-        0xacb520281c604eb8,
-    ),
-    (
         "light-duct",
-        "remlt --levels blend --path-moves 0 --bootstrap-samples discard",
+        "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
         0x3deb3b44994bad8e,
     ),
     (
-        "paper",
-        "mlt --bootstrap-samples discard",
-        0x939b80f80b5e3048,
-    ),
-    (
-        "paper",
-        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0xf06187db685523ae,
-    ),
-    (
-        "paper",
-        "remlt --bootstrap-samples discard",
-        0xd78ecdae9f057ee1,
-    ),
-    (
-        "paper",
-        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0xfadcff1e57651cba,
-    ),
-    (
-        "cornell",
-        "mlt --bootstrap-samples discard",
-        0x3f518bb9dc216748,
-    ),
-    (
-        "cornell",
-        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x2beee84dd443bcd7,
-    ),
-    (
-        "cornell",
-        "remlt --bootstrap-samples discard",
-        0x6cc310bb65911052,
-    ),
-    (
-        "cornell",
-        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x22e8619220267869,
-    ),
-    (
-        "cornell-sphere",
-        "mlt --bootstrap-samples discard",
-        0x99569386f8b255f9,
-    ),
-    (
-        "cornell-sphere",
-        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x27c4a69c5430395f,
-    ),
-    (
-        "cornell-sphere",
-        "remlt --bootstrap-samples discard",
-        0xdfb1cbbb2ef77be4,
-    ),
-    (
-        "cornell-sphere",
-        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x87e2c1819ad4d967,
-    ),
-    (
-        "paper-small-light",
-        "mlt --bootstrap-samples discard",
-        0x9f3cea9eeb59deb6,
-    ),
-    (
-        "paper-small-light",
-        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x6b6bffabe2fe9644,
-    ),
-    (
-        "paper-small-light",
-        "remlt --bootstrap-samples discard",
-        0xb2b208c8527a224a,
-    ),
-    (
-        "paper-small-light",
-        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x178f02e6759e2094,
-    ),
-    (
-        "paper-mirror",
-        "mlt --bootstrap-samples discard",
-        0x9de5c4422a31742c,
-    ),
-    (
-        "paper-mirror",
-        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0xf5bee3b64c9dccd1,
-    ),
-    (
-        "paper-mirror",
-        "remlt --bootstrap-samples discard",
-        0xcc75c909849996ae,
-    ),
-    (
-        "paper-mirror",
-        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x397687ce472615cf,
-    ),
-    (
-        "reflector-room",
-        "mlt --bootstrap-samples discard",
-        0x49b11ed67f276d33,
-    ),
-    (
-        "reflector-room",
-        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0xe635047bdd8a2080,
-    ),
-    (
-        "reflector-room",
-        "remlt --bootstrap-samples discard",
-        0x3a11197e8b5b8dee,
-    ),
-    (
-        "reflector-room",
-        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x7f88f598333b2232,
-    ),
-    (
-        "sphere-caustics",
-        "mlt --bootstrap-samples discard",
-        0x52254d1836b7f2ff,
-    ),
-    (
-        "sphere-caustics",
-        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x0e1cfd21521d2bfd,
-    ),
-    (
-        "sphere-caustics",
-        "remlt --bootstrap-samples discard",
-        0x0ff94a6830510b62,
-    ),
-    (
-        "sphere-caustics",
-        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x89a83d804278636b,
-    ),
-    (
-        "door-ajar",
-        "mlt --bootstrap-samples discard",
-        0x4291de0ccd154bae,
-    ),
-    (
-        "door-ajar",
-        "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x36f0f0180f12b909,
-    ),
-    (
-        "door-ajar",
-        "remlt --bootstrap-samples discard",
-        0xfb1f7d12b6943ded,
-    ),
-    (
-        "door-ajar",
-        "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x6c74932ccddab42e,
-    ),
-    (
         "light-duct",
-        "mlt --bootstrap-samples discard",
+        "mlt --bootstrap-samples discard --chain-weight 1",
         0x21be6811e220dbb5,
     ),
     (
@@ -1342,93 +1503,13 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     ),
     (
         "light-duct",
-        "remlt --bootstrap-samples discard",
+        "remlt --bootstrap-samples discard --chain-weight 1",
         0x1a847df1feca31ff,
     ),
     (
         "light-duct",
         "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
         0xa57dc7f776d0834a,
-    ),
-    (
-        "paper",
-        "mlt --space path --bootstrap-samples discard",
-        0x12b1689ce96d1572,
-    ),
-    (
-        "paper",
-        "remlt --space path --bootstrap-samples discard",
-        0xae04ddcacf7bd8a9,
-    ),
-    (
-        "cornell",
-        "mlt --space path --bootstrap-samples discard",
-        0x757a519c163a38b6,
-    ),
-    (
-        "cornell",
-        "remlt --space path --bootstrap-samples discard",
-        0x71eda9c9c30042d0,
-    ),
-    (
-        "cornell-sphere",
-        "mlt --space path --bootstrap-samples discard",
-        0xb812fe5fb4b3c8a8,
-    ),
-    (
-        "cornell-sphere",
-        "remlt --space path --bootstrap-samples discard",
-        0xb915be8170292b06,
-    ),
-    (
-        "paper-small-light",
-        "mlt --space path --bootstrap-samples discard",
-        0xf7009c16ba8ceeeb,
-    ),
-    (
-        "paper-small-light",
-        "remlt --space path --bootstrap-samples discard",
-        0xf5ec6d438e182207,
-    ),
-    (
-        "paper-mirror",
-        "mlt --space path --bootstrap-samples discard",
-        0xe44b8b57ce5efabb,
-    ),
-    (
-        "paper-mirror",
-        "remlt --space path --bootstrap-samples discard",
-        0x7c5d8117d7492d0a,
-    ),
-    (
-        "reflector-room",
-        "mlt --space path --bootstrap-samples discard",
-        0x28b83fd0402a47c1,
-    ),
-    (
-        "reflector-room",
-        "remlt --space path --bootstrap-samples discard",
-        0x49a4541cea61745c,
-    ),
-    (
-        "sphere-caustics",
-        "mlt --space path --bootstrap-samples discard",
-        0x4dd3bb498f110c28,
-    ),
-    (
-        "sphere-caustics",
-        "remlt --space path --bootstrap-samples discard",
-        0xaaa0fcce3afc03e6,
-    ),
-    (
-        "door-ajar",
-        "mlt --space path --bootstrap-samples discard",
-        0x1374a3660556d6d4,
-    ),
-    (
-        "door-ajar",
-        "remlt --space path --bootstrap-samples discard",
-        0x7216daa2768b9cbb,
     ),
     (
         "light-duct",
@@ -1440,44 +1521,10 @@ const GOLDEN: &[(&str, &str, u64)] = &[
         "remlt --space path --bootstrap-samples discard",
         0xa52b65139014c169,
     ),
-    ("paper", "mlt", 0xffeb73b7a61cd2b5),
-    ("paper", "remlt", 0xed2cff4589e74414),
-    ("paper", "mlt --space path", 0xc1c92c2ae1b240b1),
-    ("paper", "remlt --space path", 0x5e75864e0c7e4aa8),
-    ("cornell", "mlt", 0x5c0f13da88ed1593),
-    ("cornell", "remlt", 0x2218825b1557b2ac),
-    ("cornell", "mlt --space path", 0xb0183f0bcbf7ea06),
-    ("cornell", "remlt --space path", 0xd8d891a27fabc3f3),
-    ("cornell-sphere", "mlt", 0x70c618087877c8a2),
-    ("cornell-sphere", "remlt", 0xeacbafcd4884849e),
-    ("cornell-sphere", "mlt --space path", 0xa721f02a8e5c3aae),
-    ("cornell-sphere", "remlt --space path", 0x91df136ae58ae906),
-    ("paper-small-light", "mlt", 0x3e8e3e941c0f6351),
-    ("paper-small-light", "remlt", 0x8ec9e99f3834268b),
-    ("paper-small-light", "mlt --space path", 0x22a5bb6832c5dd95),
-    (
-        "paper-small-light",
-        "remlt --space path",
-        0xca37f5bd70e85ea2,
-    ),
-    ("paper-mirror", "mlt", 0xe8f8cbef448c4363),
-    ("paper-mirror", "remlt", 0x6be667a0dffb9e52),
-    ("paper-mirror", "mlt --space path", 0x8add4aa8ec2ee436),
-    ("paper-mirror", "remlt --space path", 0x67ee8be92eb485cd),
-    ("reflector-room", "mlt", 0x26121f15e9765f17),
-    ("reflector-room", "remlt", 0xa66511fd8b2bab92),
-    ("reflector-room", "mlt --space path", 0x4e271271a5df0116),
-    ("reflector-room", "remlt --space path", 0x151b2beeaa8e5ba8),
-    ("sphere-caustics", "mlt", 0xa26837d132ce4058),
-    ("sphere-caustics", "remlt", 0x40c536d0b3761f2c),
-    ("sphere-caustics", "mlt --space path", 0xd56838b7bf015d2a),
-    ("sphere-caustics", "remlt --space path", 0xaffc4d34dd99a3d3),
-    ("door-ajar", "mlt", 0x32839bfd5bd4a7a7),
-    ("door-ajar", "remlt", 0xd98c1c73a280c06a),
-    ("door-ajar", "mlt --space path", 0xf08950e43cb79750),
-    ("door-ajar", "remlt --space path", 0x66f69e21902b4ab1),
-    ("light-duct", "mlt", 0xe8307c1df9bce1d8),
-    ("light-duct", "remlt", 0x052182936957fa7e),
+    ("light-duct", "mlt --chain-weight 1", 0xe8307c1df9bce1d8),
+    ("light-duct", "mlt", 0x66a79dcc3aaade31),
+    ("light-duct", "remlt --chain-weight 1", 0x052182936957fa7e),
+    ("light-duct", "remlt", 0xc574b7e041f989c1),
     ("light-duct", "mlt --space path", 0xaff80c953b6715fc),
     ("light-duct", "remlt --space path", 0x337b2b67a25b24e4),
 ];
@@ -1511,26 +1558,28 @@ fn every_built_in_scene_and_method_renders_the_golden_image() {
             "mlt --bidirectional 0.3 --estimator level0 --path-moves 0",
             "remlt --bidirectional 0.3 --estimator level0 --levels auto --path-moves 0",
             "pssmlt --estimator combined --bootstrap-samples discard",
-            "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard",
+            "mlt --estimator combined --large-step-probability 0.3 --path-moves 0 --bootstrap-samples discard --chain-weight 1",
             "mlt --space path --estimator combined --large-step-probability 0.3 --reconnection 0 --bootstrap-samples discard",
-            "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard",
-            "mlt --path-moves 0 --bootstrap-samples discard",
+            "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
+            "mlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
             "mlt --space path --reconnection 0 --bootstrap-samples discard",
-            "remlt --levels auto --path-moves 0 --bootstrap-samples discard",
+            "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
             "remlt --space path --levels auto --reconnection 0 --bootstrap-samples discard",
-            "remlt --path-moves 0 --bootstrap-samples discard",
+            "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
             "remlt --space path --reconnection 0 --bootstrap-samples discard",
-            "remlt --levels blend --path-moves 0 --bootstrap-samples discard",
-            "mlt --bootstrap-samples discard",
+            "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
+            "mlt --bootstrap-samples discard --chain-weight 1",
             "mlt --space path --reconnection 0.5 --bootstrap-samples discard",
-            "remlt --bootstrap-samples discard",
+            "remlt --bootstrap-samples discard --chain-weight 1",
             "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
             "mlt --space path --bootstrap-samples discard",
             "remlt --space path --bootstrap-samples discard",
-            "mlt",
-            "remlt",
+            "mlt --chain-weight 1",
+            "remlt --chain-weight 1",
             "mlt --space path",
             "remlt --space path",
+            "mlt",
+            "remlt",
         ] {
             let got = render_hash(scene, method);
             println!("(\"{scene}\", \"{method}\", 0x{got:016x}),");

@@ -709,8 +709,9 @@ fn assert_rules_converge(
 
 /// Plain MLT as the command line runs it by default (primary sample space,
 /// a quarter of the large steps light-traced, the large steps combined
-/// with the chain at a large-step probability of 0.5;
-/// host/src/render/settings.rs): the weights of every part at once.
+/// with the chain at a large-step probability of 0.5, a chain step counted
+/// as a tenth of a large step; host/src/render/settings.rs): the weights
+/// of every part at once.
 #[test]
 fn mlt_with_its_defaults_converges_to_the_path_tracer() {
     for name in ["cornell-sphere", "paper"] {

@@ -735,8 +735,10 @@ fn the_bright_ladder_cuts_the_dark_levels_of_a_light_duct() {
 /// The replica method as the command line runs it by default (primary
 /// sample space, 36 level-0 moves per sweep, a quarter of the large steps
 /// light-traced, level 0's large steps combined with its chain at a
-/// large-step probability of 0.5; host/src/render/settings.rs). Each part
-/// is checked alone above; here the weights of all of them at once.
+/// large-step probability of 0.5, a chain step counted as a tenth of a
+/// large step; host/src/render/settings.rs). Each part is checked alone
+/// above or in tests/tests/mlt.rs; here the weights of all of them at
+/// once.
 #[test]
 fn remlt_with_its_defaults_converges_to_the_path_tracer() {
     let (scene, _, n_max) = scene("paper", 32, 32);

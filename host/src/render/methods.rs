@@ -417,7 +417,7 @@ where
         level0_moves: settings.metropolis.level0_moves(settings.method),
         path_moves: settings.metropolis.path_moves_share(settings.method),
         independent: settings.metropolis.independent,
-        chain_weight: settings.metropolis.chain_weight.unwrap_or(1.0),
+        chain_weight: settings.metropolis.chain_weight(settings.method),
     };
     let mixture = settings.metropolis.estimator(settings.method).is_mixture();
     let primary = settings.metropolis.space == Space::Primary;

@@ -881,8 +881,12 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
         if m.independent == super::Independent::NextEvent {
             put("independent", "next-event".into());
         }
-        if let Some(w) = m.chain_weight {
-            put("chain-weight", w.to_string());
+        // The weight used, given or by default: parts weighed apart must
+        // not merge. Written only when not Kelemen's 1, so that parts that
+        // weigh by 1 still merge with parts written before the option.
+        let chain_weight = m.chain_weight(settings.method);
+        if chain_weight != 1.0 {
+            put("chain-weight", chain_weight.to_string());
         }
     }
     o

@@ -357,8 +357,9 @@ pub struct MetropolisOptions {
     /// each large step (primary space only; docs/method.md §15).
     pub independent: Independent,
     /// With the combined estimator, a chain step's share of an
-    /// independent sample in the balance heuristic; `None` is 1, Kelemen
-    /// et al.'s weights (primary space only; docs/method.md §15).
+    /// independent sample in the balance heuristic (primary space only;
+    /// docs/method.md §15, §24); `None` is
+    /// [`MetropolisOptions::chain_weight`]'s default.
     pub chain_weight: Option<f32>,
     /// What the bootstrap's level-0 paths do besides estimating b and
     /// starting the chains; `None` is [`BootstrapSamples::Splat`] where the
@@ -418,7 +419,33 @@ pub const DEFAULT_RECONNECTION: f32 = 1.0;
 /// primary sample space").
 pub const DEFAULT_LEVEL0_MOVES: u32 = 36;
 
+/// The share of an independent sample one of level 0's chain steps counts
+/// as when mlt and remlt in primary space weigh their large steps with the
+/// chain and none is given (docs/method.md §24): a chain's steps are
+/// correlated and worth fewer than their number. Against Kelemen's 1 it
+/// lowered MLT's error on five of the six benchmark scenes and the replica
+/// method's on four, in two sittings (README, "A chain step counted as a
+/// fraction of a large step").
+pub const DEFAULT_CHAIN_WEIGHT: f32 = 0.1;
+
 impl MetropolisOptions {
+    /// The share of an independent sample a level-0 chain step of `method`
+    /// counts as in the combined estimator's weights: the one given, else
+    /// [`DEFAULT_CHAIN_WEIGHT`] where mlt and remlt in primary space weigh
+    /// their large steps (not next-event walks, measured only at 1 and 0.1
+    /// given: docs/method.md §15) with the chain, else 1 (Kelemen's
+    /// weights; nothing else reads it).
+    pub fn chain_weight(&self, method: Method) -> f32 {
+        let weighs = matches!(method, Method::Mlt | Method::Remlt)
+            && self.space == Space::Primary
+            && self.combines_large_steps(method);
+        match self.chain_weight {
+            Some(c) => c,
+            None if weighs => DEFAULT_CHAIN_WEIGHT,
+            None => 1.0,
+        }
+    }
+
     /// Level 0's moves per replica sweep of `method`: the one given (at
     /// least 1), else [`DEFAULT_LEVEL0_MOVES`] for remlt and 1 for the
     /// others (mlt in primary space runs as a one-level ensemble, whose
@@ -672,6 +699,43 @@ impl RenderSettings {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The default chain weight is docs/method.md §24's only where a
+    /// primary-space mlt or remlt chain weighs its large steps with the
+    /// chain; a weight given is kept wherever it is taken.
+    #[test]
+    fn the_chain_weight_defaults_where_large_steps_are_weighed() {
+        let primary = MetropolisOptions::default();
+        let path = MetropolisOptions {
+            space: Space::Path,
+            ..primary
+        };
+        let walks = MetropolisOptions {
+            independent: Independent::NextEvent,
+            ..primary
+        };
+        let level0 = MetropolisOptions {
+            estimator: Some(Estimator::Level0),
+            ..primary
+        };
+        let pssmlt_combined = MetropolisOptions {
+            estimator: Some(Estimator::Combined),
+            ..primary
+        };
+        for method in [Method::Mlt, Method::Remlt] {
+            assert_eq!(primary.chain_weight(method), DEFAULT_CHAIN_WEIGHT);
+            for other in [path, walks, level0] {
+                assert_eq!(other.chain_weight(method), 1.0, "{other:?}");
+            }
+        }
+        assert_eq!(pssmlt_combined.chain_weight(Method::Pssmlt), 1.0);
+        assert_eq!(primary.chain_weight(Method::Pt), 1.0);
+        let given = MetropolisOptions {
+            chain_weight: Some(0.5),
+            ..walks
+        };
+        assert_eq!(given.chain_weight(Method::Mlt), 0.5);
+    }
 
     /// Every method at its defaults goes together, and each rule of
     /// [`MetropolisOptions::conflict`] refuses the combination it is for
