@@ -170,6 +170,8 @@ fn parts_of_other_renders_duplicates_and_missing_shards_are_refused_by_name() {
     let other_seed = shards(&dir, "mlt", "8", 3);
     let other_method = shards(&dir, "pssmlt", "7", 3);
     let other_light_tracing = shards(&dir, "mlt --light-tracing 0.5", "7", 3);
+    let other_pool = shards(&dir, "mlt --bootstrap-samples discard", "7", 3);
+    let other_weight = shards(&dir, "mlt --chain-weight 1", "7", 3);
     let split_in_two = shards(&dir, "mlt", "7", 2);
     let other_scene = dir.join("cornell.part");
     let mut cornell = render_args("mlt", "7");
@@ -188,6 +190,14 @@ fn parts_of_other_renders_duplicates_and_missing_shards_are_refused_by_name() {
         (
             p(&[&parts[0], &other_light_tracing[1], &parts[2]]),
             "option light-tracing 0",
+        ),
+        (
+            p(&[&parts[0], &other_pool[1], &parts[2]]),
+            "option bootstrap-samples (none)",
+        ),
+        (
+            p(&[&parts[0], &other_weight[1], &parts[2]]),
+            "option chain-weight 0.1",
         ),
         (
             p(&[&parts[0], &other_scene, &parts[2]]),

@@ -888,6 +888,16 @@ pub fn render_options(settings: &super::RenderSettings) -> BTreeMap<String, Stri
         if chain_weight != 1.0 {
             put("chain-weight", chain_weight.to_string());
         }
+        // The bootstrap's paths change the weights of every lane: parts
+        // that took them and parts that dropped them must not merge.
+        // Written only when dropped, so that parts of the default still
+        // merge with parts written before the option.
+        if m.combines_large_steps(settings.method) && !m.splats_bootstrap(settings.method) {
+            put(
+                "bootstrap-samples",
+                super::BootstrapSamples::Discard.name().into(),
+            );
+        }
     }
     o
 }

@@ -432,9 +432,9 @@ impl MetropolisOptions {
     /// The share of an independent sample a level-0 chain step of `method`
     /// counts as in the combined estimator's weights: the one given, else
     /// [`DEFAULT_CHAIN_WEIGHT`] where mlt and remlt in primary space weigh
-    /// their large steps (not next-event walks, measured only at 1 and 0.1
-    /// given: docs/method.md §15) with the chain, else 1 (Kelemen's
-    /// weights; nothing else reads it).
+    /// their large steps with the chain, else 1 (Kelemen's weights; the
+    /// next-event walks keep it: docs/method.md §15 found neither 1 nor 0.1
+    /// better with them).
     pub fn chain_weight(&self, method: Method) -> f32 {
         let weighs = matches!(method, Method::Mlt | Method::Remlt)
             && self.space == Space::Primary
