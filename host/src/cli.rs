@@ -377,8 +377,8 @@ pub struct ConvergenceArgs {
     /// large-step=P (--large-step-probability), levels=L (--levels; a
     /// blend's weights separated by `/`, levels=blend:0.1/0.4/1),
     /// next-event (--independent next-event), chain-weight=C
-    /// (--chain-weight), bootstrap=splat, bootstrap=discard
-    /// (--bootstrap-samples): e.g.
+    /// (--chain-weight), chains=N (--chains), bootstrap=splat,
+    /// bootstrap=discard (--bootstrap-samples): e.g.
     /// `mlt:level-angle,remlt:mixture+even-odd,remlt:primary+level0-moves=36+path-moves=0.3,mlt:light-tracing=0.5`.
     #[arg(
         long,

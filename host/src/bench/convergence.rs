@@ -174,6 +174,15 @@ impl Variant {
                     o.chain_weight = Some(w);
                     "mlt, remlt"
                 }
+                _ if part.starts_with("chains=") => {
+                    o.chains = Some(part_value(
+                        text,
+                        part,
+                        4..=1 << 20,
+                        "a count from 4 to 1048576",
+                    )?);
+                    "pssmlt, mlt, remlt"
+                }
                 "next-event" => {
                     o.independent = Independent::NextEvent;
                     "mlt, remlt"
@@ -196,7 +205,7 @@ impl Variant {
                 }
                 _ => {
                     return Err(Error::InvalidValue(format!(
-                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, next-event, chain-weight=C, bootstrap=splat, bootstrap=discard, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q, reconnection=P, caustic=P, large-step=P, levels=L)"
+                        "{text:?}: unknown part {part:?} (level-angle, per-vertex, level0, mixture, combined, next-event, chain-weight=C, chains=N, bootstrap=splat, bootstrap=discard, random, even-odd, path, primary, level0-moves=R, path-moves=P, light-tracing=Q, bidirectional=Q, reconnection=P, caustic=P, large-step=P, levels=L)"
                     )));
                 }
             };
@@ -964,6 +973,32 @@ mod tests {
             "mlt:large-step=1.5",
             "mlt:large-step=nan",
             "mlt:large-step=",
+        ] {
+            assert!(Variant::parse(text).is_err(), "{text}");
+        }
+    }
+
+    /// `chains=N` sets `--chains` for the three Metropolis methods and is
+    /// refused by the path tracer and below 4.
+    #[test]
+    fn chains_parts_set_the_chain_count() {
+        for text in [
+            "pssmlt:chains=256",
+            "mlt:chains=256",
+            "remlt:levels=2+chains=256",
+        ] {
+            assert_eq!(
+                Variant::parse(text).unwrap().options.chains,
+                Some(256),
+                "{text}"
+            );
+        }
+        assert_eq!(Variant::parse("mlt").unwrap().options.chains, None);
+        for text in [
+            "pt:chains=64",
+            "mlt:chains=3",
+            "mlt:chains=1.5",
+            "mlt:chains=",
         ] {
             assert!(Variant::parse(text).is_err(), "{text}");
         }
