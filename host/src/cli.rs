@@ -86,7 +86,7 @@ pub struct RenderArgs {
     /// a replica sweep counts as its --level0-moves).
     #[arg(long, conflicts_with = "time", allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
     pub mutations_per_pixel: Option<u32>,
-    /// Independent Metropolis chains in all (default: 64, at least 4 per thread).
+    /// Independent Metropolis chains in all, for remlt its ensembles (default: 64, 1024 for remlt; at least 4 per thread).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub chains: Option<u32>,
     /// Level-0 paths of the Metropolis methods' one bootstrap pool, which

@@ -164,8 +164,7 @@ fn path_traced<S: SceneQuery + Sync + ?Sized>(
 pub fn metropolis_chains(settings: &RenderSettings) -> usize {
     settings
         .metropolis
-        .chains
-        .unwrap_or((4 * settings.threads).max(64))
+        .chains(settings.method, settings.threads)
 }
 
 fn metropolis_settings(settings: &RenderSettings) -> MetropolisSettings {

@@ -308,7 +308,7 @@ impl Space {
 /// The Metropolis methods' knobs; `None` takes each method's default.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MetropolisOptions {
-    /// Independent chains in all (default: 64, at least 4 per thread).
+    /// Independent chains in all (default: [`MetropolisOptions::chains`]).
     pub chains: Option<usize>,
     /// Level-0 candidates of the bootstrap pool (default: grow until b's
     /// relative standard error is under 1%).
@@ -428,7 +428,36 @@ pub const DEFAULT_LEVEL0_MOVES: u32 = 36;
 /// fraction of a large step").
 pub const DEFAULT_CHAIN_WEIGHT: f32 = 0.1;
 
+/// Independent chains of a Metropolis render when `--chains` is not
+/// given (at least [`MIN_CHAINS_PER_THREAD`] per thread).
+pub const DEFAULT_CHAINS: usize = 64;
+
+/// Independent replica ensembles of a remlt render when `--chains` is not
+/// given (at least [`MIN_CHAINS_PER_THREAD`] per thread). More than
+/// [`DEFAULT_CHAINS`]: in three sittings 1024 lowered the replica
+/// method's error on the four hard scenes by 16–35% and kept it within
+/// 6% on the paper scenes, while plain MLT's did not move consistently
+/// (README, "How many chains"; docs/method.md §25).
+pub const DEFAULT_ENSEMBLES: usize = 1024;
+
+/// The fewest chains a thread runs by default.
+pub const MIN_CHAINS_PER_THREAD: usize = 4;
+
 impl MetropolisOptions {
+    /// The independent chains (remlt: ensembles) of a render of `method`
+    /// on `threads` threads: the count given, else [`DEFAULT_ENSEMBLES`]
+    /// for remlt and [`DEFAULT_CHAINS`] for the others, at least
+    /// [`MIN_CHAINS_PER_THREAD`] per thread.
+    pub fn chains(&self, method: Method, threads: usize) -> usize {
+        let default = if method == Method::Remlt {
+            DEFAULT_ENSEMBLES
+        } else {
+            DEFAULT_CHAINS
+        };
+        self.chains
+            .unwrap_or((MIN_CHAINS_PER_THREAD * threads).max(default))
+    }
+
     /// The share of an independent sample a level-0 chain step of `method`
     /// counts as in the combined estimator's weights: the one given, else
     /// [`DEFAULT_CHAIN_WEIGHT`] where mlt and remlt in primary space weigh
@@ -703,6 +732,25 @@ mod tests {
     /// The default chain weight is docs/method.md §24's only where a
     /// primary-space mlt or remlt chain weighs its large steps with the
     /// chain; a weight given is kept wherever it is taken.
+    /// The replica method runs more ensembles than the other methods run
+    /// chains; every method at least four per thread; a count given is
+    /// kept.
+    #[test]
+    fn the_chains_default_per_method() {
+        let none = MetropolisOptions::default();
+        assert_eq!(none.chains(Method::Remlt, 2), DEFAULT_ENSEMBLES);
+        for method in [Method::Pssmlt, Method::Mlt] {
+            assert_eq!(none.chains(method, 2), DEFAULT_CHAINS);
+            assert_eq!(none.chains(method, 64), 64 * MIN_CHAINS_PER_THREAD);
+        }
+        assert_eq!(none.chains(Method::Remlt, 512), 512 * MIN_CHAINS_PER_THREAD);
+        let given = MetropolisOptions {
+            chains: Some(8),
+            ..none
+        };
+        assert_eq!(given.chains(Method::Remlt, 64), 8);
+    }
+
     #[test]
     fn the_chain_weight_defaults_where_large_steps_are_weighed() {
         let primary = MetropolisOptions::default();
