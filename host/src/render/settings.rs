@@ -729,9 +729,6 @@ impl RenderSettings {
 mod tests {
     use super::*;
 
-    /// The default chain weight is docs/method.md §24's only where a
-    /// primary-space mlt or remlt chain weighs its large steps with the
-    /// chain; a weight given is kept wherever it is taken.
     /// The replica method runs more ensembles than the other methods run
     /// chains; every method at least four per thread; a count given is
     /// kept.
@@ -751,6 +748,9 @@ mod tests {
         assert_eq!(given.chains(Method::Remlt, 64), 8);
     }
 
+    /// The default chain weight is docs/method.md §24's only where a
+    /// primary-space mlt or remlt chain weighs its large steps with the
+    /// chain; a weight given is kept wherever it is taken.
     #[test]
     fn the_chain_weight_defaults_where_large_steps_are_weighed() {
         let primary = MetropolisOptions::default();
