@@ -11,8 +11,9 @@ use tempera::bench::convergence::{BenchSettings, Variant};
 use tempera::bench::reference::ReferenceSettings;
 use tempera::render::shard::Shard;
 use tempera::render::{
-    BootstrapSamples, Budget, Estimator, Independent, Levels, Method, MetropolisOptions,
-    OptionConflict, PerturbationRule, PerturbationShare, RenderSettings, Space, SwapSchedule,
+    BootstrapSamples, Budget, Estimator, Independent, Levels, MAX_CHAINS, Method,
+    MetropolisOptions, OptionConflict, PerturbationRule, PerturbationShare, RenderSettings, Space,
+    SwapSchedule,
 };
 use tempera::{Error, Result};
 use tempera_kernel::{DEFAULT_MAX_SEGMENTS, MAX_LIGHT_TRACING};
@@ -87,7 +88,7 @@ pub struct RenderArgs {
     #[arg(long, conflicts_with = "time", allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
     pub mutations_per_pixel: Option<u32>,
     /// Independent Metropolis chains in all, for remlt its ensembles (default: 64, 1024 for remlt; at least 4 per thread).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_CHAINS as i64))]
     pub chains: Option<u32>,
     /// Level-0 paths of the Metropolis methods' one bootstrap pool, which
     /// estimates b and starts every chain (default: grow until b's relative

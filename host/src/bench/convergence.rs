@@ -15,8 +15,9 @@ use crate::accel::BvhScene;
 use crate::image::compare::compare;
 use crate::image::{Image, io};
 use crate::render::{
-    BootstrapSamples, Budget, Controls, Estimator, Independent, Levels, Method, MetropolisOptions,
-    OptionConflict, PerturbationRule, RenderSettings, Space, SwapSchedule, render,
+    BootstrapSamples, Budget, Controls, Estimator, Independent, Levels, MAX_CHAINS, Method,
+    MetropolisOptions, OptionConflict, PerturbationRule, RenderSettings, Space, SwapSchedule,
+    render,
 };
 use crate::scene::SceneDescription;
 use crate::{Error, Result};
@@ -178,8 +179,8 @@ impl Variant {
                     o.chains = Some(part_value(
                         text,
                         part,
-                        4..=1 << 20,
-                        "a count from 4 to 1048576",
+                        4..=MAX_CHAINS,
+                        "a count from 4 to 1000000",
                     )?);
                     "pssmlt, mlt, remlt"
                 }

@@ -24,7 +24,7 @@ pub use methods::{Lanes, Rendered, render};
 pub use path_traced::{PathTracedSettings, PathTracedStats, render_path_traced};
 pub use report::Report;
 pub use settings::{
-    BlendWeights, BootstrapSamples, Budget, Estimator, Independent, Levels, Method,
+    BlendWeights, BootstrapSamples, Budget, Estimator, Independent, Levels, MAX_CHAINS, Method,
     MetropolisOptions, OptionConflict, PerturbationRule, PerturbationShare, RenderSettings, Space,
     SwapSchedule,
 };

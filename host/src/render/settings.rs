@@ -443,6 +443,9 @@ pub const DEFAULT_ENSEMBLES: usize = 1024;
 /// The fewest chains a thread runs by default.
 pub const MIN_CHAINS_PER_THREAD: usize = 4;
 
+/// The most chains a render takes (`--chains`, the benchmark's `chains=N`).
+pub const MAX_CHAINS: usize = 1_000_000;
+
 impl MetropolisOptions {
     /// The independent chains (remlt: ensembles) of a render of `method`
     /// on `threads` threads: the count given, else [`DEFAULT_ENSEMBLES`]
