@@ -947,6 +947,40 @@ fn the_bootstrap_keeps_to_the_time_budget() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A mutation budget is kept to within one replica sweep, however many
+/// ensembles share it: split in moves, each of remlt's 1024 default
+/// ensembles rounded its share up to a sweep of R = 36 level-0 moves, and
+/// 2 mutations per pixel at 16×16 made 36 864 instead of 512.
+#[test]
+fn a_mutation_budget_is_kept_to_one_sweep() {
+    let dir = scratch("mutations");
+    let (out, json) = (dir.join("x.exr"), dir.join("x.json"));
+    for (method, want) in [("remlt", 512u64.div_ceil(36) * 36), ("mlt", 512)] {
+        let o = tempera(&[
+            "render",
+            "--method",
+            method,
+            "--mutations-per-pixel",
+            "2",
+            "--resolution",
+            "16x16",
+            "--bootstrap",
+            "4000",
+            "-o",
+            out.to_str().unwrap(),
+            "--stats-json",
+            json.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{method}: {}", stderr(&o));
+        let j = std::fs::read_to_string(&json).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&j).unwrap();
+        assert_eq!(v["mutations"].as_u64(), Some(want), "{method}: {j}");
+        std::fs::remove_file(&out).unwrap();
+        std::fs::remove_file(&json).unwrap();
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Results on a closed pipe (`tempera compare … | head -0`) end quietly;
 /// on a full device they are an error; neither panics (both used to: exit
 /// 101). A reference with a NaN pixel or black everywhere is refused

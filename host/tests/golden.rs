@@ -166,6 +166,12 @@ fn render_hash(scene: &str, method: &str) -> u64 {
 /// every row those weights reach was pinned with `--chain-weight 1` and
 /// kept its hash (1 is Kelemen's weights, the old default, bit for bit),
 /// and the defaults' rows were added again.
+/// Every remlt row with more than one level-0 move per sweep changed when
+/// a mutation budget came to be split over the ensembles in whole sweeps
+/// (host/src/render/metropolis/driver.rs, `run_chains`): each of the six
+/// ensembles used to round its 384 moves up to 11 sweeps (396), and now
+/// four run 11 and two run 10, the 2304 moves asked. The rows at one move
+/// per sweep, and every other method's, kept their hashes.
 const GOLDEN: &[(&str, &str, u64)] = &[
     ("paper", "pt", 0x6aaf175834d065e3),
     (
@@ -212,7 +218,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper",
         "remlt --estimator level0 --levels auto --path-moves 0",
-        0x291b31f648192865,
+        0x2732733a094c7b9c,
     ),
     (
         "paper",
@@ -222,7 +228,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper",
         "remlt --bidirectional 0.3 --estimator level0 --levels auto --path-moves 0",
-        0x16bb4eaf820285db,
+        0x8e2a4e275ade11e7,
     ),
     (
         "paper",
@@ -242,7 +248,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper",
         "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x4ac084deab275f52,
+        0xa2d8e9fae60d8c64,
     ),
     (
         "paper",
@@ -257,27 +263,27 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper",
         "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0xca124521fdac8cc5,
+        0x8b7e4bde7324cfb9,
     ),
     (
         "paper",
         "remlt --space path --levels auto --reconnection 0 --bootstrap-samples discard",
-        0x16abb2ffb385dbb4,
+        0xac24fc2ba7a816ec,
     ),
     (
         "paper",
         "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x6790d1df80a28751,
+        0x9c53e8429800066b,
     ),
     (
         "paper",
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
-        0xdedfd1b49619b3fe,
+        0x76628a8b2a4280fd,
     ),
     (
         "paper",
         "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x95efb349bedd0a42,
+        0xdc91b75d114fa689,
     ),
     (
         "paper",
@@ -292,12 +298,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper",
         "remlt --bootstrap-samples discard --chain-weight 1",
-        0xd78ecdae9f057ee1,
+        0x5f3bbf3f5d7dcabc,
     ),
     (
         "paper",
         "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0xfadcff1e57651cba,
+        0x0d49baee6c6814a0,
     ),
     (
         "paper",
@@ -307,14 +313,14 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper",
         "remlt --space path --bootstrap-samples discard",
-        0xae04ddcacf7bd8a9,
+        0x326c9c390988e98d,
     ),
     ("paper", "mlt --chain-weight 1", 0xffeb73b7a61cd2b5),
     ("paper", "mlt", 0x5b28f95fbcef8edc),
-    ("paper", "remlt --chain-weight 1", 0xed2cff4589e74414),
-    ("paper", "remlt", 0xe559c58d91e3d684),
+    ("paper", "remlt --chain-weight 1", 0xbc56aa7533972a44),
+    ("paper", "remlt", 0x54eb788734dab511),
     ("paper", "mlt --space path", 0xc1c92c2ae1b240b1),
-    ("paper", "remlt --space path", 0x5e75864e0c7e4aa8),
+    ("paper", "remlt --space path", 0xa2f977c5b134aae8),
     ("cornell", "pt", 0x0e4f05c4cc16b163),
     (
         "cornell",
@@ -360,7 +366,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "cornell",
         "remlt --estimator level0 --levels auto --path-moves 0",
-        0x1e60a8f6ab5d4ddf,
+        0xa1d05f2c5a7bf3b6,
     ),
     (
         "cornell",
@@ -370,7 +376,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "cornell",
         "remlt --bidirectional 0.3 --estimator level0 --levels auto --path-moves 0",
-        0x6cfec2e60532b86d,
+        0x093abd7adee808a8,
     ),
     (
         "cornell",
@@ -390,7 +396,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "cornell",
         "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x1fa71a2af085fbeb,
+        0x2126e30144cd7648,
     ),
     (
         "cornell",
@@ -405,27 +411,27 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "cornell",
         "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x6496509ff8d24911,
+        0xfcf9ed42ab5d6dfc,
     ),
     (
         "cornell",
         "remlt --space path --levels auto --reconnection 0 --bootstrap-samples discard",
-        0x7d2cefa566407e81,
+        0x9030ed1fc8a09769,
     ),
     (
         "cornell",
         "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x6496509ff8d24911,
+        0xfcf9ed42ab5d6dfc,
     ),
     (
         "cornell",
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
-        0x7d2cefa566407e81,
+        0x9030ed1fc8a09769,
     ),
     (
         "cornell",
         "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x6496509ff8d24911,
+        0xfcf9ed42ab5d6dfc,
     ),
     (
         "cornell",
@@ -440,12 +446,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "cornell",
         "remlt --bootstrap-samples discard --chain-weight 1",
-        0x6cc310bb65911052,
+        0x06b87ea1f1bb4131,
     ),
     (
         "cornell",
         "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x22e8619220267869,
+        0xad9e6ab207b8e817,
     ),
     (
         "cornell",
@@ -455,14 +461,14 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "cornell",
         "remlt --space path --bootstrap-samples discard",
-        0x71eda9c9c30042d0,
+        0x62e12964df032987,
     ),
     ("cornell", "mlt --chain-weight 1", 0x5c0f13da88ed1593),
     ("cornell", "mlt", 0xfa59c528fd134f2e),
-    ("cornell", "remlt --chain-weight 1", 0x2218825b1557b2ac),
-    ("cornell", "remlt", 0x7fc129cc6d5187e3),
+    ("cornell", "remlt --chain-weight 1", 0xf2ef2c81b2a94152),
+    ("cornell", "remlt", 0x3907336f09e1e2a8),
     ("cornell", "mlt --space path", 0xb0183f0bcbf7ea06),
-    ("cornell", "remlt --space path", 0xd8d891a27fabc3f3),
+    ("cornell", "remlt --space path", 0xcc5d6801f9796d11),
     ("cornell-sphere", "pt", 0x8a345894cc705664),
     (
         "cornell-sphere",
@@ -508,7 +514,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "cornell-sphere",
         "remlt --estimator level0 --levels auto --path-moves 0",
-        0x2b7bfb3009108e62,
+        0xe4497dc526304e82,
     ),
     (
         "cornell-sphere",
@@ -518,7 +524,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "cornell-sphere",
         "remlt --bidirectional 0.3 --estimator level0 --levels auto --path-moves 0",
-        0x10c0894b8fdca09e,
+        0xda151c4e229e3b8d,
     ),
     (
         "cornell-sphere",
@@ -538,7 +544,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "cornell-sphere",
         "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0xb81d7588ac832611,
+        0xde0102af95365d8c,
     ),
     (
         "cornell-sphere",
@@ -553,27 +559,27 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "cornell-sphere",
         "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x7d4b08476fd693b8,
+        0x587bd87d07ef3912,
     ),
     (
         "cornell-sphere",
         "remlt --space path --levels auto --reconnection 0 --bootstrap-samples discard",
-        0x486ebbd09fb0992f,
+        0x6fd9dfb2c586e4ae,
     ),
     (
         "cornell-sphere",
         "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x7d4b08476fd693b8,
+        0x587bd87d07ef3912,
     ),
     (
         "cornell-sphere",
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
-        0x486ebbd09fb0992f,
+        0x6fd9dfb2c586e4ae,
     ),
     (
         "cornell-sphere",
         "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x65dd9b7bd81372f3,
+        0xaa6a0801f50ab3bd,
     ),
     (
         "cornell-sphere",
@@ -588,12 +594,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "cornell-sphere",
         "remlt --bootstrap-samples discard --chain-weight 1",
-        0xdfb1cbbb2ef77be4,
+        0xee05742427a3d933,
     ),
     (
         "cornell-sphere",
         "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x87e2c1819ad4d967,
+        0x3189844badb0d6bc,
     ),
     (
         "cornell-sphere",
@@ -603,18 +609,18 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "cornell-sphere",
         "remlt --space path --bootstrap-samples discard",
-        0xb915be8170292b06,
+        0x9e74cf23857a96d3,
     ),
     ("cornell-sphere", "mlt --chain-weight 1", 0x70c618087877c8a2),
     ("cornell-sphere", "mlt", 0xb2fa8b6afedad0f0),
     (
         "cornell-sphere",
         "remlt --chain-weight 1",
-        0xeacbafcd4884849e,
+        0x720303fb8e30738b,
     ),
-    ("cornell-sphere", "remlt", 0x4c0c169091039bec),
+    ("cornell-sphere", "remlt", 0x7dbe56fff1f0fcc1),
     ("cornell-sphere", "mlt --space path", 0xa721f02a8e5c3aae),
-    ("cornell-sphere", "remlt --space path", 0x91df136ae58ae906),
+    ("cornell-sphere", "remlt --space path", 0x90eeae5c39e7aa25),
     ("paper-small-light", "pt", 0xf3297a758f0c1a19),
     (
         "paper-small-light",
@@ -660,7 +666,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper-small-light",
         "remlt --estimator level0 --levels auto --path-moves 0",
-        0x661090eeaf92d8b1,
+        0x5fcc60e02a01f5f4,
     ),
     (
         "paper-small-light",
@@ -670,7 +676,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper-small-light",
         "remlt --bidirectional 0.3 --estimator level0 --levels auto --path-moves 0",
-        0xb58db2e84ddf521a,
+        0x2f71063cf6b70e45,
     ),
     (
         "paper-small-light",
@@ -690,7 +696,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper-small-light",
         "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x1e61c265eac3e63d,
+        0xbc5ecdb99ef14342,
     ),
     (
         "paper-small-light",
@@ -705,27 +711,27 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper-small-light",
         "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0xbcc1d08080bab02b,
+        0x58e2c286a96b0dd7,
     ),
     (
         "paper-small-light",
         "remlt --space path --levels auto --reconnection 0 --bootstrap-samples discard",
-        0xd9d06dff0172d2bf,
+        0xfac5d3311f89188a,
     ),
     (
         "paper-small-light",
         "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0xe334c688ca503f91,
+        0x449464b4e0667afc,
     ),
     (
         "paper-small-light",
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
-        0xf70ee7b4c880e160,
+        0x4ac20f311d148b85,
     ),
     (
         "paper-small-light",
         "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x9550375df55d35cc,
+        0xa9979b3cd02b7719,
     ),
     (
         "paper-small-light",
@@ -740,12 +746,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper-small-light",
         "remlt --bootstrap-samples discard --chain-weight 1",
-        0xb2b208c8527a224a,
+        0xf64593568c91b792,
     ),
     (
         "paper-small-light",
         "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x178f02e6759e2094,
+        0x8a01e9f0599bd710,
     ),
     (
         "paper-small-light",
@@ -755,7 +761,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper-small-light",
         "remlt --space path --bootstrap-samples discard",
-        0xf5ec6d438e182207,
+        0x1216ad86e544f70a,
     ),
     (
         "paper-small-light",
@@ -766,14 +772,14 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper-small-light",
         "remlt --chain-weight 1",
-        0x8ec9e99f3834268b,
+        0x82b3cb547703ff81,
     ),
-    ("paper-small-light", "remlt", 0x238b8c457765adee),
+    ("paper-small-light", "remlt", 0xd993f7cfc7bd66b3),
     ("paper-small-light", "mlt --space path", 0x22a5bb6832c5dd95),
     (
         "paper-small-light",
         "remlt --space path",
-        0xca37f5bd70e85ea2,
+        0x9511c042c8b47718,
     ),
     ("paper-mirror", "pt", 0xb4fecb7c16e17f14),
     (
@@ -820,7 +826,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper-mirror",
         "remlt --estimator level0 --levels auto --path-moves 0",
-        0xf6779c283d7121d0,
+        0xcf7ddecbec790da1,
     ),
     (
         "paper-mirror",
@@ -830,7 +836,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper-mirror",
         "remlt --bidirectional 0.3 --estimator level0 --levels auto --path-moves 0",
-        0x50823a4c2f7fe31f,
+        0x3ed4331703af00a2,
     ),
     (
         "paper-mirror",
@@ -850,7 +856,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper-mirror",
         "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x99467935fcf67727,
+        0x737135cfbf63ae95,
     ),
     (
         "paper-mirror",
@@ -865,27 +871,27 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper-mirror",
         "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x4f39d8d171a83e99,
+        0x65345c3a205ede4a,
     ),
     (
         "paper-mirror",
         "remlt --space path --levels auto --reconnection 0 --bootstrap-samples discard",
-        0x998c5665150251a6,
+        0xbe175168ab48b76d,
     ),
     (
         "paper-mirror",
         "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0xd5629ce3fef67f49,
+        0x746b40699fdad49a,
     ),
     (
         "paper-mirror",
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
-        0xcfb1c68e9bdf563e,
+        0xe26ada2ea21f7d60,
     ),
     (
         "paper-mirror",
         "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x2eaf0ec946cf67c1,
+        0x2d74ac397e641842,
     ),
     (
         "paper-mirror",
@@ -900,12 +906,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper-mirror",
         "remlt --bootstrap-samples discard --chain-weight 1",
-        0xcc75c909849996ae,
+        0x9b98548ca4eb14c8,
     ),
     (
         "paper-mirror",
         "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x397687ce472615cf,
+        0xc9191ee3cc5e12be,
     ),
     (
         "paper-mirror",
@@ -915,14 +921,14 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "paper-mirror",
         "remlt --space path --bootstrap-samples discard",
-        0x7c5d8117d7492d0a,
+        0x4310cdaf1f8f929b,
     ),
     ("paper-mirror", "mlt --chain-weight 1", 0xe8f8cbef448c4363),
     ("paper-mirror", "mlt", 0x4b039f6df2452961),
-    ("paper-mirror", "remlt --chain-weight 1", 0x6be667a0dffb9e52),
-    ("paper-mirror", "remlt", 0x41288c404079a1fc),
+    ("paper-mirror", "remlt --chain-weight 1", 0x85ad6a11ad8bd2cd),
+    ("paper-mirror", "remlt", 0xd456cd422db5327a),
     ("paper-mirror", "mlt --space path", 0x8add4aa8ec2ee436),
-    ("paper-mirror", "remlt --space path", 0x67ee8be92eb485cd),
+    ("paper-mirror", "remlt --space path", 0xb46c2ede3cbb6a84),
     ("reflector-room", "pt", 0x97b91da7fb029cb8),
     (
         "reflector-room",
@@ -968,7 +974,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "reflector-room",
         "remlt --estimator level0 --levels auto --path-moves 0",
-        0x26e3fa142eaa78cc,
+        0x9ab7d1a8397e3a26,
     ),
     (
         "reflector-room",
@@ -978,7 +984,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "reflector-room",
         "remlt --bidirectional 0.3 --estimator level0 --levels auto --path-moves 0",
-        0x5ed85481b3bbded7,
+        0xd39cd6d059c59299,
     ),
     (
         "reflector-room",
@@ -998,7 +1004,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "reflector-room",
         "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0xc460644c2a46c775,
+        0xb47ff7c45184417a,
     ),
     (
         "reflector-room",
@@ -1013,27 +1019,27 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "reflector-room",
         "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x6d4b4e9bd22968d5,
+        0x47767d94816edf21,
     ),
     (
         "reflector-room",
         "remlt --space path --levels auto --reconnection 0 --bootstrap-samples discard",
-        0xa8e48fde661db51d,
+        0xc4d2608eca5db82c,
     ),
     (
         "reflector-room",
         "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0xa24d807fb84d9460,
+        0x04b48d26c8737c19,
     ),
     (
         "reflector-room",
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
-        0x78d05c3fabc05e18,
+        0x3a719516d1673928,
     ),
     (
         "reflector-room",
         "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x2caf682d3ee62483,
+        0x2579295a604991e4,
     ),
     (
         "reflector-room",
@@ -1048,12 +1054,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "reflector-room",
         "remlt --bootstrap-samples discard --chain-weight 1",
-        0x3a11197e8b5b8dee,
+        0x76aa4d09f4e64c40,
     ),
     (
         "reflector-room",
         "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x7f88f598333b2232,
+        0x21d5bf4737e9de81,
     ),
     (
         "reflector-room",
@@ -1063,18 +1069,18 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "reflector-room",
         "remlt --space path --bootstrap-samples discard",
-        0x49a4541cea61745c,
+        0xf45c87fa34765638,
     ),
     ("reflector-room", "mlt --chain-weight 1", 0x26121f15e9765f17),
     ("reflector-room", "mlt", 0x28f45cad77ea7d0f),
     (
         "reflector-room",
         "remlt --chain-weight 1",
-        0xa66511fd8b2bab92,
+        0x6517c2adf6b5e0d6,
     ),
-    ("reflector-room", "remlt", 0x52228b3b8d0e4dfa),
+    ("reflector-room", "remlt", 0xad0e7c023d1fc315),
     ("reflector-room", "mlt --space path", 0x4e271271a5df0116),
-    ("reflector-room", "remlt --space path", 0x151b2beeaa8e5ba8),
+    ("reflector-room", "remlt --space path", 0x8ee458022f0004f4),
     ("sphere-caustics", "pt", 0x00afdd18072d6eb4),
     (
         "sphere-caustics",
@@ -1120,7 +1126,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "sphere-caustics",
         "remlt --estimator level0 --levels auto --path-moves 0",
-        0xaae38b16081ef390,
+        0x8aa36cd928e20d7b,
     ),
     (
         "sphere-caustics",
@@ -1130,7 +1136,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "sphere-caustics",
         "remlt --bidirectional 0.3 --estimator level0 --levels auto --path-moves 0",
-        0x18f7d33c0c52a66f,
+        0x5b873aa7289bf1fd,
     ),
     (
         "sphere-caustics",
@@ -1150,7 +1156,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "sphere-caustics",
         "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x613af7051025302d,
+        0xb84b6fccacb09dc5,
     ),
     (
         "sphere-caustics",
@@ -1165,27 +1171,27 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "sphere-caustics",
         "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x16f498b0fb549a96,
+        0x49d14a4bc501f611,
     ),
     (
         "sphere-caustics",
         "remlt --space path --levels auto --reconnection 0 --bootstrap-samples discard",
-        0xa3c4b0f8f64d57f6,
+        0xb3f8b826f1270211,
     ),
     (
         "sphere-caustics",
         "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x056045bfc91d6505,
+        0x1da7666ff14fd4eb,
     ),
     (
         "sphere-caustics",
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
-        0xcb2d1d78c6b7eb00,
+        0x2429915142f28859,
     ),
     (
         "sphere-caustics",
         "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x5290e25741779311,
+        0xa1a0b9693b0f5a21,
     ),
     (
         "sphere-caustics",
@@ -1200,12 +1206,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "sphere-caustics",
         "remlt --bootstrap-samples discard --chain-weight 1",
-        0x0ff94a6830510b62,
+        0x6e14d05f6accf705,
     ),
     (
         "sphere-caustics",
         "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x89a83d804278636b,
+        0x6daa2a474ca383e8,
     ),
     (
         "sphere-caustics",
@@ -1215,7 +1221,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "sphere-caustics",
         "remlt --space path --bootstrap-samples discard",
-        0xaaa0fcce3afc03e6,
+        0xb440e5b651db0b05,
     ),
     (
         "sphere-caustics",
@@ -1226,11 +1232,11 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "sphere-caustics",
         "remlt --chain-weight 1",
-        0x40c536d0b3761f2c,
+        0x0c3b5f603169548f,
     ),
-    ("sphere-caustics", "remlt", 0x22a2dfef35b5ed69),
+    ("sphere-caustics", "remlt", 0x2beb2d7b912a6d35),
     ("sphere-caustics", "mlt --space path", 0xd56838b7bf015d2a),
-    ("sphere-caustics", "remlt --space path", 0xaffc4d34dd99a3d3),
+    ("sphere-caustics", "remlt --space path", 0xd3e07470fbf82962),
     ("door-ajar", "pt", 0x32e7c5a6a701316a),
     (
         "door-ajar",
@@ -1276,7 +1282,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "door-ajar",
         "remlt --estimator level0 --levels auto --path-moves 0",
-        0xed5414ffaa348103,
+        0x16f0d5b0409715c1,
     ),
     (
         "door-ajar",
@@ -1286,7 +1292,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "door-ajar",
         "remlt --bidirectional 0.3 --estimator level0 --levels auto --path-moves 0",
-        0x7627081677d662f4,
+        0xbd8c3f8a1ae5d753,
     ),
     (
         "door-ajar",
@@ -1306,7 +1312,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "door-ajar",
         "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x67b9dbfae42c6811,
+        0xed242e3e2bc3c32d,
     ),
     (
         "door-ajar",
@@ -1321,27 +1327,27 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "door-ajar",
         "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x4653dad5f4837010,
+        0x642ae58abaeeff55,
     ),
     (
         "door-ajar",
         "remlt --space path --levels auto --reconnection 0 --bootstrap-samples discard",
-        0x5e8fdbfc4c4e1586,
+        0x35256cdef987a690,
     ),
     (
         "door-ajar",
         "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x678d8d2b81eff903,
+        0x3d14d8eb1b843eb3,
     ),
     (
         "door-ajar",
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
-        0x67ce1c959c5ccfc7,
+        0x66e2477e24237a2c,
     ),
     (
         "door-ajar",
         "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0xacb520281c604eb8,
+        0xbc4a552872af4bff,
     ),
     (
         "door-ajar",
@@ -1356,12 +1362,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "door-ajar",
         "remlt --bootstrap-samples discard --chain-weight 1",
-        0xfb1f7d12b6943ded,
+        0x508f1de108b8dba5,
     ),
     (
         "door-ajar",
         "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0x6c74932ccddab42e,
+        0x82c1be4cd248b042,
     ),
     (
         "door-ajar",
@@ -1371,14 +1377,14 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "door-ajar",
         "remlt --space path --bootstrap-samples discard",
-        0x7216daa2768b9cbb,
+        0xf9dac2d4ba8bdf98,
     ),
     ("door-ajar", "mlt --chain-weight 1", 0x32839bfd5bd4a7a7),
     ("door-ajar", "mlt", 0x7051da168ae0c0ed),
-    ("door-ajar", "remlt --chain-weight 1", 0xd98c1c73a280c06a),
-    ("door-ajar", "remlt", 0xe8f7c965b4aa2189),
+    ("door-ajar", "remlt --chain-weight 1", 0xd65fe15385928d00),
+    ("door-ajar", "remlt", 0xc2595b7035199cff),
     ("door-ajar", "mlt --space path", 0xf08950e43cb79750),
-    ("door-ajar", "remlt --space path", 0x66f69e21902b4ab1),
+    ("door-ajar", "remlt --space path", 0xd545481d3960b0c1),
     ("light-duct", "pt", 0x5553e193a36bac41),
     (
         "light-duct",
@@ -1424,7 +1430,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "light-duct",
         "remlt --estimator level0 --levels auto --path-moves 0",
-        0x67668db6560c5b78,
+        0xe09a7f4701169cc0,
     ),
     (
         "light-duct",
@@ -1434,7 +1440,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "light-duct",
         "remlt --bidirectional 0.3 --estimator level0 --levels auto --path-moves 0",
-        0x153792b9bc725c83,
+        0xf96127e1acde0442,
     ),
     (
         "light-duct",
@@ -1454,7 +1460,7 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "light-duct",
         "remlt --estimator combined --large-step-probability 0.3 --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x8192b4bbceb0c9cd,
+        0x0b6ecfed625070d0,
     ),
     (
         "light-duct",
@@ -1469,27 +1475,27 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "light-duct",
         "remlt --levels auto --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x4caba927c3e784fb,
+        0x529ee9c885b67a5b,
     ),
     (
         "light-duct",
         "remlt --space path --levels auto --reconnection 0 --bootstrap-samples discard",
-        0x8aae5e0273fdf53f,
+        0x0641545d6e370f52,
     ),
     (
         "light-duct",
         "remlt --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x946e2803c2d5f1af,
+        0x1b03403f6050c486,
     ),
     (
         "light-duct",
         "remlt --space path --reconnection 0 --bootstrap-samples discard",
-        0xfe00085e763d8637,
+        0x11daa88dd925b140,
     ),
     (
         "light-duct",
         "remlt --levels blend --path-moves 0 --bootstrap-samples discard --chain-weight 1",
-        0x3deb3b44994bad8e,
+        0xc45640dceea092a3,
     ),
     (
         "light-duct",
@@ -1504,12 +1510,12 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "light-duct",
         "remlt --bootstrap-samples discard --chain-weight 1",
-        0x1a847df1feca31ff,
+        0xba68c889c32b5c60,
     ),
     (
         "light-duct",
         "remlt --space path --reconnection 0.5 --bootstrap-samples discard",
-        0xa57dc7f776d0834a,
+        0xe2edbdabf2b96cfe,
     ),
     (
         "light-duct",
@@ -1519,14 +1525,14 @@ const GOLDEN: &[(&str, &str, u64)] = &[
     (
         "light-duct",
         "remlt --space path --bootstrap-samples discard",
-        0xa52b65139014c169,
+        0x257576a7eac1eecf,
     ),
     ("light-duct", "mlt --chain-weight 1", 0xe8307c1df9bce1d8),
     ("light-duct", "mlt", 0x66a79dcc3aaade31),
-    ("light-duct", "remlt --chain-weight 1", 0x052182936957fa7e),
-    ("light-duct", "remlt", 0xc574b7e041f989c1),
+    ("light-duct", "remlt --chain-weight 1", 0x8e0b2aae39297f0a),
+    ("light-duct", "remlt", 0xbdd9750ba71691fb),
     ("light-duct", "mlt --space path", 0xaff80c953b6715fc),
-    ("light-duct", "remlt --space path", 0x337b2b67a25b24e4),
+    ("light-duct", "remlt --space path", 0x4d7907916ae48e15),
 ];
 
 #[test]

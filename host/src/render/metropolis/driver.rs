@@ -165,9 +165,20 @@ where
         Budget::Time(t) => (None, Some(start + t)),
     };
     let done = AtomicU64::new(0);
-    // Chain i's share of a mutation budget: an even split, the remainder to
-    // the first chains.
-    let share = |i: u64| quota.map(|q| q / n_chains + u64::from(i < q % n_chains));
+    // A step of a replica ensemble is a sweep of R level-0 moves. A mutation
+    // budget is split over the chains in whole steps, an even split with the
+    // remainder to the first chains, so that the render makes at most R − 1
+    // moves more than asked: split in moves, every chain would round its
+    // share up to a sweep, and 1024 ensembles on a small budget would each
+    // run one (4.5 times the README's 2 mutations per pixel at 64×64).
+    let per_step = chains
+        .iter()
+        .map(|c| u64::from(c.mutations_per_step().max(1)))
+        .max()
+        .unwrap_or(1);
+    let quota_steps = quota.map(|q| q.div_ceil(per_step));
+    let share =
+        |i: u64| quota_steps.map(|s| (s / n_chains + u64::from(i < s % n_chains)) * per_step);
     let mut per_lane: Vec<Vec<(u64, C)>> = (0..lanes).map(|_| Vec::new()).collect();
     for (i, c) in chains.drain(..).enumerate() {
         per_lane[i % lanes].push((i as u64, c));
@@ -214,9 +225,8 @@ where
                         let mut any = false;
                         for (k, (i, chain)) in mine.iter_mut().enumerate() {
                             let limit = share(*i).unwrap_or(u64::MAX);
-                            // A replica sweep counts its level-0 moves; the
-                            // last one may take a chain up to R − 1 past
-                            // its share.
+                            // A replica sweep counts its level-0 moves; a
+                            // share is whole sweeps.
                             let per_step = u64::from(chain.mutations_per_step().max(1));
                             let steps = BATCH
                                 .min(limit.saturating_sub(counts[k]))
