@@ -429,6 +429,24 @@ enum Query {
 
 const QUERIES: usize = 7;
 
+/// Call counters striped over banks of a cache line each, a caller's bank
+/// chosen by its stack's address ([`CheckedScene::bank`]): threads sharing
+/// the wrapper then write lines of their own. One set of counters written
+/// by every thread made the convergence tests' renders 1.25 times as long
+/// as on the bare scene (two threads on `paper` at 32×32; 1.03 with only
+/// the `visible` counter left).
+const BANKS: usize = 16;
+
+/// One bank of call counters, alone on its cache line.
+#[repr(align(64))]
+struct Bank([AtomicU32; QUERIES]);
+
+impl Bank {
+    const fn new() -> Bank {
+        Bank([const { AtomicU32::new(0) }; QUERIES])
+    }
+}
+
 /// What `sample_emitter` has said about the scene's emitters.
 #[derive(Clone, Copy)]
 enum Presence {
@@ -509,7 +527,7 @@ const EPSILON_UNSET: u32 = u32::MAX;
 /// counts and the first one with its values, in a [`CheckReport`].
 pub struct CheckedScene<S> {
     inner: S,
-    calls: [AtomicU32; QUERIES],
+    calls: [Bank; BANKS],
     violations: [AtomicU32; Contract::ALL.len()],
     first: Record,
     asymmetries: AtomicU32,
@@ -524,7 +542,7 @@ impl<S> CheckedScene<S> {
     pub const fn new(inner: S) -> CheckedScene<S> {
         CheckedScene {
             inner,
-            calls: [const { AtomicU32::new(0) }; QUERIES],
+            calls: [const { Bank::new() }; BANKS],
             violations: [const { AtomicU32::new(0) }; Contract::ALL.len()],
             first: Record::new(),
             asymmetries: AtomicU32::new(0),
@@ -536,7 +554,9 @@ impl<S> CheckedScene<S> {
     }
 
     /// The same wrapper checking [`Contract::VisibleSymmetric`] on every
-    /// `period`-th `visible` call only (the first included; 0 counts as 1).
+    /// `period`-th `visible` call of a counter bank only (the first
+    /// included; 0 counts as 1): of a single thread's calls, every
+    /// `period`-th.
     /// Asking the other way round doubles the cost of shadow rays, a third
     /// of a path tracer's time; long multi-pass renders, which ask the same
     /// scene the same kind of questions millions of times, lose little by
@@ -558,7 +578,11 @@ impl<S> CheckedScene<S> {
 
     /// What has been seen so far.
     pub fn report(&self) -> CheckReport {
-        let c = |q: Query| self.calls[q as usize].load(Relaxed);
+        let c = |q: Query| {
+            self.calls.iter().fold(0u32, |n, bank| {
+                n.wrapping_add(bank.0[q as usize].load(Relaxed))
+            })
+        };
         CheckReport {
             calls: Calls {
                 intersect: c(Query::Intersect),
@@ -588,12 +612,25 @@ impl<S> CheckedScene<S> {
         assert!(report.is_clean(), "scene contracts broken: {report}");
     }
 
-    /// Counts a call; returns how many came before it. A load and a store,
-    /// not an atomic increment: threads sharing the wrapper may lose a few
-    /// counts, but do not wait on each other for every query (that cost
-    /// two threads a third of their speed).
+    /// The caller's bank of call counters. Each thread runs on a stack of
+    /// its own, megabytes from the others' (2 MiB by default with std), so
+    /// the stack address in 2-MiB units picks different banks for threads
+    /// spawned together; a thread whose stack crosses such a boundary uses
+    /// two, and threads whose units collide modulo [`BANKS`] share one, as
+    /// every thread did before the striping. A single thread keeps to one
+    /// bank at a fixed call depth, so its counts are exact.
+    fn bank(&self) -> &Bank {
+        let here = 0u8;
+        let unit = core::ptr::addr_of!(here).addr() >> 21;
+        &self.calls[unit % BANKS]
+    }
+
+    /// Counts a call in the caller's bank; returns how many came before it
+    /// there. A load and a store, not an atomic increment: threads sharing
+    /// a bank may lose a few counts, but do not wait on each other for
+    /// every query (that cost two threads a third of their speed).
     fn count(&self, query: Query) -> u32 {
-        let counter = &self.calls[query as usize];
+        let counter = &self.bank().0[query as usize];
         let before = counter.load(Relaxed);
         counter.store(before.wrapping_add(1), Relaxed);
         before
