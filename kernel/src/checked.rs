@@ -617,8 +617,10 @@ impl<S> CheckedScene<S> {
     /// the stack address in 2-MiB units picks different banks for threads
     /// spawned together; a thread whose stack crosses such a boundary uses
     /// two, and threads whose units collide modulo [`BANKS`] share one, as
-    /// every thread did before the striping. A single thread keeps to one
-    /// bank at a fixed call depth, so its counts are exact.
+    /// every thread did before the striping. A single thread's counts are
+    /// exact whatever banks it uses (no other thread writes them), and at
+    /// a fixed call depth it keeps to one, so its every-n-th symmetry
+    /// check is exact too.
     fn bank(&self) -> &Bank {
         let here = 0u8;
         let unit = core::ptr::addr_of!(here).addr() >> 21;
