@@ -180,7 +180,7 @@ impl Variant {
                         text,
                         part,
                         4..=MAX_CHAINS,
-                        "a count from 4 to 1000000",
+                        &format!("a count from 4 to {MAX_CHAINS}"),
                     )?);
                     "pssmlt, mlt, remlt"
                 }
